@@ -1,0 +1,58 @@
+"""A motion clip: a skeleton, a frame time and an (F, C) array of BVH channel values."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from solver.skeleton import Skeleton
+
+
+@dataclass(frozen=True, eq=False)
+class Clip:
+    """An immutable clip.
+
+    `channels` (F, C): BVH channel values exactly as the file means them (positions in the
+    file's units, rotations in degrees), columns in `skeleton` channel order. Frame i is at time
+    ``i * frame_time``. `frame_time_text` is the frame time as written in the source file (kept
+    verbatim on export); `decimals` the printed precision of the source's channel values (None:
+    write the shortest exact representation); `source` the file it came from, if any.
+    """
+
+    skeleton: Skeleton
+    channels: np.ndarray
+    frame_time: float
+    frame_time_text: str | None = None
+    decimals: int | None = None
+    source: str | None = None
+    warnings: tuple[str, ...] = field(default=())
+
+    def __post_init__(self):
+        ch = np.array(self.channels, dtype=float, copy=True)
+        if ch.ndim != 2 or ch.shape[1] != self.skeleton.n_channels:
+            raise ValueError(
+                f"channels must be (F, {self.skeleton.n_channels}), got {ch.shape}"
+            )
+        ch.setflags(write=False)
+        object.__setattr__(self, "channels", ch)
+        if not self.frame_time > 0:
+            raise ValueError(f"frame time must be positive, got {self.frame_time}")
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.channels.shape[0])
+
+    @property
+    def times(self) -> np.ndarray:
+        """(F,) seconds from the first frame."""
+        return np.arange(self.n_frames) * self.frame_time
+
+    @property
+    def duration(self) -> float:
+        """Time of the last frame, seconds (0 for a one- or zero-frame clip)."""
+        return max(self.n_frames - 1, 0) * self.frame_time
+
+    def with_channels(self, channels: np.ndarray) -> Clip:
+        """The same clip (skeleton, timing, formatting hints) with new channel values (F', C)."""
+        return replace(self, channels=channels, warnings=())

@@ -1,0 +1,25 @@
+"""Shared test fixtures: where the real BVH files of ../shared live."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_BVH = REPO.parent / "shared" / "data" / "bvh"
+SHARED_SPECS = REPO.parent / "shared" / "specs"
+TEST_DATA = Path(__file__).resolve().parent / "data"
+
+
+def shared_bvh_files() -> list[Path]:
+    """Every real BVH file of ../shared/data/bvh (the test fails loudly if the folder is gone)."""
+    files = sorted(SHARED_BVH.glob("*.bvh"))
+    if not files:
+        raise RuntimeError(f"no BVH files under {SHARED_BVH}: ../shared must sit beside the repo")
+    return files
+
+
+@pytest.fixture(scope="session")
+def shared_bvh_dir() -> Path:
+    return SHARED_BVH
