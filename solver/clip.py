@@ -31,9 +31,7 @@ class Clip:
     def __post_init__(self):
         ch = np.array(self.channels, dtype=float, copy=True)
         if ch.ndim != 2 or ch.shape[1] != self.skeleton.n_channels:
-            raise ValueError(
-                f"channels must be (F, {self.skeleton.n_channels}), got {ch.shape}"
-            )
+            raise ValueError(f"channels must be (F, {self.skeleton.n_channels}), got {ch.shape}")
         ch.setflags(write=False)
         object.__setattr__(self, "channels", ch)
         if not self.frame_time > 0:

@@ -71,5 +71,5 @@ class UnitsError(InputError):
     """An unknown unit name, or units that cannot be detected."""
 
 
-class SolveCancelled(DefMoveError):
+class SolveCancelledError(DefMoveError):
     """Raised inside a solve when its cancel flag was set; the caller discards the result."""

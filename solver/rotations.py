@@ -52,9 +52,7 @@ def unwrap_to_reference(angles: np.ndarray, reference: np.ndarray) -> np.ndarray
     return angles - TWO_PI * np.round((angles - reference) / TWO_PI)
 
 
-def matrix_to_euler(
-    R: np.ndarray, order: str, reference: np.ndarray | None = None
-) -> np.ndarray:
+def matrix_to_euler(R: np.ndarray, order: str, reference: np.ndarray | None = None) -> np.ndarray:
     """Rotation matrices (..., 3, 3) -> intrinsic Euler angles (..., len(order)) radians.
 
     With `reference` (..., len(order)) radians, of the two Euler triples that give the same
