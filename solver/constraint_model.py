@@ -1,0 +1,105 @@
+"""The constraint-set v1 data model (see ../shared/specs/constraint-set-v1.md).
+
+Two layers:
+- `ConstraintSet` / `Constraint` / `Goal`: the file's content, by name and in the set's units,
+  exactly what load/save round-trip (unknown optional fields kept in `extra`).
+- `BoundSet` / `BoundConstraint` / `BoundGoal`: the same set bound to one clip: joint names
+  resolved to indices (own or H-Anim names), lengths converted to the clip's units, constrained
+  directions as world-frame rows, joint limits per channel column. The solver sees only this.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+Vec3 = tuple[float, float, float]
+Timing = tuple[float, float, float, float]
+Recruit = Literal["root"] | int | tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Goal:
+    """One goal. `value` is the target (position goal) or the offset (offset goal)."""
+
+    kind: Literal["position", "offset"]
+    value: Vec3
+    timing: Timing
+    frame: str = "world"
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """One constraint. `constrain` is "point", "plane" or "line"; `direction` the plane normal
+    or line direction (None for a point), world frame, as written in the file."""
+
+    name: str
+    effector: str
+    priority: int
+    offset: Vec3 = (0.0, 0.0, 0.0)
+    recruit: Recruit = "root"
+    constrain: Literal["point", "plane", "line"] = "point"
+    direction: Vec3 | None = None
+    hold_when_inactive: bool = True
+    goals: tuple[Goal, ...] = ()
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ConstraintSet:
+    """A whole constraint set. `joint_limits[joint][channel] = (min_deg, max_deg)`."""
+
+    constraints: tuple[Constraint, ...] = ()
+    units: Literal["clip", "m", "cm", "mm", "in"] = "clip"
+    preserve_joint_angles: bool = True
+    joint_limits: Mapping[str, Mapping[str, tuple[float, float]]] = field(default_factory=dict)
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, eq=False)
+class BoundGoal:
+    """A goal bound to a clip: `value` (3,) in clip units, `frame` a joint index or -1 (world)."""
+
+    kind: Literal["position", "offset"]
+    value: np.ndarray
+    timing: Timing
+    frame: int = -1
+
+
+@dataclass(frozen=True, eq=False)
+class BoundConstraint:
+    """A constraint bound to a clip.
+
+    `effector` joint index; `offset` (3,) clip units in the effector's frame; `recruit_joints`
+    the joints whose channels this constraint may use (rotation channels, plus the root's
+    position channels when the root is recruited); `rows` (m, 3) orthonormal world-frame
+    directions of the constrained dimensions (point: identity, m=3; plane: the unit normal, m=1;
+    line: two unit vectors orthogonal to the direction, m=2).
+    """
+
+    name: str
+    priority: int
+    effector: int
+    offset: np.ndarray
+    recruit_joints: tuple[int, ...]
+    rows: np.ndarray
+    hold_when_inactive: bool
+    goals: tuple[BoundGoal, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class BoundSet:
+    """A constraint set bound to one clip.
+
+    `limits` maps a channel column of the clip to (min_deg, max_deg); `set_to_clip` is the factor
+    from the set's length unit to the clip's (errors are reported back in set units by dividing).
+    """
+
+    constraints: tuple[BoundConstraint, ...]
+    preserve_joint_angles: bool
+    limits: Mapping[int, tuple[float, float]]
+    set_to_clip: float
