@@ -1,0 +1,159 @@
+"""`defmove` through a subprocess, as outside tools call it (contract: ../shared/specs/cli.md)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from solver.bvh import read_bvh
+from tests.conftest import SHARED_BVH, shared_bvh_files
+
+REPO = Path(__file__).resolve().parents[2]
+DEMO_CLIP = REPO / "resources" / "demo_dance.bvh"
+DEMO_SET = REPO / "resources" / "demo_constraints.json"
+
+
+def defmove(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "solver.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        check=False,
+        cwd=cwd,
+    )
+
+
+def assert_clean_failure(out: subprocess.CompletedProcess, code: int, *needles: str) -> None:
+    assert out.returncode == code, (out.returncode, out.stdout, out.stderr)
+    assert "Traceback" not in out.stderr
+    for needle in needles:
+        assert needle in out.stderr, out.stderr
+
+
+@pytest.mark.parametrize("path", shared_bvh_files(), ids=lambda p: p.name)
+def test_info_json_matches_the_contract(path: Path):
+    out = defmove("info", path, "--json")
+    assert out.returncode == 0, out.stderr
+    doc = json.loads(out.stdout)
+    clip = read_bvh(path)
+    assert doc["frames"] == clip.n_frames
+    assert doc["frame_time"] == pytest.approx(clip.frame_time)
+    assert doc["units"] in {"m", "cm", "mm", "in", "cmu"}
+    assert doc["up"] in {"x", "y", "z"}
+    assert [j["name"] for j in doc["joints"]] == list(clip.skeleton.names)
+    for joint, j in zip(clip.skeleton.joints, doc["joints"], strict=True):
+        assert j["channels"] == list(joint.channels)
+        assert j["parent"] == (clip.skeleton.names[joint.parent] if joint.parent >= 0 else None)
+        assert j["hanim"] is None or isinstance(j["hanim"], str)
+
+
+def test_info_names_hanim_joints_of_the_demo():
+    doc = json.loads(defmove("info", DEMO_CLIP, "--json").stdout)
+    hanim = {j["name"]: j["hanim"] for j in doc["joints"]}
+    assert hanim["rForeArm"] == "r_elbow"
+    assert hanim["lShldr"] == "l_shoulder"
+    assert doc["units"] == "cm" and doc["up"] == "y"
+
+
+def test_info_text_lists_every_joint():
+    out = defmove("info", SHARED_BVH / "mocapbank_19joints_crlf.bvh")
+    assert out.returncode == 0, out.stderr
+    assert "455 frames" in out.stdout
+    assert "LeftWrist" in out.stdout and "l_radiocarpal" in out.stdout
+
+
+def test_info_on_a_malformed_file_exits_2_with_file_and_line(tmp_path: Path):
+    bad = tmp_path / "bad.bvh"
+    bad.write_text("HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 3 Xposition Yposition\n}\n")
+    assert_clean_failure(defmove("info", bad), 2, str(bad), "line")
+
+
+def test_info_on_a_missing_file_exits_2(tmp_path: Path):
+    assert_clean_failure(defmove("info", tmp_path / "nope.bvh"), 2, "nope.bvh")
+
+
+def test_apply_writes_clip_and_report(tmp_path: Path):
+    out_bvh, report = tmp_path / "out.bvh", tmp_path / "report.json"
+    out = defmove("apply", DEMO_CLIP, DEMO_SET, "-o", out_bvh, "--report", report)
+    assert out.returncode == 0, out.stderr
+    original, edited = read_bvh(DEMO_CLIP), read_bvh(out_bvh)
+    assert edited.skeleton.names == original.skeleton.names
+    assert edited.n_frames == original.n_frames
+    assert edited.frame_time_text == original.frame_time_text
+    assert not (edited.channels == original.channels).all()  # the set does edit the clip
+    doc = json.loads(report.read_text())
+    assert doc["frames"] == original.n_frames
+    assert doc["frame_time"] == pytest.approx(original.frame_time)
+    assert doc["solve_seconds"] >= 0
+    cset = json.loads(DEMO_SET.read_text())
+    assert [c["name"] for c in doc["constraints"]] == [c["name"] for c in cset["constraints"]]
+    for c in doc["constraints"]:
+        assert len(c["error"]) == original.n_frames
+        assert all(e >= 0 for e in c["error"])
+
+
+def test_apply_with_a_bad_set_touches_no_output(tmp_path: Path):
+    out_bvh = tmp_path / "out.bvh"
+    out_bvh.write_text("keep me")
+    bad_set = tmp_path / "set.json"
+    bad_set.write_text('{"format": "defmove.constraints", "version": 1, "constraints": [{}]}')
+    assert_clean_failure(defmove("apply", DEMO_CLIP, bad_set, "-o", out_bvh), 2, "constraints[0]")
+    assert out_bvh.read_text() == "keep me"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.bvh", "set.json"]
+
+
+def test_apply_refuses_a_misspelt_joint_with_suggestions(tmp_path: Path):
+    doc = json.loads(DEMO_SET.read_text())
+    doc["constraints"][0]["effector"] = "rForeArn"
+    bad_set = tmp_path / "set.json"
+    bad_set.write_text(json.dumps(doc))
+    out = defmove("apply", DEMO_CLIP, bad_set, "-o", tmp_path / "o.bvh")
+    assert_clean_failure(out, 2, "constraints[0].effector", "rForeArm")
+    assert not (tmp_path / "o.bvh").exists()
+
+
+def test_apply_with_an_empty_set_reproduces_the_input(tmp_path: Path):
+    empty = tmp_path / "empty.json"
+    empty.write_text('{"format": "defmove.constraints", "version": 1, "constraints": []}')
+    src = SHARED_BVH / "pybvh_test2_yxz_crlf.bvh"
+    out = defmove("apply", src, empty, "-o", tmp_path / "o.bvh")
+    assert out.returncode == 0, out.stderr
+    a, b = read_bvh(src), read_bvh(tmp_path / "o.bvh")
+    assert (a.channels == b.channels).all()
+
+
+def test_validate_good_and_bad(tmp_path: Path):
+    assert defmove("validate", DEMO_SET).returncode == 0
+    assert defmove("validate", DEMO_SET, "--clip", DEMO_CLIP).returncode == 0
+    # The demo set names Poser joints; a Biovision clip lacks them unless H-Anim names are used.
+    out = defmove("validate", DEMO_SET, "--clip", SHARED_BVH / "simple_2joints.bvh")
+    assert_clean_failure(out, 2, "effector")
+    bad = tmp_path / "bad.json"
+    bad.write_text("{ not json")
+    assert_clean_failure(defmove("validate", bad), 2, str(bad))
+
+
+def test_batch_keeps_going_when_one_clip_fails(tmp_path: Path):
+    broken = tmp_path / "broken.bvh"
+    good = (SHARED_BVH / "simple_2joints.bvh").read_text().splitlines()
+    broken.write_text("\n".join([*good[:-1], "1 2 3"]) + "\n")  # last row too short
+    clips = [DEMO_CLIP, SHARED_BVH / "cmu_jumping_jacks_30fps.bvh", broken]
+    out_dir = tmp_path / "out"
+    out = defmove("batch", DEMO_SET, *clips, "-o", out_dir, "--jobs", "2")
+    assert_clean_failure(out, 2, broken.name)
+    written = sorted(p.name for p in out_dir.iterdir())
+    assert written == ["cmu_jumping_jacks_30fps.bvh", "demo_dance.bvh"]
+    assert "2 of 3 clips" in out.stderr
+    assert read_bvh(out_dir / "demo_dance.bvh").n_frames == read_bvh(DEMO_CLIP).n_frames
+
+
+def test_batch_output_equals_apply(tmp_path: Path):
+    clip = SHARED_BVH / "cmu_jumping_jacks_30fps.bvh"
+    assert defmove("apply", clip, DEMO_SET, "-o", tmp_path / "a.bvh").returncode == 0
+    out = defmove("batch", DEMO_SET, clip, "-o", tmp_path / "b")
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "a.bvh").read_text() == (tmp_path / "b" / clip.name).read_text()
