@@ -51,13 +51,18 @@ class Constraint:
 
 @dataclass(frozen=True)
 class ConstraintSet:
-    """A whole constraint set. `joint_limits[joint][channel] = (min_deg, max_deg)`."""
+    """A whole constraint set. `joint_limits[joint][channel] = (min_deg, max_deg)`.
+
+    `source` is the file it was loaded from (used to name the file in errors raised later, e.g.
+    when binding to a clip); it is not part of the content and not compared.
+    """
 
     constraints: tuple[Constraint, ...] = ()
     units: Literal["clip", "m", "cm", "mm", "in"] = "clip"
     preserve_joint_angles: bool = True
     joint_limits: Mapping[str, Mapping[str, tuple[float, float]]] = field(default_factory=dict)
     extra: Mapping[str, Any] = field(default_factory=dict)
+    source: str | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True, eq=False)

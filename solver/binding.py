@@ -1,0 +1,216 @@
+"""Bind a constraint set to a clip: names to indices, lengths to clip units, directions to rows.
+
+Joint names (effector, goal frame, recruit list, joint_limits keys) are the clip's own names or
+H-Anim names, resolved by `solver.hanim.resolve_joint`; an unknown one is refused at its JSON
+path with the closest valid names. Lengths (offsets, targets, goal offsets) are multiplied by
+`set_to_clip = UNIT_METRES[set units] / UNIT_METRES[clip units]` (1 for a set in "clip" units).
+
+Recruiting (`BoundConstraint.recruit_joints`, ascending joint indices):
+- ``"root"``: every ancestor of the effector up to its root, the root included (its translation
+  takes part in solving) also when the effector is the root itself;
+- an integer N: the N nearest ancestors; N beyond the root is clamped to the whole chain (the
+  same set then applies to shallower skeletons);
+- a list: exactly those joints.
+For "root" and N the effector joint itself is added when its own channels move the effector
+point: when the offset is non-zero (its rotation swings the point) or when it is a root with
+position channels (its translation carries the point). A joint's own rotation does not move its
+origin, so a zero-offset effector is otherwise left out.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+
+import numpy as np
+
+from solver.clip import Clip
+from solver.constraint_model import (
+    BoundConstraint,
+    BoundGoal,
+    BoundSet,
+    Constraint,
+    ConstraintSet,
+)
+from solver.constraint_set import check_constraint_set, json_path
+from solver.errors import ConstraintSetError
+from solver.hanim import resolve_joint
+from solver.skeleton import Skeleton
+from solver.units import UNIT_METRES
+from solver.units import clip_units as detect_clip_units
+
+Parts = Sequence[str | int]
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+def _resolve(skel: Skeleton, name: str, path: str | None, parts: Parts) -> int:
+    try:
+        return int(resolve_joint(skel.names, name))
+    except KeyError as exc:  # hanim's UnknownJointNameError is a KeyError
+        raise ConstraintSetError(
+            f"unknown joint {name!r}: the clip has no joint of that name (own or H-Anim)",
+            path,
+            json_path(parts),
+            getattr(exc, "suggestions", ()),
+        ) from None
+
+
+def set_to_clip_factor(cset: ConstraintSet, clip: Clip, clip_units: str | None = None) -> float:
+    """Factor from the set's length unit to the clip's (1.0 for a set in "clip" units).
+
+    `clip_units` overrides the detected clip unit ("auto" or None: detect).
+    """
+    if cset.units == "clip":
+        return 1.0
+    clip_unit = detect_clip_units(clip, override_units=clip_units).name
+    return UNIT_METRES[cset.units] / UNIT_METRES[clip_unit]
+
+
+def constraint_rows(constrain: str, direction: Sequence[float] | None) -> np.ndarray:
+    """World-frame rows (m, 3) of the constrained dimensions, orthonormal.
+
+    point: identity (3, 3); plane: the unit normal (1, 3); line: two unit vectors orthogonal to
+    the unit direction and to each other (2, 3).
+    """
+    if constrain == "point":
+        return np.eye(3)
+    d = np.asarray(direction, dtype=float)
+    d = d / np.abs(d).max()  # scale first: no overflow or underflow in the norm
+    d = d / np.linalg.norm(d)
+    if constrain == "plane":
+        return d[None, :]
+    # Cross with the axis least aligned with d for a well-conditioned orthogonal vector.
+    helper = np.eye(3)[int(np.argmin(np.abs(d)))]
+    u = np.cross(d, helper)
+    u /= np.linalg.norm(u)
+    return np.stack([u, np.cross(d, u)])
+
+
+def recruited_joints(
+    skel: Skeleton, effector: int, offset: Sequence[float], recruit: str | int | Sequence[int]
+) -> tuple[int, ...]:
+    """Joints (ascending) whose channels a constraint on `effector` may use.
+
+    `recruit` is "root", a number of nearest ancestors, or already-resolved joint indices.
+    """
+    if not isinstance(recruit, str | int):
+        return tuple(sorted(set(recruit)))
+    ancestors = skel.ancestors(effector)
+    is_root = not ancestors
+    moves_itself = any(x != 0 for x in offset) or (
+        is_root and bool((skel.position_columns[effector] >= 0).any())
+    )
+    if recruit == "root":
+        chosen = set(ancestors) | {skel.chain(effector)[-1]}
+    else:
+        chosen = set(ancestors[:recruit])
+    if moves_itself:
+        chosen.add(effector)
+    return tuple(sorted(chosen))
+
+
+def _bind_constraint(
+    c: Constraint, i: int, skel: Skeleton, factor: float, path: str | None
+) -> BoundConstraint:
+    base: list[str | int] = ["constraints", i]
+    effector = _resolve(skel, c.effector, path, [*base, "effector"])
+    if isinstance(c.recruit, tuple):
+        seen: dict[int, int] = {}
+        for k, name in enumerate(c.recruit):
+            j = _resolve(skel, name, path, [*base, "recruit", k])
+            if j in seen:
+                raise ConstraintSetError(
+                    f"{name!r} is the same joint as {c.recruit[seen[j]]!r} "
+                    f"({json_path([*base, 'recruit', seen[j]])})",
+                    path,
+                    json_path([*base, "recruit", k]),
+                )
+            seen[j] = k
+        recruit: str | int | tuple[int, ...] = tuple(seen)
+    else:
+        recruit = c.recruit
+    goals = []
+    for k, g in enumerate(c.goals):
+        frame = -1
+        if g.frame != "world":
+            frame = _resolve(skel, g.frame, path, [*base, "goals", k, "frame"])
+        value = _readonly(np.asarray(g.value, dtype=float) * factor)
+        goals.append(BoundGoal(g.kind, value, tuple(float(t) for t in g.timing), frame))
+    return BoundConstraint(
+        name=c.name,
+        priority=c.priority,
+        effector=effector,
+        offset=_readonly(np.asarray(c.offset, dtype=float) * factor),
+        recruit_joints=recruited_joints(skel, effector, c.offset, recruit),
+        rows=_readonly(constraint_rows(c.constrain, c.direction)),
+        hold_when_inactive=c.hold_when_inactive,
+        goals=tuple(goals),
+    )
+
+
+def _bind_limits(cset: ConstraintSet, skel: Skeleton, path: str | None) -> dict[int, tuple]:
+    limits: dict[int, tuple[float, float]] = {}
+    origin: dict[int, list[str | int]] = {}
+    for key, channels in cset.joint_limits.items():
+        j = _resolve(skel, key, path, ["joint_limits", key])
+        own = skel.joints[j].channels
+        for channel, (lo, hi) in channels.items():
+            parts: list[str | int] = ["joint_limits", key, channel]
+            if channel not in own:
+                rotations = [ch for ch in own if ch.endswith("rotation")]
+                raise ConstraintSetError(
+                    f"joint {skel.names[j]!r} has no {channel} channel "
+                    f"(its rotation channels: {', '.join(rotations) or 'none'})",
+                    path,
+                    json_path(parts),
+                )
+            if not lo <= hi:
+                raise ConstraintSetError(
+                    f"min {lo:g} is greater than max {hi:g}", path, json_path(parts)
+                )
+            column = int(skel.channel_start[j]) + own.index(channel)
+            if column in limits:
+                raise ConstraintSetError(
+                    f"limits {skel.names[j]}.{channel} again (also {json_path(origin[column])})",
+                    path,
+                    json_path(parts),
+                )
+            limits[column] = (float(lo), float(hi))
+            origin[column] = parts
+    return limits
+
+
+def bind_constraint_set(
+    cset: ConstraintSet,
+    clip: Clip,
+    clip_units: str | None = None,
+    path: str | os.PathLike[str] | None = None,
+) -> BoundSet:
+    """`cset` bound to `clip`: joint indices, clip units, world rows, limit columns.
+
+    `clip_units` overrides the clip's detected length unit (only consulted when the set is not
+    in "clip" units); `path` names the set in errors (default: the file it was loaded from).
+    Raises `ConstraintSetError` (unknown joint name with suggestions, a limited channel the
+    joint lacks, a duplicated joint...) before anything is solved.
+    """
+    where = str(path) if path is not None else cset.source
+    check_constraint_set(cset, where)
+    skel = clip.skeleton
+    factor = set_to_clip_factor(cset, clip, clip_units)
+    if not (math.isfinite(factor) and factor > 0):
+        raise ConstraintSetError(f"unusable unit factor {factor!r}", where, "units")
+    limits = _bind_limits(cset, skel, where)
+    constraints = tuple(
+        _bind_constraint(c, i, skel, factor, where) for i, c in enumerate(cset.constraints)
+    )
+    return BoundSet(
+        constraints=constraints,
+        preserve_joint_angles=cset.preserve_joint_angles,
+        limits=limits,
+        set_to_clip=factor,
+    )
