@@ -1,0 +1,191 @@
+"""What the 3D view draws and how it looks: one batched GL item per role, plus the axis gizmo.
+
+`SceneLayers` owns the items and takes display-frame arrays (Z up; `SkeletonView` has already
+turned clip coordinates upright). Sizes are given in logical pixels here and multiplied by the
+device pixel ratio, since GL point sizes and line widths are device pixels.
+
+Draw order (pyqtgraph's depth value): floor grid, shadow, ghost, trajectories, bones, joints,
+then the handles (goal lines, effector rings, instantaneous goals, goal discs, selection), which
+are blended without depth test so a goal behind the torso stays visible and grabbable.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pyqtgraph.opengl as gl
+from OpenGL import GL
+from pyqtgraph.Qt import QtCore, QtGui, QtWidgets
+
+from defmove_gui import colors
+from defmove_gui.viewport import camera
+from defmove_gui.viewport.items import DiscItem, RingItem
+
+EMPTY = np.zeros((0, 3), dtype=np.float32)
+
+_OVERLAY = {
+    GL.GL_DEPTH_TEST: False,
+    GL.GL_BLEND: True,
+    GL.GL_CULL_FACE: False,
+    "glBlendFuncSeparate": (
+        GL.GL_SRC_ALPHA,
+        GL.GL_ONE_MINUS_SRC_ALPHA,
+        GL.GL_ONE,
+        GL.GL_ONE_MINUS_SRC_ALPHA,
+    ),
+}
+# Lines are smoothed by the view's multisampling, not GL_LINE_SMOOTH (which leaves gaps at the
+# joins of wide line strips on Mesa).
+_LINES = {"mode": "lines", "antialias": False, "glOptions": "translucent"}
+_STRIP = {"mode": "line_strip", "antialias": False, "glOptions": "translucent"}
+
+# Logical pixels.
+JOINT_PX, SELECTED_PX, GOAL_PX, INSTANT_PX = 6.0, 12.0, 16.0, 11.0
+EFFECTOR_PX, EFFECTOR_SELECTED_PX = 18.0, 26.0
+WIDTHS_PX = {"bones": 2.5, "shadow": 3.0, "ghost": 2.0, "original": 1.5, "edited": 2.0}
+GOAL_LINE_PX = 1.5
+
+
+def _f32(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float32)
+
+
+def rgba_qcolor(c: tuple[float, float, float, float]) -> QtGui.QColor:
+    return QtGui.QColor.fromRgbF(*c)
+
+
+class SceneLayers:
+    """The GL items of one view; every setter takes display-frame points."""
+
+    def __init__(self, view: gl.GLViewWidget):
+        def add(item: gl.GLGraphicsItem) -> gl.GLGraphicsItem:
+            item.setDepthValue(len(view.items))
+            view.addItem(item)
+            return item
+
+        self.grid = add(gl.GLLinePlotItem(width=1.0, **_LINES))
+        self.shadow = add(gl.GLLinePlotItem(color=colors.SHADOW, **_LINES))
+        self.ghost = add(gl.GLLinePlotItem(color=colors.GHOST, **_LINES))
+        self.original = add(gl.GLLinePlotItem(color=colors.TRAJECTORY_ORIGINAL, **_STRIP))
+        self.edited = add(gl.GLLinePlotItem(color=colors.TRAJECTORY_EDITED, **_STRIP))
+        self.bones = add(gl.GLLinePlotItem(color=colors.BONE, **_LINES))
+        self.joints = add(gl.GLScatterPlotItem(color=colors.JOINT, glOptions="translucent"))
+        self.goal_lines = add(gl.GLLinePlotItem(mode="lines", glOptions=_OVERLAY))
+        self.effectors = add(RingItem(glOptions=_OVERLAY))
+        self.instant = add(RingItem(color=colors.INSTANTANEOUS_GOAL, glOptions=_OVERLAY))
+        self.goals = add(DiscItem(glOptions=_OVERLAY))
+        self.selected = add(DiscItem(color=colors.SELECTED, glOptions=_OVERLAY))
+        for item in (self.grid, self.shadow, self.ghost, self.original, self.edited, self.bones):
+            item.setData(pos=EMPTY)
+        for item in (self.joints, self.goal_lines, self.effectors, self.instant, self.goals):
+            item.setData(pos=EMPTY)
+        self.selected.setData(pos=EMPTY)
+        self._ratio = 1.0
+        self._effector_data: tuple[np.ndarray, np.ndarray, int] = (EMPTY, np.zeros(0), -1)
+        self._goal_data: tuple[np.ndarray, np.ndarray, np.ndarray] = (EMPTY, np.zeros(0), EMPTY)
+        self.set_pixel_ratio(1.0)
+
+    def set_pixel_ratio(self, ratio: float) -> None:
+        """Device pixels per logical pixel: rescales every point size and line width."""
+        r = self._ratio = float(ratio)
+        for name, px in WIDTHS_PX.items():
+            getattr(self, name).setData(width=px * r)
+        self.goal_lines.setData(width=GOAL_LINE_PX * r)
+        self.joints.setData(size=JOINT_PX * r)
+        self.selected.setData(size=SELECTED_PX * r)
+        self.instant.setData(size=INSTANT_PX * r)
+        self.set_effectors(*self._effector_data)
+        self.set_goals(*self._goal_data)
+
+    def set_floor(self, scale: float) -> None:
+        """A floor grid on z = 0 for a character about `scale` tall, fading out at its rim."""
+        spacing = camera.nice_step(scale / 4.0)
+        ends, is_axis, fade = camera.grid_lines(spacing, max(4, math.ceil(4.0 * scale / spacing)))
+        col = np.empty((len(is_axis), 4), dtype=np.float32)
+        col[:] = colors.GRID
+        col[is_axis] = colors.GRID_AXIS
+        col = np.repeat(col, 2, axis=0)
+        col[:, 3] *= fade
+        self.grid.setData(pos=_f32(ends), color=col)
+
+    def set_skeleton(self, segments: np.ndarray, joints: np.ndarray) -> None:
+        """Bone segment ends (2B, 3) and joint points (J, 3); the shadow follows the bones."""
+        self.bones.setData(pos=_f32(segments))
+        # the bones flattened onto the floor: height and foot contact read at a glance
+        shadow = _f32(segments).copy()
+        shadow[:, 2] = 0.0
+        self.shadow.setData(pos=shadow)
+        self.joints.setData(pos=_f32(joints))
+
+    def set_selected(self, point: np.ndarray | None) -> None:
+        self.selected.setData(pos=EMPTY if point is None else _f32(np.reshape(point, (1, 3))))
+
+    def set_ghost(self, segments: np.ndarray) -> None:
+        self.ghost.setData(pos=_f32(segments))
+
+    def set_ghost_visible(self, visible: bool) -> None:
+        self.ghost.setVisible(bool(visible))
+
+    def set_effectors(self, points: np.ndarray, activities: np.ndarray, selected: int) -> None:
+        """Rings (K, 3) in their activity colour (K,); the `selected` one drawn larger."""
+        self._effector_data = (points, activities, selected)
+        if not len(points):
+            self.effectors.setData(pos=EMPTY)
+            return
+        size = np.full(len(points), EFFECTOR_PX * self._ratio, dtype=np.float32)
+        if 0 <= selected < len(size):
+            size[selected] = EFFECTOR_SELECTED_PX * self._ratio
+        self.effectors.setData(pos=_f32(points), color=colors.activity_rgba(activities), size=size)
+
+    def set_goals(self, points: np.ndarray, activities: np.ndarray, effectors: np.ndarray) -> None:
+        """Goal discs (M, 3) in their activity colour (M,), a thin line to the effector (M, 3)
+        of each active one."""
+        self._goal_data = (points, activities, effectors)
+        if not len(points):
+            self.goals.setData(pos=EMPTY)
+            self.goal_lines.setData(pos=EMPTY)
+            return
+        size = np.full(len(points), GOAL_PX * self._ratio, dtype=np.float32)
+        self.goals.setData(pos=_f32(points), color=colors.activity_rgba(activities), size=size)
+        active = np.flatnonzero(np.asarray(activities) > 0.0)
+        if not len(active):
+            self.goal_lines.setData(pos=EMPTY)
+            return
+        segs = np.stack([points[active], effectors[active]], axis=1).reshape(-1, 3)
+        col = np.repeat(colors.activity_rgba(np.asarray(activities)[active], alpha=0.8), 2, axis=0)
+        self.goal_lines.setData(pos=_f32(segs), color=col)
+
+    def set_instantaneous(self, points: np.ndarray) -> None:
+        self.instant.setData(pos=_f32(points))
+
+    def set_trajectories(self, original: np.ndarray, edited: np.ndarray) -> None:
+        self.original.setData(pos=_f32(original))
+        self.edited.setData(pos=_f32(edited))
+
+
+def paint_axis_gizmo(widget: QtWidgets.QWidget, eye_from_clip: np.ndarray) -> None:
+    """Clip-world axes (X red, Y green, Z blue, as in every DCC tool) in the bottom-left corner
+    of `widget`, turning with the camera; `eye_from_clip` (3, 3) maps clip axes to eye space."""
+    origin = QtCore.QPointF(42.0, widget.height() - 42.0)
+    length = 28.0
+    axis_colors = (colors.AXIS_X, colors.AXIS_Y, colors.AXIS_Z)
+    painter = QtGui.QPainter(widget)
+    try:
+        painter.setRenderHint(QtGui.QPainter.RenderHint.Antialiasing)
+        font = painter.font()
+        font.setBold(True)
+        font.setPointSizeF(8.5)
+        painter.setFont(font)
+        for i in np.argsort(eye_from_clip[2]):  # farthest first, so the nearest is on top
+            x, y = eye_from_clip[0, i], -eye_from_clip[1, i]  # eye y is up, widget y is down
+            painter.setPen(QtGui.QPen(rgba_qcolor(axis_colors[i]), 2.0))
+            painter.drawLine(origin, origin + QtCore.QPointF(x * length, y * length))
+            label = origin + QtCore.QPointF(x * (length + 9), y * (length + 9))
+            painter.drawText(
+                QtCore.QRectF(label.x() - 6, label.y() - 7, 12, 14),
+                QtCore.Qt.AlignmentFlag.AlignCenter,
+                "XYZ"[i],
+            )
+    finally:
+        painter.end()

@@ -1,0 +1,438 @@
+"""The 3D view of the editor: the edited skeleton, its ghost, effectors, goals and trajectories.
+
+`SkeletonView` is a pyqtgraph `GLViewWidget` with one batched GL item per role (bones, joints,
+ghost, goal markers, ...), each fed an (N, 3) float32 array, never one item per bone. Everything
+passed in is in clip/world coordinates and clip units; the view turns Z-up or Y-up clips upright
+for display itself (`camera.display_rotation`) and undoes that in every position it reports.
+
+Mouse (Maya conventions, plus right-drag orbit for laptop users): left selects a goal marker,
+an effector or a joint and drags goals; Alt+left or right orbits; middle or Alt+middle pans;
+the wheel or Alt+right zooms. A dragged goal moves on the plane through it facing the camera;
+holding X, Y or Z (or Shift for the last axis used) keeps it on that clip-world axis.
+`F` frames the character.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pyqtgraph.opengl as gl
+from pyqtgraph.Qt import QtCore, QtGui, QtWidgets
+
+from defmove_gui import colors
+from defmove_gui.viewport import camera, picking
+from defmove_gui.viewport.layers import EMPTY as _EMPTY
+from defmove_gui.viewport.layers import SceneLayers, paint_axis_gizmo, rgba_qcolor
+from solver.skeleton import Skeleton
+
+Qt = QtCore.Qt
+
+PICK_RADIUS_PX = 9.0
+_AXIS_KEYS = {Qt.Key.Key_X: 0, Qt.Key.Key_Y: 1, Qt.Key.Key_Z: 2}
+
+
+@dataclass(frozen=True, eq=False)
+class GoalMarker:
+    """One goal as the view draws it: where it is, how active, and the effector it pulls.
+
+    `position` and `effector_position` are (3,) clip-world points in clip units.
+    """
+
+    constraint: int
+    goal: int
+    position: np.ndarray
+    activity: float
+    effector_position: np.ndarray
+
+
+@dataclass
+class _GoalDrag:
+    """A goal grabbed by the left button; `started` once the mouse has moved far enough."""
+
+    constraint: int
+    goal: int
+    press_xy: tuple[float, float]
+    start_display: np.ndarray  # (3,) the goal where it was grabbed, display frame
+    grab_offset: np.ndarray  # (3,) goal minus the first plane hit, so it does not jump
+    forward: np.ndarray  # (3,) camera forward at the press: the drag plane's normal
+    started: bool = False
+    current_display: np.ndarray | None = None
+
+
+class SkeletonView(gl.GLViewWidget):
+    """Interactive 3D view of one skeleton (see the module docstring for mouse and keys).
+
+    Signals: `jointClicked(joint)` on a left click (-1 for empty space); `effectorClicked(k)`
+    when the click also hits effector ring k (an index into `set_effectors`' points);
+    `goalClicked(constraint, goal)` on a left press on a goal marker, then, once the mouse has
+    moved a few pixels, `goalDragStarted(c, g)`, `goalDragMoved(c, g, position)` per move and
+    `goalDragFinished(c, g, position)` on release, `position` an np.ndarray (3,) in clip-world
+    coordinates and clip units (the display turn undone). One drag is one undo step for the
+    receiver: apply Moved live, commit on Finished.
+    """
+
+    jointClicked = QtCore.Signal(int)  # noqa: N815 (Qt naming)
+    effectorClicked = QtCore.Signal(int)  # noqa: N815
+    goalClicked = QtCore.Signal(int, int)  # noqa: N815
+    goalDragStarted = QtCore.Signal(int, int)  # noqa: N815
+    goalDragMoved = QtCore.Signal(int, int, object)  # noqa: N815
+    goalDragFinished = QtCore.Signal(int, int, object)  # noqa: N815
+
+    def __init__(self, parent: QtWidgets.QWidget | None = None):
+        super().__init__(parent)
+        # 4x multisampling: smooth lines that stay joined (GL_LINE_SMOOTH leaves gaps at the
+        # joints of wide line strips on Mesa)
+        fmt = self.format()
+        fmt.setSamples(4)
+        self.setFormat(fmt)
+        self.setBackgroundColor(rgba_qcolor(colors.BACKGROUND))
+        self.setMinimumSize(200, 150)
+        self.setCameraPosition(distance=400.0, elevation=12.0, azimuth=-60.0)
+        self.opts["fov"] = 45.0
+
+        self._R = np.eye(3)  # clip -> display
+        self._skeleton: Skeleton | None = None
+        self._scale = 100.0
+        self._bones = np.zeros((0, 2), dtype=np.int64)  # into [joints, end sites]
+        self._pose = _EMPTY  # (J, 3) display
+        self._ends = _EMPTY  # (E, 3) display
+        self._selected = -1
+        self._effectors = _EMPTY
+        self._markers: list[GoalMarker] = []
+        self._marker_pos = _EMPTY  # (M, 3) display, follows a drag locally
+        self._follow_root = False
+        self._frame_on_next_pose = True
+        self._keep_framed = False  # re-frame on resize until the user moves the camera
+
+        self._drag: _GoalDrag | None = None
+        self._nav: str | None = None
+        self._last_xy = (0.0, 0.0)
+        self._held_axes: list[int] = []
+        self._last_axis: int | None = None
+
+        self._layers = SceneLayers(self)
+        self._layers.set_pixel_ratio(self.devicePixelRatioF())
+        self._layers.set_floor(self._scale)
+
+    # ------------------------------------------------------------ frames
+    def _to_display(self, p: np.ndarray) -> np.ndarray:
+        p = np.asarray(p, dtype=np.float64).reshape(-1, 3)
+        return p @ self._R.T
+
+    def _to_clip(self, d: np.ndarray) -> np.ndarray:
+        return np.asarray(d, dtype=np.float64) @ self._R
+
+    # ---------------------------------------------------------- public API
+    def set_skeleton(self, skeleton: Skeleton, up_axis: str, scale_hint: float) -> None:
+        """Show `skeleton` (drawn once a pose arrives); `scale_hint` ~ its height in clip units.
+
+        Clears pose, ghost, selection, effectors, goals and trajectories; the next pose is framed.
+        """
+        self._R = camera.display_rotation(up_axis)
+        self._skeleton = skeleton
+        self._scale = float(scale_hint) if scale_hint > 0 and math.isfinite(scale_hint) else 100.0
+        n_j = skeleton.n_joints
+        owners = [j for j, joint in enumerate(skeleton.joints) for _ in joint.end_sites]
+        end_bones = np.stack([np.array(owners), n_j + np.arange(len(owners))], axis=1)
+        self._bones = np.concatenate([skeleton.bones, end_bones.reshape(-1, 2)]).astype(np.int64)
+        self._pose = self._ends = self._effectors = _EMPTY
+        self._markers, self._marker_pos = [], _EMPTY
+        self._selected = -1
+        self._drag = None
+        self._frame_on_next_pose = True
+        self._layers.set_floor(self._scale)
+        self._update_skeleton()
+        self._layers.set_ghost(_EMPTY)
+        self._layers.set_effectors(_EMPTY, np.zeros(0), -1)
+        self._update_goals()
+        self.set_instantaneous_goals(None)
+        self.set_trajectories(None, None)
+
+    def set_pose(self, p_world: np.ndarray, end_sites: np.ndarray | None = None) -> None:
+        """Joint positions (J, 3) and End Site positions (E, 3) of the pose to draw."""
+        pose = self._to_display(p_world)
+        if self._skeleton is not None and len(pose) != self._skeleton.n_joints:
+            raise ValueError(f"pose has {len(pose)} joints, skeleton {self._skeleton.n_joints}")
+        ends = _EMPTY if end_sites is None else self._to_display(end_sites)
+        if self._follow_root and len(self._pose) and len(pose):
+            # keep the camera's offset from the root: the character stays put on screen
+            c = self.opts["center"]
+            d = pose[0] - self._pose[0]
+            self.opts["center"] = QtGui.QVector3D(c.x() + d[0], c.y() + d[1], c.z() + d[2])
+        self._pose, self._ends = pose, ends
+        self._update_skeleton()
+        if self._frame_on_next_pose and len(pose):
+            self._frame_on_next_pose = False
+            self.frame_character(None)
+
+    def set_ghost_pose(self, p_world: np.ndarray | None) -> None:
+        """The original pose (J, 3) drawn as a faint ghost, or None for none."""
+        ghost = _EMPTY if p_world is None else self._to_display(p_world)
+        bones = self._bones[self._bones.max(axis=1) < len(ghost)] if len(ghost) else []
+        self._layers.set_ghost(ghost[bones].reshape(-1, 3) if len(bones) else _EMPTY)
+
+    def set_ghost_visible(self, visible: bool) -> None:
+        self._layers.set_ghost_visible(visible)
+
+    def set_selected_joint(self, joint: int) -> None:
+        """Highlight joint `joint` (-1 for none)."""
+        self._selected = int(joint)
+        self._update_selected()
+
+    def set_effectors(self, points: np.ndarray, activities: np.ndarray, selected: int) -> None:
+        """Effector points (K, 3) as rings in their activity colour (K,); `selected` is larger."""
+        pts = self._to_display(points)
+        act = np.asarray(activities, dtype=np.float64).reshape(-1)
+        if len(act) != len(pts):
+            raise ValueError(f"{len(pts)} effectors but {len(act)} activities")
+        self._effectors = pts
+        self._layers.set_effectors(pts, act, int(selected))
+
+    def set_goal_markers(self, markers: list[GoalMarker]) -> None:
+        """Goals as solid discs in their activity colour, joined to their effector when active."""
+        self._markers = list(markers)
+        self._marker_pos = (
+            self._to_display(np.array([m.position for m in markers])) if markers else _EMPTY
+        )
+        if self._drag is not None and self._drag.current_display is not None:
+            # the document may lag a drag by a solve: keep the grabbed goal under the mouse
+            i = self._marker_index(self._drag.constraint, self._drag.goal)
+            if i >= 0:
+                self._marker_pos[i] = self._drag.current_display
+        self._update_goals()
+
+    def set_instantaneous_goals(self, points: np.ndarray | None) -> None:
+        """Where each effector is pulled on this frame (K, 3), as small white rings."""
+        self._layers.set_instantaneous(_EMPTY if points is None else self._to_display(points))
+
+    def set_trajectories(self, original: np.ndarray | None, edited: np.ndarray | None) -> None:
+        """The selected effector's path over the clip, original (F, 3) dim, edited (F, 3) bright."""
+        self._layers.set_trajectories(
+            *(_EMPTY if path is None else self._to_display(path) for path in (original, edited))
+        )
+
+    def frame_character(self, points: np.ndarray | None = None) -> None:
+        """Aim the camera at `points` (N, 3) clip world, or the current pose, and fit them in."""
+        pts = (
+            np.concatenate([self._pose, self._ends]) if points is None else self._to_display(points)
+        )
+        if len(pts) == 0 or not np.isfinite(pts).any():
+            return
+        aspect = self.width() / max(self.height(), 1)
+        centre, distance = camera.framing(pts, self.opts["fov"], aspect, 0.1 * self._scale)
+        self.setCameraPosition(pos=QtGui.QVector3D(*centre.tolist()), distance=distance)
+        self._keep_framed = points is None
+
+    def set_follow_root(self, follow: bool) -> None:
+        """When on, the camera moves with the root so the character stays centred on screen."""
+        self._follow_root = bool(follow)
+
+    # ---------------------------------------------------- matrices for picking
+    def view_matrices(self) -> tuple[np.ndarray, np.ndarray, tuple[float, float, float, float]]:
+        """(view (4, 4), projection (4, 4), viewport) as drawn; viewport in widget pixels.
+
+        Widget pixels are logical (device-independent) pixels: the projection depends only on
+        the aspect ratio, so mouse positions pick correctly at any device pixel ratio.
+        """
+        vp = (0.0, 0.0, float(self.width()), float(self.height()))
+        view = np.array(self.viewMatrix().copyDataTo(), dtype=np.float64).reshape(4, 4)
+        proj = self.projectionMatrix(vp, vp)
+        return view, np.array(proj.copyDataTo(), dtype=np.float64).reshape(4, 4), vp
+
+    def project_clip_points(self, points: np.ndarray) -> np.ndarray:
+        """Clip-world points (N, 3) -> widget pixels (N, 2), top-left origin (for tests, tools)."""
+        view, proj, vp = self.view_matrices()
+        return picking.project(self._to_display(points), view, proj, vp)[0]
+
+    # ------------------------------------------------------------- drawing
+    def _update_skeleton(self) -> None:
+        pts = np.concatenate([self._pose, self._ends]) if len(self._pose) else _EMPTY
+        ok = len(pts) and len(self._bones) and self._bones.max() < len(pts)
+        self._layers.set_skeleton(pts[self._bones].reshape(-1, 3) if ok else _EMPTY, self._pose)
+        self._update_selected()
+
+    def _update_selected(self) -> None:
+        ok = 0 <= self._selected < len(self._pose)
+        self._layers.set_selected(self._pose[self._selected] if ok else None)
+
+    def _update_goals(self) -> None:
+        m = self._markers
+        act = np.array([g.activity for g in m], dtype=np.float64)
+        eff = self._to_display(np.array([g.effector_position for g in m])) if m else _EMPTY
+        self._layers.set_goals(self._marker_pos, act, eff)
+
+    def paintGL(self) -> None:  # noqa: N802 (Qt's name)
+        super().paintGL()
+        view = np.array(self.viewMatrix().copyDataTo(), dtype=np.float64).reshape(4, 4)
+        paint_axis_gizmo(self, view[:3, :3] @ self._R)
+
+    # --------------------------------------------------------------- picking
+    def _marker_index(self, constraint: int, goal: int) -> int:
+        for i, m in enumerate(self._markers):
+            if m.constraint == constraint and m.goal == goal:
+                return i
+        return -1
+
+    def _pick(self, points: np.ndarray, xy: tuple[float, float]) -> int:
+        if len(points) == 0:
+            return -1
+        view, proj, vp = self.view_matrices()
+        return picking.pick_nearest(points, xy, view, proj, vp, PICK_RADIUS_PX)
+
+    def _drag_axis(self, modifiers: QtCore.Qt.KeyboardModifier) -> int | None:
+        if self._held_axes:
+            return self._held_axes[-1]
+        if modifiers & Qt.KeyboardModifier.ShiftModifier:
+            return self._last_axis
+        return None
+
+    def _drag_position(
+        self, d: _GoalDrag, xy: tuple[float, float], modifiers: QtCore.Qt.KeyboardModifier
+    ) -> np.ndarray:
+        """Where the grabbed goal is for the mouse at `xy`, in the display frame."""
+        view, proj, vp = self.view_matrices()
+        origin, direction = picking.unproject_ray(xy, view, proj, vp)
+        hit = picking.drag_on_camera_plane(d.start_display, origin, direction, d.forward)
+        p = hit + d.grab_offset
+        axis = self._drag_axis(modifiers)
+        if axis is not None:
+            self._last_axis = axis
+            p = picking.constrain_to_axis(d.start_display, p, self._R[:, axis])
+        return p
+
+    # ----------------------------------------------------------------- mouse
+    def mousePressEvent(self, ev: QtGui.QMouseEvent) -> None:  # noqa: N802
+        xy = (ev.position().x(), ev.position().y())
+        self._last_xy = xy
+        alt = bool(ev.modifiers() & Qt.KeyboardModifier.AltModifier)
+        button = ev.button()
+        if button == Qt.MouseButton.LeftButton and not alt:
+            self._nav = None
+            self._left_press(xy)
+        elif button == Qt.MouseButton.LeftButton or (
+            button == Qt.MouseButton.RightButton and not alt
+        ):
+            self._nav = "orbit"
+        elif button == Qt.MouseButton.RightButton:
+            self._nav = "zoom"
+        elif button == Qt.MouseButton.MiddleButton:
+            self._nav = "pan"
+        ev.accept()
+
+    def _left_press(self, xy: tuple[float, float]) -> None:
+        g = self._pick(self._marker_pos, xy)
+        if g >= 0:
+            m = self._markers[g]
+            view, proj, vp = self.view_matrices()
+            forward = picking.camera_forward(view)
+            start = self._marker_pos[g].astype(np.float64)
+            origin, direction = picking.unproject_ray(xy, view, proj, vp)
+            hit = picking.drag_on_camera_plane(start, origin, direction, forward)
+            self._drag = _GoalDrag(m.constraint, m.goal, xy, start, start - hit, forward)
+            self.goalClicked.emit(m.constraint, m.goal)
+            return
+        self._drag = None
+        joint = self._pick(self._pose, xy)
+        self.jointClicked.emit(joint)
+        k = self._pick(self._effectors, xy)
+        if k >= 0:
+            self.effectorClicked.emit(k)
+
+    def mouseMoveEvent(self, ev: QtGui.QMouseEvent) -> None:  # noqa: N802
+        xy = (ev.position().x(), ev.position().y())
+        dx, dy = xy[0] - self._last_xy[0], xy[1] - self._last_xy[1]
+        self._last_xy = xy
+        d = self._drag
+        if d is not None and ev.buttons() & Qt.MouseButton.LeftButton:
+            if not d.started:
+                moved = math.hypot(xy[0] - d.press_xy[0], xy[1] - d.press_xy[1])
+                if moved < QtWidgets.QApplication.startDragDistance() / 2:
+                    return
+                d.started = True
+                self.goalDragStarted.emit(d.constraint, d.goal)
+            self._move_drag(d, self._drag_position(d, xy, ev.modifiers()))
+            self.goalDragMoved.emit(d.constraint, d.goal, self._to_clip(d.current_display))
+        elif self._nav is not None:
+            self._navigate(dx, dy)
+        ev.accept()
+
+    def _navigate(self, dx: float, dy: float) -> None:
+        self._keep_framed = False
+        if self._nav == "orbit":
+            self.orbit(-dx * 0.5, dy * 0.5)
+        elif self._nav == "pan":
+            self.pan(dx, dy, 0, relative="view")
+        elif self._nav == "zoom":
+            self.opts["distance"] *= math.exp(-(dx - dy) * 0.005)
+            self.update()
+
+    def _move_drag(self, d: _GoalDrag, p_display: np.ndarray) -> None:
+        d.current_display = p_display
+        i = self._marker_index(d.constraint, d.goal)
+        if i >= 0:
+            self._marker_pos = self._marker_pos.copy()
+            self._marker_pos[i] = p_display
+            self._update_goals()
+
+    def mouseReleaseEvent(self, ev: QtGui.QMouseEvent) -> None:  # noqa: N802
+        d = self._drag
+        if ev.button() == Qt.MouseButton.LeftButton and d is not None:
+            self._drag = None
+            if d.started:
+                xy = (ev.position().x(), ev.position().y())
+                p = self._drag_position(d, xy, ev.modifiers())
+                self.goalDragFinished.emit(d.constraint, d.goal, self._to_clip(p))
+        if not ev.buttons():
+            self._nav = None
+        ev.accept()
+
+    def wheelEvent(self, ev: QtGui.QWheelEvent) -> None:  # noqa: N802
+        delta = ev.angleDelta().y() or ev.angleDelta().x()
+        self._keep_framed = False
+        self.opts["distance"] *= 0.999**delta
+        self.update()
+        ev.accept()
+
+    # ------------------------------------------------------------------ keys
+    def keyPressEvent(self, ev: QtGui.QKeyEvent) -> None:  # noqa: N802
+        key = ev.key()
+        if key in _AXIS_KEYS:
+            if not ev.isAutoRepeat():
+                axis = _AXIS_KEYS[key]
+                if axis in self._held_axes:
+                    self._held_axes.remove(axis)
+                self._held_axes.append(axis)
+            ev.accept()
+        elif key == Qt.Key.Key_F and not ev.modifiers():
+            self.frame_character(None)
+            ev.accept()
+        else:
+            # arrows, space, ...: the window's transport shortcuts own them
+            ev.ignore()
+
+    def keyReleaseEvent(self, ev: QtGui.QKeyEvent) -> None:  # noqa: N802
+        key = ev.key()
+        if key in _AXIS_KEYS and not ev.isAutoRepeat():
+            axis = _AXIS_KEYS[key]
+            if axis in self._held_axes:
+                self._held_axes.remove(axis)
+            ev.accept()
+        else:
+            ev.ignore()
+
+    def resizeEvent(self, ev: QtGui.QResizeEvent) -> None:  # noqa: N802
+        super().resizeEvent(ev)
+        if self._keep_framed:
+            # a first layout or a dock resize must not leave the character cut off
+            self.frame_character(None)
+
+    def focusOutEvent(self, ev: QtGui.QFocusEvent) -> None:  # noqa: N802
+        self._held_axes.clear()  # a key released elsewhere must not stick
+        super().focusOutEvent(ev)
+
+    def changeEvent(self, ev: QtCore.QEvent) -> None:  # noqa: N802
+        if ev.type() == QtCore.QEvent.Type.DevicePixelRatioChange:
+            self._layers.set_pixel_ratio(self.devicePixelRatioF())
+        super().changeEvent(ev)
