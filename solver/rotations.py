@@ -10,6 +10,8 @@ Quaternions, where used, name their layout (``quat_xyzw``).
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -69,11 +71,20 @@ def matrix_to_euler(R: np.ndarray, order: str, reference: np.ndarray | None = No
     if len(set(full)) != 3:
         raise ValueError(f"rotation order {order!r} repeats an axis: not supported here")
     flat = R.reshape(-1, 3, 3)
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        # At gimbal lock scipy sets the third angle to 0 (a valid triple) and warns; not an error.
+        warnings.filterwarnings("ignore", message="Gimbal lock detected", category=UserWarning)
         first = Rotation.from_matrix(flat).as_euler(full)
+    if k == 3 and reference is not None:
+        ref3 = np.broadcast_to(np.asarray(reference, dtype=float), (*R.shape[:-2], 3))
+        _keep_reference_at_gimbal_lock(flat, full, first, ref3.reshape(-1, 3))
     # The other triple of a Tait-Bryan decomposition: (a + pi, pi - b, c + pi).
     second = first + np.array([np.pi, 0.0, np.pi])
     second[:, 1] = np.pi - first[:, 1]
+    if k < 3:
+        # A partial order has one valid triple: the one whose dropped angle is zero, not pi.
+        flip = np.abs(unwrap_to_reference(first[:, 2], 0.0)) > np.pi / 2
+        first = np.where(flip[:, None], second, first)
     first, second = first[:, :k], second[:, :k]
     if reference is None:
         result = first
@@ -86,6 +97,30 @@ def matrix_to_euler(R: np.ndarray, order: str, reference: np.ndarray | None = No
             b_nearer[:] = False  # a partial order has one valid triple only
         result = np.where(b_nearer[:, None], b, a)
     return result.reshape(*R.shape[:-2], k)
+
+
+def _keep_reference_at_gimbal_lock(
+    flat: np.ndarray, order: str, angles: np.ndarray, reference: np.ndarray
+) -> None:
+    """At gimbal lock only a combination of the first and third angles is defined (scipy sets
+    the third to 0): keep the reference's third angle and solve the first for it, in place.
+
+    `flat` (N, 3, 3), `angles` (N, 3) radians, `reference` (N, 3) radians.
+    """
+    lock = np.abs(np.cos(angles[:, 1])) < 1e-7
+    if not lock.any():
+        return
+    c = reference[lock, 2]
+    # R = Ra(a) Rb(b) Rc(c)  =>  Ra(a) = R Rc(c)^T Rb(b)^T
+    Ra = (
+        flat[lock]
+        @ np.swapaxes(elementary_rotation(order[2], c), -1, -2)
+        @ np.swapaxes(elementary_rotation(order[1], angles[lock, 1]), -1, -2)
+    )
+    i = AXIS_INDEX[order[0]]
+    j, k = (i + 1) % 3, (i + 2) % 3
+    angles[lock, 0] = np.arctan2(Ra[:, k, j], Ra[:, j, j])
+    angles[lock, 2] = c
 
 
 def matrix_to_quat_xyzw(R: np.ndarray) -> np.ndarray:

@@ -1,0 +1,211 @@
+"""Length units and up axis of a clip: detected from the skeleton, or given by the user.
+
+BVH files carry neither. The up axis is read from the rest pose (offsets only): a human rest pose
+is mirror-symmetric left to right about the root, is shallow front to back, and is never
+symmetric head to feet. The unit is the one under which the standing height (rest-pose extent
+along up, or the clip's usual pose when that is taller) is most plausible for a human: the
+smallest log-distance to 1.7 m.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from solver.clip import Clip
+from solver.errors import UnitsError
+from solver.kinematics import end_site_positions, forward_kinematics
+from solver.skeleton import Skeleton
+
+log = logging.getLogger(__name__)
+
+# CMU's own unit: the CMU mocap database FAQ gives (1.0 / 0.45) * 2.54 / 100 = 0.056444 as the
+# factor from its lengths to metres (ASF files declare `:units length 0.45`, i.e. a length of
+# 1 unit is 1/0.45 inch). The cgspeed BVH conversions keep that scale (hip height about 17 units,
+# i.e. about 0.96 m).
+CMU_UNIT_METRES = 0.0254 / 0.45
+
+UNIT_METRES: dict[str, float] = {
+    "m": 1.0,
+    "cm": 0.01,
+    "mm": 0.001,
+    "in": 0.0254,
+    "cmu": CMU_UNIT_METRES,
+}
+AXES = ("x", "y", "z")
+HUMAN_HEIGHT_M = 1.7
+# Fewer joints than this is a test chain or a prop, not a body: units and up are not judged.
+MIN_HUMAN_JOINTS = 5
+DEFAULT_UNIT = "m"  # factor 1: abstract units are left as they are
+DEFAULT_UP = "y"  # the customary BVH up axis
+# The best unit must put the height within this factor of 1.7 m to count as detected.
+PLAUSIBLE_FACTOR = 2.0
+_MAX_FRAMES_SAMPLED = 200
+
+
+@dataclass(frozen=True)
+class ClipUnits:
+    """A clip's length unit and up axis.
+
+    `name` is a key of UNIT_METRES, `metres_per_unit` its factor, `up` "x"/"y"/"z", `height` the
+    standing height in file units, `detected` True when both unit and up came from detection
+    (False when either was overridden or fell back to a default), `reason` a short note on how
+    they were decided (for `defmove info`).
+    """
+
+    name: str
+    metres_per_unit: float
+    up: str
+    height: float
+    detected: bool
+    reason: str = ""
+
+
+def check_unit(name: str) -> str:
+    """`name` if it is a known unit, else UnitsError naming the valid ones."""
+    if name not in UNIT_METRES:
+        raise UnitsError(f"unknown unit {name!r} (valid: {', '.join(UNIT_METRES)})")
+    return name
+
+
+def check_axis(name: str) -> str:
+    """`name` lower-cased if it is x, y or z, else UnitsError."""
+    axis = str(name).lower()
+    if axis not in AXES:
+        raise UnitsError(f"unknown up axis {name!r} (valid: {', '.join(AXES)})")
+    return axis
+
+
+def unit_factor(from_unit: str, to_unit: str) -> float:
+    """Multiply lengths in `from_unit` by this to get them in `to_unit`."""
+    return UNIT_METRES[check_unit(from_unit)] / UNIT_METRES[check_unit(to_unit)]
+
+
+def rest_points(skeleton: Skeleton) -> np.ndarray:
+    """(J + E, 3) rest-pose positions (offsets only, no rotations) of joints, then End Sites."""
+    p = np.zeros((skeleton.n_joints, 3))
+    for j, parent in enumerate(skeleton.parents):
+        p[j] = skeleton.offsets[j] + (p[parent] if parent >= 0 else 0.0)
+    sites = [p[j] + np.asarray(s) for j, jt in enumerate(skeleton.joints) for s in jt.end_sites]
+    return np.vstack([p, *sites]) if sites else p
+
+
+def detect_up_axis(skeleton: Skeleton) -> str:
+    """ "x", "y" or "z": the up axis of the rest pose (offsets only).
+
+    Of the axes spanning at least half the largest extent (front to back is shallow), the up axis
+    is the one least mirror-symmetric about the root: left and right mirror each other, head and
+    feet do not. Chains of fewer than MIN_HUMAN_JOINTS joints get the BVH custom, "y".
+    """
+    if skeleton.n_joints < MIN_HUMAN_JOINTS:
+        log.info("%d joints: too few to judge the up axis; using %r", skeleton.n_joints, DEFAULT_UP)
+        return DEFAULT_UP
+    pts = rest_points(skeleton)
+    extent = pts.max(axis=0) - pts.min(axis=0)
+    if extent.max() <= 0:
+        return DEFAULT_UP
+    root = pts[skeleton.roots[0]]
+    asymmetry = np.zeros(3)
+    for a in range(3):
+        x = np.sort(pts[:, a] - root[a])
+        # Sorted coordinates of a mirror-symmetric set satisfy x[i] == -x[-1-i].
+        asymmetry[a] = np.abs(x + x[::-1]).mean() / extent.max()
+    candidates = np.flatnonzero(extent >= 0.5 * extent.max())
+    return AXES[int(candidates[np.argmax(asymmetry[candidates])])]
+
+
+def standing_height(skeleton: Skeleton, up: str) -> float:
+    """Rest-pose extent along `up` (offsets only, End Sites included), in file units."""
+    a = AXES.index(check_axis(up))
+    pts = rest_points(skeleton)[:, a]
+    return float(pts.max() - pts.min())
+
+
+def _best_unit(height: float) -> tuple[str, float]:
+    """The unit whose implied height is nearest 1.7 m (log distance) and that distance."""
+    scores = {
+        u: abs(math.log(height * f / HUMAN_HEIGHT_M)) for u, f in UNIT_METRES.items() if height > 0
+    }
+    if not scores:
+        return DEFAULT_UNIT, math.inf
+    best = min(scores, key=scores.__getitem__)
+    return best, scores[best]
+
+
+def _judge_units(skeleton: Skeleton, height: float) -> tuple[str, str, bool]:
+    """(unit, reason, detected): detected is False when the unit is a default."""
+    if skeleton.n_joints < MIN_HUMAN_JOINTS:
+        n = skeleton.n_joints
+        return DEFAULT_UNIT, f"{n} joints: too few to judge units, assumed metres", False
+    unit, distance = _best_unit(height)
+    if distance > math.log(PLAUSIBLE_FACTOR):
+        reason = f"standing height {height:g} is not human-sized in any unit; assumed metres"
+        return DEFAULT_UNIT, reason, False
+    metres = height * UNIT_METRES[unit]
+    return unit, f"standing height {height:g} {unit} = {metres:.2f} m", True
+
+
+def detect_units(skeleton: Skeleton, up: str | None = None, *, height: float | None = None) -> str:
+    """The unit name under which the skeleton's standing height is most plausible for a human.
+
+    `height` (file units) replaces the rest-pose standing height when given (`clip_units` passes
+    a motion-aware one). Tiny chains and non-human sizes fall back to DEFAULT_UNIT and log why.
+    """
+    up = detect_up_axis(skeleton) if up is None else check_axis(up)
+    if height is None:
+        height = standing_height(skeleton, up)
+    unit, reason, _ = _judge_units(skeleton, height)
+    log.info("units: %s (%s)", unit, reason)
+    return unit
+
+
+def motion_height(clip: Clip, up: str) -> float:
+    """Median over (at most 200 evenly sampled) frames of the posed extent along `up`."""
+    if clip.n_frames == 0:
+        return 0.0
+    a = AXES.index(check_axis(up))
+    frames = np.unique(np.linspace(0, clip.n_frames - 1, _MAX_FRAMES_SAMPLED).round().astype(int))
+    pose = forward_kinematics(clip.skeleton, clip.channels[frames])
+    sites, _ = end_site_positions(clip.skeleton, pose)
+    pts = np.concatenate([pose.p_world, sites], axis=1)[:, :, a]  # (F', J + E)
+    return float(np.median(pts.max(axis=1) - pts.min(axis=1)))
+
+
+def clip_height(clip: Clip, up: str) -> float:
+    """Standing height in file units: the rest pose's, or the clip's usual pose when taller.
+
+    Rigs with joint orients baked into the offsets (Bandai-Namco: every bone along its local x)
+    have a rest pose that is not a standing pose; their motion still is.
+    """
+    return max(standing_height(clip.skeleton, up), motion_height(clip, up))
+
+
+def clip_units(
+    clip: Clip, override_units: str | None = None, override_up: str | None = None
+) -> ClipUnits:
+    """Units and up axis of `clip`, each detected unless overridden ("auto" means detect)."""
+    if override_units == "auto":
+        override_units = None
+    if override_up == "auto":
+        override_up = None
+    notes = []
+    if override_up is not None:
+        up = check_axis(override_up)
+        notes.append(f"up {up} given")
+    else:
+        up = detect_up_axis(clip.skeleton)
+    height = clip_height(clip, up)
+    if override_units is not None:
+        name = check_unit(override_units)
+        notes.append(f"units {name} given")
+        detected = False
+    else:
+        name, reason, detected = _judge_units(clip.skeleton, height)
+        notes.append(reason)
+        if not detected:
+            log.warning("%s: %s", clip.source or "clip", reason)
+    detected = detected and override_up is None and clip.skeleton.n_joints >= MIN_HUMAN_JOINTS
+    return ClipUnits(name, UNIT_METRES[name], up, height, detected, "; ".join(notes))
