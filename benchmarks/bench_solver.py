@@ -1,0 +1,146 @@
+"""Solver benchmark: the reference set of issue 3 on a long CMU clip.
+
+Both feet hold their original trajectories (level 1), a left-elbow position goal (level 2) and a
+conflicting left-wrist position goal (level 3), joint-angle preservation, every goal active on
+every frame. The goals are in the root's frame (mobile), so they stay within reach while the
+figure moves about the room; the wrist target is farther from the elbow target than the forearm
+is long, so level 3 can only be met partly.
+
+    .venv/bin/python benchmarks/bench_solver.py [CLIP.bvh] [--runs N] [--frames N] [--chunk N]
+
+Prints ms per frame (wall clock, median of the runs; and CPU time of this process, which a
+shared machine disturbs less), iterations per frame (median, max) and the errors per level
+(median, max) in the set's units.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from solver.binding import bind_constraint_set
+from solver.bvh import read_bvh
+from solver.clip import Clip
+from solver.constraint_set import constraint_set_from_dict
+from solver.edit import edit_clip
+from solver.hanim import resolve_joint
+from solver.kinematics import forward_kinematics, to_joint_frame
+
+SHARED_BVH = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "bvh"
+DEFAULT_CLIP = SHARED_BVH / "cmu_01_01_jump.bvh"
+
+
+def reference_set(clip: Clip) -> dict:
+    """The reference constraint set as a v1 document (H-Anim names, clip units).
+
+    The targets are in the root's frame, placed from the clip's own geometry so the set suits
+    any clip: the elbow raised sideways at upper-arm length from the shoulder's median position,
+    the wrist beyond it at 1.4 forearm lengths (the wrist can come no closer than 0.4 forearm
+    lengths while the elbow is held).
+    """
+    sk = clip.skeleton
+    names = sk.names
+    root, shoulder, elbow, wrist = (
+        resolve_joint(names, n) for n in ("humanoidroot", "l_shoulder", "l_elbow", "l_wrist")
+    )
+    pose = forward_kinematics(sk, clip.channels)
+    shoulder_local = np.median(to_joint_frame(pose, root, pose.p_world[:, shoulder]), axis=0)
+    upper = float(np.linalg.norm(sk.offsets[elbow]))
+    fore = float(np.linalg.norm(sk.offsets[wrist]))
+    side = shoulder_local / np.linalg.norm(shoulder_local)  # outwards and up from the root
+    up = np.array([0.0, 1.0, 0.0])
+    d_elbow = (side + 0.6 * up) / np.linalg.norm(side + 0.6 * up)
+    d_wrist = (side + 1.5 * up) / np.linalg.norm(side + 1.5 * up)
+    elbow_target = shoulder_local + upper * d_elbow
+    wrist_target = elbow_target + 1.4 * fore * d_wrist
+    always = [0.0, 0.0, clip.duration, clip.duration]
+
+    def goal(target: np.ndarray) -> list[dict]:
+        return [
+            {
+                "kind": "position",
+                "target": [round(float(v), 4) for v in target],
+                "frame": "humanoidroot",
+                "timing": always,
+            }
+        ]
+
+    return {
+        "format": "defmove.constraints",
+        "version": 1,
+        "units": "clip",
+        "preserve_joint_angles": True,
+        "constraints": [
+            {"name": "left foot", "effector": "l_ankle", "priority": 1},
+            {"name": "right foot", "effector": "r_ankle", "priority": 1},
+            {
+                "name": "left elbow",
+                "effector": "l_elbow",
+                "priority": 2,
+                "goals": goal(elbow_target),
+            },
+            {
+                "name": "left wrist",
+                "effector": "l_wrist",
+                "priority": 3,
+                "goals": goal(wrist_target),
+            },
+        ],
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("clip", nargs="?", default=str(DEFAULT_CLIP))
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--frames", type=int, default=0, help="use only the first N frames (0: all)")
+    ap.add_argument("--chunk", type=int, default=256)
+    ap.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    args = ap.parse_args()
+
+    clip = read_bvh(args.clip)
+    if args.frames:
+        clip = clip.with_channels(clip.channels[: args.frames])
+    cset = constraint_set_from_dict(reference_set(clip))
+    bound = bind_constraint_set(cset, clip)
+    times, cpu, result = [], [], None
+    for _ in range(args.runs):
+        t, c = time.perf_counter(), time.process_time()
+        result = edit_clip(clip, bound, chunk=args.chunk)
+        times.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    ms = 1e3 * float(np.median(times)) / clip.n_frames
+    cpu_ms = 1e3 * float(np.median(cpu)) / clip.n_frames
+    it = result.iterations[result.solved]
+    levels = sorted({c.priority for c in bound.constraints})
+    per_level = {}
+    for p in levels:
+        ks = [k for k, c in enumerate(bound.constraints) if c.priority == p]
+        e = np.linalg.norm(result.errors[:, ks], axis=1)
+        per_level[p] = (float(np.median(e)), float(e.max()))
+    figures = {
+        "clip": Path(args.clip).name,
+        "frames": clip.n_frames,
+        "ms_per_frame": ms,
+        "cpu_ms_per_frame": cpu_ms,
+        "iterations_median": float(np.median(it)),
+        "iterations_max": int(it.max()),
+        "errors_per_level": {str(p): {"median": m, "max": x} for p, (m, x) in per_level.items()},
+    }
+    if args.json:
+        print(json.dumps(figures))
+        return
+    print(f"{figures['clip']}: {clip.n_frames} frames, {args.runs} runs, chunk {args.chunk}")
+    print(f"  {ms:.3f} ms per frame (median of runs: {[round(t, 3) for t in times]} s)")
+    print(f"  {cpu_ms:.3f} ms CPU per frame (this process; less sensitive to a busy machine)")
+    print(f"  iterations per frame: median {np.median(it):.0f}, max {it.max()}")
+    for p, (m, x) in per_level.items():
+        print(f"  level {p} error (clip units): median {m:.3g}, max {x:.3g}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,209 @@
+"""Apply a bound constraint set to a clip: `edit_clip`.
+
+Frames are solved independently (solver.ik), in chunks of frames batched together. A frame is
+solved only if some constraint has an active goal on it (`GoalTrack.goal_active`); every other
+frame comes out bit-identical to the input (or to `base` outside the requested `frames`).
+
+The unknowns are the clip's channel values of the recruited joints: their rotation channels,
+and the root's position channels when a root is recruited (position channels of other joints
+never move). Solving on each joint's own Euler channels, starting from the original values,
+keeps the result in the joint's order and continuous with the original: nothing to re-extract
+or unwrap. Joint limits hold on every solved frame; a limited channel whose ORIGINAL value is
+outside its range is clamped into it on solved frames (before solving, so the solve sees it)
+and left untouched on unsolved frames (which must reproduce the input).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from solver.clip import Clip
+from solver.constraint_model import BoundConstraint, BoundSet
+from solver.errors import SolveCancelledError
+from solver.goals import WORLD, GoalTerm, GoalTrack, goal_tracks
+from solver.ik import SolveOutput, SolverSettings, Task, skeleton_size, solve
+from solver.jacobians import DofLayout, solver_channels
+from solver.kinematics import forward_kinematics
+from solver.skeleton import Skeleton
+
+
+@dataclass(frozen=True, eq=False)
+class EditResult:
+    """`clip` the edited clip (same skeleton and format hints; unsolved frames bit-identical to
+    the input); `errors` (F, K) per frame and constraint (BoundSet order), set units, 0 where
+    not constrained or not solved; `iterations` (F,) steps taken, 0 where not solved;
+    `solved` (F,) bool frames that were solved; `solve_seconds` wall time of the call."""
+
+    clip: Clip
+    errors: np.ndarray
+    iterations: np.ndarray
+    solved: np.ndarray
+    solve_seconds: float
+
+
+def recruited_columns(skeleton: Skeleton, constraint: BoundConstraint) -> np.ndarray:
+    """Clip columns a constraint may move: its recruited joints' rotation channels, plus the
+    position channels of a recruited root."""
+    cols: list[int] = []
+    for j in constraint.recruit_joints:
+        cols.extend(skeleton.rotation_columns[j])
+        if skeleton.parents[j] < 0:
+            cols.extend(int(c) for c in skeleton.position_columns[j] if c >= 0)
+    return np.unique(np.array(cols, dtype=np.int64))
+
+
+def _frame_indices(frames: range | slice | np.ndarray | None, n_frames: int) -> np.ndarray:
+    if frames is None:
+        return np.arange(n_frames)
+    if isinstance(frames, slice):
+        return np.arange(n_frames)[frames]
+    idx = np.asarray(frames)
+    if idx.dtype == bool:
+        if idx.shape != (n_frames,):
+            raise ValueError(f"a frame mask must have {n_frames} entries, got {idx.shape}")
+        return np.flatnonzero(idx)
+    idx = np.unique(idx.astype(np.int64).ravel())
+    if idx.size and (idx[0] < 0 or idx[-1] >= n_frames):
+        raise IndexError(f"frames outside 0..{n_frames - 1}: {idx[0]}..{idx[-1]}")
+    return idx
+
+
+def _limit_arrays(skeleton: Skeleton, columns: np.ndarray, limits) -> tuple[np.ndarray, np.ndarray]:
+    """Solver-unit bounds (n,) for the unknown `columns` (radians for rotations, ±inf: none)."""
+    lower = np.full(columns.size, -np.inf)
+    upper = np.full(columns.size, np.inf)
+    for i, c in enumerate(columns):
+        if int(c) in limits:
+            lo, hi = limits[int(c)]
+            f = np.radians if skeleton.channel_is_rotation[c] else float
+            lower[i], upper[i] = f(lo), f(hi)
+    return lower, upper
+
+
+def _clamp_limits(channels: np.ndarray, limits) -> np.ndarray:
+    """(b, C) degrees with every limited column clamped into its range (a copy)."""
+    out = np.array(channels, dtype=float)
+    for c, (lo, hi) in limits.items():
+        out[:, c] = np.clip(out[:, c], lo, hi)
+    return out
+
+
+def _tasks(
+    bound: BoundSet,
+    tracks: tuple[GoalTrack, ...],
+    recruited: list[np.ndarray],
+    layout: DofLayout,
+) -> list[Task]:
+    tasks = []
+    for c, track, cols in zip(bound.constraints, tracks, recruited, strict=True):
+        tasks.append(
+            Task(
+                effector=c.effector,
+                offset=np.asarray(c.offset, dtype=float),
+                rows=np.asarray(c.rows, dtype=float).reshape(-1, 3),
+                priority=c.priority,
+                recruited=np.isin(layout.columns, cols),
+                constrained=track.constrained,
+                terms=tuple(GoalTerm(t.frame, t.weight, t.local_point) for t in track.terms),
+            )
+        )
+    return tasks
+
+
+def edit_clip(
+    clip: Clip,
+    bound: BoundSet,
+    *,
+    frames: range | slice | np.ndarray | None = None,
+    base: Clip | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    cancel: Callable[[], bool] | None = None,
+    chunk: int = 256,
+    settings: SolverSettings | None = None,
+) -> EditResult:
+    """Apply `bound` to `clip` and return the edited clip with per-frame errors.
+
+    `frames` limits the solve to those frames (a range, slice, index array or (F,) bool mask);
+    the others are copied from `base` (default: `clip`, which is always the ORIGINAL motion the
+    goals and joint-angle preservation refer to). Frames are solved in chunks of `chunk`;
+    `progress(done, total)` is called after each chunk with frames solved so far (called once
+    with (0, 0) when nothing needs solving), and `cancel()` is checked before each chunk:
+    when it returns True, `SolveCancelledError` is raised.
+    """
+    t_start = time.perf_counter()
+    sk = clip.skeleton
+    F, K = clip.n_frames, len(bound.constraints)
+    if chunk < 1:
+        raise ValueError(f"chunk must be at least 1, got {chunk}")
+    src = clip if base is None else base
+    if src.channels.shape != clip.channels.shape:
+        raise ValueError(f"base has shape {src.channels.shape}, the clip {clip.channels.shape}")
+    sel = _frame_indices(frames, F)
+    out = np.array(src.channels, copy=True)
+    out[sel] = clip.channels[sel]
+    errors = np.zeros((F, K))
+    iterations = np.zeros(F, dtype=np.int64)
+    solved = np.zeros(F, dtype=bool)
+
+    todo = np.zeros(0, dtype=np.int64)
+    if K and sel.size:
+        pose = forward_kinematics(sk, clip.channels[sel])
+        tracks = goal_tracks(bound, clip.times[sel], pose)
+        active = np.any([t.goal_active for t in tracks], axis=0)
+        todo = np.flatnonzero(active)  # positions into sel
+    total = int(todo.size)
+    if total == 0:
+        if progress is not None:
+            progress(0, 0)
+        return EditResult(
+            clip.with_channels(out), errors, iterations, solved, time.perf_counter() - t_start
+        )
+
+    recruited = [recruited_columns(sk, c) for c in bound.constraints]
+    columns = np.unique(np.concatenate(recruited))
+    frames_needed = {c.effector for c in bound.constraints}
+    frames_needed |= {term.frame for t in tracks for term in t.terms if term.frame != WORLD}
+    layout = DofLayout.build(sk, columns, np.array(sorted(frames_needed)))
+    lower, upper = _limit_arrays(sk, layout.columns, bound.limits)
+    size = skeleton_size(sk)
+    st = settings or SolverSettings()
+    if layout.n == 0:  # nothing may move: report the errors of the original pose
+        st = SolverSettings(**{**st.__dict__, "max_iterations": 0})
+    rot = sk.channel_is_rotation[layout.columns]
+    done = 0
+    for begin in range(0, total, chunk):
+        if cancel is not None and cancel():
+            raise SolveCancelledError("solve cancelled")
+        pos = todo[begin : begin + chunk]
+        idx = sel[pos]
+        sub = tuple(t.frames(pos) for t in tracks)
+        original = _clamp_limits(clip.channels[idx], bound.limits)
+        res: SolveOutput = solve(
+            layout,
+            solver_channels(sk, original),
+            _tasks(bound, sub, recruited, layout),
+            size=size,
+            preserve=bound.preserve_joint_angles,
+            lower=lower,
+            upper=upper,
+            settings=st,
+        )
+        values = np.where(rot, np.degrees(res.values), res.values)
+        start = np.where(rot, np.radians(original[:, layout.columns]), original[:, layout.columns])
+        # Channels the solve left exactly where they started keep their exact original text.
+        values = np.where(res.values == start, original[:, layout.columns], values)
+        original[:, layout.columns] = values
+        out[idx] = _clamp_limits(original, bound.limits)
+        errors[idx] = res.errors / bound.set_to_clip
+        iterations[idx] = res.iterations
+        solved[idx] = True
+        done += idx.size
+        if progress is not None:
+            progress(done, total)
+    return EditResult(
+        clip.with_channels(out), errors, iterations, solved, time.perf_counter() - t_start
+    )

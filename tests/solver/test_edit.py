@@ -1,0 +1,175 @@
+"""edit_clip: idle frames, frame ranges, base clips, progress/cancel, units, and the demo sets."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from defmove_resources import resource_path
+from solver.binding import bind_constraint_set
+from solver.bvh import read_bvh
+from solver.constraint_set import constraint_set_from_dict, load_constraint_set
+from solver.edit import edit_clip
+from solver.errors import SolveCancelledError
+from solver.kinematics import forward_kinematics, point_in_joint
+from tests.conftest import SHARED_BVH
+
+
+@pytest.fixture(scope="module")
+def dance():
+    clip = read_bvh(SHARED_BVH / "cmu_05_11_dance_pirouette.bvh")
+    return replace(clip, channels=clip.channels[::4], frame_time=clip.frame_time * 4)
+
+
+def _set(clip, *, units="clip", hold=True, window=(1.0, 1.5, 2.5, 3.0)):
+    f = 0.01 if units == "m" else 1.0  # the same offset in metres (the clip is in cm)
+    doc = {
+        "format": "defmove.constraints",
+        "version": 1,
+        "units": units,
+        "constraints": [
+            {"name": "feet", "effector": "lFoot", "priority": 1, "hold_when_inactive": True},
+            {
+                "name": "hand",
+                "effector": "rHand",
+                "priority": 2,
+                "hold_when_inactive": hold,
+                "goals": [
+                    {"kind": "offset", "offset": [0.0, 20.0 * f, 10.0 * f], "timing": list(window)}
+                ],
+            },
+        ],
+    }
+    return bind_constraint_set(constraint_set_from_dict(doc), clip, clip_units="cm")
+
+
+def test_frames_without_an_active_goal_are_bit_identical_and_unsolved(dance):
+    res = edit_clip(dance, _set(dance))
+    t = dance.times
+    active = (t > 1.0) & (t < 3.0)
+    np.testing.assert_array_equal(res.solved, active)
+    np.testing.assert_array_equal(res.clip.channels[~active], dance.channels[~active])
+    assert np.all(res.iterations[~active] == 0) and np.median(res.iterations[active]) > 0
+    assert np.all(res.errors[~active] == 0)
+    assert np.abs(res.clip.channels[active] - dance.channels[active]).max() > 1.0
+    assert res.clip.skeleton is dance.skeleton
+    assert res.clip.frame_time_text == dance.frame_time_text
+    assert res.solve_seconds > 0
+
+
+def test_errors_are_in_set_units_and_zero_where_not_constrained(dance):
+    in_m = edit_clip(dance, _set(dance, units="m", hold=False))
+    in_clip = edit_clip(dance, _set(dance, hold=False))
+    np.testing.assert_allclose(in_m.errors * 100.0, in_clip.errors, rtol=1e-6, atol=1e-9)
+    # Measured independently: the hand's distance to its instantaneous goal (cm -> m).
+    sk = dance.skeleton
+    hand = sk.index("rHand")
+    orig = forward_kinematics(sk, dance.channels)
+    edited = forward_kinematics(sk, in_clip.clip.channels)
+    t = dance.times
+    plateau = (t >= 1.5) & (t <= 2.5)
+    goal = orig.p_world[:, hand] + np.array([0.0, 20.0, 10.0])
+    dist = np.linalg.norm(edited.p_world[:, hand] - goal, axis=1)
+    np.testing.assert_allclose(in_clip.errors[plateau, 1], dist[plateau], atol=1e-9)
+    # hold_when_inactive false: outside the goal's activity the hand is not constrained.
+    assert np.all(in_clip.errors[~in_clip.solved, 1] == 0)
+
+
+def test_range_resolve_equals_whole_solve_and_other_frames_come_from_base(dance):
+    bound = _set(dance)
+    whole = edit_clip(dance, bound)
+    frames = np.arange(20, 45)
+    base = dance.with_channels(dance.channels + 1.0)  # a previously edited clip, say
+    part = edit_clip(dance, bound, frames=frames, base=base, chunk=7)
+    np.testing.assert_allclose(part.clip.channels[frames], whole.clip.channels[frames], atol=1e-9)
+    np.testing.assert_allclose(part.errors[frames], whole.errors[frames], atol=1e-9)
+    others = np.setdiff1d(np.arange(dance.n_frames), frames)
+    np.testing.assert_array_equal(part.clip.channels[others], base.channels[others])
+    assert not part.solved[others].any()
+    # Chunking does not change anything either.
+    small = edit_clip(dance, bound, chunk=5)
+    np.testing.assert_allclose(small.clip.channels, whole.clip.channels, atol=1e-9)
+    # Selected frames with nothing active reproduce the input, not the base.
+    idle = edit_clip(dance, bound, frames=range(0, 5), base=base)
+    np.testing.assert_array_equal(idle.clip.channels[:5], dance.channels[:5])
+
+
+def test_progress_is_reported_per_chunk_and_cancel_stops_between_chunks(dance):
+    bound = _set(dance)
+    calls = []
+    res = edit_clip(dance, bound, chunk=8, progress=lambda d, t: calls.append((d, t)))
+    total = int(res.solved.sum())
+    assert calls[-1] == (total, total)
+    assert [d for d, _ in calls] == sorted(d for d, _ in calls)
+    assert len(calls) == -(-total // 8)
+
+    seen = []
+
+    def cancel():
+        return len(seen) >= 2
+
+    with pytest.raises(SolveCancelledError):
+        edit_clip(dance, bound, chunk=8, progress=lambda d, t: seen.append(d), cancel=cancel)
+    assert seen == [8, 16]
+    with pytest.raises(SolveCancelledError):
+        edit_clip(dance, bound, cancel=lambda: True)
+
+
+def test_bad_arguments_are_refused(dance):
+    bound = _set(dance)
+    with pytest.raises(IndexError):
+        edit_clip(dance, bound, frames=[dance.n_frames])
+    with pytest.raises(ValueError):
+        edit_clip(dance, bound, base=dance.with_channels(dance.channels[:3]))
+    with pytest.raises(ValueError):
+        edit_clip(dance, bound, chunk=0)
+
+
+# ------------------------------------------------------------------------- the demo sets
+DEMO_WINDOW = (2.0, 2.5)  # the plateau of every demo goal
+
+
+@pytest.fixture(scope="module")
+def demo_clip():
+    return read_bvh(resource_path("demo_dance.bvh"))
+
+
+def _demo(clip, key):
+    cset = load_constraint_set(resource_path(f"demo_arm_{key}.json"))
+    frames = np.flatnonzero((clip.times >= 1.4) & (clip.times <= 3.1))[::6]
+    return edit_clip(clip, bind_constraint_set(cset, clip), frames=frames), frames
+
+
+def test_default_demo_set_is_the_elbow_first_one():
+    a = resource_path("demo_constraints.json").read_text()
+    assert a == resource_path("demo_arm_elbow_first.json").read_text()
+
+
+@pytest.mark.parametrize("key", ["elbow_first", "wrist_first", "same_level"])
+def test_demo_sets_edit_the_arm_with_the_priority_set_three_ways(demo_clip, key):
+    res, frames = _demo(demo_clip, key)
+    t = demo_clip.times[frames]
+    plateau = (t >= DEMO_WINDOW[0]) & (t <= DEMO_WINDOW[1])
+    err = res.errors[frames]
+    tol = 6e-5 * 170.0
+    assert err[:, :2].max() < tol  # feet hold their trajectories (level 1)
+    elbow, wrist = err[plateau, 2], err[plateau, 3]
+    # Elbow and wrist targets are farther apart than the forearm is long: a real conflict.
+    if key == "elbow_first":
+        assert elbow.max() < tol and wrist.min() > 1.0
+    elif key == "wrist_first":
+        assert wrist.max() < tol and elbow.min() > 1.0
+    else:
+        assert elbow.min() > 0.5 and wrist.min() > 0.5
+        np.testing.assert_allclose(elbow, wrist, rtol=0.2)
+    # The arm visibly moved, and the edit brought no new jumps into the channels.
+    sk = demo_clip.skeleton
+    hand = sk.index("lHand")
+    before = point_in_joint(forward_kinematics(sk, demo_clip.channels[frames]), hand, np.zeros(3))
+    after = point_in_joint(forward_kinematics(sk, res.clip.channels[frames]), hand, np.zeros(3))
+    assert np.linalg.norm(after - before, axis=1)[plateau].min() > 10.0
+    jumps_after = np.abs(np.diff(res.clip.channels[frames], axis=0))
+    jumps_before = np.abs(np.diff(demo_clip.channels[frames], axis=0))
+    assert np.all(jumps_after <= jumps_before + 30.0)

@@ -1,0 +1,149 @@
+"""The strict-priority core on random matrices, against an independent computation."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.linalg import lstsq, null_space
+
+from solver.prioritized import Level, PriorityParams, orthonormal_rows, prioritized_step
+
+EXACT = PriorityParams(rtol=1e-9, atol=1e-12)  # no damping: each level is an exact LS optimum
+RCOND = 1e-9  # the reference's rank threshold (relative singular value)
+DAMPED = PriorityParams(rtol=1e-9, atol=1e-12, damping_epsilon=0.5, damping_max=0.3)
+
+
+@st.composite
+def problems(draw):
+    """B frames, n unknowns, 1-4 levels of random (sometimes rank-deficient) rows and masks."""
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    B = draw(st.integers(1, 3))
+    n = draw(st.integers(3, 12))
+    n_levels = draw(st.integers(1, 4))
+    levels = []
+    for _ in range(n_levels):
+        m = draw(st.integers(1, 5))
+        J = rng.normal(size=(B, m, n))
+        kind = draw(st.sampled_from(["full", "repeat", "zero", "scaled"]))
+        if kind == "repeat" and m > 1:  # dependent rows inside the level
+            J[:, -1] = J[:, 0] * 2.0
+        elif kind == "zero":  # an inactive constraint: all-zero rows
+            J[:, 0] = 0.0
+        elif kind == "scaled":
+            J *= 10.0 ** rng.uniform(-2, 2)
+        recruited = rng.random(n) < 0.75
+        recruited[rng.integers(n)] = True
+        levels.append(Level(J, rng.normal(size=(B, m)), recruited))
+    preserve = rng.normal(size=(B, n)) if draw(st.booleans()) else None
+    return levels, preserve
+
+
+def reference_step(levels, preserve, gain=1.0):
+    """Independent strict-priority solution, frame by frame: level k's update is the minimum-norm
+    least-squares solution inside {u supported on its recruited columns, A_<k u = 0}."""
+    B, n = levels[0].J.shape[0], levels[0].J.shape[2]
+    out = np.zeros((B, n))
+    for b in range(B):
+        dt = np.zeros(n)
+        higher = []
+        for lv in levels:
+            S = np.flatnonzero(lv.recruited)
+            Z = null_space(np.vstack(higher)[:, S], rcond=RCOND) if higher else np.eye(S.size)
+            if Z.shape[1]:
+                y = lstsq(lv.J[b][:, S] @ Z, lv.e[b] - lv.J[b] @ dt, cond=RCOND)[0]
+                dt[S] += Z @ y
+            higher.append(lv.J[b])
+        if preserve is not None:
+            Z = null_space(np.vstack(higher), rcond=RCOND)
+            dt += Z @ (Z.T @ (gain * preserve[b]))
+        out[b] = dt
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(problems())
+def test_each_level_is_the_least_squares_optimum_left_free_by_the_levels_above(problem):
+    levels, preserve = problem
+    d = prioritized_step(levels, params=EXACT, preserve_error=preserve)
+    np.testing.assert_allclose(d, reference_step(levels, preserve), atol=1e-7, rtol=1e-7)
+
+
+@settings(max_examples=60, deadline=None)
+@given(problems(), st.integers(0, 2**32 - 1))
+def test_adding_lower_levels_never_changes_what_a_higher_level_achieves(problem, seed):
+    levels, preserve = problem
+    rng = np.random.default_rng(seed)
+    B, n = levels[0].J.shape[0], levels[0].J.shape[2]
+    extra = [
+        Level(rng.normal(size=(B, 3, n)) * 5, rng.normal(size=(B, 3)) * 5, rng.random(n) < 0.9)
+        for _ in range(2)
+    ]
+    for params in (EXACT, DAMPED):
+        alone = prioritized_step(levels, params=params)
+        more = prioritized_step(levels + extra, params=params, preserve_error=preserve)
+        for lv in levels:  # every original level gets exactly what it got before
+            np.testing.assert_allclose(
+                np.einsum("bmn,bn->bm", lv.J, more),
+                np.einsum("bmn,bn->bm", lv.J, alone),
+                atol=1e-8 * (1 + np.abs(lv.J).max()),
+            )
+
+
+@settings(max_examples=40, deadline=None)
+@given(problems())
+def test_updates_stay_in_recruited_columns_and_fixed_columns_stay(problem):
+    levels, _ = problem
+    B, n = levels[0].J.shape[0], levels[0].J.shape[2]
+    rng = np.random.default_rng(n)
+    free = rng.random((B, n)) < 0.7
+    start = np.where(free, 0.0, rng.normal(size=(B, n)))
+    d = prioritized_step(levels, params=EXACT, start=start, free=free)
+    recruited_any = np.any([lv.recruited for lv in levels], axis=0)
+    assert np.all(d[:, ~recruited_any] == start[:, ~recruited_any])
+    assert np.all(d[~free] == start[~free])
+
+
+def test_a_lower_level_never_moves_a_higher_one_through_columns_it_does_not_recruit():
+    """Level 1 recruits column 0 only but is also moved by column 1; level 2 recruits column 1:
+    it may only use column 1 where level 1 does not see it (here: not at all)."""
+    J1 = np.array([[[1.0, 1.0, 0.0]]])
+    J2 = np.array([[[0.0, 1.0, 1.0]]])
+    levels = [
+        Level(J1, np.array([[0.5]]), np.array([True, False, False])),
+        Level(J2, np.array([[2.0]]), np.array([False, True, True])),
+    ]
+    d = prioritized_step(levels, params=EXACT)
+    assert abs(d[0, 1]) < 1e-12  # column 1 would disturb level 1
+    np.testing.assert_allclose(J1[0] @ d[0], [0.5])
+    np.testing.assert_allclose(J2[0] @ d[0], [2.0])  # met through column 2
+
+
+def test_orthonormal_rows_span_the_row_space_and_drop_dependent_rows():
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(5, 6, 9))
+    A[:, 3] = A[:, 0] - 2 * A[:, 1]  # dependent
+    A[:, 4] = 0.0  # absent
+    N = orthonormal_rows(A, rtol=1e-9)
+    for b in range(5):
+        G = N[b] @ N[b].T
+        kept = np.diag(G) > 0.5
+        assert kept.tolist() == [True, True, True, False, False, True]
+        np.testing.assert_allclose(G, np.diag(kept.astype(float)), atol=1e-13)
+        # I - NᵀN is the projector onto null(A).
+        Z = null_space(A[b])
+        P = np.eye(9) - N[b].T @ N[b]
+        np.testing.assert_allclose(P, Z @ Z.T, atol=1e-12)
+
+
+def test_damping_switches_on_only_near_a_singularity():
+    J = np.array([[[1.0, 0.0], [0.0, 1e-3]]])
+    e = np.array([[1.0, 1.0]])
+    lv = [Level(J, e, np.array([True, True]))]
+    params = PriorityParams(rtol=1e-9, damping_epsilon=0.1, damping_max=0.1)
+    d = prioritized_step(lv, params=params)
+    assert d[0, 1] < 1.0  # the near-singular direction is damped (undamped: 1000)
+    assert abs(d[0, 0] - 1.0 / (1.0 + 0.01 * (1 - 1e-4))) < 1e-9  # λ² from σ_min = 1e-3
+    well = [Level(np.eye(2)[None], e, np.array([True, True]))]
+    np.testing.assert_allclose(prioritized_step(well, params=params), e)  # σ = 1 > ε: exact
