@@ -1,0 +1,68 @@
+"""Autosave of unsaved constraint edits, offered back when the same clip is opened again.
+
+One file per clip (named by a hash of the clip's absolute path) in the autosave folder, holding
+the clip path, the set's own path (if it had one) and the set as constraint-set v1 JSON. Written
+atomically; removed when the edits are saved, discarded or the editor closes cleanly. Nothing
+here imports Qt.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from solver.constraint_model import ConstraintSet
+from solver.constraint_set import dump_constraint_set, parse_constraint_set
+from solver.errors import InputError
+from solver.fileio import atomic_write_text
+
+
+@dataclass(frozen=True)
+class Autosave:
+    clip_path: str
+    set_path: str | None
+    cset: ConstraintSet
+    mtime: float
+
+
+def autosave_file(folder: str | os.PathLike[str], clip_path: str | os.PathLike[str]) -> Path:
+    """Where the autosave of edits on `clip_path` lives."""
+    key = hashlib.sha1(os.path.abspath(str(clip_path)).encode("utf-8")).hexdigest()[:16]
+    return Path(folder) / f"autosave-{key}.json"
+
+
+def write_autosave(
+    folder: str | os.PathLike[str], clip_path: str, set_path: str | None, cset: ConstraintSet
+) -> Path:
+    path = autosave_file(folder, clip_path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    doc = {
+        "clip": os.path.abspath(clip_path),
+        "set_path": set_path,
+        "set": json.loads(dump_constraint_set(cset)),
+    }
+    atomic_write_text(path, json.dumps(doc, indent=1))
+    return path
+
+
+def read_autosave(folder: str | os.PathLike[str], clip_path: str) -> Autosave | None:
+    """The autosave for `clip_path`, or None (none, unreadable, or for another clip)."""
+    path = autosave_file(folder, clip_path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        if doc.get("clip") != os.path.abspath(clip_path):
+            return None
+        cset = parse_constraint_set(json.dumps(doc["set"]), str(path))
+        return Autosave(doc["clip"], doc.get("set_path"), cset, path.stat().st_mtime)
+    except (OSError, ValueError, KeyError, TypeError, InputError):
+        return None
+
+
+def remove_autosave(folder: str | os.PathLike[str], clip_path: str | None) -> None:
+    if clip_path:
+        with contextlib.suppress(FileNotFoundError):
+            autosave_file(folder, clip_path).unlink()

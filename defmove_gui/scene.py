@@ -1,0 +1,151 @@
+"""What the 3D view shows on the current frame, computed from the document without Qt.
+
+Goal values live in the set's units and in their goal frame (world or a joint); the view works
+in clip-world points. `goal_world` and `goal_value_for_world` convert between the two on the
+current frame, so a marker drawn by `view_state` and a drag reported by the view agree exactly.
+For a goal in joint F: a position goal's target is F-local (carried by F's edited pose); an
+offset goal moves the effector's original F-relative position by `offset`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from defmove_gui.document import Document
+from solver.constraint_model import BoundSet
+from solver.goals import activity, goal_track, instantaneous_goal
+from solver.kinematics import Pose, end_site_positions, point_in_joint, to_joint_frame
+
+
+@dataclass(frozen=True, eq=False)
+class MarkerState:
+    """One goal marker: (3,) clip-world points; `activity` at the current frame."""
+
+    constraint: int
+    goal: int
+    position: np.ndarray
+    activity: float
+    effector_position: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class ViewState:
+    """Everything the view draws for one frame (clip-world coordinates, clip units).
+
+    `pose` (J, 3), `end_sites` (E, 3), `ghost` (J, 3) original pose, `effectors` (K, 3) one per
+    constraint, `effector_activity` (K,) sum of its goals' activities clipped to 1,
+    `instantaneous` (K', 3) the goals the solver pulls to (constrained constraints only).
+    """
+
+    pose: np.ndarray
+    end_sites: np.ndarray
+    ghost: np.ndarray
+    effectors: np.ndarray
+    effector_activity: np.ndarray
+    markers: list[MarkerState]
+    instantaneous: np.ndarray
+
+
+def effector_point(doc: Document, k: int, pose: Pose) -> np.ndarray:
+    """(F, 3) world trajectory of constraint k's effector point in `pose`."""
+    bc = doc.bound.constraints[k]  # type: ignore[union-attr]
+    return point_in_joint(pose, bc.effector, bc.offset)
+
+
+def goal_world(
+    doc: Document,
+    k: int,
+    g: int,
+    frame: int | None = None,
+    *,
+    edited: Pose | None = None,
+    original: Pose | None = None,
+) -> np.ndarray:
+    """(3,) clip-world position of goal g of constraint k on `frame` (default: the current one).
+    `edited` / `original` are that frame's poses when the caller has them already."""
+    frame = doc.frame if frame is None else frame
+    goal = doc.bound.constraints[k].goals[g]  # type: ignore[union-attr]
+    value = np.asarray(goal.value, dtype=float)  # clip units
+    fi = goal.frame
+    edited = doc.edited_pose_at(frame) if edited is None else edited
+    original = doc.original_pose_at(frame) if original is None else original
+    p0 = effector_point(doc, k, original)  # (1, 3)
+    if fi < 0:
+        world = value if goal.kind == "position" else p0[0] + value
+        return np.asarray(world, dtype=float)
+    local = value if goal.kind == "position" else to_joint_frame(original, fi, p0)[0] + value
+    return point_in_joint(edited, fi, local)[0]
+
+
+def goal_value_for_world(
+    doc: Document,
+    k: int,
+    g: int,
+    world: np.ndarray,
+    frame: int | None = None,
+    bound: BoundSet | None = None,
+) -> tuple[float, float, float]:
+    """The goal value (set units, in the goal's frame) that puts goal g of constraint k at
+    `world` (3,) clip-world on `frame` (default: the current one): the inverse of `goal_world`.
+    `bound` is the set the goal belongs to (default: the document's)."""
+    frame = doc.frame if frame is None else frame
+    bound = doc.bound if bound is None else bound
+    goal = bound.constraints[k].goals[g]  # type: ignore[union-attr]
+    world = np.asarray(world, dtype=float).reshape(1, 3)
+    fi = goal.frame
+    original = doc.original_pose_at(frame)
+    bc = bound.constraints[k]  # type: ignore[union-attr]
+    p0 = point_in_joint(original, bc.effector, bc.offset)
+    if fi < 0:
+        v = world[0] if goal.kind == "position" else world[0] - p0[0]
+    else:
+        local = to_joint_frame(doc.edited_pose_at(frame), fi, world)[0]
+        v = local if goal.kind == "position" else local - to_joint_frame(original, fi, p0)[0]
+    v = v / float(bound.set_to_clip)  # type: ignore[union-attr]
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+def view_state(doc: Document) -> ViewState:
+    """The view's content on the current frame."""
+    f = doc.frame
+    sk = doc.clip.skeleton  # type: ignore[union-attr]
+    edited = doc.edited_pose_at(f)
+    original = doc.original_pose_at(f)
+    ends, _ = end_site_positions(sk, edited)
+    t = np.array([doc.time])
+    bound = doc.bound
+    effectors, acts, markers, inst = [], [], [], []
+    for k, c in enumerate(doc.cset.constraints):
+        bc = bound.constraints[k]  # type: ignore[union-attr]
+        eff = point_in_joint(edited, bc.effector, bc.offset)[0]
+        a_goals = [float(activity(t, goal.timing)[0]) for goal in c.goals]
+        effectors.append(eff)
+        acts.append(min(1.0, sum(a_goals)))
+        for g, a in enumerate(a_goals):
+            pos = goal_world(doc, k, g, f, edited=edited, original=original)
+            markers.append(MarkerState(k, g, pos, a, eff))
+        track = goal_track(bc, t, original)
+        if track.constrained[0] and track.goal_active[0]:
+            inst.append(instantaneous_goal(track, edited)[0])
+    return ViewState(
+        pose=edited.p_world[0],
+        end_sites=ends[0],
+        ghost=original.p_world[0],
+        effectors=np.array(effectors).reshape(-1, 3),
+        effector_activity=np.array(acts, dtype=float),
+        markers=markers,
+        instantaneous=np.array(inst).reshape(-1, 3),
+    )
+
+
+def trajectories(
+    doc: Document, k: int, edited_pose: Pose | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Constraint k's effector over the whole clip: original (F, 3) and edited (F, 3)."""
+    from solver.kinematics import forward_kinematics
+
+    if edited_pose is None:
+        edited_pose = forward_kinematics(doc.clip.skeleton, doc.edited_channels)  # type: ignore[union-attr]
+    return effector_point(doc, k, doc.original_pose), effector_point(doc, k, edited_pose)  # type: ignore[arg-type]

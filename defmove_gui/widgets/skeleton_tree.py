@@ -1,0 +1,114 @@
+"""The skeleton as a tree: own names, H-Anim names in grey, the recruited joints ticked."""
+
+from __future__ import annotations
+
+from PySide6.QtCore import QSignalBlocker, Qt, Signal
+from PySide6.QtGui import QBrush, QColor
+from PySide6.QtWidgets import QTreeWidget, QTreeWidgetItem, QVBoxLayout, QWidget
+
+from defmove_gui.document import Document
+from solver.hanim import hanim_names
+
+JOINT_ROLE = Qt.ItemDataRole.UserRole
+
+
+class SkeletonTree(QWidget):
+    """Joints of the clip. Selecting one selects it in the document (`jointSelected`); ticking
+    joints asks for the selected constraint to recruit exactly the ticked ones
+    (`recruitTicked(list of joint names)`)."""
+
+    jointSelected = Signal(int)  # noqa: N815 - Qt signal name
+    recruitTicked = Signal(list)  # noqa: N815 - Qt signal name
+
+    def __init__(self, doc: Document, parent: QWidget | None = None):
+        super().__init__(parent)
+        self.doc = doc
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        self.tree = QTreeWidget(self)
+        self.tree.setHeaderLabels(["joint", "H-Anim"])
+        self.tree.setColumnCount(2)
+        self.tree.setUniformRowHeights(True)
+        self.tree.setIndentation(11)
+        self.tree.setToolTip(
+            "The character's joints. Click one to select it (then Ctrl+K adds "
+            "a constraint on it). Ticked joints are the ones the selected "
+            "constraint may move; tick or untick to choose them yourself."
+        )
+        self.tree.currentItemChanged.connect(self._current_changed)
+        self.tree.itemChanged.connect(self._item_changed)
+        layout.addWidget(self.tree)
+        self.items: list[QTreeWidgetItem] = []
+        doc.subscribe(self._on_doc)
+        self.rebuild()
+
+    def _on_doc(self, event: str) -> None:
+        if event == "clip":
+            self.rebuild()
+        elif event in ("set", "selection"):
+            self.refresh()
+
+    def rebuild(self) -> None:
+        with QSignalBlocker(self.tree):
+            self.tree.clear()
+            self.items = []
+            clip = self.doc.clip
+            if clip is None:
+                return
+            sk = clip.skeleton
+            hanim = hanim_names(list(sk.names))
+            grey = QBrush(QColor(140, 145, 155))
+            for j, name in enumerate(sk.names):
+                item = QTreeWidgetItem([name, hanim[j] or ""])
+                item.setData(0, JOINT_ROLE, j)
+                item.setForeground(1, grey)
+                item.setFlags(item.flags() | Qt.ItemFlag.ItemIsUserCheckable)
+                item.setCheckState(0, Qt.CheckState.Unchecked)
+                item.setToolTip(
+                    0,
+                    f"{name}"
+                    + (f" — H-Anim {hanim[j]}" if hanim[j] else " — no H-Anim counterpart"),
+                )
+                parent = int(sk.parents[j])
+                if parent < 0:
+                    self.tree.addTopLevelItem(item)
+                else:
+                    self.items[parent].addChild(item)
+                self.items.append(item)
+            self.tree.expandAll()
+            self.tree.resizeColumnToContents(0)
+            self.tree.setColumnWidth(0, min(self.tree.columnWidth(0), 190))
+        self.refresh()
+
+    def refresh(self) -> None:
+        """Ticks = recruited joints of the selected constraint; highlight the selected joint."""
+        doc = self.doc
+        recruited: set[int] = set()
+        k = doc.selection.constraint
+        if doc.bound is not None and 0 <= k < len(doc.bound.constraints):
+            recruited = set(doc.bound.constraints[k].recruit_joints)
+        with QSignalBlocker(self.tree):
+            for j, item in enumerate(self.items):
+                state = Qt.CheckState.Checked if j in recruited else Qt.CheckState.Unchecked
+                if item.checkState(0) != state:
+                    item.setCheckState(0, state)
+            j = doc.selection.joint
+            if 0 <= j < len(self.items):
+                self.tree.setCurrentItem(self.items[j])
+                self.tree.scrollToItem(self.items[j])
+            else:
+                self.tree.setCurrentItem(None)  # type: ignore[arg-type]
+
+    def ticked(self) -> list[str]:
+        names = self.doc.clip.skeleton.names if self.doc.clip is not None else ()
+        return [
+            names[j] for j, it in enumerate(self.items) if it.checkState(0) == Qt.CheckState.Checked
+        ]
+
+    def _current_changed(self, current: QTreeWidgetItem | None, _previous) -> None:
+        if current is not None:
+            self.jointSelected.emit(int(current.data(0, JOINT_ROLE)))
+
+    def _item_changed(self, _item: QTreeWidgetItem, column: int) -> None:
+        if column == 0 and self.doc.selection.constraint >= 0:
+            self.recruitTicked.emit(self.ticked())

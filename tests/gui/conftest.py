@@ -1,0 +1,220 @@
+"""GUI test setup: a Qt platform that works here, shared GL contexts, short clips, a window.
+
+Under CI (`xvfb-run ... env QT_QPA_PLATFORM=xcb python -m pytest`) the xcb platform renders GL;
+with no display at all the offscreen platform runs every non-GL test (Qt would otherwise abort
+the whole process). pyqtgraph shares shader programs between GL views, so contexts must be
+shared, which only counts before the QApplication exists (gui-testing.md).
+"""
+
+from __future__ import annotations
+
+import os
+
+if not os.environ.get("QT_QPA_PLATFORM"):
+    os.environ["QT_QPA_PLATFORM"] = "xcb" if os.environ.get("DISPLAY") else "offscreen"
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PySide6.QtCore import QCoreApplication, Qt
+from PySide6.QtWidgets import QApplication
+
+if QApplication.instance() is None:
+    QCoreApplication.setAttribute(Qt.ApplicationAttribute.AA_ShareOpenGLContexts)
+
+from solver.bvh import read_bvh, write_bvh
+from solver.constraint_model import Constraint, ConstraintSet, Goal
+from solver.constraint_set import save_constraint_set
+from solver.kinematics import forward_kinematics
+from tests.conftest import SHARED_BVH
+
+# The CMU dance the bundled demo comes from (SOURCES.md), cut short to keep the tests fast.
+DANCE = SHARED_BVH / "cmu_05_11_dance_pirouette.bvh"
+FIRST, COUNT = 200, 48  # frames 200..247 of the dance: 0.4 s at 120 fps
+SOLVE_TIMEOUT_MS = 30_000
+
+
+def short_dance(path: Path, first: int = FIRST, count: int = COUNT) -> Path:
+    """Write `count` frames of the dance from `first` to `path` (a real BVH file)."""
+    clip = read_bvh(DANCE)
+    write_bvh(clip.with_channels(clip.channels[first : first + count]), path)
+    return path
+
+
+def arm_set(clip_path: Path) -> ConstraintSet:
+    """The demo's kind of edit on a short clip: a right-elbow goal at P1, a wrist goal at P2,
+    both fully on in the middle of the clip and moved from the original pose."""
+    clip = read_bvh(clip_path)
+    names = clip.skeleton.names
+    p = forward_kinematics(clip.skeleton, clip.channels).p_world
+    mid = clip.n_frames // 2
+    T = clip.duration
+    timing = (0.15 * T, 0.35 * T, 0.65 * T, 0.85 * T)
+    elbow = p[mid, names.index("rForeArm")] + np.array([0.0, 8.0, 4.0])
+    wrist = p[mid, names.index("rHand")] + np.array([0.0, 20.0, 6.0])
+    return ConstraintSet(
+        constraints=(
+            Constraint(
+                "right elbow",
+                "rForeArm",
+                1,
+                goals=(Goal("position", tuple(map(float, elbow)), timing),),
+            ),
+            Constraint(
+                "right wrist",
+                "rHand",
+                2,
+                goals=(Goal("position", tuple(map(float, wrist)), timing),),
+            ),
+        )
+    )
+
+
+@pytest.fixture
+def clip_path(tmp_path: Path) -> Path:
+    return short_dance(tmp_path / "short_dance.bvh")
+
+
+@pytest.fixture
+def set_path(tmp_path: Path, clip_path: Path) -> Path:
+    path = tmp_path / "arm_edit.json"
+    save_constraint_set(arm_set(clip_path), path)
+    return path
+
+
+@pytest.fixture
+def settings(tmp_path: Path):
+    from defmove_gui.settings import Settings
+
+    return Settings(str(tmp_path / "settings.ini"))
+
+
+def _quiet_close(w) -> None:
+    """Before pytest-qt closes a window: nothing unsaved (no prompt), no worker left."""
+    w.undo_stack.setClean()
+    w.solver.shutdown()
+
+
+@pytest.fixture
+def make_window(qtbot, settings):
+    """Build real MainWindows (shown), closed at the end of the test without any prompt."""
+    from defmove_gui.main_window import MainWindow
+
+    def make():
+        w = MainWindow(settings)
+        qtbot.addWidget(w, before_close_func=_quiet_close)
+        w.resize(1280, 800)
+        w.show()
+        qtbot.waitExposed(w)
+        return w
+
+    return make
+
+
+@pytest.fixture
+def window(make_window, clip_path, set_path, qtbot):
+    """A window editing the short dance with the two-level arm set, fully solved."""
+    w = make_window()
+    assert w.load(clip_path, set_path), w.errors_shown
+    wait_solved(qtbot, w)
+    return w
+
+
+def wait_solved(qtbot, w) -> None:
+    """Wait (event loop running) until no frame is pending and no job runs."""
+    qtbot.waitUntil(lambda: not w.solver.busy and not w.doc.pending.any(), timeout=SOLVE_TIMEOUT_MS)
+
+
+def mouse(widget, kind: str, xy, button=None, buttons=None, mods=None) -> None:
+    """Send one real mouse event at widget pixel `xy` ("press", "move", "release", "double");
+    QTest's mouseMove does not carry held buttons, so drags are built from these."""
+    from PySide6.QtCore import QEvent, QPointF
+    from PySide6.QtGui import QMouseEvent
+
+    types = {
+        "press": QEvent.Type.MouseButtonPress,
+        "move": QEvent.Type.MouseMove,
+        "release": QEvent.Type.MouseButtonRelease,
+        "double": QEvent.Type.MouseButtonDblClick,
+    }
+    button = Qt.MouseButton.LeftButton if button is None else button
+    if buttons is None:
+        buttons = Qt.MouseButton.NoButton if kind == "release" else button
+    pos = QPointF(float(xy[0]), float(xy[1]))
+    ev = QMouseEvent(
+        types[kind],
+        pos,
+        widget.mapToGlobal(pos),
+        Qt.MouseButton.NoButton if kind == "move" else button,
+        buttons,
+        mods or Qt.KeyboardModifier.NoModifier,
+    )
+    QApplication.sendEvent(widget, ev)
+
+
+def drag(widget, start, end, steps: int = 6) -> None:
+    """Press at `start`, move in `steps` to `end` with the left button held, release."""
+    start, end = np.asarray(start, float), np.asarray(end, float)
+    mouse(widget, "press", start)
+    for s in range(1, steps + 1):
+        mouse(widget, "move", start + (end - start) * s / steps)
+        QApplication.processEvents()
+    mouse(widget, "release", end)
+    QApplication.processEvents()
+
+
+def drop_files(window, paths) -> bool:
+    """Drag `paths` onto the window and drop them; True when the drop was accepted."""
+    from PySide6.QtCore import QMimeData, QPointF, QUrl
+    from PySide6.QtGui import QDragEnterEvent, QDropEvent
+
+    mime = QMimeData()
+    mime.setUrls([QUrl.fromLocalFile(str(p)) for p in paths])
+    pos = QPointF(window.width() / 2, window.height() / 2)
+    enter = QDragEnterEvent(
+        pos,
+        Qt.DropAction.CopyAction,
+        mime,
+        Qt.MouseButton.LeftButton,
+        Qt.KeyboardModifier.NoModifier,
+    )
+    QApplication.sendEvent(window, enter)
+    if not enter.isAccepted():
+        return False
+    ev = QDropEvent(
+        pos,
+        Qt.DropAction.CopyAction,
+        mime,
+        Qt.MouseButton.LeftButton,
+        Qt.KeyboardModifier.NoModifier,
+    )
+    QApplication.sendEvent(window, ev)
+    return ev.isAccepted()
+
+
+class ViewSpy:
+    """Records what the window hands to its SkeletonView through the view's public API."""
+
+    def __init__(self, view):
+        self.pose = None
+        self.markers = None
+        real_pose, real_markers = view.set_pose, view.set_goal_markers
+
+        def set_pose(p_world, end_sites=None):
+            self.pose = np.array(p_world)
+            real_pose(p_world, end_sites)
+
+        def set_goal_markers(markers):
+            self.markers = list(markers)
+            real_markers(markers)
+
+        view.set_pose = set_pose
+        view.set_goal_markers = set_goal_markers
+
+
+@pytest.fixture
+def view_spy(window):
+    spy = ViewSpy(window.view)
+    window.refresh_view()
+    return spy
