@@ -18,6 +18,9 @@ from solver.clip import Clip
 from solver.fileio import atomic_write_text
 from solver.skeleton import Skeleton
 
+# Decimals at least of an edited frame's values (1e-6 of a unit: a micrometre in metres).
+EDIT_DECIMALS = 6
+
 
 def write_bvh(clip: Clip, path: str | os.PathLike[str]) -> None:
     """Write `clip` to `path` atomically (a failed write leaves any existing file untouched)."""
@@ -95,9 +98,21 @@ def _vector(v: tuple[float, float, float]) -> str:
 
 
 def _rows(channels: np.ndarray, decimals: int | None) -> str:
-    """(F, C) values -> one text line per frame, values separated by single spaces."""
+    """(F, C) values -> one text line per frame, values separated by single spaces.
+
+    A row whose every value has at most `decimals` decimals (an unchanged frame) is printed at
+    the source's precision; any other row (an edited frame) with at least EDIT_DECIMALS, so that
+    a coarse source (integers, one decimal in metres) does not round the edit away.
+    """
     rows = channels.tolist()  # Python floats: repr is shortest round-trip, '%' is correctly rounded
     if decimals is None:
         return "\n".join(" ".join(map(repr, row)) for row in rows)
     fmt = " ".join([f"%.{decimals}f"] * channels.shape[1])
-    return "\n".join(fmt % tuple(row) for row in rows)
+    if decimals >= EDIT_DECIMALS:
+        return "\n".join(fmt % tuple(row) for row in rows)
+    fine = " ".join([f"%.{EDIT_DECIMALS}f"] * channels.shape[1])
+    scaled = channels * 10.0**decimals
+    at_source = np.all(np.abs(scaled - np.round(scaled)) <= 1e-9 * np.maximum(1.0, abs(scaled)), 1)
+    return "\n".join(
+        (fmt if ok else fine) % tuple(row) for row, ok in zip(rows, at_source, strict=True)
+    )

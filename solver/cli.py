@@ -10,6 +10,7 @@ import argparse
 import json
 import logging
 import os
+import signal
 import sys
 import traceback
 from collections.abc import Sequence
@@ -57,8 +58,16 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _terminated(signum, frame) -> None:
+    # SIGTERM (a scheduler, `timeout`, a closing terminal) unwinds like Ctrl-C, so that an
+    # atomic write in progress removes its temporary file instead of leaving it behind.
+    raise KeyboardInterrupt
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _terminated)
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,
         format="defmove: %(message)s",
@@ -89,7 +98,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def print_json(obj) -> None:
-    json.dump(obj, sys.stdout, indent=1, ensure_ascii=False)
+    # ASCII escapes: valid JSON whatever the terminal's or pipe's encoding (names may be any text).
+    json.dump(obj, sys.stdout, indent=1, ensure_ascii=True)
     sys.stdout.write("\n")
 
 

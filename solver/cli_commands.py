@@ -108,7 +108,9 @@ def _batch_job(clip: str, set_path: str, output: str, report: str | None, units:
         cset = load_constraint_set(set_path)
         return "ok", apply_set(clip, cset, output, report, units, set_path=set_path)
     except InputError as exc:
-        return "bad", str(exc)
+        # Name the clip when the message names another file (the set, the output).
+        same = exc.path is not None and os.fspath(exc.path) == os.fspath(clip)
+        return "bad", str(exc) if same else f"{clip}: {exc}"
     except Exception as exc:
         return "internal", f"{clip}: internal error: {type(exc).__name__}: {exc}"
 
@@ -144,7 +146,14 @@ def run_batch(args: argparse.Namespace) -> int:
     if dup:
         raise InputError(f"several input clips share the output name(s) {dup}", args.output_dir)
     out_dir = Path(args.output_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(
+            "is not a folder: -o names the folder the clips are written to", str(out_dir)
+        )
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the folder: {exc.strerror or exc}", str(out_dir)) from None
     jobs = args.jobs or os.cpu_count() or 1
     jobs = max(1, min(jobs, len(args.clips)))
     bar = ProgressBar(len(args.clips))
@@ -156,17 +165,21 @@ def run_batch(args: argparse.Namespace) -> int:
             report = str(out.with_suffix(".report.json")) if args.reports else None
             fut = pool.submit(_batch_job, clip, args.set, str(out), report, args.clip_units)
             futures[fut] = clip
-        for fut in as_completed(futures):
-            clip = futures[fut]
-            try:
-                status, payload = fut.result()
-            except Exception as exc:  # the worker process itself died
-                status, payload = "internal", f"{clip}: worker failed: {exc}"
-            if status == "ok":
-                bar.step(f"{Path(clip).name} ok")
-            else:
-                failures.append((clip, status, payload))
-                bar.step(f"{Path(clip).name} FAILED")
+        try:
+            for fut in as_completed(futures):
+                clip = futures[fut]
+                try:
+                    status, payload = fut.result()
+                except Exception as exc:  # the worker process itself died
+                    status, payload = "internal", f"{clip}: worker failed: {exc}"
+                if status == "ok":
+                    bar.step(f"{Path(clip).name} ok")
+                else:
+                    failures.append((clip, status, payload))
+                    bar.step(f"{Path(clip).name} FAILED")
+        except KeyboardInterrupt:  # Ctrl-C or SIGTERM: start no further clip
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
     ok = len(args.clips) - len(failures)
     print(f"{ok} of {len(args.clips)} clips written to {out_dir}", file=sys.stderr)
     for _clip, _status, message in failures:

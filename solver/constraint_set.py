@@ -91,6 +91,9 @@ def _short(value: Any, limit: int = 60) -> str:
 
 
 # ----------------------------------------------------------------------------- parsing
+_TOO_DEEP = "invalid JSON: arrays and objects are nested too deeply"
+
+
 class _RefusalError(Exception):
     """Raised inside json.loads hooks; turned into a ConstraintSetError by the caller."""
 
@@ -157,6 +160,8 @@ def parse_json(text: str, path: str | None = None) -> Any:
         ) from None
     except _RefusalError as exc:
         raise ConstraintSetError(f"invalid JSON: {exc}", path) from None
+    except RecursionError:
+        raise ConstraintSetError(_TOO_DEEP, path) from None
     dup = _find_duplicate(doc, [])
     if dup:
         parts, key = dup
@@ -168,7 +173,10 @@ def parse_json(text: str, path: str | None = None) -> Any:
 
 def parse_constraint_set(text: str, path: str | None = None) -> ConstraintSet:
     """Parse and validate the JSON text of a v1 constraint set (`path` names it in errors)."""
-    return constraint_set_from_dict(parse_json(text, path), path)
+    try:
+        return constraint_set_from_dict(parse_json(text, path), path)
+    except RecursionError:  # the checks walk the document recursively
+        raise ConstraintSetError(_TOO_DEEP, path) from None
 
 
 def load_constraint_set(path: str | os.PathLike[str]) -> ConstraintSet:

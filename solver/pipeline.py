@@ -6,6 +6,8 @@ failure leaves no partial output and never touches an existing one.
 
 from __future__ import annotations
 
+import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,6 +16,7 @@ from solver.bvh import format_bvh, read_bvh
 from solver.constraint_model import ConstraintSet
 from solver.constraint_set import load_constraint_set
 from solver.edit import EditResult, edit_clip
+from solver.errors import InputError
 from solver.fileio import atomic_write_text
 from solver.report import dump_report, edit_report
 
@@ -33,6 +36,44 @@ def units_override(clip_units: str | None) -> str | None:
     return None if clip_units in (None, "auto") else clip_units
 
 
+def check_output_paths(
+    inputs: Sequence[str | Path | None], outputs: Sequence[str | Path | None]
+) -> None:
+    """Refuse, before any work, outputs that cannot be written or would replace an input.
+
+    An output must name a file (not a folder) in an existing folder, differ from every input
+    (inputs are never modified) and from the other outputs. Raises `InputError` naming it.
+    """
+    taken: dict[str, str] = {}
+    for given in inputs:
+        if given is not None and os.fspath(given):
+            taken[os.path.realpath(given)] = f"the input {os.fspath(given)}"
+    for given in outputs:
+        if given is None:
+            continue
+        name = os.fspath(given)
+        if not name:
+            raise InputError("an output needs a file name", "''")
+        target = Path(name)
+        if target.is_dir():
+            raise InputError("is a folder: an output must be a file", name)
+        folder = target.parent
+        if not folder.is_dir():
+            what = "is not a folder" if folder.exists() else "does not exist"
+            raise InputError(f"cannot write here: the folder {os.fspath(folder)!r} {what}", name)
+        real = os.path.realpath(target)
+        if real in taken:
+            raise InputError(f"the output would overwrite {taken[real]}", name)
+        taken[real] = f"the output {name}"
+
+
+def _write(path: str | Path, text: str) -> None:
+    try:
+        atomic_write_text(path, text)
+    except OSError as exc:  # e.g. a read-only folder: the user named a place we cannot write
+        raise InputError(f"cannot write the file: {exc.strerror or exc}", os.fspath(path)) from None
+
+
 def apply_set(
     clip_path: str | Path,
     cset: ConstraintSet,
@@ -42,6 +83,7 @@ def apply_set(
     set_path: str | None = None,
 ) -> ApplySummary:
     """Read `clip_path`, apply `cset`, write the edited clip (and the report) atomically."""
+    check_output_paths([clip_path, set_path or cset.source], [output, report])
     clip = read_bvh(clip_path)
     bound = bind_constraint_set(cset, clip, clip_units=units_override(clip_units), path=set_path)
     result: EditResult = edit_clip(clip, bound)
@@ -49,9 +91,9 @@ def apply_set(
     report_text = None
     if report is not None:
         report_text = dump_report(edit_report(clip, bound, result.errors, result.solve_seconds))
-    atomic_write_text(output, text)
+    _write(output, text)
     if report_text is not None:
-        atomic_write_text(report, report_text)
+        _write(report, report_text)
     maxima = {
         c.name: float(result.errors[:, k].max(initial=0.0)) for k, c in enumerate(bound.constraints)
     }

@@ -13,7 +13,6 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
 TWO_PI = 2.0 * np.pi
@@ -70,6 +69,8 @@ def matrix_to_euler(R: np.ndarray, order: str, reference: np.ndarray | None = No
     full = order + "".join(a for a in "XYZ" if a not in order)[: 3 - k]
     if len(set(full)) != 3:
         raise ValueError(f"rotation order {order!r} repeats an axis: not supported here")
+    from scipy.spatial.transform import Rotation  # imported here: it costs ~0.8 s at start-up
+
     flat = R.reshape(-1, 3, 3)
     with np.errstate(all="ignore"), warnings.catch_warnings():
         # At gimbal lock scipy sets the third angle to 0 (a valid triple) and warns; not an error.
@@ -125,6 +126,8 @@ def _keep_reference_at_gimbal_lock(
 
 def matrix_to_quat_xyzw(R: np.ndarray) -> np.ndarray:
     """Rotation matrices (..., 3, 3) -> unit quaternions (..., 4) laid out x, y, z, w."""
+    from scipy.spatial.transform import Rotation
+
     R = np.asarray(R, dtype=float)
     q = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat()
     return q.reshape(*R.shape[:-2], 4)

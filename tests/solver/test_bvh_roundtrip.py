@@ -91,11 +91,17 @@ def test_changed_frame_time_is_written_not_the_stale_text():
     assert parse_bvh(format_bvh(clip)).frame_time == 0.01
 
 
-def test_edited_values_are_rounded_to_the_source_precision():
+def test_edited_rows_keep_the_edit_and_untouched_rows_print_as_the_source():
     clip = read_bvh(TEST_DATA / "chain3.bvh")  # 2 decimals
-    edited = clip.with_channels(clip.channels + 1.0 / 3.0)
-    back = parse_bvh(format_bvh(edited))
-    assert np.array_equal(back.channels, np.round(clip.channels + 1.0 / 3.0, 2))
+    channels = clip.channels.copy()
+    channels[0] += 1.0 / 3.0  # edit the first frame only
+    text = format_bvh(clip.with_channels(channels))
+    back = parse_bvh(text)
+    # A coarse source must not round the edit away: edited rows keep at least 6 decimals.
+    np.testing.assert_allclose(back.channels[0], channels[0], rtol=0, atol=1e-6)
+    assert np.array_equal(back.channels[1:], clip.channels[1:])
+    source_rows = format_bvh(clip).splitlines()[-(clip.n_frames - 1) :]
+    assert text.splitlines()[-(clip.n_frames - 1) :] == source_rows
 
 
 def test_shortest_repr_when_precision_unknown():
