@@ -44,12 +44,12 @@ def open_window(args: argparse.Namespace, settings=None):
     if args.clip_units != "auto":
         window.doc.clip_units_override = args.clip_units
     if args.clip is None:
-        ok = window.load(resource_path(DEMO_CLIP), resource_path(DEMO_SET))
+        ok = window.files.load(resource_path(DEMO_CLIP), resource_path(DEMO_SET))
         if ok and not args.no_play:
             # the demo plays, so a newcomer sees the edit at once
-            QTimer.singleShot(300, window.timeline.play)
+            QTimer.singleShot(300, window.timeline.transport.play)
     else:
-        ok = window.load(args.clip, args.set)
+        ok = window.files.load(args.clip, args.set)
     return window, ok
 
 

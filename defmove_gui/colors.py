@@ -14,13 +14,16 @@ RGB = tuple[float, float, float]
 RGBA = tuple[float, float, float, float]
 
 # Okabe-Ito, the colour-blind-safe qualitative palette, minus black and minus its green and
-# vermillion (too close to the activity ramp's ends).
+# vermillion (too close to the activity ramp's ends), ordered so that neighbouring levels --
+# the ones a set most often has together -- differ most on the editor's dark background: the
+# darker Okabe-Ito blue is brightened to a violet-blue and moved to the fifth level, away from
+# the sky blue of P1 (the two were hard to tell apart as P1 and P3).
 _PRIORITY_PALETTE: tuple[RGB, ...] = (
-    (0.000, 0.447, 0.698),  # blue
-    (0.902, 0.624, 0.000),  # orange
     (0.337, 0.706, 0.914),  # sky blue
+    (0.902, 0.624, 0.000),  # orange
     (0.800, 0.475, 0.655),  # reddish purple
     (0.941, 0.894, 0.259),  # yellow
+    (0.550, 0.450, 1.000),  # violet-blue
     (0.600, 0.600, 0.600),  # grey
 )
 

@@ -37,29 +37,30 @@ void main() {
 }
 """
 
-# Anti-aliased edges: `fw` is one pixel in the sprite's [-1, 1] coordinates.
-_RING_FRAGMENT_BODY = """
+# Both sprites start alike: `r` is the distance from the sprite's centre in [-1, 1]
+# coordinates and `fw` one pixel there, for anti-aliased edges.
+_SPRITE_PRELUDE = """
 IN vec4 v_color;
 IN float v_size;
 void main() {
     vec2 xy = (gl_PointCoord - 0.5) * 2.0;
     float r = length(xy);
     float fw = 2.0 / max(v_size, 1.0);
-    float inner = 1.0 - 2.6 * fw;            // a band about 2.6 px wide
+"""
+
+_RING_FRAGMENT_BODY = (
+    _SPRITE_PRELUDE
+    + """    float inner = 1.0 - 2.6 * fw;            // a band about 2.6 px wide
     float a = clamp((1.0 - r) / fw, 0.0, 1.0) * clamp((r - inner) / fw, 0.0, 1.0);
     if (a <= 0.0) discard;
     FRAGCOLOR = vec4(v_color.rgb, v_color.a * a);
 }
 """
+)
 
-_DISC_FRAGMENT_BODY = """
-IN vec4 v_color;
-IN float v_size;
-void main() {
-    vec2 xy = (gl_PointCoord - 0.5) * 2.0;
-    float r = length(xy);
-    float fw = 2.0 / max(v_size, 1.0);
-    float a = clamp((1.0 - r) / fw, 0.0, 1.0);
+_DISC_FRAGMENT_BODY = (
+    _SPRITE_PRELUDE
+    + """    float a = clamp((1.0 - r) / fw, 0.0, 1.0);
     if (a <= 0.0) discard;
     // a dark rim of about 1.5 px keeps a light marker legible over light bones
     float rim = clamp((r - (1.0 - 2.5 * fw)) / fw, 0.0, 1.0);
@@ -67,6 +68,7 @@ void main() {
     FRAGCOLOR = vec4(rgb, v_color.a * a);
 }
 """
+)
 
 
 def _sources(vertex: str, fragment: str) -> tuple[str, dict[int, str]]:

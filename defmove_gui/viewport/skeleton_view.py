@@ -23,6 +23,7 @@ from pyqtgraph.Qt import QtCore, QtGui, QtWidgets
 
 from defmove_gui import colors
 from defmove_gui.viewport import camera, picking
+from defmove_gui.viewport.goal_drag import AxisKeys, GoalDrag
 from defmove_gui.viewport.layers import EMPTY as _EMPTY
 from defmove_gui.viewport.layers import SceneLayers, paint_axis_gizmo, rgba_qcolor
 from solver.skeleton import Skeleton
@@ -30,7 +31,6 @@ from solver.skeleton import Skeleton
 Qt = QtCore.Qt
 
 PICK_RADIUS_PX = 9.0
-_AXIS_KEYS = {Qt.Key.Key_X: 0, Qt.Key.Key_Y: 1, Qt.Key.Key_Z: 2}
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,20 +45,6 @@ class GoalMarker:
     position: np.ndarray
     activity: float
     effector_position: np.ndarray
-
-
-@dataclass
-class _GoalDrag:
-    """A goal grabbed by the left button; `started` once the mouse has moved far enough."""
-
-    constraint: int
-    goal: int
-    press_xy: tuple[float, float]
-    start_display: np.ndarray  # (3,) the goal where it was grabbed, display frame
-    grab_offset: np.ndarray  # (3,) goal minus the first plane hit, so it does not jump
-    forward: np.ndarray  # (3,) camera forward at the press: the drag plane's normal
-    started: bool = False
-    current_display: np.ndarray | None = None
 
 
 class SkeletonView(gl.GLViewWidget):
@@ -106,11 +92,10 @@ class SkeletonView(gl.GLViewWidget):
         self._frame_on_next_pose = True
         self._keep_framed = False  # re-frame on resize until the user moves the camera
 
-        self._drag: _GoalDrag | None = None
+        self._drag: GoalDrag | None = None
         self._nav: str | None = None
         self._last_xy = (0.0, 0.0)
-        self._held_axes: list[int] = []
-        self._last_axis: int | None = None
+        self._axis_keys = AxisKeys()
 
         self._layers = SceneLayers(self)
         self._layers.set_pixel_ratio(self.devicePixelRatioF())
@@ -281,26 +266,14 @@ class SkeletonView(gl.GLViewWidget):
         view, proj, vp = self.view_matrices()
         return picking.pick_nearest(points, xy, view, proj, vp, PICK_RADIUS_PX)
 
-    def _drag_axis(self, modifiers: QtCore.Qt.KeyboardModifier) -> int | None:
-        if self._held_axes:
-            return self._held_axes[-1]
-        if modifiers & Qt.KeyboardModifier.ShiftModifier:
-            return self._last_axis
-        return None
-
     def _drag_position(
-        self, d: _GoalDrag, xy: tuple[float, float], modifiers: QtCore.Qt.KeyboardModifier
+        self, d: GoalDrag, xy: tuple[float, float], modifiers: QtCore.Qt.KeyboardModifier
     ) -> np.ndarray:
         """Where the grabbed goal is for the mouse at `xy`, in the display frame."""
         view, proj, vp = self.view_matrices()
         origin, direction = picking.unproject_ray(xy, view, proj, vp)
-        hit = picking.drag_on_camera_plane(d.start_display, origin, direction, d.forward)
-        p = hit + d.grab_offset
-        axis = self._drag_axis(modifiers)
-        if axis is not None:
-            self._last_axis = axis
-            p = picking.constrain_to_axis(d.start_display, p, self._R[:, axis])
-        return p
+        axis = self._axis_keys.axis(modifiers)
+        return d.position(origin, direction, None if axis is None else self._R[:, axis])
 
     # ----------------------------------------------------------------- mouse
     def mousePressEvent(self, ev: QtGui.QMouseEvent) -> None:  # noqa: N802
@@ -330,7 +303,7 @@ class SkeletonView(gl.GLViewWidget):
             start = self._marker_pos[g].astype(np.float64)
             origin, direction = picking.unproject_ray(xy, view, proj, vp)
             hit = picking.drag_on_camera_plane(start, origin, direction, forward)
-            self._drag = _GoalDrag(m.constraint, m.goal, xy, start, start - hit, forward)
+            self._drag = GoalDrag(m.constraint, m.goal, xy, start, start - hit, forward)
             self.goalClicked.emit(m.constraint, m.goal)
             return
         self._drag = None
@@ -368,7 +341,7 @@ class SkeletonView(gl.GLViewWidget):
             self.opts["distance"] *= math.exp(-(dx - dy) * 0.005)
             self.update()
 
-    def _move_drag(self, d: _GoalDrag, p_display: np.ndarray) -> None:
+    def _move_drag(self, d: GoalDrag, p_display: np.ndarray) -> None:
         d.current_display = p_display
         i = self._marker_index(d.constraint, d.goal)
         if i >= 0:
@@ -388,6 +361,11 @@ class SkeletonView(gl.GLViewWidget):
             self._nav = None
         ev.accept()
 
+    def cancel_drag(self) -> None:
+        """Forget a goal drag in progress: no more drag signals until the next press (the
+        receiver puts the goal back; the next `set_goal_markers` draws it there)."""
+        self._drag = None
+
     def wheelEvent(self, ev: QtGui.QWheelEvent) -> None:  # noqa: N802
         delta = ev.angleDelta().y() or ev.angleDelta().x()
         self._keep_framed = False
@@ -398,12 +376,7 @@ class SkeletonView(gl.GLViewWidget):
     # ------------------------------------------------------------------ keys
     def keyPressEvent(self, ev: QtGui.QKeyEvent) -> None:  # noqa: N802
         key = ev.key()
-        if key in _AXIS_KEYS:
-            if not ev.isAutoRepeat():
-                axis = _AXIS_KEYS[key]
-                if axis in self._held_axes:
-                    self._held_axes.remove(axis)
-                self._held_axes.append(axis)
+        if self._axis_keys.press(key, ev.isAutoRepeat()):
             ev.accept()
         elif key == Qt.Key.Key_F and not ev.modifiers():
             self.frame_character(None)
@@ -413,11 +386,7 @@ class SkeletonView(gl.GLViewWidget):
             ev.ignore()
 
     def keyReleaseEvent(self, ev: QtGui.QKeyEvent) -> None:  # noqa: N802
-        key = ev.key()
-        if key in _AXIS_KEYS and not ev.isAutoRepeat():
-            axis = _AXIS_KEYS[key]
-            if axis in self._held_axes:
-                self._held_axes.remove(axis)
+        if self._axis_keys.release(ev.key(), ev.isAutoRepeat()):
             ev.accept()
         else:
             ev.ignore()
@@ -429,7 +398,7 @@ class SkeletonView(gl.GLViewWidget):
             self.frame_character(None)
 
     def focusOutEvent(self, ev: QtGui.QFocusEvent) -> None:  # noqa: N802
-        self._held_axes.clear()  # a key released elsewhere must not stick
+        self._axis_keys.clear()  # a key released elsewhere must not stick
         super().focusOutEvent(ev)
 
     def changeEvent(self, ev: QtCore.QEvent) -> None:  # noqa: N802

@@ -29,7 +29,7 @@ class SkeletonTree(QWidget):
         self.tree.setHeaderLabels(["joint", "H-Anim"])
         self.tree.setColumnCount(2)
         self.tree.setUniformRowHeights(True)
-        self.tree.setIndentation(11)
+        self.tree.setIndentation(9)
         self.tree.setToolTip(
             "The character's joints. Click one to select it (then Ctrl+K adds "
             "a constraint on it). Ticked joints are the ones the selected "
@@ -64,11 +64,11 @@ class SkeletonTree(QWidget):
                 item.setForeground(1, grey)
                 item.setFlags(item.flags() | Qt.ItemFlag.ItemIsUserCheckable)
                 item.setCheckState(0, Qt.CheckState.Unchecked)
-                item.setToolTip(
-                    0,
-                    f"{name}"
-                    + (f" — H-Anim {hanim[j]}" if hanim[j] else " — no H-Anim counterpart"),
+                tip = f"{name}" + (
+                    f" — H-Anim {hanim[j]}" if hanim[j] else " — no H-Anim counterpart"
                 )
+                item.setToolTip(0, tip)
+                item.setToolTip(1, tip)
                 parent = int(sk.parents[j])
                 if parent < 0:
                     self.tree.addTopLevelItem(item)
@@ -77,7 +77,8 @@ class SkeletonTree(QWidget):
                 self.items.append(item)
             self.tree.expandAll()
             self.tree.resizeColumnToContents(0)
-            self.tree.setColumnWidth(0, min(self.tree.columnWidth(0), 190))
+            # Room for the H-Anim column too in the default dock width; long names elide.
+            self.tree.setColumnWidth(0, min(self.tree.columnWidth(0), 175))
         self.refresh()
 
     def refresh(self) -> None:

@@ -1,30 +1,23 @@
-"""The timeline: transport, a ruler to scrub, one row per goal coloured by its activity.
+"""The timeline: the transport (`transport.Transport`) above a ruler to scrub and one row per
+goal coloured by its activity.
 
 Rows live in a pyqtgraph plot whose x axis is time in seconds (frames on the top axis) and whose
-y axis counts rows downwards. Each goal row is one `ImageItem` (1 pixel per frame, RGBA from
-`activity_rgba`), with four handles at t0..t3. A handle drag is reported as started / moved /
-finished so the window can show it live and push one undo command at the end. The frame cursor
-and playback move `Document.frame` directly: moving the cursor is not an edit.
+y axis counts rows downwards. Each goal row is one `GoalBar` image (1 pixel per frame, RGBA from
+`activity_rgba`), with four handles at t0..t3. Dragging a handle moves one time (they keep
+their order); dragging the bar shifts all four, kept inside the clip. Either drag is reported as
+started / moved / finished so the window can show it live and push one undo command at the
+end, or cancelled (`cancel_drag`). The frame cursor moves `Document.frame` directly: moving the
+cursor is not an edit.
 """
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import QRectF, QSignalBlocker, Qt, QTimer, Signal
-from PySide6.QtGui import QBrush, QColor, QPainter, QPen
+from PySide6.QtCore import QRectF, Qt, Signal
+from PySide6.QtGui import QBrush, QColor, QPen
 from PySide6.QtWidgets import (
-    QCheckBox,
-    QComboBox,
-    QGraphicsItem,
     QGraphicsRectItem,
-    QHBoxLayout,
-    QLabel,
-    QSpinBox,
-    QStyle,
-    QToolButton,
     QVBoxLayout,
     QWidget,
 )
@@ -32,106 +25,17 @@ from PySide6.QtWidgets import (
 from defmove_gui.colors import activity_rgba
 from defmove_gui.commands import ordered_timing
 from defmove_gui.document import Document
+from defmove_gui.widgets.timeline_items import FrameAxis, GoalBar, ScrubViewBox, TimingHandle
+from defmove_gui.widgets.transport import Transport
 from solver.goals import activity
 
 AXIS_WIDTH = 190  # room for "name · P1 · kind" row labels; the error plot uses the same
 RULER = 0.7  # height of the ruler band above the first row, in rows
-SPEEDS = (0.1, 0.25, 0.5, 1.0, 1.5, 2.0)
-
-
-class FrameAxis(pg.AxisItem):
-    """An axis over seconds that labels frame numbers."""
-
-    def __init__(self, orientation: str = "top"):
-        super().__init__(orientation)
-        self.frame_time = 1.0
-
-    def tickStrings(self, values, scale, spacing):  # noqa: N802 - pyqtgraph API
-        return [str(round(v / self.frame_time)) for v in values]
-
-
-class ScrubViewBox(pg.ViewBox):
-    """A view box where a left click or drag on the background moves the frame cursor and a
-    double click selects the row under the mouse."""
-
-    def __init__(self, timeline: Timeline):
-        super().__init__()
-        self._timeline = timeline
-
-    def mouseClickEvent(self, ev):  # noqa: N802 - Qt API
-        if ev.button() != Qt.MouseButton.LeftButton:
-            super().mouseClickEvent(ev)
-            return
-        ev.accept()
-        p = self.mapSceneToView(ev.scenePos())
-        if ev.double():
-            self._timeline.select_row_at(p.y())
-        else:
-            self._timeline.scrub_to(p.x())
-
-    def mouseDragEvent(self, ev, axis=None):  # noqa: N802 - Qt API
-        if ev.button() != Qt.MouseButton.LeftButton:
-            super().mouseDragEvent(ev, axis)
-            return
-        ev.accept()
-        self._timeline.scrub_to(self.mapSceneToView(ev.scenePos()).x())
-
-
-class TimingHandle(pg.GraphicsObject):
-    """A handle at one of a goal's t0..t3, drawn a constant size in pixels."""
-
-    W, H = 7.0, 16.0
-
-    def __init__(self, timeline: Timeline, row: int, which: int):
-        super().__init__()
-        self.timeline, self.row, self.which = timeline, row, which
-        self.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIgnoresTransformations)
-        self.setZValue(20)
-        self.setCursor(Qt.CursorShape.SizeHorCursor)
-        names = (
-            "start of the ease-in (t0)",
-            "goal fully on (t1)",
-            "start of the release (t2)",
-            "goal fully off (t3)",
-        )
-        self.setToolTip(
-            f"Drag to move the {names[which]}; handles keep their order. "
-            "Hold Shift to leave the frame grid."
-        )
-        self._hover = False
-
-    def boundingRect(self):  # noqa: N802 - Qt API
-        return QRectF(-self.W / 2 - 1, -self.H / 2 - 1, self.W + 2, self.H + 2)
-
-    def paint(self, p: QPainter, *args):
-        p.setRenderHint(QPainter.RenderHint.Antialiasing)
-        p.setPen(QPen(QColor(20, 20, 24), 1.2))
-        p.setBrush(QBrush(QColor(255, 255, 255) if self._hover else QColor(215, 220, 230)))
-        p.drawRoundedRect(QRectF(-self.W / 2, -self.H / 2, self.W, self.H), 2, 2)
-
-    def hoverEvent(self, ev):  # noqa: N802 - pyqtgraph API
-        if not ev.isExit() and ev.acceptDrags(Qt.MouseButton.LeftButton):
-            self._hover = True
-        else:
-            self._hover = False
-        self.update()
-
-    def mouseDragEvent(self, ev):  # noqa: N802 - pyqtgraph API
-        if ev.button() != Qt.MouseButton.LeftButton:
-            ev.ignore()
-            return
-        ev.accept()
-        x = self.getViewBox().mapSceneToView(ev.scenePos()).x()
-        free = bool(ev.modifiers() & Qt.KeyboardModifier.ShiftModifier)
-        if ev.isStart():
-            self.timeline.handle_drag_started(self.row, self.which)
-        self.timeline.handle_dragged(self.row, self.which, x, snap=not free)
-        if ev.isFinish():
-            self.timeline.handle_drag_finished(self.row, self.which)
 
 
 class Timeline(QWidget):
-    """Transport, ruler and goal rows. See the module docstring.
+    """Transport, ruler and goal rows (`transport` is the playback bar). See the module
+    docstring.
 
     Signals: `goalSelected(c, g)` (double click on a row), `timingDragStarted(c, g)`,
     `timingDragMoved(c, g, timing)` and `timingDragFinished(c, g, timing)` with `timing` a
@@ -142,23 +46,18 @@ class Timeline(QWidget):
     timingDragStarted = Signal(int, int)  # noqa: N815 - Qt signal name
     timingDragMoved = Signal(int, int, tuple)  # noqa: N815 - Qt signal name
     timingDragFinished = Signal(int, int, tuple)  # noqa: N815 - Qt signal name
-    playingChanged = Signal(bool)  # noqa: N815 - Qt signal name
 
     def __init__(self, doc: Document, parent: QWidget | None = None):
         super().__init__(parent)
         self.doc = doc
         self.rows: list[tuple[int, int]] = []
-        self._row_items: list[pg.ImageItem] = []
+        self._row_items: list[GoalBar] = []
         self._handles: list[list[TimingHandle]] = []
         self._drag: tuple[int, int, tuple[float, float, float, float]] | None = None
-        self.speed = 1.0
         self._shown_duration = -1.0
         self._drag_timing: tuple[float, float, float, float] | None = None
+        self._bar_drag: tuple[int, float] | None = None  # (row, time pressed)
         self._build()
-        self._timer = QTimer(self)
-        self._timer.setTimerType(Qt.TimerType.PreciseTimer)
-        self._timer.timeout.connect(self._tick)
-        self._play_origin = (0.0, 0)
         doc.subscribe(self._on_doc)
         self.refresh_all()
 
@@ -167,67 +66,8 @@ class Timeline(QWidget):
         layout = QVBoxLayout(self)
         layout.setContentsMargins(4, 2, 4, 2)
         layout.setSpacing(2)
-        bar = QHBoxLayout()
-        bar.setSpacing(3)
-
-        icons = QStyle.StandardPixmap
-
-        def button(icon: QStyle.StandardPixmap, tip: str, slot) -> QToolButton:
-            b = QToolButton(self)
-            b.setIcon(self.style().standardIcon(icon))
-            b.setToolTip(tip)
-            b.setAutoRaise(True)
-            b.clicked.connect(slot)
-            bar.addWidget(b)
-            return b
-
-        self.first_button = button(
-            icons.SP_MediaSkipBackward, "Go to the first frame (Home)", self.go_first
-        )
-        self.back_button = button(
-            icons.SP_MediaSeekBackward,
-            "Step back one frame (←; Shift+← for ten)",
-            lambda: self.step(-1),
-        )
-        self.play_button = button(icons.SP_MediaPlay, "Play or pause (Space)", self.toggle_play)
-        self.play_button.setCheckable(True)
-        self.forward_button = button(
-            icons.SP_MediaSeekForward,
-            "Step forward one frame (→; Shift+→ for ten)",
-            lambda: self.step(1),
-        )
-        self.last_button = button(
-            icons.SP_MediaSkipForward, "Go to the last frame (End)", self.go_last
-        )
-        self.loop_box = QCheckBox("loop", self)
-        self.loop_box.setChecked(True)
-        self.loop_box.setToolTip("Play the clip round and round instead of stopping at the end")
-        bar.addWidget(self.loop_box)
-        self.speed_box = QComboBox(self)
-        for s in SPEEDS:
-            self.speed_box.addItem(f"{s:g}×", s)
-        self.speed_box.setCurrentIndex(SPEEDS.index(1.0))
-        self.speed_box.setToolTip("Playback speed: slow it down to study a fast move")
-        self.speed_box.currentIndexChanged.connect(self._speed_changed)
-        bar.addWidget(self.speed_box)
-        bar.addSpacing(12)
-        bar.addWidget(QLabel("frame", self))
-        self.frame_box = QSpinBox(self)
-        self.frame_box.setToolTip("The current frame; type a number to jump there")
-        self.frame_box.setKeyboardTracking(False)
-        self.frame_box.valueChanged.connect(self.doc.set_frame)
-        bar.addWidget(self.frame_box)
-        self.count_label = QLabel("/ 0", self)
-        bar.addWidget(self.count_label)
-        self.time_label = QLabel("0.000 s", self)
-        self.time_label.setToolTip("Time of the current frame from the start of the clip")
-        self.time_label.setMinimumWidth(70)
-        bar.addWidget(self.time_label)
-        bar.addStretch(1)
-        hint = QLabel("double-click a row to select its goal · drag the handles to retime", self)
-        hint.setStyleSheet("color: #8a8f98;")
-        bar.addWidget(hint)
-        layout.addLayout(bar)
+        self.transport = Transport(self.doc, self)
+        layout.addWidget(self.transport)
 
         self.frame_axis = FrameAxis("top")
         self.view_box = ScrubViewBox(self)
@@ -238,7 +78,15 @@ class Timeline(QWidget):
         pi.showAxis("top")
         pi.hideButtons()
         pi.setMenuEnabled(False)
-        pi.getAxis("bottom").setLabel("time", units="s")
+        pi.getAxis("bottom").setLabel("time (s)")
+        pi.getAxis("bottom").enableAutoSIPrefix(False)  # seconds, as on the error plot
+        self._no_goals = pg.TextItem(
+            "No goals yet: select a constraint and press Ctrl+G to add one at the current frame",
+            color=(154, 160, 170),
+            anchor=(0.0, 0.5),
+        )
+        self._no_goals.setZValue(5)
+        self.plot.addItem(self._no_goals)
         pi.getAxis("left").setWidth(AXIS_WIDTH)
         self.view_box.invertY(True)
         self.view_box.setMouseEnabled(x=False, y=False)
@@ -268,7 +116,6 @@ class Timeline(QWidget):
     # ------------------------------------------------------------------ model -> view
     def _on_doc(self, event: str) -> None:
         if event == "clip":
-            self.stop()
             self.refresh_all()
         elif event == "set":
             self.refresh_rows()
@@ -279,10 +126,6 @@ class Timeline(QWidget):
 
     def refresh_all(self) -> None:
         doc = self.doc
-        n = doc.n_frames
-        with QSignalBlocker(self.frame_box):
-            self.frame_box.setRange(0, max(n - 1, 0))
-        self.count_label.setText(f"/ {max(n - 1, 0)}")
         self.frame_axis.frame_time = doc.frame_time
         self.refresh_rows()
         self.refresh_cursor()
@@ -319,7 +162,7 @@ class Timeline(QWidget):
                 item = self._row_items[r]
                 item.setImage(self._row_image(goal.timing, times))
             else:
-                item = pg.ImageItem(self._row_image(goal.timing, times))
+                item = GoalBar(self, r, self._row_image(goal.timing, times))
                 self.plot.addItem(item)
                 self._row_items.append(item)
                 self._handles.append([TimingHandle(self, r, which) for which in range(4)])
@@ -332,6 +175,8 @@ class Timeline(QWidget):
             label = f"{c.name} · P{c.priority} · {goal.kind}"
             ticks.append((r + 0.5, label if len(c.goals) == 1 else f"{label} {g + 1}"))
         self.plot.getPlotItem().getAxis("left").setTicks([ticks, []])
+        self._no_goals.setVisible(doc.has_clip and not rows)
+        self._no_goals.setPos(0.0, 0.5)
         if not same or self._shown_duration != duration:
             self._shown_duration = duration
             n_rows = max(len(rows), 1)
@@ -361,9 +206,6 @@ class Timeline(QWidget):
 
     def refresh_cursor(self) -> None:
         doc = self.doc
-        with QSignalBlocker(self.frame_box):
-            self.frame_box.setValue(doc.frame)
-        self.time_label.setText(f"{doc.time:.3f} s")
         self.cursor.blockSignals(True)
         self.cursor.setValue(doc.time)
         self.cursor.blockSignals(False)
@@ -398,6 +240,9 @@ class Timeline(QWidget):
             self.goalSelected.emit(*self.rows[r])
 
     def handle_drag_started(self, row: int, which: int) -> None:
+        self._start_drag(row)
+
+    def _start_drag(self, row: int) -> None:
         k, g = self.rows[row]
         self._drag = (k, g, self.doc.cset.constraints[k].goals[g].timing)
         self.timingDragStarted.emit(k, g)
@@ -405,17 +250,25 @@ class Timeline(QWidget):
     def handle_dragged(self, row: int, which: int, t: float, snap: bool = True) -> None:
         if self._drag is None:
             return
-        k, g, start = self._drag
+        start = self._drag[2]
         if snap:
             t = round(t / self.doc.frame_time) * self.doc.frame_time
         timing = list(start)
         timing[which] = t
-        new = ordered_timing(timing, moved=which)
-        self._drag_timing = new
-        self.show_drag_timing(row, new)
-        self.timingDragMoved.emit(k, g, new)
+        self._drag_to(row, ordered_timing(timing, moved=which))
 
     def handle_drag_finished(self, row: int, which: int) -> None:
+        self._finish_drag()
+
+    def _drag_to(self, row: int, timing: tuple[float, float, float, float]) -> None:
+        """Show a timing being dragged and report it (no command yet)."""
+        k, g, _start = self._drag  # type: ignore[misc]
+        self._drag_timing = timing
+        self.show_drag_timing(row, timing)
+        self.timingDragMoved.emit(k, g, timing)
+
+    def _finish_drag(self) -> None:
+        self._bar_drag = None
         if self._drag is None:
             return
         k, g, start = self._drag
@@ -423,64 +276,38 @@ class Timeline(QWidget):
         timing, self._drag_timing = self._drag_timing or start, None
         self.timingDragFinished.emit(k, g, timing)
 
-    # ------------------------------------------------------------------ transport
-    @property
-    def playing(self) -> bool:
-        return self._timer.isActive()
+    def bar_contains(self, row: int, t: float) -> bool:
+        """Whether time `t` is on row's goal bar (between its t0 and t3, half a frame slack)."""
+        if not 0 <= row < len(self.rows):
+            return False
+        k, g = self.rows[row]
+        timing = self.doc.cset.constraints[k].goals[g].timing
+        slack = self.doc.frame_time / 2
+        return timing[0] - slack <= t <= timing[3] + slack
 
-    def toggle_play(self) -> None:
-        if self.playing:
-            self.stop()
-        else:
-            self.play()
+    def bar_drag_started(self, row: int, t: float) -> None:
+        self._bar_drag = (row, t)
+        self._start_drag(row)
 
-    def play(self) -> None:
-        if not self.doc.has_clip or self.doc.n_frames < 2:
+    def bar_dragged(self, t: float, snap: bool = True) -> None:
+        """Shift all four times by the mouse's travel, kept inside the clip."""
+        if self._drag is None or self._bar_drag is None:
             return
-        if self.doc.frame >= self.doc.n_frames - 1 and not self.loop_box.isChecked():
-            self.doc.set_frame(0)
-        self._play_origin = (time.monotonic(), self.doc.frame)
-        self._timer.start(max(1, int(1000 * self.doc.frame_time / self.speed / 2)))
-        self._set_play_button(True)
+        start = self._drag[2]
+        row, t_press = self._bar_drag
+        delta = t - t_press
+        if snap:
+            delta = round(delta / self.doc.frame_time) * self.doc.frame_time
+        end = self.doc.clip.duration if self.doc.clip is not None else start[3]
+        # Clipped as a whole so the shape of the ramp survives hitting either end.
+        delta = min(max(delta, min(0.0, -start[0])), max(0.0, end - start[3]))
+        self._drag_to(row, tuple(x + delta for x in start))
 
-    def stop(self) -> None:
-        self._timer.stop()
-        self._set_play_button(False)
+    def bar_drag_finished(self) -> None:
+        self._finish_drag()
 
-    def _set_play_button(self, playing: bool) -> None:
-        with QSignalBlocker(self.play_button):
-            self.play_button.setChecked(playing)
-        pixmaps = QStyle.StandardPixmap
-        icon = pixmaps.SP_MediaPause if playing else pixmaps.SP_MediaPlay
-        self.play_button.setIcon(self.style().standardIcon(icon))
-        self.playingChanged.emit(playing)
-
-    def _tick(self) -> None:
-        # Frames follow the wall clock, so playback keeps real time even when a redraw is slow.
-        t0, f0 = self._play_origin
-        n = self.doc.n_frames
-        f = f0 + int((time.monotonic() - t0) * self.speed / self.doc.frame_time)
-        if f >= n:
-            if self.loop_box.isChecked():
-                f %= n
-            else:
-                f = n - 1
-                self.stop()
-        self.doc.set_frame(f)
-
-    def _speed_changed(self, index: int) -> None:
-        self.speed = float(self.speed_box.itemData(index))
-        if self.playing:
-            self.play()
-
-    def step(self, delta: int) -> None:
-        self.stop()
-        self.doc.set_frame(self.doc.frame + delta)
-
-    def go_first(self) -> None:
-        self.stop()
-        self.doc.set_frame(0)
-
-    def go_last(self) -> None:
-        self.stop()
-        self.doc.set_frame(self.doc.n_frames - 1)
+    def cancel_drag(self) -> None:
+        """Forget a handle or bar drag in progress (the window puts the goal back); the rest
+        of that mouse drag does nothing."""
+        self._drag = self._bar_drag = self._drag_timing = None
+        self.refresh_rows()

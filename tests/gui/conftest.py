@@ -116,7 +116,7 @@ def make_window(qtbot, settings):
 def window(make_window, clip_path, set_path, qtbot):
     """A window editing the short dance with the two-level arm set, fully solved."""
     w = make_window()
-    assert w.load(clip_path, set_path), w.errors_shown
+    assert w.files.load(clip_path, set_path), w.errors_shown
     wait_solved(qtbot, w)
     return w
 
@@ -161,6 +161,26 @@ def drag(widget, start, end, steps: int = 6) -> None:
         mouse(widget, "move", start + (end - start) * s / steps)
         QApplication.processEvents()
     mouse(widget, "release", end)
+    QApplication.processEvents()
+
+
+def start_drag(widget, start, step, steps: int = 4) -> None:
+    """Press at `start` and move `steps` times by `step` pixels, the left button held (a drag
+    left in progress, to be finished or cancelled by the test)."""
+    start = np.asarray(start, float)
+    mouse(widget, "press", start)
+    for s in range(1, steps + 1):
+        mouse(widget, "move", start + np.asarray(step, float) * s)
+        QApplication.processEvents()
+
+
+def press_escape(qtbot, window, widget) -> None:
+    """Esc as the animator presses it: to `widget` in the active window (shortcuts need it)."""
+    from PySide6.QtTest import QTest
+
+    window.activateWindow()
+    qtbot.waitUntil(window.isActiveWindow, timeout=3000)
+    QTest.keyClick(widget, Qt.Key.Key_Escape)
     QApplication.processEvents()
 
 
@@ -216,5 +236,5 @@ class ViewSpy:
 @pytest.fixture
 def view_spy(window):
     spy = ViewSpy(window.view)
-    window.refresh_view()
+    window.view_link.refresh_view()
     return spy

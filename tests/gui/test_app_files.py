@@ -45,7 +45,7 @@ def test_dropping_a_bvh_opens_it_and_a_json_loads_the_set(
     assert w.doc.n_frames == 30 and w.doc.clip_path == str(longer)
     assert w.doc.cset.constraints == ()
     assert "other dance.bvh" in w.windowTitle()
-    assert w.timeline.frame_box.maximum() == 29
+    assert w.timeline.transport.frame_box.maximum() == 29
     # a set and a clip dropped together: the clip first, then the set onto it
     assert drop_files(w, [set_path, clip_path])
     assert w.doc.clip_path == str(clip_path) and w.doc.set_path == str(set_path)
@@ -66,7 +66,7 @@ def test_a_drop_of_something_else_is_refused(make_window, tmp_path):
 def test_a_malformed_bvh_is_shown_with_its_line_and_nothing_changes(window):
     snap = snapshot(window)
     bad = TEST_DATA / "bad_short_row.bvh"
-    assert not window.open_clip(bad)
+    assert not window.files.open_clip(bad)
     assert len(window.errors_shown) == 1
     _title, message = window.errors_shown[0]
     assert str(bad) in message and "line" in message
@@ -85,7 +85,7 @@ def test_binary_garbage_is_refused_too(window):
 def test_a_malformed_set_names_its_json_path_and_nothing_changes(window):
     snap = snapshot(window)
     bad = TEST_DATA / "sets" / "invalid_timing_order.json"
-    assert not window.open_set(bad)
+    assert not window.files.open_set(bad)
     message = window.errors_shown[-1][1]
     assert str(bad) in message and "timing" in message and "constraints[" in message
     assert unchanged(window, snap)
@@ -104,7 +104,7 @@ def test_a_set_naming_joints_the_clip_lacks_is_refused_with_suggestions(window, 
         )
     )
     load_constraint_set(path)  # the file itself is valid
-    assert not window.open_set(path)
+    assert not window.files.open_set(path)
     message = window.errors_shown[-1][1]
     assert str(path) in message and "constraints[0].effector" in message and "'rHand'" in message
     assert unchanged(window, snap)
@@ -117,9 +117,9 @@ def test_export_the_clip_and_the_set_and_defmove_apply_reproduces_the_clip(
     # an edit of our own first, so the exported set is the editor's, not the input file
     w.actions.set_priority(1, 1)  # the wrist joins the elbow's level
     out_clip, out_set = tmp_path / "edited.bvh", tmp_path / "edited.json"
-    w.export_clip(out_clip)
+    w.files.export_clip(out_clip)
     qtbot.waitUntil(out_clip.exists, timeout=30_000)
-    assert w.save_set_to(out_set)
+    assert w.files.save_set_to(out_set)
     assert "*" not in w.windowTitle()
     exported = read_bvh(out_clip)
     assert exported.n_frames == w.doc.n_frames
@@ -134,46 +134,84 @@ def test_export_the_clip_and_the_set_and_defmove_apply_reproduces_the_clip(
     assert format_bvh(result.clip) == Path(out_clip).read_text()
 
 
+def answers(asked: list[str], choice):
+    """An `ask_unsaved` that records what it was asked and answers `choice`."""
+
+    def ask(doing):
+        asked.append(doing)
+        return choice
+
+    return ask
+
+
 def test_the_title_and_the_unsaved_prompt(window, monkeypatch, clip_path, set_path):
     w = window
+    other = TEST_DATA / "chain3.bvh"  # a clip the arm set does not fit
     assert "*" not in w.windowTitle() and not w.dirty
     w.actions.set_priority(0, 7)
     assert w.windowTitle().startswith("short_dance.bvh — arm_edit.json*")
-    asked = []
-
-    def answer(choice):
-        def ask(doing):
-            asked.append(doing)
-            return choice
-
-        return ask
-
-    monkeypatch.setattr(w, "ask_unsaved", answer(Button.Cancel))
-    assert not w.open_clip(clip_path)
+    asked: list[str] = []
+    monkeypatch.setattr(w.files, "ask_unsaved", answers(asked, Button.Cancel))
+    assert not w.files.open_clip(other)
     assert not w.close() and w.isVisible()
     assert asked == ["opening another clip", "closing"]
     assert w.doc.cset.constraints[0].priority == 7  # nothing was lost
+    assert w.doc.clip_path == str(clip_path)
     # Save writes the set to its file and goes on
-    monkeypatch.setattr(w, "ask_unsaved", answer(Button.Save))
-    assert w.open_clip(clip_path)
+    monkeypatch.setattr(w.files, "ask_unsaved", answers(asked, Button.Save))
+    assert w.files.open_clip(other)
     assert load_constraint_set(set_path).constraints[0].priority == 7
     assert w.doc.cset.constraints == () and not w.dirty
     # Discard goes on without saving
+    assert w.files.load(clip_path, set_path)
     w.actions.add_constraint(3)
     assert w.dirty
-    monkeypatch.setattr(w, "ask_unsaved", answer(Button.Discard))
-    assert w.open_clip(clip_path)
+    monkeypatch.setattr(w.files, "ask_unsaved", answers(asked, Button.Discard))
+    assert w.files.open_clip(other)
     assert w.doc.cset.constraints == () and not w.dirty
+    assert len(load_constraint_set(set_path).constraints) == 2
     # nothing to lose: no question at all
-    monkeypatch.setattr(w, "ask_unsaved", lambda doing: asked.append(doing) or Button.Cancel)
     n = len(asked)
-    assert w.open_clip(clip_path) and len(asked) == n
+    monkeypatch.setattr(w.files, "ask_unsaved", answers(asked, Button.Cancel))
+    assert w.files.open_clip(clip_path) and len(asked) == n
+
+
+def test_a_new_clip_keeps_the_set_when_its_joints_resolve_else_starts_empty(
+    window, monkeypatch, tmp_path, set_path, qtbot
+):
+    w = window
+    asked: list[str] = []
+    monkeypatch.setattr(w.files, "ask_unsaved", answers(asked, Button.Cancel))
+    w.actions.set_priority(0, 4)  # an unsaved edit
+    edited = w.doc.cset
+    # another cut of the dance has every joint the set names: the set stays, still unsaved
+    longer = short_dance(tmp_path / "later.bvh", first=300, count=36)
+    assert drop_files(w, [longer])
+    assert w.doc.clip_path == str(longer) and w.doc.n_frames == 36
+    assert w.doc.cset == edited and w.doc.set_path == str(set_path)
+    assert asked == []  # nothing was about to be lost
+    assert w.dirty and w.windowTitle() == "later.bvh — arm_edit.json* — DefMove"
+    assert "Kept the constraint set" in w.statusBar().currentMessage()
+    assert len(w.timeline.rows) == 2 and w.panel.list.count() == 2
+    wait_solved(qtbot, w)
+    # a clip without those joints: ask first (Cancel keeps everything) ...
+    chain = TEST_DATA / "chain3.bvh"
+    assert not w.files.open_clip(chain)
+    assert asked == ["opening another clip"] and w.doc.clip_path == str(longer)
+    # ... then, discarding, start empty and say why
+    monkeypatch.setattr(w.files, "ask_unsaved", answers(asked, Button.Discard))
+    assert w.files.open_clip(chain)
+    assert w.doc.clip_path == str(chain) and w.doc.cset.constraints == ()
+    assert w.doc.set_path is None and not w.dirty
+    message = w.statusBar().currentMessage()
+    assert "empty constraint set" in message and "chain3.bvh" in message
+    assert w.errors_shown == []
 
 
 def test_recent_files_are_remembered(window, settings, clip_path, set_path):
     recent = settings.recent_files()
     assert recent[:2] == [str(set_path), str(clip_path)]
-    assert [a.toolTip() for a in window.recent_menu.actions()][:2] == recent[:2]
+    assert [a.toolTip() for a in window.files.recent_menu.actions()][:2] == recent[:2]
 
 
 def test_the_panel_layout_is_remembered(make_window, settings):
@@ -182,7 +220,7 @@ def test_the_panel_layout_is_remembered(make_window, settings):
     w.close()
     again = make_window()
     assert again.tree_dock.isHidden() and not again.panel_dock.isHidden()
-    again.reset_layout_action.trigger()
+    again.menus.reset_layout_action.trigger()
     assert not again.tree_dock.isHidden()
 
 
@@ -192,7 +230,7 @@ def test_unsaved_edits_are_autosaved_and_offered_back(
     from defmove_gui import autosave
 
     first = make_window()
-    assert first.load(clip_path, set_path)
+    assert first.files.load(clip_path, set_path)
     first.actions.set_priority(1, 1)
     edited = first.doc.cset
     qtbot.waitUntil(
@@ -202,13 +240,13 @@ def test_unsaved_edits_are_autosaved_and_offered_back(
     # as if the editor had crashed: a second editor opens the same clip
     second = make_window()
     offered = []
-    monkeypatch.setattr(second, "ask_restore", lambda saved: offered.append(saved) or True)
-    assert second.load(clip_path, set_path)
+    monkeypatch.setattr(second.files, "ask_restore", lambda saved: offered.append(saved) or True)
+    assert second.files.load(clip_path, set_path)
     assert len(offered) == 1 and offered[0].set_path == str(set_path)
     assert second.doc.cset == edited and second.dirty
-    second.undo_action.trigger()  # the restore is one undoable step back to the file
+    second.menus.undo_action.trigger()  # the restore is one undoable step back to the file
     assert second.doc.cset == load_constraint_set(set_path)
     # saving drops the autosave: nothing is offered any more
-    second.redo_action.trigger()
-    assert second.save_set()
+    second.menus.redo_action.trigger()
+    assert second.files.save_set()
     assert autosave.read_autosave(settings.autosave_dir(), str(clip_path)) is None

@@ -33,12 +33,12 @@ def test_no_argument_opens_the_demo_playing(started, qtbot):
     assert w.windowTitle() == "demo_dance.bvh — demo_constraints.json — DefMove"
     cs = w.doc.cset.constraints
     assert len(cs) >= 2 and len({c.priority for c in cs}) >= 2  # a two-level (or more) edit
-    assert w.set_label.text().startswith(f"{len(cs)} constraints, ")
-    assert w.units_label.text() == "cm · y-up"
-    qtbot.waitUntil(lambda: w.timeline.playing, timeout=3000)
+    assert w.status.set_label.text().startswith(f"{len(cs)} constraints, ")
+    assert w.status.units_label.text() == "cm · y-up"
+    qtbot.waitUntil(lambda: w.timeline.transport.playing, timeout=3000)
     f0 = w.doc.frame
     qtbot.waitUntil(lambda: w.doc.frame != f0, timeout=3000)
-    w.timeline.stop()
+    w.timeline.transport.stop()
     wait_solved(qtbot, w)
     # the demo really edits the motion
     assert not np.allclose(w.doc.edited_channels, w.doc.clip.channels)
@@ -48,7 +48,7 @@ def test_no_argument_opens_the_demo_playing(started, qtbot):
 def test_a_clip_and_a_set_from_the_command_line(started, qtbot, clip_path, set_path):
     w, ok = started([str(clip_path), str(set_path), "--no-play"])
     assert ok and w.doc.clip_path == str(clip_path) and w.doc.set_path == str(set_path)
-    assert not w.timeline.playing
+    assert not w.timeline.transport.playing
     wait_solved(qtbot, w)
 
 
@@ -63,11 +63,11 @@ def test_a_bad_command_line_file_leaves_an_empty_editor_with_the_error(started, 
 
 def test_quick_start_shows_the_five_steps(window):
     assert isinstance(window, MainWindow)
-    window.quick_start_action.trigger()
-    html = window._quick_start.toHtml()
-    assert window._quick_start.isVisible()
+    window.menus.quick_start_action.trigger()
+    html = window.quick_start_page.toHtml()
+    assert window.quick_start_page.isVisible()
     assert html.count("<li") == 5 and "Ctrl+K" in html and "Ctrl+G" in html
-    window._quick_start.close()
+    window.quick_start_page.close()
 
 
 def test_every_control_has_a_tooltip(window):
@@ -81,22 +81,15 @@ def test_every_control_has_a_tooltip(window):
         QTreeWidget,
     )
 
-    kinds = (
-        QAbstractButton,
-        QAbstractSpinBox,
-        QComboBox,
-        QLineEdit,
-        QListWidget,
-        QTableWidget,
-        QTreeWidget,
-    )
+    editors = (QAbstractSpinBox, QComboBox)  # a line edit inside one is part of that control
+    kinds = (QAbstractButton, *editors, QLineEdit, QListWidget, QTableWidget, QTreeWidget)
     missing = []
     for panel in (window.panel, window.timeline, window.tree):
         widgets = {id(x): x for kind in kinds for x in panel.findChildren(kind)}.values()
         for widget in widgets:
             parent = widget.parent()
             # the line edit inside a spin box or combo box is part of that control
-            if isinstance(parent, (QAbstractSpinBox, QComboBox)):
+            if isinstance(parent, editors):
                 continue
             if type(widget) is QAbstractButton:  # a table's corner button: Qt's own
                 continue

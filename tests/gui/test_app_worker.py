@@ -91,7 +91,7 @@ def test_progress_shows_in_the_status_bar(window, qtbot):
     w.actions.set_priority(1, 1)
     wait_solved(qtbot, w)
     assert seen and seen[-1][0] == seen[-1][1] and seen[-1][1] > 1
-    assert w.solve_label.text() == "solved" and not w.solve_bar.isVisible()
+    assert w.status.solve_label.text() == "solved" and not w.status.solve_bar.isVisible()
 
 
 def test_a_solver_failure_is_told_not_swallowed(window, qtbot, monkeypatch):

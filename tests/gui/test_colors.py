@@ -60,3 +60,32 @@ def test_priority_palette_is_distinct_and_cycles():
     assert priority_color(6) == priority_color(0)
     with pytest.raises(ValueError):
         priority_color(-1)
+
+
+def cie_lab(rgb) -> np.ndarray:
+    """sRGB in [0, 1] -> CIE L*a*b* (D65), to measure how different two colours look."""
+    c = np.asarray(rgb, dtype=float)
+    linear = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    to_xyz = np.array(
+        [[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]]
+    )
+    xyz = to_xyz @ linear / np.array([0.95047, 1.0, 1.08883])
+    e = 6 / 29
+    f = np.where(xyz > e**3, np.cbrt(xyz), xyz / (3 * e**2) + 4 / 29)
+    return np.array([116 * f[1] - 16, 500 * (f[0] - f[1]), 200 * (f[1] - f[2])])
+
+
+def delta_e(p, q) -> float:
+    return float(np.linalg.norm(cie_lab(p) - cie_lab(q)))
+
+
+def test_the_first_priority_levels_look_clearly_different_on_the_dark_plots():
+    # ~2.3 is a just-noticeable difference; 30 is "another colour" at a glance in thin lines
+    levels = [priority_color(i) for i in range(4)]
+    for i, p in enumerate(levels):
+        for q in levels[i + 1 :]:
+            assert delta_e(p, q) > 30.0, (p, q)
+    assert delta_e(priority_color(0), priority_color(2)) > 45.0  # P1 vs P3 (they were close)
+    dark = (30 / 255, 31 / 255, 34 / 255)  # the timeline and error plot background
+    for c in levels:
+        assert delta_e(c, dark) > 45.0

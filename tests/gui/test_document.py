@@ -158,3 +158,23 @@ def test_frame_is_clamped_and_only_real_moves_are_told(doc):
     assert doc.frame == doc.n_frames - 1
     doc.set_frame(doc.n_frames + 5)
     assert events == ["frame"]
+
+
+def test_the_model_side_of_the_editor_imports_without_qt():
+    """document, commands, actions, scene and edit_slots are the Qt-free model (principle 7):
+    they import with PySide6, pyqtgraph and OpenGL made unimportable."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "class Block:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] in {'PySide6', 'pyqtgraph', 'OpenGL', 'shiboken6'}:\n"
+        "            raise ImportError('blocked: ' + name)\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "import defmove_gui.document, defmove_gui.commands, defmove_gui.actions\n"
+        "import defmove_gui.scene, defmove_gui.edit_slots\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr

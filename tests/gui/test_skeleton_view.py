@@ -19,6 +19,7 @@ from defmove_gui.viewport.skeleton_view import GoalMarker, SkeletonView
 from solver.bvh import read_bvh
 from solver.kinematics import end_site_positions, forward_kinematics
 from solver.skeleton import Joint, Skeleton
+from tests.gui.conftest import mouse
 
 Qt = QtCore.Qt
 W, H = 640, 480
@@ -83,27 +84,6 @@ def is_bone(rgb: np.ndarray) -> np.ndarray:
 def near(mask: np.ndarray, xy: np.ndarray, r: int = 2) -> bool:
     x, y = round(xy[0]), round(xy[1])
     return bool(mask[max(y - r, 0) : y + r + 1, max(x - r, 0) : x + r + 1].any())
-
-
-def mouse(view, kind, xy, button=Qt.MouseButton.LeftButton, buttons=None, mods=None):
-    """Send one mouse event at widget pixel `xy` (QTest's move does not carry held buttons)."""
-    types = {
-        "press": QtCore.QEvent.Type.MouseButtonPress,
-        "move": QtCore.QEvent.Type.MouseMove,
-        "release": QtCore.QEvent.Type.MouseButtonRelease,
-    }
-    pos = QtCore.QPointF(float(xy[0]), float(xy[1]))
-    if buttons is None:
-        buttons = Qt.MouseButton.NoButton if kind == "release" else Qt.MouseButton.LeftButton
-    ev = QtGui.QMouseEvent(
-        types[kind],
-        pos,
-        view.mapToGlobal(pos),
-        Qt.MouseButton.NoButton if kind == "move" else button,
-        buttons,
-        mods or Qt.KeyboardModifier.NoModifier,
-    )
-    QtWidgets.QApplication.sendEvent(view, ev)
 
 
 # ----------------------------------------------------------------------------- drawing

@@ -1,0 +1,386 @@
+"""Files, as the window offers them: open, save, export, recent files, drops, unsaved prompts and
+the autosave that is offered back after a crash.
+
+A bad file never changes the open document: everything is read and bound first, and only a
+file that fits is handed to `Document`. Messages go through the window's `show_error` and its
+status bar; the questions (`ask_unsaved`, `ask_restore`) are methods here so tests can answer
+them without a modal dialog.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from datetime import datetime
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from PySide6.QtCore import QObject, QTimer, QUrl
+from PySide6.QtWidgets import QFileDialog, QMenu, QMessageBox
+
+from defmove_gui import autosave
+from defmove_gui.commands import SetEdit
+from solver.binding import bind_constraint_set
+from solver.bvh import read_bvh, write_bvh
+from solver.clip import Clip
+from solver.constraint_model import BoundSet, ConstraintSet
+from solver.constraint_set import load_constraint_set, save_constraint_set
+from solver.errors import InputError
+
+if TYPE_CHECKING:
+    from defmove_gui.main_window import MainWindow
+
+log = logging.getLogger(__name__)
+
+BVH_FILTER = "BVH motion (*.bvh);;All files (*)"
+SET_FILTER = "DefMove constraint set (*.json);;All files (*)"
+AUTOSAVE_DELAY_MS = 2000
+Button = QMessageBox.StandardButton
+
+
+class FileActions(QObject):
+    """Everything the File menu, drops and closing do to files (see the module docstring)."""
+
+    def __init__(self, window: MainWindow):
+        super().__init__(window)
+        self.w = window
+        self.doc = window.doc
+        self.settings = window.settings
+        self.recent_menu: QMenu | None = None
+        self._pending_export: str | None = None
+        self._autosave_timer = QTimer(self)
+        self._autosave_timer.setSingleShot(True)
+        self._autosave_timer.setInterval(AUTOSAVE_DELAY_MS)
+        self._autosave_timer.timeout.connect(self.autosave_now)
+
+    # ------------------------------------------------------------------ opening
+    def load(
+        self, clip_path: str | os.PathLike[str], set_path: str | os.PathLike[str] | None = None
+    ) -> bool:
+        """Open a clip (and a set) without asking; False (and a message) when a file is bad,
+        with the open document left exactly as it was."""
+        clip = self._read_clip(clip_path)
+        if clip is None:
+            return False
+        try:
+            cset = load_constraint_set(set_path) if set_path is not None else ConstraintSet()
+        except (InputError, OSError, UnicodeDecodeError) as exc:
+            self.w.show_error("Cannot open file", describe(exc))
+            return False
+        try:
+            bound = self._bind(cset, clip, set_path)
+        except InputError as exc:
+            self.w.show_error("The constraint set does not fit this clip", describe(exc))
+            return False
+        self._replace_clip(clip, cset, clip_path, set_path, bound)
+        if set_path is not None:
+            self._remember(str(set_path))
+        self._offer_autosave()
+        return True
+
+    def open_clip(self, path: str | os.PathLike[str]) -> bool:
+        """Open a BVH clip. The current set stays when every joint it names is on the new clip
+        (unsaved edits stay unsaved); otherwise the clip starts with an empty set, asking first
+        about unsaved edits, and the status bar says why."""
+        clip = self._read_clip(path)
+        if clip is None:
+            return False
+        cset, set_path = self.doc.cset, self.doc.set_path
+        if cset.constraints:
+            try:
+                bound = self._bind(cset, clip, set_path)
+            except InputError as exc:
+                if not self.maybe_save("opening another clip"):
+                    return False
+                self._replace_clip(clip, ConstraintSet(), path, None, self._bind_empty(clip))
+                self.w.status.tell(
+                    f"Started an empty constraint set: the last one does not fit "
+                    f"{Path(path).name} ({_short(exc)})",
+                    10000,
+                )
+                self._offer_autosave()
+                return True
+            unsaved = self.w.dirty
+            self._replace_clip(clip, cset, path, set_path, bound)
+            self.w.set_carried_unsaved(unsaved)
+            self.w.status.tell(
+                f"Kept the constraint set: every joint it names is on {Path(path).name}", 8000
+            )
+            self._offer_autosave()
+            return True
+        if not self.maybe_save("opening another clip"):
+            return False
+        self._replace_clip(clip, ConstraintSet(), path, None, self._bind_empty(clip))
+        self._offer_autosave()
+        return True
+
+    def open_set(self, path: str | os.PathLike[str]) -> bool:
+        """Load a constraint set onto the open clip; a bad or unfitting set changes nothing."""
+        if self.doc.clip is None:
+            self.w.show_error("No clip", "Open a clip before loading a constraint set onto it.")
+            return False
+        if not self.maybe_save("loading another constraint set"):
+            return False
+        try:
+            cset = load_constraint_set(path)
+            bound = self._bind(cset, self.doc.clip, path)
+        except (InputError, OSError, UnicodeDecodeError) as exc:
+            self.w.show_error("Cannot open constraint set", describe(exc))
+            return False
+        self.doc.replace_set(cset, set_path=str(path), bound=bound)
+        self.doc.select(constraint=0 if cset.constraints else -1)
+        self.w.reset_history()
+        self._remember(str(path))
+        return True
+
+    def open_path(self, path: str) -> bool:
+        """Open a dropped or recent file by its kind: .json is a constraint set, else a clip."""
+        if path.lower().endswith(".json"):
+            return self.open_set(path)
+        return self.open_clip(path)
+
+    def open_dropped(self, urls: list[QUrl]) -> bool:
+        """Open dropped files, a clip before a set whatever the order; False if none fits."""
+        paths = dropped_paths(urls)
+        for p in sorted(paths, key=lambda p: p.lower().endswith(".json")):
+            if not self.open_path(p):
+                break
+        return bool(paths)
+
+    def _read_clip(self, path: str | os.PathLike[str]) -> Clip | None:
+        try:
+            return read_bvh(path)
+        except (InputError, OSError) as exc:
+            self.w.show_error("Cannot open file", describe(exc))
+        except UnicodeDecodeError as exc:
+            self.w.show_error("Cannot open file", f"{path}: not a text file ({exc.reason})")
+        return None
+
+    def _bind(
+        self, cset: ConstraintSet, clip: Clip, set_path: str | os.PathLike[str] | None
+    ) -> BoundSet:
+        path = None if set_path is None else str(set_path)
+        return bind_constraint_set(cset, clip, clip_units=self.doc.clip_units_override, path=path)
+
+    def _bind_empty(self, clip: Clip) -> BoundSet:
+        return self._bind(ConstraintSet(), clip, None)
+
+    def _replace_clip(
+        self,
+        clip: Clip,
+        cset: ConstraintSet,
+        clip_path: str | os.PathLike[str],
+        set_path: str | os.PathLike[str] | None,
+        bound: BoundSet,
+    ) -> None:
+        self.w.timeline.transport.stop()
+        self.doc.load(
+            clip,
+            cset,
+            clip_path=str(clip_path),
+            set_path=None if set_path is None else str(set_path),
+            bound=bound,
+        )
+        self.w.reset_history()
+        self._remember(str(clip_path))
+
+    # ------------------------------------------------------------------ saving and export
+    def save_set(self) -> bool:
+        if self.doc.set_path is None:
+            return self.save_set_as()
+        return self.save_set_to(self.doc.set_path)
+
+    def save_set_to(self, path: str | os.PathLike[str]) -> bool:
+        try:
+            save_constraint_set(self.doc.cset, path)
+        except (InputError, OSError) as exc:
+            self.w.show_error("Cannot save the constraint set", describe(exc))
+            return False
+        self.doc.set_paths(set_path=str(path))
+        self.w.mark_saved()
+        autosave.remove_autosave(self.settings.autosave_dir(), self.doc.clip_path)
+        self._remember(str(path))
+        self.w.status.tell(f"Saved the constraint set to {path}")
+        return True
+
+    def save_set_as(self) -> bool:
+        start = self.doc.set_path or sibling(self.doc.clip_path, ".json")
+        path, _ = QFileDialog.getSaveFileName(self.w, "Save constraint set", start, SET_FILTER)
+        return bool(path) and self.save_set_to(path)
+
+    def export_clip(self, path: str | os.PathLike[str]) -> None:
+        """Write the edited clip to `path` (atomically), once every changed frame is solved."""
+        if self.doc.clip is None:
+            return
+        solver = self.w.solver
+        if solver.busy or self.doc.pending.any():
+            self._pending_export = str(path)
+            self.w.status.tell(f"Will export to {path} when solving finishes")
+            if not solver.busy:
+                solver.restart()
+            return
+        self._write_clip(str(path))
+
+    def solver_idle(self) -> None:
+        """The solver has caught up: write an export that was waiting for it."""
+        if self._pending_export is not None:
+            path, self._pending_export = self._pending_export, None
+            self._write_clip(path)
+
+    def _write_clip(self, path: str) -> None:
+        try:
+            write_bvh(self.doc.edited_clip(), path)
+        except (InputError, OSError) as exc:
+            self.w.show_error("Cannot export the clip", describe(exc))
+            return
+        self.w.status.tell(f"Exported {self.doc.n_frames} frames to {path}", 8000)
+
+    # ------------------------------------------------------------------ dialogs
+    def export_clip_dialog(self) -> None:
+        if self.doc.clip is None:
+            return
+        start = sibling(self.doc.clip_path, "_edited.bvh")
+        path, _ = QFileDialog.getSaveFileName(self.w, "Export edited clip", start, BVH_FILTER)
+        if path:
+            self.export_clip(path)
+
+    def open_clip_dialog(self) -> None:
+        start = folder(self.doc.clip_path)
+        path, _ = QFileDialog.getOpenFileName(self.w, "Open clip", start, BVH_FILTER)
+        if path:
+            self.open_clip(path)
+
+    def open_set_dialog(self) -> None:
+        start = folder(self.doc.set_path or self.doc.clip_path)
+        path, _ = QFileDialog.getOpenFileName(self.w, "Open constraint set", start, SET_FILTER)
+        if path:
+            self.open_set(path)
+
+    # ------------------------------------------------------------------ unsaved edits
+    def ask_unsaved(self, doing: str) -> QMessageBox.StandardButton:
+        """Save / Discard / Cancel before `doing` would lose unsaved constraint edits."""
+        return QMessageBox.question(
+            self.w,
+            "Unsaved changes",
+            f"The constraint set has unsaved changes. Save them before {doing}?",
+            Button.Save | Button.Discard | Button.Cancel,
+            Button.Save,
+        )
+
+    def maybe_save(self, doing: str) -> bool:
+        """True when it is fine to go on (nothing unsaved, saved, or discarded)."""
+        if not self.w.dirty:
+            return True
+        answer = self.ask_unsaved(doing)
+        if answer == Button.Save:
+            return self.save_set()
+        if answer == Button.Discard:
+            self.drop_autosave()
+            return True
+        return False
+
+    # ------------------------------------------------------------------ autosave
+    def schedule_autosave(self, *_args: object) -> None:
+        self._autosave_timer.start()
+
+    def stop_autosave(self) -> None:
+        self._autosave_timer.stop()
+
+    def autosave_now(self) -> None:
+        """Keep unsaved edits on disk (or drop the autosave once nothing is unsaved)."""
+        where, clip = self.settings.autosave_dir(), self.doc.clip_path
+        if clip is None:
+            return
+        if self.w.dirty:
+            try:
+                autosave.write_autosave(where, clip, self.doc.set_path, self.doc.cset)
+            except OSError as exc:
+                log.warning("autosave failed: %s", exc)
+        else:
+            autosave.remove_autosave(where, clip)
+
+    def drop_autosave(self) -> None:
+        """Saved or knowingly discarded: nothing to offer back next time."""
+        autosave.remove_autosave(self.settings.autosave_dir(), self.doc.clip_path)
+
+    def _offer_autosave(self) -> None:
+        """After opening a clip: bring back edits autosaved on it and never saved."""
+        saved = autosave.read_autosave(self.settings.autosave_dir(), self.doc.clip_path or "")
+        if saved is None or saved.cset == self.doc.cset:
+            return
+        if not self.ask_restore(saved):
+            self.drop_autosave()
+            return
+        try:
+            self.doc.bind(saved.cset)
+        except InputError as exc:
+            self.w.show_error("The autosaved edits do not fit this clip", describe(exc))
+            return
+        sel = self.doc.selection
+        self.w.push(
+            SetEdit(self.doc, "Restore autosaved edits", self.doc.cset, saved.cset, sel, sel)
+        )
+
+    def ask_restore(self, saved: autosave.Autosave) -> bool:
+        when = datetime.fromtimestamp(saved.mtime).strftime("%Y-%m-%d %H:%M")
+        answer = QMessageBox.question(
+            self.w,
+            "Unsaved edits found",
+            f"DefMove kept constraint edits on this clip that were never saved ({when}). "
+            "Bring them back?",
+            Button.Yes | Button.No,
+            Button.Yes,
+        )
+        return answer == Button.Yes
+
+    # ------------------------------------------------------------------ recent files
+    def _remember(self, path: str) -> None:
+        self.settings.add_recent_file(path)
+        self.rebuild_recent_menu()
+
+    def rebuild_recent_menu(self) -> None:
+        menu = self.recent_menu
+        if menu is None:
+            return
+        menu.clear()
+        files = self.settings.recent_files()
+        for f in files:
+            a = menu.addAction(Path(f).name)
+            a.setToolTip(f)
+            a.setStatusTip(f)
+            a.triggered.connect(lambda _checked=False, f=f: self.open_path(f))
+        menu.setEnabled(bool(files))
+
+
+def describe(exc: BaseException) -> str:
+    """The message for a refused file: InputError already names the file and the place."""
+    if isinstance(exc, OSError) and exc.filename:
+        return f"{exc.filename}: {exc.strerror or exc}"
+    return str(exc)
+
+
+def _short(exc: InputError) -> str:
+    """The reason alone, without the file and place (for a one-line status message)."""
+    return exc.message.strip().splitlines()[0] if exc.message.strip() else type(exc).__name__
+
+
+def dropped_paths(urls: list[QUrl]) -> list[str]:
+    """The local .bvh and .json files among dropped URLs."""
+    out = []
+    for url in urls:
+        if url.isLocalFile():
+            path = url.toLocalFile()
+            if path.lower().endswith((".bvh", ".json")):
+                out.append(path)
+    return out
+
+
+def folder(path: str | None) -> str:
+    return str(Path(path).parent) if path else str(Path.home())
+
+
+def sibling(path: str | None, suffix: str) -> str:
+    if not path:
+        return str(Path.home() / f"untitled{suffix}")
+    p = Path(path)
+    return str(p.with_name(p.stem + suffix))

@@ -1,0 +1,193 @@
+"""The inspector of the selected constraint: name, effector, offset, priority, recruited joints,
+point / line / plane, hold when inactive. Writes back only through `EditActions`."""
+
+from __future__ import annotations
+
+from PySide6.QtCore import QSignalBlocker
+from PySide6.QtWidgets import (
+    QCheckBox,
+    QComboBox,
+    QFormLayout,
+    QGroupBox,
+    QHBoxLayout,
+    QLineEdit,
+    QSpinBox,
+    QVBoxLayout,
+    QWidget,
+)
+
+from defmove_gui.actions import EditActions
+from defmove_gui.document import Document
+from defmove_gui.widgets.inspector_parts import hint
+from defmove_gui.widgets.vector_field import VectorField
+from solver.constraint_model import Constraint
+
+CONSTRAIN_MODES = ("point", "line", "plane")
+EMPTY_HINT = (
+    "No constraint selected. Pick one in the list or click an effector ring in the view; "
+    "to add one, select a joint and press Ctrl+K."
+)
+
+
+class ConstraintInspector(QGroupBox):
+    """Fields of `doc`'s selected constraint (a hint instead when none is selected)."""
+
+    def __init__(self, doc: Document, actions: EditActions, parent: QWidget | None = None):
+        super().__init__("Constraint", parent)
+        self.doc, self.actions = doc, actions
+        outer = QVBoxLayout(self)
+        self.empty_hint = hint(EMPTY_HINT, self)
+        outer.addWidget(self.empty_hint)
+        self.fields = QWidget(self)
+        outer.addWidget(self.fields)
+        form = QFormLayout(self.fields)
+        form.setContentsMargins(0, 0, 0, 0)
+        self.name_edit = QLineEdit(self)
+        self.name_edit.setToolTip("A name for this constraint, unique in the set")
+        self.name_edit.editingFinished.connect(self._name_edited)
+        form.addRow("name", self.name_edit)
+        self.effector_combo = QComboBox(self)
+        self.effector_combo.setToolTip("The joint this constraint moves (the effector)")
+        self.effector_combo.activated.connect(self._effector_edited)
+        form.addRow("effector", self.effector_combo)
+        self.offset_field = VectorField(
+            "Point on the effector, in the joint's own axes (e.g. a fingertip beyond the wrist)"
+        )
+        self.offset_field.valueEdited.connect(
+            lambda v: self._set("Offset", merge=True, offset=tuple(v))
+        )
+        form.addRow("offset", self.offset_field)
+        self.priority_spin = QSpinBox(self)
+        self.priority_spin.setRange(1, 1_000_000)
+        self.priority_spin.setKeyboardTracking(False)
+        self.priority_spin.setPrefix("P")
+        self.priority_spin.setToolTip(
+            "Priority: 1 is the most important. A lower priority gives way where both cannot "
+            "be met; equal numbers share a level."
+        )
+        self.priority_spin.valueChanged.connect(
+            lambda p: self._with_constraint(lambda k: self.actions.set_priority(k, p))
+        )
+        form.addRow("priority", self.priority_spin)
+        recruit_row = QHBoxLayout()
+        self.recruit_combo = QComboBox(self)
+        self.recruit_combo.addItems(["up to the root", "N nearest joints", "ticked joints"])
+        self.recruit_combo.setToolTip(
+            "Which joints may move to reach the goal: the whole chain up to the root (hips "
+            "included), the N joints nearest the effector, or the joints ticked in the "
+            "skeleton tree"
+        )
+        self.recruit_combo.activated.connect(self._recruit_edited)
+        self.recruit_spin = QSpinBox(self)
+        self.recruit_spin.setRange(1, 999)
+        self.recruit_spin.setKeyboardTracking(False)
+        self.recruit_spin.setToolTip("How many joints above the effector may move")
+        self.recruit_spin.valueChanged.connect(self._recruit_edited)
+        recruit_row.addWidget(self.recruit_combo, 1)
+        recruit_row.addWidget(self.recruit_spin)
+        form.addRow("recruit", recruit_row)
+        self.constrain_combo = QComboBox(self)
+        self.constrain_combo.addItems(list(CONSTRAIN_MODES))
+        self.constrain_combo.setToolTip(
+            "point: reach the goal exactly; line: stay on the line through the goal along the "
+            "direction; plane: only the height along the direction (normal) counts"
+        )
+        self.constrain_combo.activated.connect(self._constrain_edited)
+        form.addRow("constrain", self.constrain_combo)
+        self.direction_field = VectorField(
+            "Direction of the line, or normal of the plane (world axes)"
+        )
+        self.direction_field.valueEdited.connect(self._constrain_edited)
+        form.addRow("direction", self.direction_field)
+        self.hold_check = QCheckBox("hold the original path when no goal is on", self)
+        self.hold_check.setToolTip(
+            "On: between goals the effector follows its original motion. Off: it is left free "
+            "there."
+        )
+        self.hold_check.toggled.connect(
+            lambda on: self._set("Hold when inactive", hold_when_inactive=bool(on))
+        )
+        form.addRow("", self.hold_check)
+
+    # ------------------------------------------------------------------ refresh
+    def refresh(self, names: list[str]) -> None:
+        """Show the selected constraint; `names` are the clip's joints (the effector choices)."""
+        if self.effector_combo.count() != len(names):
+            with QSignalBlocker(self.effector_combo):
+                self.effector_combo.clear()
+                self.effector_combo.addItems(names)
+        c = self.doc.constraint()
+        self.empty_hint.setVisible(c is None)
+        self.fields.setVisible(c is not None)
+        if c is not None:
+            self._show(c)
+
+    def _show(self, c: Constraint) -> None:
+        bc = self.doc.bound.constraints[self.doc.selection.constraint]  # type: ignore[union-attr]
+        with QSignalBlocker(self.name_edit):
+            self.name_edit.setText(c.name)
+        with QSignalBlocker(self.effector_combo):
+            self.effector_combo.setCurrentIndex(bc.effector)
+        self.offset_field.set_value(c.offset)
+        with QSignalBlocker(self.priority_spin):
+            self.priority_spin.setValue(c.priority)
+        with QSignalBlocker(self.recruit_combo), QSignalBlocker(self.recruit_spin):
+            if c.recruit == "root":
+                self.recruit_combo.setCurrentIndex(0)
+            elif isinstance(c.recruit, int):
+                self.recruit_combo.setCurrentIndex(1)
+                self.recruit_spin.setValue(c.recruit)
+            else:
+                self.recruit_combo.setCurrentIndex(2)
+            self.recruit_spin.setEnabled(self.recruit_combo.currentIndex() == 1)
+        with QSignalBlocker(self.constrain_combo):
+            self.constrain_combo.setCurrentIndex(CONSTRAIN_MODES.index(c.constrain))
+        self.direction_field.setEnabled(c.constrain != "point")
+        self.direction_field.set_value(c.direction or (0.0, 1.0, 0.0))
+        with QSignalBlocker(self.hold_check):
+            self.hold_check.setChecked(c.hold_when_inactive)
+
+    # ------------------------------------------------------------------ edits
+    def _with_constraint(self, fn) -> None:
+        k = self.doc.selection.constraint
+        if 0 <= k < len(self.doc.cset.constraints):
+            fn(k)
+
+    def _set(self, label: str, merge: bool = False, **changes) -> None:
+        self._with_constraint(
+            lambda k: self.actions.set_constraint(k, label, merge=merge, **changes)
+        )
+
+    def _name_edited(self) -> None:
+        name = self.name_edit.text().strip()
+        c = self.doc.constraint()
+        if c is None or not name or name == c.name:
+            return
+        if any(o.name == name for o in self.doc.cset.constraints):
+            self.name_edit.setText(c.name)
+            return
+        self._set("Rename", name=name)
+
+    def _effector_edited(self, index: int) -> None:
+        names = self.doc.clip.skeleton.names  # type: ignore[union-attr]
+        self._set("Effector", effector=names[index])
+
+    def _recruit_edited(self, *_args) -> None:
+        mode = self.recruit_combo.currentIndex()
+        self.recruit_spin.setEnabled(mode == 1)
+        if mode == 0:
+            recruit = "root"
+        elif mode == 1:
+            recruit = int(self.recruit_spin.value())
+        else:
+            bc = self.doc.bound.constraints[self.doc.selection.constraint]  # type: ignore[union-attr]
+            names = self.doc.clip.skeleton.names  # type: ignore[union-attr]
+            recruit = tuple(names[j] for j in bc.recruit_joints) or (names[bc.effector],)
+        self._with_constraint(lambda k: self.actions.set_recruit(k, recruit))
+
+    def _constrain_edited(self, *_args) -> None:
+        mode = CONSTRAIN_MODES[self.constrain_combo.currentIndex()]
+        direction = None if mode == "point" else self.direction_field.value()
+        if direction is not None and sum(x * x for x in direction) == 0.0:
+            direction = (0.0, 1.0, 0.0)
+        self._set("Constrain", constrain=mode, direction=direction)

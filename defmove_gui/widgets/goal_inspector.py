@@ -1,0 +1,204 @@
+"""The goals of the selected constraint, and the inspector of the selected goal: kind, frame
+(world or a joint), timing t0..t3, value, "set to the effector". Writes back only through
+`EditActions`."""
+
+from __future__ import annotations
+
+from PySide6.QtCore import QSignalBlocker
+from PySide6.QtWidgets import (
+    QComboBox,
+    QDoubleSpinBox,
+    QFormLayout,
+    QGridLayout,
+    QGroupBox,
+    QHBoxLayout,
+    QLabel,
+    QListWidget,
+    QVBoxLayout,
+    QWidget,
+)
+
+from defmove_gui.actions import EditActions
+from defmove_gui.document import Document
+from defmove_gui.widgets.inspector_parts import HINT_STYLE, button, hint
+from defmove_gui.widgets.vector_field import VectorField
+
+TIMING_TIPS = (
+    "t0: the goal starts to take effect",
+    "t1: the goal is fully on",
+    "t2: the goal starts to let go",
+    "t3: the goal is off again",
+)
+NO_GOAL_HINT = (
+    "No goal selected. + Position adds one where the effector is on the current frame; then "
+    "drag its marker in the view or its bar on the timeline."
+)
+
+
+class GoalInspector(QGroupBox):
+    """The selected constraint's goal list and the selected goal's fields."""
+
+    def __init__(self, doc: Document, actions: EditActions, parent: QWidget | None = None):
+        super().__init__("Goals", parent)
+        self.doc, self.actions = doc, actions
+        layout = QVBoxLayout(self)
+        self.goal_list = QListWidget(self)
+        self.goal_list.setToolTip("Goals of the selected constraint. Click one to edit it.")
+        self.goal_list.currentRowChanged.connect(self._goal_row_changed)
+        layout.addWidget(self.goal_list)
+        row = QHBoxLayout()
+        self.add_position_button = button(
+            "+ Position",
+            "Add a goal at the effector's current position, on around the current frame "
+            "(Ctrl+G); then drag it in the view",
+            self,
+        )
+        self.add_position_button.clicked.connect(lambda: self._add("position"))
+        self.add_offset_button = button(
+            "+ Offset",
+            "Add a goal that shifts the effector from its original motion by an offset, on "
+            "around the current frame",
+            self,
+        )
+        self.add_offset_button.clicked.connect(lambda: self._add("offset"))
+        self.remove_goal_button = button("Remove", "Delete the selected goal (Del)", self)
+        self.remove_goal_button.clicked.connect(
+            lambda: self._with_goal(lambda k, g: self.actions.remove_goal(k, g))
+        )
+        for b in (self.add_position_button, self.add_offset_button, self.remove_goal_button):
+            row.addWidget(b)
+        layout.addLayout(row)
+        self.empty_hint = hint(NO_GOAL_HINT, self)
+        layout.addWidget(self.empty_hint)
+        self.fields = QWidget(self)
+        layout.addWidget(self.fields)
+        self._build_fields(QFormLayout(self.fields))
+
+    def _build_fields(self, form: QFormLayout) -> None:
+        form.setContentsMargins(0, 0, 0, 0)
+        self.kind_combo = self._combo(
+            "position: reach a target point; offset: move by an amount from the original motion. "
+            "Switching keeps the goal where it is on this frame.",
+            self.actions.set_goal_kind,
+        )
+        self.kind_combo.addItems(["position", "offset"])
+        form.addRow("kind", self.kind_combo)
+        self.frame_combo = self._combo(
+            "Where the goal lives: fixed in the world, or carried by a joint (a mobile frame, "
+            "e.g. a hand goal on the head)",
+            self.actions.set_goal_frame,
+        )
+        form.addRow("frame", self.frame_combo)
+        grid = QGridLayout()
+        grid.setSpacing(3)
+        self.timing_spins: list[QDoubleSpinBox] = []
+        for i, tip in enumerate(TIMING_TIPS):
+            s = QDoubleSpinBox(self)
+            s.setDecimals(3)
+            s.setRange(-1e4, 1e4)
+            s.setSingleStep(0.05)
+            s.setPrefix(f"t{i}  ")
+            s.setSuffix(" s")
+            s.setKeyboardTracking(False)
+            s.setToolTip(f"{tip} (seconds; drag the handles on the timeline too)")
+            s.valueChanged.connect(lambda _v, i=i: self._timing_edited(i))
+            grid.addWidget(s, i // 2, i % 2)
+            self.timing_spins.append(s)
+        form.addRow("timing", grid)
+        self.timing_frames = QLabel("", self)
+        self.timing_frames.setStyleSheet(HINT_STYLE)
+        form.addRow("", self.timing_frames)
+        self.value_field = VectorField(
+            "The goal's target (position) or shift (offset), in the set's units and the goal's "
+            "frame"
+        )
+        self.value_field.valueEdited.connect(
+            lambda v: self._with_goal(lambda k, g: self.actions.set_goal_value(k, g, v))
+        )
+        form.addRow("value", self.value_field)
+        self.to_effector_button = button(
+            "Set to effector's current position",
+            "Put the goal where the effector is now (an offset goal goes back to zero)",
+            self,
+        )
+        self.to_effector_button.clicked.connect(
+            lambda: self._with_goal(self.actions.set_goal_to_effector)
+        )
+        form.addRow("", self.to_effector_button)
+
+    def _combo(self, tip: str, setter) -> QComboBox:
+        """A choice that calls `setter(k, g, chosen text)` on the selected goal."""
+        combo = QComboBox(self)
+        combo.setToolTip(tip)
+        combo.activated.connect(
+            lambda i: self._with_goal(lambda k, g: setter(k, g, combo.itemText(i)))
+        )
+        return combo
+
+    # ------------------------------------------------------------------ refresh
+    def refresh(self, names: list[str]) -> None:
+        """Show the selected constraint's goals; `names` are the clip's joints (goal frames)."""
+        if self.frame_combo.count() != len(names) + 1:
+            with QSignalBlocker(self.frame_combo):
+                self.frame_combo.clear()
+                self.frame_combo.addItems(["world", *names])
+        c = self.doc.constraint()
+        self.setEnabled(c is not None)
+        with QSignalBlocker(self.goal_list):
+            self.goal_list.clear()
+            for g, goal in enumerate(c.goals if c is not None else ()):
+                t = " – ".join(f"{x:.2f}" for x in goal.timing)
+                self.goal_list.addItem(f"{g + 1}. {goal.kind} in {goal.frame}  [{t}] s")
+            self.goal_list.setCurrentRow(self.doc.selection.goal)
+        self.goal_list.setVisible(c is not None and bool(c.goals))
+        if c is not None and c.goals:
+            # as tall as its goals (up to four), not a fixed block of empty rows
+            rows = min(len(c.goals), 4)
+            self.goal_list.setFixedHeight(rows * self.goal_list.sizeHintForRow(0) + 6)
+        goal = self.doc.goal()
+        self.remove_goal_button.setEnabled(goal is not None)
+        self.empty_hint.setVisible(c is not None and goal is None)
+        self.fields.setVisible(goal is not None)
+        if goal is None:
+            return
+        with QSignalBlocker(self.kind_combo):
+            self.kind_combo.setCurrentIndex(0 if goal.kind == "position" else 1)
+        s = self.doc.selection
+        bg = self.doc.bound.constraints[s.constraint].goals[s.goal]  # type: ignore[union-attr]
+        with QSignalBlocker(self.frame_combo):
+            self.frame_combo.setCurrentIndex(bg.frame + 1)
+        for spin, t in zip(self.timing_spins, goal.timing, strict=True):
+            with QSignalBlocker(spin):
+                spin.setValue(t)
+        dt = self.doc.frame_time
+        frames = " – ".join(str(round(t / dt)) for t in goal.timing)
+        self.timing_frames.setText(f"frames {frames}")
+        self.value_field.set_value(goal.value)
+
+    # ------------------------------------------------------------------ edits
+    def _with_goal(self, fn) -> None:
+        s = self.doc.selection
+        if self.doc.goal() is not None:
+            fn(s.constraint, s.goal)
+
+    def _add(self, kind: str) -> None:
+        k = self.doc.selection.constraint
+        if 0 <= k < len(self.doc.cset.constraints):
+            self.actions.add_goal(k, kind)
+
+    def _goal_row_changed(self, row: int) -> None:
+        if row >= 0:
+            self.doc.select(goal=row)
+
+    def _timing_edited(self, which: int) -> None:
+        goal = self.doc.goal()
+        if goal is None:
+            return
+        timing = list(goal.timing)
+        timing[which] = self.timing_spins[which].value()
+        # The edited value pushes its neighbours along rather than being refused.
+        for i in range(which + 1, 4):
+            timing[i] = max(timing[i], timing[which])
+        for i in range(which):
+            timing[i] = min(timing[i], timing[which])
+        self._with_goal(lambda k, g: self.actions.set_goal_timing(k, g, timing))
