@@ -6,11 +6,14 @@ every frame. The goals are in the root's frame (mobile), so they stay within rea
 figure moves about the room; the wrist target is farther from the elbow target than the forearm
 is long, so level 3 can only be met partly.
 
-    .venv/bin/python benchmarks/bench_solver.py [CLIP.bvh] [--runs N] [--frames N] [--chunk N]
+    .venv/bin/python benchmarks/bench_solver.py [CLIP.bvh ...] [--runs N] [--frames N]
+        [--chunk N] [--threads N] [--json]
 
-Prints ms per frame (wall clock, median of the runs; and CPU time of this process, which a
-shared machine disturbs less), iterations per frame (median, max) and the errors per level
-(median, max) in the set's units.
+By default both reference clips: cmu_01_01_jump.bvh (2752 frames, CMU units) and
+cmu_131_03_hop_meters.bvh (1248 frames, metres). Prints per clip ms per frame (wall clock,
+median of the runs; and CPU time of this process over all its threads, which a shared machine
+disturbs less), iterations per frame (median, max) and the errors per level (median, max) in
+clip units.
 """
 
 from __future__ import annotations
@@ -26,12 +29,13 @@ from solver.binding import bind_constraint_set
 from solver.bvh import read_bvh
 from solver.clip import Clip
 from solver.constraint_set import constraint_set_from_dict
-from solver.edit import edit_clip
+from solver.edit import default_threads, edit_clip
 from solver.hanim import resolve_joint
 from solver.kinematics import forward_kinematics, to_joint_frame
+from solver.units import clip_units
 
 SHARED_BVH = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "bvh"
-DEFAULT_CLIP = SHARED_BVH / "cmu_01_01_jump.bvh"
+DEFAULT_CLIPS = (SHARED_BVH / "cmu_01_01_jump.bvh", SHARED_BVH / "cmu_131_03_hop_meters.bvh")
 
 
 def reference_set(clip: Clip) -> dict:
@@ -93,53 +97,65 @@ def reference_set(clip: Clip) -> dict:
     }
 
 
+def measure(path: str, runs: int, frames: int, chunk: int, threads: int | None) -> dict:
+    """Solve the reference set on the clip at `path` `runs` times; the figures as a dict."""
+    clip = read_bvh(path)
+    if frames:
+        clip = clip.with_channels(clip.channels[:frames])
+    bound = bind_constraint_set(constraint_set_from_dict(reference_set(clip)), clip)
+    times, cpu, result = [], [], None
+    for _ in range(runs):
+        t, c = time.perf_counter(), time.process_time()
+        result = edit_clip(clip, bound, chunk=chunk, threads=threads)
+        times.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
+    it = result.iterations[result.solved]
+    per_level = {}
+    for p in sorted({c.priority for c in bound.constraints}):
+        ks = [k for k, c in enumerate(bound.constraints) if c.priority == p]
+        e = np.linalg.norm(result.errors[:, ks], axis=1)
+        per_level[str(p)] = {"median": float(np.median(e)), "max": float(e.max())}
+    return {
+        "clip": Path(path).name,
+        "frames": clip.n_frames,
+        "units": clip_units(clip).name,
+        "runs": runs,
+        "chunk": chunk,
+        "threads": default_threads() if threads is None else threads,
+        "ms_per_frame": 1e3 * float(np.median(times)) / clip.n_frames,
+        "cpu_ms_per_frame": 1e3 * float(np.median(cpu)) / clip.n_frames,
+        "run_seconds": [round(t, 3) for t in times],
+        "iterations_median": float(np.median(it)),
+        "iterations_max": int(it.max()),
+        "errors_per_level": per_level,
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("clip", nargs="?", default=str(DEFAULT_CLIP))
+    ap.add_argument("clips", nargs="*", default=[str(c) for c in DEFAULT_CLIPS])
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--frames", type=int, default=0, help="use only the first N frames (0: all)")
     ap.add_argument("--chunk", type=int, default=256)
-    ap.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    ap.add_argument("--threads", type=int, default=None, help="worker threads (default: auto)")
+    ap.add_argument("--json", action="store_true", help="print the figures as JSON lines")
     args = ap.parse_args()
-
-    clip = read_bvh(args.clip)
-    if args.frames:
-        clip = clip.with_channels(clip.channels[: args.frames])
-    cset = constraint_set_from_dict(reference_set(clip))
-    bound = bind_constraint_set(cset, clip)
-    times, cpu, result = [], [], None
-    for _ in range(args.runs):
-        t, c = time.perf_counter(), time.process_time()
-        result = edit_clip(clip, bound, chunk=args.chunk)
-        times.append(time.perf_counter() - t)
-        cpu.append(time.process_time() - c)
-    ms = 1e3 * float(np.median(times)) / clip.n_frames
-    cpu_ms = 1e3 * float(np.median(cpu)) / clip.n_frames
-    it = result.iterations[result.solved]
-    levels = sorted({c.priority for c in bound.constraints})
-    per_level = {}
-    for p in levels:
-        ks = [k for k, c in enumerate(bound.constraints) if c.priority == p]
-        e = np.linalg.norm(result.errors[:, ks], axis=1)
-        per_level[p] = (float(np.median(e)), float(e.max()))
-    figures = {
-        "clip": Path(args.clip).name,
-        "frames": clip.n_frames,
-        "ms_per_frame": ms,
-        "cpu_ms_per_frame": cpu_ms,
-        "iterations_median": float(np.median(it)),
-        "iterations_max": int(it.max()),
-        "errors_per_level": {str(p): {"median": m, "max": x} for p, (m, x) in per_level.items()},
-    }
-    if args.json:
-        print(json.dumps(figures))
-        return
-    print(f"{figures['clip']}: {clip.n_frames} frames, {args.runs} runs, chunk {args.chunk}")
-    print(f"  {ms:.3f} ms per frame (median of runs: {[round(t, 3) for t in times]} s)")
-    print(f"  {cpu_ms:.3f} ms CPU per frame (this process; less sensitive to a busy machine)")
-    print(f"  iterations per frame: median {np.median(it):.0f}, max {it.max()}")
-    for p, (m, x) in per_level.items():
-        print(f"  level {p} error (clip units): median {m:.3g}, max {x:.3g}")
+    for path in args.clips:
+        f = measure(path, args.runs, args.frames, args.chunk, args.threads)
+        if args.json:
+            print(json.dumps(f))
+            continue
+        print(
+            f"{f['clip']} ({f['units']}): {f['frames']} frames, {f['runs']} runs, "
+            f"chunk {f['chunk']}, {f['threads']} thread(s)"
+        )
+        wall, runs_s = f["ms_per_frame"], f["run_seconds"]
+        print(f"  {wall:.3f} ms per frame, wall (median of runs: {runs_s} s)")
+        print(f"  {f['cpu_ms_per_frame']:.3f} ms CPU per frame (all threads of this process)")
+        it_med, it_max = f["iterations_median"], f["iterations_max"]
+        print(f"  iterations per frame: median {it_med:.0f}, max {it_max}")
+        for p, e in f["errors_per_level"].items():
+            print(f"  level {p} error (clip units): median {e['median']:.3g}, max {e['max']:.3g}")
 
 
 if __name__ == "__main__":

@@ -15,8 +15,11 @@ and left untouched on unsolved frames (which must reproduce the input).
 
 from __future__ import annotations
 
+import os
 import time
+from collections import deque
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,6 +46,26 @@ class EditResult:
     iterations: np.ndarray
     solved: np.ndarray
     solve_seconds: float
+
+
+def default_threads() -> int:
+    """Worker threads `edit_clip` uses by default: the CPUs this process may run on, at most 2
+    (measured: a third thread gains nothing on the chunk sizes used, see docs/solver.md)."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on every platform
+        n = os.cpu_count() or 1
+    return max(1, min(2, n))
+
+
+class _Done:
+    """A finished result with the `Future.result()` interface (the serial path)."""
+
+    def __init__(self, value) -> None:
+        self._value = value
+
+    def result(self):
+        return self._value
 
 
 def recruited_columns(skeleton: Skeleton, constraint: BoundConstraint) -> np.ndarray:
@@ -124,6 +147,7 @@ def edit_clip(
     cancel: Callable[[], bool] | None = None,
     chunk: int = 256,
     settings: SolverSettings | None = None,
+    threads: int | None = None,
 ) -> EditResult:
     """Apply `bound` to `clip` and return the edited clip with per-frame errors.
 
@@ -132,13 +156,17 @@ def edit_clip(
     goals and joint-angle preservation refer to). Frames are solved in chunks of `chunk`;
     `progress(done, total)` is called after each chunk with frames solved so far (called once
     with (0, 0) when nothing needs solving), and `cancel()` is checked before each chunk:
-    when it returns True, `SolveCancelledError` is raised.
+    when it returns True, `SolveCancelledError` is raised (after the chunks already running
+    finish). `threads` worker threads solve chunks concurrently (default `default_threads()`;
+    1: serial in the calling thread); the result does not depend on `threads` or `chunk`.
     """
     t_start = time.perf_counter()
     sk = clip.skeleton
     F, K = clip.n_frames, len(bound.constraints)
     if chunk < 1:
         raise ValueError(f"chunk must be at least 1, got {chunk}")
+    if threads is not None and threads < 1:
+        raise ValueError(f"threads must be at least 1, got {threads}")
     src = clip if base is None else base
     if src.channels.shape != clip.channels.shape:
         raise ValueError(f"base has shape {src.channels.shape}, the clip {clip.channels.shape}")
@@ -174,15 +202,13 @@ def edit_clip(
     if layout.n == 0:  # nothing may move: report the errors of the original pose
         st = SolverSettings(**{**st.__dict__, "max_iterations": 0})
     rot = sk.channel_is_rotation[layout.columns]
-    done = 0
-    for begin in range(0, total, chunk):
-        if cancel is not None and cancel():
-            raise SolveCancelledError("solve cancelled")
-        pos = todo[begin : begin + chunk]
+
+    def solve_chunk(pos: np.ndarray) -> tuple[np.ndarray, np.ndarray, SolveOutput]:
+        """Solve the frames `pos` (positions into sel): (frame indices, channels, output)."""
         idx = sel[pos]
         sub = tuple(t.frames(pos) for t in tracks)
         original = _clamp_limits(clip.channels[idx], bound.limits)
-        res: SolveOutput = solve(
+        res = solve(
             layout,
             solver_channels(sk, original),
             _tasks(bound, sub, recruited, layout),
@@ -197,13 +223,38 @@ def edit_clip(
         # Channels the solve left exactly where they started keep their exact original text.
         values = np.where(res.values == start, original[:, layout.columns], values)
         original[:, layout.columns] = values
-        out[idx] = _clamp_limits(original, bound.limits)
-        errors[idx] = res.errors / bound.set_to_clip
-        iterations[idx] = res.iterations
-        solved[idx] = True
-        done += idx.size
-        if progress is not None:
-            progress(done, total)
+        return idx, _clamp_limits(original, bound.limits), res
+
+    # Chunks are independent (every frame starts from its original pose), so they may run on
+    # worker threads (numpy releases the GIL in its large loops and LAPACK calls) with results
+    # identical to a serial solve. At most `threads` chunks are in flight; `cancel` is checked
+    # before each chunk is started and progress is reported in frame order.
+    chunks = [todo[b : b + chunk] for b in range(0, total, chunk)]
+    n_threads = min(default_threads() if threads is None else threads, len(chunks))
+    done = 0
+    pool = ThreadPoolExecutor(n_threads) if n_threads > 1 else None
+    try:
+        pending: deque = deque()
+        for i, pos in enumerate(chunks):
+            if cancel is not None and cancel():
+                raise SolveCancelledError("solve cancelled")
+            if pool is None:
+                pending.append(_Done(solve_chunk(pos)))
+            else:
+                pending.append(pool.submit(solve_chunk, pos))
+            # Keep the pool busy; collect the oldest chunk once `n_threads` are in flight.
+            while pending and (len(pending) >= n_threads or i == len(chunks) - 1):
+                idx, channels, res = pending.popleft().result()
+                out[idx] = channels
+                errors[idx] = res.errors / bound.set_to_clip
+                iterations[idx] = res.iterations
+                solved[idx] = True
+                done += idx.size
+                if progress is not None:
+                    progress(done, total)
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
     return EditResult(
         clip.with_channels(out), errors, iterations, solved, time.perf_counter() - t_start
     )

@@ -48,11 +48,12 @@ def activity(t: np.ndarray, timing: Sequence[float]) -> np.ndarray:
     """
     t = np.asarray(t, dtype=float)
     t0, t1, t2, t3 = (float(x) for x in timing)
-    if t1 > t0:
+    # A ramp shorter than the step tolerance is a step (dividing by it would overflow).
+    if t1 - t0 > STEP_TOLERANCE_S:
         rise = _smoothstep((t - t0) / (t1 - t0))
     else:
         rise = (t >= t1 - STEP_TOLERANCE_S).astype(float)
-    if t3 > t2:
+    if t3 - t2 > STEP_TOLERANCE_S:
         fall = _smoothstep((t3 - t) / (t3 - t2))
     else:
         fall = (t <= t2 + STEP_TOLERANCE_S).astype(float)

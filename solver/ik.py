@@ -38,7 +38,11 @@ with α = 1 the full null-space step toward the original angles, linear in the c
 large, overshoots on the curved constraint manifold (e.g. the whole body pivoting about the line
 through both held feet) and the iteration oscillates; α = 0.25 converges but twice as slowly.
 
-Lengths in `SolverSettings` are fractions of the skeleton's size (`skeleton_size`).
+Lengths in `SolverSettings` are fractions of the skeleton's size (`skeleton_size`), and the
+priority step works on scaled unknowns (radians, and root translation in units of
+`translation_scale` x size), so the solve does not depend on the clip's length unit: with raw
+clip units a metre clip made root translation 20x cheaper than a CMU-unit clip, and the
+whole-body pivot about the held feet oscillated (docs/solver.md).
 """
 
 from __future__ import annotations
@@ -76,7 +80,9 @@ class SolverSettings:
     `max_limit_loops` bound of the clamping loop; `max_step` / `max_preservation_step` largest
     change of one unknown (radians; root translation: fraction of the size) per level and
     iteration; `preservation_tolerance` preservation step (radians) below which preservation
-    counts as converged; `polish_iterations` the final steps of a stalled frame.
+    counts as converged; `polish_iterations` the final steps of a stalled frame;
+    `translation_scale` the root translation (fraction of the size) that weighs like one radian
+    in the joint-space metric (minimum-norm steps, damping, preservation).
     """
 
     max_iterations: int = 40
@@ -92,6 +98,7 @@ class SolverSettings:
     max_preservation_step: float = 0.2
     preservation_tolerance: float = 1e-3
     polish_iterations: int = 6
+    translation_scale: float = 0.02
 
 
 @dataclass(frozen=True, eq=False)
@@ -200,7 +207,11 @@ def solve(
     by_level = [[k for k, t in enumerate(tasks) if t.priority == p] for p in priorities]
     recruited = [np.any([tasks[k].recruited for k in ks], axis=0) for ks in by_level]
     act = np.arange(B)
-    step_scale = np.where(layout.dof_rotation, 1.0, size)
+    # The priority step works on scaled unknowns: radians, and root translation in units of
+    # translation_scale x size, so its least-squares metric, damping and preservation do not
+    # depend on the clip's length unit (see SolverSettings).
+    vs = np.where(layout.dof_rotation, 1.0, st.translation_scale * size)
+    step_scale = np.where(layout.dof_rotation, 1.0, size) / vs
     pres_size = np.zeros(B)  # last preservation step, max over unknowns (radians)
     polish = np.zeros(B, dtype=bool)
     polish_left = np.full(B, st.polish_iterations)
@@ -233,11 +244,12 @@ def solve(
         if go.size == 0:
             break
         act = act[go]
-        kin = take(kin, go)
+        if go.size < kin.R.shape[0]:
+            kin = take(kin, go)
         J, e = [], []
         for t, (x, ek, mobile) in zip(tasks, states, strict=True):
             mob = [(f, w[go], y[go]) for f, w, y in mobile]
-            J.append(_task_jacobian(kin, t, x[go], mob, t.constrained[act]))
+            J.append(_task_jacobian(kin, t, x[go], mob, t.constrained[act]) * vs)
             e.append(ek[go])
         # Error clamping, one factor per level: each constraint's error is at most error_clamp
         # long, and constraints sharing a level are scaled alike so that clamping never changes
@@ -263,26 +275,28 @@ def solve(
             for ks, r in zip(by_level, recruited, strict=True)
         ]
         th = theta[act]
-        pe = theta0[act] - th if preserve else None
-        pm = ~polish[act][:, None]
+        # Polishing frames get no preservation (a zero error: the same as an empty mask).
+        pe = np.where(polish[act][:, None], 0.0, (theta0[act] - th) / vs) if preserve else None
 
         size_out = np.zeros(act.size)
 
-        def step(rows, start, free, levels=levels, pe=pe, pm=pm, size_out=size_out):
-            sub = [Level(lv.J[rows], lv.e[rows], lv.recruited) for lv in levels]
+        def step(rows, start, free, levels=levels, pe=pe, size_out=size_out):
+            whole = rows.size == size_out.size  # the first pass: every frame, no copies
+            sub = (
+                levels if whole else [Level(lv.J[rows], lv.e[rows], lv.recruited) for lv in levels]
+            )
             out = np.zeros(rows.size)
             d = prioritized_step(
                 sub,
                 params=params,
-                preserve_error=None if pe is None else pe[rows],
-                preserve_mask=pm[rows],
-                start=start,
+                preserve_error=pe if pe is None or whole else pe[rows],
+                start=start / vs,
                 free=free,
                 step_scale=step_scale,
                 preservation_size=out,
             )
             size_out[rows] = out
-            return d
+            return d * vs
 
         d = clamped_step(step, th, lower, upper, st.max_limit_loops)
         theta[act] = np.clip(th + d, lower, upper)

@@ -27,15 +27,6 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
-def _skew(v: np.ndarray) -> np.ndarray:
-    """(..., 3) -> (..., 3, 3) with ``skew(v) @ u == cross(v, u)``."""
-    S = np.zeros((*v.shape[:-1], 3, 3))
-    S[..., 0, 1], S[..., 0, 2] = -v[..., 2], v[..., 1]
-    S[..., 1, 0], S[..., 1, 2] = v[..., 2], -v[..., 0]
-    S[..., 2, 0], S[..., 2, 1] = -v[..., 1], v[..., 0]
-    return S
-
-
 @dataclass(frozen=True, eq=False)
 class DofLayout:
     """Which channel columns are unknowns, and the FK plan for the joints that matter.
@@ -180,8 +171,15 @@ class ChannelKinematics:
     def point_jacobian(self, joint: int, x_world: np.ndarray) -> np.ndarray:
         """(B, 3, n) Jacobian of the world point `x_world` (B, 3) fixed in `joint` with respect
         to the unknowns (radians / clip units); zero for unknowns that do not move `joint`."""
-        J = -(_skew(x_world) @ self._Ar) - self._D
-        return J * self.layout.moves[joint]
+        # -skew(x) @ Ar = Ar x x, column by column, without forming skew(x).
+        x, a = x_world[:, :, None], self._Ar
+        J = np.empty(a.shape)
+        J[:, 0] = x[:, 2] * a[:, 1] - x[:, 1] * a[:, 2]
+        J[:, 1] = x[:, 0] * a[:, 2] - x[:, 2] * a[:, 0]
+        J[:, 2] = x[:, 1] * a[:, 0] - x[:, 0] * a[:, 1]
+        J -= self._D
+        J *= self.layout.moves[joint]
+        return J
 
 
 def evaluate(layout: DofLayout, values: np.ndarray) -> ChannelKinematics:
@@ -208,8 +206,9 @@ def evaluate(layout: DofLayout, values: np.ndarray) -> ChannelKinematics:
     ax_local = np.empty((B, M, 3, 3))  # [..., :, slot]
     eye = np.eye(3)
     ax_local[..., 0] = eye[layout._slot_axis[:, 0]]
-    ax_local[..., 1] = np.take_along_axis(Q1, layout._slot_axis[None, :, None, 1:2], axis=3)[..., 0]
-    ax_local[..., 2] = np.take_along_axis(Q2, layout._slot_axis[None, :, None, 2:3], axis=3)[..., 0]
+    jt1 = np.arange(M)
+    ax_local[..., 1] = Q1[:, jt1, :, layout._slot_axis[:, 1]].transpose(1, 0, 2)
+    ax_local[..., 2] = Q2[:, jt1, :, layout._slot_axis[:, 2]].transpose(1, 0, 2)
     sk = layout.skeleton
     t_local = np.broadcast_to(sk.offsets[layout.fk_joints], (B, M, 3)).copy()
     if layout._has_pos.any():
@@ -226,7 +225,7 @@ def evaluate(layout: DofLayout, values: np.ndarray) -> ChannelKinematics:
             Rp = R[:, par]
             R_par[:, rows] = Rp
             R[:, rows] = Rp @ R_local[:, rows]
-            p[:, rows] = p[:, par] + (Rp @ t_local[:, rows, :, None])[..., 0]
+            p[:, rows] = p[:, par] + np.einsum("bkij,bkj->bki", Rp, t_local[:, rows])
     ax_world = R_par @ ax_local  # (B, M, 3, slot)
     n = layout.n
     axis = np.empty((B, n, 3))

@@ -24,23 +24,27 @@ projector when every level may use every column; with recruiting, the update of 
 both in its recruited columns and in null(A_{<k}), and the intersection is not ``D_k P_{k-1}``,
 hence one projector per level from the stacked higher rows restricted to S_k.
 
-The projector is built from a rank-revealing orthonormalisation of the stacked rows (thresholded
-Cholesky of the Gram matrix, highest rows first, then one Newton-Schulz step that squares the
-remaining orthonormality error, 1e-8 at the very worst and ~1e-16 for well-separated rows)
-instead of an SVD: rows whose residual after the earlier
-rows is below ``rtol`` times their norm are dropped (never less than ~5e-7: the Gram matrix
-knows squared residuals only to eps), the kept rows N are orthonormal, and ``P = I - Nᵀ N`` is an
-exact orthogonal projector. Batched SVDs of (B, m, n) stacks cost ~10x more in numpy (LAPACK
-per matrix), while this loop runs over the m rows with whole-batch arithmetic, and all levels'
-projectors (they depend on the Jacobians only, not on the errors) go through it in one batch.
-Dropping dependent rows in priority order keeps the higher ones, which is what a strict
-hierarchy wants anyway.
+Everything is computed from the Gram matrices ``G_k = A D_k Aᵀ`` (B, m, m) of all stacked rows A
+with each level's column mask D_k (one batched product per class of columns, see
+`_masked_grams`); nothing of size (B, m, n) is formed but A itself. A thresholded Cholesky of
+each G_k, highest rows first, gives W_k with ``N_k = W_k A_{<k} D_k`` orthonormal. A row whose
+residual after the earlier rows is below ``rtol`` times its norm (never less than ~5e-7: a Gram
+matrix knows squared residuals only to eps) is dropped, so dependent rows go in priority order,
+which a strict hierarchy wants anyway. ``P_k v = v - D_k A_{<k}ᵀ W_kᵀ W_k A_{<k} v`` takes four
+matrix-vector products and is applied twice. The Gram route squares the condition number, so
+the second application (iterative refinement) brings the result back into null(A_{<k}) to
+rounding. Batched SVDs of (B, m, n) stacks cost ~10x more in numpy (LAPACK per matrix). The
+first version formed N_k and a Newton-Schulz correction explicitly: 2x the time.
 
-The damped inverse uses the eigen-decomposition of the small ``Ĵ Ĵᵀ`` (m_k × m_k): singular
-values below ``rtol`` times the level's own scale count as zero (rank threshold), and damping
+The same Cholesky carried over level k's own rows factors ``Ĵ_k Ĵ_kᵀ`` (the Schur complement
+``G_k[R,R] - Cᵀ C``, ``C = W_k G_k[H,R]``). Where it kept every row and certifies the smallest
+singular value of Ĵ_k above the damping threshold ε, the rank threshold and 1e-4 of the level's
+scale, the update is the undamped ``Ĵ_k⁺ r``. Elsewhere, near a singularity, the damped inverse
+uses the eigen-decomposition of ``Ĵ_k Ĵ_kᵀ`` (m_k × m_k). Singular values below ``rtol``
+times the level's own scale (or below the Gram matrices' noise) count as zero, and damping
 follows Maciejewski & Klein: ``λ² = 0`` while the smallest kept singular value σ is above ε, else
-``λ² = (1 - (σ/ε)²) λ_max²``. The damped inverse only scales the update; it cannot leave range
-P_k, so damping never costs the guarantee above.
+``λ² = (1 - (σ/ε)²) λ_max²``. The inverse only scales the update, and ``P_k`` is applied to it
+last, so neither damping nor the shortcut can cost the guarantee above.
 """
 
 from __future__ import annotations
@@ -56,6 +60,10 @@ _TINY = 1e-300
 # most eps / rtol² (1e-4 for rtol = 1e-6, far less unless rows are nearly dependent), after one
 # step its square.
 _REORTHONORMALISE = 1
+# The Cholesky shortcut for a level's own inverse is taken only where σ_min² of Ĵ is certified
+# above this fraction of its squared scale (condition below ~1e4): a Gram-based factor is
+# accurate there; nearer to rank loss the eigen-decomposition decides.
+_FAST_FLOOR = 1e-8
 # Gram matrices square singular values: entries below this fraction of the largest are noise.
 _GRAM_EPS = 1e3 * np.finfo(float).eps
 
@@ -90,30 +98,37 @@ class Level:
     recruited: np.ndarray
 
 
-def _cholesky_rows(G: np.ndarray, rtol: float, atol: float) -> np.ndarray:
-    """W (B, M, M) lower-triangular with W A orthonormal rows (dropped rows zero) for Gram G = A Aᵀ.
+def _cholesky_rows(
+    G: np.ndarray, rtol: float, atol: float, used: np.ndarray | None = None
+) -> np.ndarray:
+    """W (K, B, M, M) lower-triangular with W A orthonormal rows (dropped rows zero) for Gram
+    matrices G = A Aᵀ (K, B, M, M); only the leading `used[k]` rows of stack k are factored
+    (`used` non-decreasing; default all M), the rest of W stays zero.
 
     Row i is kept when its squared residual after rows < i exceeds rtol² ||a_i||² and atol².
+    W's leading c × c block depends on G's leading c × c block only.
     """
-    B, M, _ = G.shape
-    W = np.zeros((B, M, M))
-    diag = np.diagonal(G, axis1=1, axis2=2)
+    K, B, M, _ = G.shape
+    used = np.full(K, M) if used is None else np.asarray(used)
+    W = np.zeros((K, B, M, M))
     floor = max(atol * atol, _TINY)
     # A squared residual is only known to about eps x the squared norm: never trust less.
     rel2 = max(rtol * rtol, _GRAM_EPS)
-    for i in range(M):
-        gi = G[:, :, i : i + 1]  # (B, M, 1): a_l . a_i
-        w = np.zeros((B, 1, M))
-        w[:, 0, i] = 1.0
-        d2 = diag[:, i].copy()
+    for i in range(int(used.max(initial=0))):
+        k0 = int(np.argmax(used > i))  # stacks k0.. still need row i (a contiguous view)
+        Gs = G[k0:].reshape(-1, M, M)
+        Ws = W[k0:].reshape(-1, M, M)
+        gii = Gs[:, i, i]
+        d2 = gii.copy()
         if i:
-            Wi = W[:, :i]
-            c = Wi @ gi  # (B, i, 1): N_j . a_i for j < i
+            Wi = Ws[:, :i, :i]
+            c = Wi @ Gs[:, :i, i : i + 1]  # (KB, i, 1): N_j . a_i for j < i
             d2 -= (c * c).sum(axis=(1, 2))
-            w -= c.swapaxes(1, 2) @ Wi
-        keep = (d2 > rel2 * diag[:, i]) & (diag[:, i] > floor)
+        keep = (d2 > rel2 * gii) & (gii > floor)
         scale = np.where(keep, 1.0 / np.sqrt(np.where(keep, d2, 1.0)), 0.0)
-        W[:, i] = w[:, 0] * scale[:, None]
+        if i:
+            Ws[:, i, :i] = -(c.swapaxes(1, 2) @ Wi)[:, 0] * scale[:, None]
+        Ws[:, i, i] = scale
     return W
 
 
@@ -126,7 +141,7 @@ def orthonormal_rows(A: np.ndarray, rtol: float = 1e-6, atol: float = 1e-12) -> 
     """
     if A.shape[1] == 0:
         return A.copy()
-    N = _cholesky_rows(A @ A.swapaxes(1, 2), rtol, atol) @ A
+    N = _cholesky_rows((A @ A.swapaxes(1, 2))[None], rtol, atol)[0] @ A
     # The Gram route squares the condition number: restore orthonormality with a step of
     # N <- (I - E/2) N, E = N Nᵀ - I on the kept rows (error E -> O(E²); dropped rows stay 0).
     M = N.shape[1]
@@ -138,25 +153,23 @@ def orthonormal_rows(A: np.ndarray, rtol: float = 1e-6, atol: float = 1e-12) -> 
     return N
 
 
-def project_rows(X: np.ndarray, N: np.ndarray) -> np.ndarray:
-    """X (B, m, n) @ (I - Nᵀ N): the rows of X projected onto null(N)."""
-    if N.shape[1] == 0:
-        return X
-    return X - (X @ N.swapaxes(1, 2)) @ N
-
-
 def _damped_inverse_factors(
-    Jh: np.ndarray, scale: np.ndarray, rtol: float, epsilon: float, lam_max: float
+    S: np.ndarray, scale: np.ndarray, rtol: float, epsilon: float, lam_max: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Eigenvectors U (B, m, m) and coefficients (B, m) with Ĵ^{+λ} = Ĵᵀ U diag(coef) Uᵀ.
+    """Eigenvectors U (B, m, m) and coefficients (B, m) with Ĵ^{+λ} = Ĵᵀ U diag(coef) Uᵀ, from
+    S = Ĵ Ĵᵀ (B, m, m).
 
-    Singular values of Ĵ (B, m, n) at or below rtol × scale (B,) count as zero; damping λ² is
-    Maciejewski-Klein's from the smallest kept singular value.
+    Singular values of Ĵ at or below rtol × scale (B,) (scale: the norm of the unprojected
+    rows) or below √_GRAM_EPS × scale count as zero; damping λ² is Maciejewski-Klein's from the
+    smallest kept singular value.
     """
-    w, U = np.linalg.eigh(Jh @ Jh.swapaxes(1, 2))
+    w, U = np.linalg.eigh(S)
     w = np.maximum(w, 0.0)
     sigma = np.sqrt(w)
-    keep = (sigma > (rtol * scale)[:, None]) & (w > _GRAM_EPS * w.max(axis=1, keepdims=True))
+    # S comes from Gram matrices (a Schur complement): it is known to ~eps x scale² only, so
+    # eigenvalues below _GRAM_EPS x scale² are noise whatever rtol asks.
+    floor = _GRAM_EPS * np.maximum(scale * scale, w.max(axis=1))
+    keep = (sigma > (rtol * scale)[:, None]) & (w > floor[:, None])
     if epsilon > 0.0 and lam_max > 0.0:
         smin = np.where(keep, sigma, np.inf).min(axis=1)
         ratio = np.minimum(smin / epsilon, 1.0)
@@ -167,9 +180,14 @@ def _damped_inverse_factors(
     return U, coef
 
 
-def _apply_inverse(Jh: np.ndarray, U: np.ndarray, coef: np.ndarray, r: np.ndarray) -> np.ndarray:
-    y = U @ (coef[:, :, None] * (U.swapaxes(1, 2) @ r[:, :, None]))  # (B, m, 1)
-    return (Jh.swapaxes(1, 2) @ y)[:, :, 0]
+def _matvec(M: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(B, a, b) @ (B, b) -> (B, a)."""
+    return (M @ v[:, :, None])[:, :, 0]
+
+
+def _rmatvec(M: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(B, a, b)ᵀ @ (B, a) -> (B, b)."""
+    return (v[:, None, :] @ M)[:, 0, :]
 
 
 def _limit_step(u: np.ndarray, max_step: float, scale: np.ndarray | None) -> np.ndarray:
@@ -178,6 +196,45 @@ def _limit_step(u: np.ndarray, max_step: float, scale: np.ndarray | None) -> np.
         return u
     big = np.abs(u if scale is None else u / scale).max(axis=1, initial=0.0)
     return u * np.minimum(1.0, max_step / np.maximum(big, 1e-300))[:, None]
+
+
+def _masked_grams(A: np.ndarray, patterns: list[np.ndarray], free: np.ndarray) -> np.ndarray:
+    """G (K, B, m, m) with G_k = A diag(patterns[k] & free) Aᵀ for A (B, m, n), `patterns`
+    (n,) or (B, n) bool and `free` (B, n) bool.
+
+    When every pattern is a fixed column set (n,), the columns are split into classes by which
+    patterns contain them; each class's Gram is computed once and G_k sums the classes of its
+    pattern: one product over the n columns in total instead of one per pattern. The classes
+    depend on the patterns only, never on the frames, so each frame's result does not depend
+    on the batch it is solved in.
+    """
+    K, B, m = len(patterns), A.shape[0], A.shape[1]
+    if any(np.ndim(p) != 1 for p in patterns):
+        M = np.stack([np.broadcast_to(p, free.shape) & free for p in patterns])
+        return (A[None] * M[:, :, None, :]) @ A.swapaxes(1, 2)[None]
+    # Class of each column: the bit set of the patterns containing it.
+    code = (np.stack(patterns).astype(np.int64) << np.arange(K)[:, None]).sum(axis=0)
+    order = np.argsort(code, kind="stable")
+    codes, starts = np.unique(code[order], return_index=True)
+    # Columns sorted by class, and the transpose contiguous: every class is a block of both, so
+    # each product runs on plain strided blocks (BLAS), not on gathered copies.
+    Ap = A[:, :, order]
+    if not free.all():
+        Ap *= free[:, None, order]
+    ApT = np.ascontiguousarray(Ap.swapaxes(1, 2))
+    bounds = [*starts.tolist(), code.size]
+    parts = [
+        (c, a, b) for c, a, b in zip(codes.tolist(), bounds[:-1], bounds[1:], strict=True) if c
+    ]
+    if not parts:  # no pattern contains any column
+        return np.zeros((K, B, m, m))
+    Gc = np.stack([Ap[:, :, a:b] @ ApT[:, a:b, :] for _, a, b in parts])  # (classes, B, m, m)
+    # Summed per pattern without BLAS: a (K x classes) @ (classes x B m²) product is large
+    # enough for OpenBLAS to start its own threads, which then fight the chunk threads.
+    G = np.empty((K, B, m, m))
+    for k in range(K):
+        np.sum(Gc[[i for i, (c, _, _) in enumerate(parts) if c >> k & 1]], axis=0, out=G[k])
+    return G
 
 
 def _mask(recruited: np.ndarray, free: np.ndarray) -> np.ndarray:
@@ -209,57 +266,82 @@ def prioritized_step(
     B, n = ref.shape[0], ref.shape[-1]
     free = np.ones((B, n), dtype=bool) if free is None else free
     dtheta = np.zeros((B, n)) if start is None else np.array(start, dtype=float)
-    masks = [_mask(lv.recruited, free) for lv in levels]
+    patterns = [np.asarray(lv.recruited, dtype=bool) for lv in levels]
     if preserve_error is not None:
-        masks.append(
-            _mask(np.ones(n, dtype=bool) if preserve_mask is None else preserve_mask, free)
+        patterns.append(
+            np.ones(n, dtype=bool) if preserve_mask is None else np.asarray(preserve_mask, bool)
         )
-    # Every projector depends only on the Jacobians and masks, not on the errors: build them all
-    # in one batched orthonormalisation (higher rows padded with zeros to a common count).
-    rows = [lv.J for lv in levels]
-    counts = np.cumsum([0] + [J.shape[1] for J in rows])  # rows above level k: counts[k]
-    projected = range(1, len(masks))  # level 0 has nothing above it
-    N_of: dict[int, np.ndarray] = {}
-    if len(projected):
-        M = int(counts[len(masks) - 1])
-        A_all = np.concatenate(rows, axis=1)
-        A = np.zeros((len(projected), B, M, n))
-        for i, k in enumerate(projected):
-            A[i, :, : counts[k]] = A_all[:, : counts[k]] * masks[k][:, None, :]
-        N = orthonormal_rows(A.reshape(-1, M, n), params.rtol, params.atol).reshape(A.shape)
-        N_of = {k: N[i, :, : counts[k]] for i, k in enumerate(projected)}
-    if levels:
-        # Projected level Jacobians; levels with the same row count share one batched eigh.
-        Jh = []
-        scale = []
-        for k, lv in enumerate(levels):
-            Js = lv.J * masks[k][:, None, :]
-            scale.append(np.maximum(np.sqrt((Js * Js).sum(axis=(1, 2))), params.atol))
-            Jh.append(project_rows(Js, N_of[k]) if k in N_of else Js)
-        factors: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        for m in sorted({J.shape[1] for J in Jh}):
-            ks = [k for k, J in enumerate(Jh) if J.shape[1] == m]
+    masks = [_mask(p, free) for p in patterns]
+    # Everything is done on the Gram matrices G_k = A D_k Aᵀ (B, m, m) of the stacked rows A
+    # with each level's column mask D_k: one batched product for every level. Level k's
+    # projector is I - N_kᵀ N_k with N_k = W_k A_{<k} D_k orthonormal (W_k from the thresholded
+    # Cholesky of G_k's leading block, highest rows first); Ĵ_k Ĵ_kᵀ is the Schur complement
+    # G_k[R, R] - Cᵀ C with C = W_k G_k[H, R], and the update Ĵ_kᵀ y = D_k A_{≤k}ᵀ c with c in
+    # row space: nothing (B, m, n) but the Gram product and a few matrix-vector products.
+    A = np.concatenate([lv.J for lv in levels], axis=1) if levels else np.zeros((B, 0, n))
+    counts = np.cumsum([0] + [lv.J.shape[1] for lv in levels])  # rows above level k: counts[k]
+    m = int(counts[-1])
+    D = np.stack(masks).astype(float)  # (K, B, n), K = levels (+ preservation)
+    W = np.zeros((len(masks), B, m, m))
+    G = np.zeros((len(masks), B, m, m))
+    if m:
+        G = _masked_grams(A, patterns, free)  # (K, B, m, m): G_k = A D_k Aᵀ
+        # Thresholded Cholesky in priority order over the rows of levels <= k (all rows for
+        # preservation): the block of the higher rows gives N_k, the level's own block the
+        # Cholesky factor of Ĵ_k Ĵ_kᵀ (its Schur complement), used below when well-conditioned.
+        used = np.append(counts[1:], m)[: len(masks)]
+        W = _cholesky_rows(G, params.rtol, params.atol, used)
+
+    def null_part(k: int, v: np.ndarray) -> np.ndarray:
+        """v (B, n) (supported on D_k) minus its part in the row space of A_{<k} D_k.
+
+        Applied twice: one projection through the Gram matrices leaves ~eps x cond² x |v| of
+        the row space, and |v| may be far larger than the result (a nearly singular level's
+        update is mostly removed here), so a second one (iterative refinement) always follows.
+        """
+        c = int(counts[k])
+        if c == 0:
+            return v
+        Ah, Wk, Dk = A[:, :c], W[k, :, :c, :c], D[k]
+        for _ in range(2):
+            z = _matvec(Wk, _matvec(Ah, v))  # N v  (B, c)
+            v = v - Dk * _rmatvec(Ah, _rmatvec(Wk, z))  # v - Nᵀ N v
+        return v
+
+    for k, lv in enumerate(levels):
+        c, c1 = int(counts[k]), int(counts[k + 1])
+        r = lv.e - _matvec(lv.J, dtheta)  # compensation: what the steps so far already do
+        # y = (Ĵ Ĵᵀ + λ²)^+ r. Where the Cholesky factor of Ĵ Ĵᵀ (W's own block: Ĵ Ĵᵀ =
+        # (Wrrᵀ Wrr)^-1) kept every row and certifies σ_min² >= 1 / ||Wrr||_F² above both the
+        # damping threshold ε² and the rank threshold, the step is undamped and full-rank:
+        # y = Wrrᵀ Wrr r. Elsewhere (near a singularity) the eigen-decomposition decides.
+        Wrr = W[k, :, c:c1, c:c1]
+        Srr = G[k, :, c:c1, c:c1]
+        scale = np.maximum(np.sqrt(np.trace(Srr, axis1=1, axis2=2)), params.atol)
+        y = _rmatvec(Wrr, _matvec(Wrr, r))
+        lim2 = np.maximum((params.rtol * scale) ** 2, params.damping_epsilon**2)
+        lim2 = np.maximum(lim2, _FAST_FLOOR * scale * scale)
+        inv_trace = (Wrr * Wrr).sum(axis=(1, 2))
+        fast = np.all(np.diagonal(Wrr, axis1=1, axis2=2) > 0, axis=1) & (inv_trace * lim2 < 1)
+        slow = np.flatnonzero(~fast)
+        if slow.size:
+            S = Srr[slow]
+            if c:
+                C = W[k, slow, :c, :c] @ G[k, slow, :c, c:c1]  # N_k J_kᵀ  (b, c, m_k)
+                S = S - C.swapaxes(1, 2) @ C  # Ĵ Ĵᵀ = J D Jᵀ - J D Nᵀ N D Jᵀ
             U, coef = _damped_inverse_factors(
-                np.concatenate([Jh[k] for k in ks]),
-                np.concatenate([scale[k] for k in ks]),
-                params.rtol,
-                params.damping_epsilon,
-                params.damping_max,
+                S, scale[slow], params.rtol, params.damping_epsilon, params.damping_max
             )
-            for i, k in enumerate(ks):
-                factors[k] = (U[i * B : (i + 1) * B], coef[i * B : (i + 1) * B])
-        for k, lv in enumerate(levels):
-            r = lv.e - (lv.J @ dtheta[:, :, None])[:, :, 0]
-            u = _apply_inverse(Jh[k], *factors[k], r)
-            dtheta = dtheta + _limit_step(u, params.max_step, step_scale)
+            y[slow] = _matvec(U, coef * _rmatvec(U, r[slow]))
+        u = null_part(k, D[k] * _rmatvec(lv.J, y))  # Ĵᵀ y = P_k D_k J_kᵀ y
+        dtheta = dtheta + _limit_step(u, params.max_step, step_scale)
     if preserve_error is not None:
         k = len(levels)
-        d = np.where(masks[k], params.preservation_gain * preserve_error, 0.0)
-        if k in N_of:
-            Nk = N_of[k]
-            d = d - (Nk.swapaxes(1, 2) @ (Nk @ d[:, :, None]))[:, :, 0]
+        d = null_part(k, D[k] * (params.preservation_gain * preserve_error))
         d = _limit_step(d, params.max_preservation_step, step_scale)
         if preservation_size is not None:
-            preservation_size[:] = np.abs(d if step_scale is None else d / step_scale).max(axis=1)
+            preservation_size[:] = np.abs(d if step_scale is None else d / step_scale).max(
+                axis=1, initial=0.0
+            )
         dtheta = dtheta + d
     return dtheta

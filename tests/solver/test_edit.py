@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 
 import numpy as np
@@ -14,6 +15,7 @@ from solver.constraint_set import constraint_set_from_dict, load_constraint_set
 from solver.edit import edit_clip
 from solver.errors import SolveCancelledError
 from solver.kinematics import forward_kinematics, point_in_joint
+from solver.skeleton import Skeleton
 from tests.conftest import SHARED_BVH
 
 
@@ -173,3 +175,84 @@ def test_demo_sets_edit_the_arm_with_the_priority_set_three_ways(demo_clip, key)
     jumps_after = np.abs(np.diff(res.clip.channels[frames], axis=0))
     jumps_before = np.abs(np.diff(demo_clip.channels[frames], axis=0))
     assert np.all(jumps_after <= jumps_before + 30.0)
+
+
+# ------------------------------------------------------------ determinism and length units
+def test_results_do_not_depend_on_thread_count_or_chunk_size(dance):
+    bound = _set(dance)
+    serial = edit_clip(dance, bound, threads=1)
+    for kwargs in ({"threads": 2}, {"threads": 2, "chunk": 7}, {"threads": 1, "chunk": 5}):
+        other = edit_clip(dance, bound, **kwargs)
+        np.testing.assert_array_equal(other.clip.channels, serial.clip.channels, str(kwargs))
+        np.testing.assert_array_equal(other.errors, serial.errors, str(kwargs))
+        np.testing.assert_array_equal(other.iterations, serial.iterations, str(kwargs))
+    with pytest.raises(ValueError):
+        edit_clip(dance, bound, threads=0)
+
+
+def _scaled(clip, factor):
+    """The same motion with every length (offsets, End Sites, position channels) scaled."""
+    sk = clip.skeleton
+    joints = [
+        replace(
+            j,
+            offset=tuple(float(v) * factor for v in j.offset),
+            end_sites=tuple(tuple(float(v) * factor for v in e) for e in j.end_sites),
+        )
+        for j in sk.joints
+    ]
+    channels = np.array(clip.channels, copy=True)
+    positions = ~sk.channel_is_rotation
+    channels[:, positions] *= factor
+    return replace(clip, skeleton=Skeleton(joints), channels=channels)
+
+
+def test_the_solve_does_not_depend_on_the_clips_length_unit(dance):
+    """The same clip in centimetres and in metres, the same set in metres: the same edit (the
+    joint-space metric, tolerances, clamps and damping all scale with the figure)."""
+    in_m = _scaled(dance, 0.01)
+    set_cm = _set(dance, units="m")  # offsets in metres, bound to the clip in cm
+    set_m = bind_constraint_set(constraint_set_from_dict(_doc_m()), in_m, clip_units="m")
+    cm = edit_clip(dance, set_cm)
+    m = edit_clip(in_m, set_m)
+    rot = dance.skeleton.channel_is_rotation
+    np.testing.assert_allclose(m.clip.channels[:, rot], cm.clip.channels[:, rot], atol=1e-6)
+    np.testing.assert_allclose(
+        m.clip.channels[:, ~rot] * 100.0, cm.clip.channels[:, ~rot], atol=1e-6
+    )
+    np.testing.assert_allclose(m.errors, cm.errors, atol=1e-9)
+    np.testing.assert_array_equal(m.iterations, cm.iterations)
+    assert np.abs(cm.clip.channels - dance.channels).max() > 1.0  # it did edit
+
+
+def _doc_m():
+    return {
+        "format": "defmove.constraints",
+        "version": 1,
+        "units": "m",
+        "constraints": [
+            {"name": "feet", "effector": "lFoot", "priority": 1, "hold_when_inactive": True},
+            {
+                "name": "hand",
+                "effector": "rHand",
+                "priority": 2,
+                "hold_when_inactive": True,
+                "goals": [
+                    {"kind": "offset", "offset": [0.0, 0.2, 0.1], "timing": [1.0, 1.5, 2.5, 3.0]}
+                ],
+            },
+        ],
+    }
+
+
+@pytest.mark.parametrize("recruit", [[], 0])
+def test_a_set_that_recruits_nothing_moves_nothing_and_reports_its_errors(recruit):
+    clip = read_bvh(resource_path("demo_dance.bvh"))
+    doc = json.loads(resource_path("demo_constraints.json").read_text())
+    for c in doc["constraints"]:
+        c["recruit"] = recruit
+    bound = bind_constraint_set(constraint_set_from_dict(doc), clip)
+    result = edit_clip(clip, bound)
+    assert np.array_equal(result.clip.channels, clip.channels)
+    assert result.solved.any()
+    assert (result.errors[result.solved, 2:] > 0).any()  # the arm goals are simply not met

@@ -424,3 +424,9 @@ def test_world_goal_is_continuous_in_time(goals):
     bound = sum(reach) * (len(goals) + 1) * slope * dt
     jumps = np.linalg.norm(np.diff(g, axis=0), axis=1)
     assert jumps.max() <= bound * (1 + 1e-6) + 1e-12
+
+
+def test_a_ramp_shorter_than_a_nanosecond_is_a_step_without_overflow():
+    # t1 - t0 subnormal: dividing by it would overflow (and warnings are errors here).
+    t = np.array([0.0, 1e-309, 0.5, 1.0, 1.5])
+    np.testing.assert_array_equal(activity(t, [0.0, 2.2e-309, 1.0, 1.0]), [1, 1, 1, 1, 0])

@@ -272,6 +272,9 @@ def test_joint_limits_are_never_exceeded_and_win_over_constraints():
                 "name": "hand",
                 "effector": "lHand",
                 "priority": 1,
+                # Only limited joints: the goal is out of reach within the limits (with the
+                # root recruited it could be reached by moving the whole figure).
+                "recruit": ["abdomen", "chest", "lShldr", "lForeArm"],
                 "goals": [
                     {
                         "kind": "offset",
