@@ -14,7 +14,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from PySide6.QtCore import QByteArray, Qt
+from PySide6.QtCore import QByteArray, Qt, QTimer
 from PySide6.QtGui import QCloseEvent, QDragEnterEvent, QDragMoveEvent, QDropEvent, QUndoStack
 from PySide6.QtWidgets import (
     QDockWidget,
@@ -114,11 +114,14 @@ class MainWindow(QMainWindow):
         )
         self.setCorner(Qt.Corner.BottomLeftCorner, area.LeftDockWidgetArea)
         self.setCorner(Qt.Corner.BottomRightCorner, area.RightDockWidgetArea)
+        self._default_dock_sizes()
+        self._default_state = self.saveState()
+
+    def _default_dock_sizes(self) -> None:
         self.resizeDocks(
             [self.tree_dock, self.panel_dock], [TREE_WIDTH, PANEL_WIDTH], Qt.Orientation.Horizontal
         )
         self.resizeDocks([self.timeline_dock], [TIMELINE_HEIGHT], Qt.Orientation.Vertical)
-        self._default_state = self.saveState()
 
     def _connect(self) -> None:
         # After the view link's subscription, so its units are the new clip's (in order).
@@ -250,6 +253,15 @@ class MainWindow(QMainWindow):
             self.restoreGeometry(g)
         if s is not None:
             self.restoreState(s)
+        self._first_show_sizes = s is None
+
+    def showEvent(self, event) -> None:  # noqa: N802 - Qt API
+        super().showEvent(event)
+        if self._first_show_sizes:
+            # Dock sizes set before the window is laid out are not kept: set them again once it
+            # is, so a first start shows the inspector and the tree at their full widths.
+            self._first_show_sizes = False
+            QTimer.singleShot(0, self._default_dock_sizes)
 
     def reset_layout(self) -> None:
         self.restoreState(self._default_state)

@@ -15,6 +15,7 @@ from PySide6.QtWidgets import (
     QComboBox,
     QHBoxLayout,
     QLabel,
+    QSizePolicy,
     QSpinBox,
     QStyle,
     QToolButton,
@@ -110,7 +111,11 @@ class Transport(QWidget):
             "drag a bar to shift it · its handles to retime · double-click to select", self
         )
         hint.setStyleSheet("color: #8a8f98;")
-        bar.addWidget(hint)
+        hint.setToolTip(hint.text())
+        # The hint may shrink away: it must not set the timeline's (and so the docks') width.
+        hint.setMinimumWidth(0)
+        hint.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
+        bar.addWidget(hint, 1)
 
     # ------------------------------------------------------------------ model -> view
     def _on_doc(self, event: str) -> None:

@@ -97,3 +97,14 @@ def test_every_control_has_a_tooltip(window):
                 text = widget.text() if hasattr(widget, "text") else ""
                 missing.append(f"{type(widget).__name__} {text!r}")
     assert missing == []
+
+
+def test_a_first_start_shows_the_docks_at_their_default_widths(started, qtbot):
+    from defmove_gui.main_window import PANEL_WIDTH, TREE_WIDTH
+
+    w, _ = started(["--no-play"])
+    qtbot.waitExposed(w)
+    # The default window is wide enough for both docks at their default widths; nothing in the
+    # timeline row (its long hint) may squeeze them.
+    qtbot.waitUntil(lambda: w.panel_dock.width() >= PANEL_WIDTH - 2, timeout=3000)
+    assert w.tree_dock.width() >= TREE_WIDTH - 2
