@@ -48,7 +48,7 @@ whole-body pivot about the held feet oscillated (docs/solver.md).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -58,6 +58,8 @@ from solver.limits import clamped_step
 from solver.prioritized import Level, PriorityParams, prioritized_step
 from solver.skeleton import Skeleton
 from solver.units import rest_points
+
+_EYE3 = np.eye(3)
 
 
 def skeleton_size(skeleton: Skeleton) -> float:
@@ -155,8 +157,12 @@ def _task_jacobian(
     """(b, m, n) relative Jacobian rows @ (J_x - Σ w J_goal_point), zero where not constrained."""
     J = kin.point_jacobian(task.effector, x)
     for frame, w, y in mobile:
-        J = J - w[:, None, None] * kin.point_jacobian(frame, y)
-    return (task.rows @ J) * constrained[:, None, None]
+        J -= w[:, None, None] * kin.point_jacobian(frame, y)
+    if not (task.rows.shape == (3, 3) and np.array_equal(task.rows, _EYE3)):  # I: a point goal
+        J = task.rows @ J
+    if not constrained.all():
+        J *= constrained[:, None, None]
+    return J
 
 
 def task_error_jacobian(kin: ChannelKinematics, task: Task) -> tuple[np.ndarray, np.ndarray]:
@@ -246,10 +252,13 @@ def solve(
         act = act[go]
         if go.size < kin.R.shape[0]:
             kin = take(kin, go)
+        # Jacobians in the scaled unknowns: only the position unknowns' constant part scales
+        # (a rotation unknown's column is 1 in vs, a position unknown's rotation part is 0).
+        kin = replace(kin, _D=kin._D * vs)
         J, e = [], []
         for t, (x, ek, mobile) in zip(tasks, states, strict=True):
             mob = [(f, w[go], y[go]) for f, w, y in mobile]
-            J.append(_task_jacobian(kin, t, x[go], mob, t.constrained[act]) * vs)
+            J.append(_task_jacobian(kin, t, x[go], mob, t.constrained[act]))
             e.append(ek[go])
         # Error clamping, one factor per level: each constraint's error is at most error_clamp
         # long, and constraints sharing a level are scaled alike so that clamping never changes

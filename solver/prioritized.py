@@ -51,6 +51,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 
@@ -110,26 +111,29 @@ def _cholesky_rows(
     """
     K, B, M, _ = G.shape
     used = np.full(K, M) if used is None else np.asarray(used)
-    W = np.zeros((K, B, M, M))
+    # Frames last (M, M, K B): every step below is one elementwise pass over all stacks, not
+    # one tiny matrix product per stack (numpy's per-matrix overhead dominated at m = 12).
+    Gt = np.ascontiguousarray(G.reshape(K * B, M, M).transpose(1, 2, 0))
+    Wt = np.zeros((M, M, K * B))
     floor = max(atol * atol, _TINY)
     # A squared residual is only known to about eps x the squared norm: never trust less.
     rel2 = max(rtol * rtol, _GRAM_EPS)
     for i in range(int(used.max(initial=0))):
-        k0 = int(np.argmax(used > i))  # stacks k0.. still need row i (a contiguous view)
-        Gs = G[k0:].reshape(-1, M, M)
-        Ws = W[k0:].reshape(-1, M, M)
-        gii = Gs[:, i, i]
+        s0 = int(np.argmax(used > i)) * B  # stacks k0.. still need row i (a contiguous view)
+        gii = Gt[i, i, s0:]
         d2 = gii.copy()
         if i:
-            Wi = Ws[:, :i, :i]
-            c = Wi @ Gs[:, :i, i : i + 1]  # (KB, i, 1): N_j . a_i for j < i
-            d2 -= (c * c).sum(axis=(1, 2))
+            Wi = Wt[:i, :i, s0:]
+            c = np.einsum("jlb,lb->jb", Wi, Gt[:i, i, s0:])  # (i, KB): N_j . a_i for j < i
+            d2 -= np.einsum("jb,jb->b", c, c)
         keep = (d2 > rel2 * gii) & (gii > floor)
         scale = np.where(keep, 1.0 / np.sqrt(np.where(keep, d2, 1.0)), 0.0)
         if i:
-            Ws[:, i, :i] = -(c.swapaxes(1, 2) @ Wi)[:, 0] * scale[:, None]
-        Ws[:, i, i] = scale
-    return W
+            Wt[i, :i, s0:] = np.einsum("jb,jlb->lb", c, Wi) * -scale
+        Wt[i, i, s0:] = scale
+    # A strided view, not a copy: the transposing copy cost more than the strided small
+    # products that read W afterwards.
+    return Wt.transpose(2, 0, 1).reshape(K, B, M, M)
 
 
 def orthonormal_rows(A: np.ndarray, rtol: float = 1e-6, atol: float = 1e-12) -> np.ndarray:
@@ -202,38 +206,36 @@ def _masked_grams(A: np.ndarray, patterns: list[np.ndarray], free: np.ndarray) -
     """G (K, B, m, m) with G_k = A diag(patterns[k] & free) Aᵀ for A (B, m, n), `patterns`
     (n,) or (B, n) bool and `free` (B, n) bool.
 
-    When every pattern is a fixed column set (n,), the columns are split into classes by which
-    patterns contain them; each class's Gram is computed once and G_k sums the classes of its
-    pattern: one product over the n columns in total instead of one per pattern. The classes
-    depend on the patterns only, never on the frames, so each frame's result does not depend
-    on the batch it is solved in.
+    When every pattern is a fixed column set (n,), the columns are split into runs of
+    consecutive columns contained in the same patterns; each run's Gram is computed once and
+    G_k sums the runs of its pattern: one product over the n columns in total instead of one
+    per pattern. The runs depend on the patterns only, never on the frames, so each frame's
+    result does not depend on the batch it is solved in.
     """
     K, B, m = len(patterns), A.shape[0], A.shape[1]
     if any(np.ndim(p) != 1 for p in patterns):
         M = np.stack([np.broadcast_to(p, free.shape) & free for p in patterns])
         return (A[None] * M[:, :, None, :]) @ A.swapaxes(1, 2)[None]
-    # Class of each column: the bit set of the patterns containing it.
+    # Class of each column: the bit set of the patterns containing it. Runs of consecutive
+    # columns in one class are blocks of A: each run's Gram is one product on a plain strided
+    # block (no gathered copy of A; recruiting recruits whole joints, so runs are long).
     code = (np.stack(patterns).astype(np.int64) << np.arange(K)[:, None]).sum(axis=0)
-    order = np.argsort(code, kind="stable")
-    codes, starts = np.unique(code[order], return_index=True)
-    # Columns sorted by class, and the transpose contiguous: every class is a block of both, so
-    # each product runs on plain strided blocks (BLAS), not on gathered copies.
-    Ap = A[:, :, order]
-    if not free.all():
-        Ap *= free[:, None, order]
-    ApT = np.ascontiguousarray(Ap.swapaxes(1, 2))
-    bounds = [*starts.tolist(), code.size]
-    parts = [
-        (c, a, b) for c, a, b in zip(codes.tolist(), bounds[:-1], bounds[1:], strict=True) if c
-    ]
-    if not parts:  # no pattern contains any column
-        return np.zeros((K, B, m, m))
-    Gc = np.stack([Ap[:, :, a:b] @ ApT[:, a:b, :] for _, a, b in parts])  # (classes, B, m, m)
-    # Summed per pattern without BLAS: a (K x classes) @ (classes x B m²) product is large
-    # enough for OpenBLAS to start its own threads, which then fight the chunk threads.
-    G = np.empty((K, B, m, m))
-    for k in range(K):
-        np.sum(Gc[[i for i, (c, _, _) in enumerate(parts) if c >> k & 1]], axis=0, out=G[k])
+    cut = np.flatnonzero(np.diff(code)) + 1
+    bounds = [0, *cut.tolist(), code.size] if code.size else []
+    runs = [(int(code[a]), a, b) for a, b in pairwise(bounds)]
+    runs = [r for r in runs if r[0]]
+    G = np.zeros((K, B, m, m))
+    if not runs:  # no pattern contains any column
+        return G
+    Af = A if free.all() else A * free[:, None, :]
+    AfT = np.ascontiguousarray(Af.swapaxes(1, 2))
+    # Summed per pattern with plain adds, not one (K x runs) @ (runs x B m²) product: that is
+    # large enough for OpenBLAS to start its own threads, which then fight the chunk threads.
+    for c, a, b in runs:
+        g = Af[:, :, a:b] @ AfT[:, a:b, :]
+        for k in range(K):
+            if c >> k & 1:
+                G[k] += g
     return G
 
 
