@@ -79,6 +79,15 @@ def recruited_columns(skeleton: Skeleton, constraint: BoundConstraint) -> np.nda
     return np.unique(np.array(cols, dtype=np.int64))
 
 
+def chunk_count(total: int, chunk: int, threads: int) -> int:
+    """Number of chunks for `total` frames: the fewest of at most `chunk` frames each whose
+    count is a multiple of `threads`, so that, split as evenly as possible (sizes differ by at
+    most one), every thread gets the same work (no thread idle while the last chunk runs).
+    Never more chunks than frames."""
+    n = -(-total // chunk)
+    return min(-(-n // threads) * threads, total)  # no empty chunk
+
+
 def _frame_indices(frames: range | slice | np.ndarray | None, n_frames: int) -> np.ndarray:
     if frames is None:
         return np.arange(n_frames)
@@ -153,7 +162,8 @@ def edit_clip(
 
     `frames` limits the solve to those frames (a range, slice, index array or (F,) bool mask);
     the others are copied from `base` (default: `clip`, which is always the ORIGINAL motion the
-    goals and joint-angle preservation refer to). Frames are solved in chunks of `chunk`;
+    goals and joint-angle preservation refer to). Frames are solved in chunks of at most
+    `chunk`, as many as makes every thread's share equal (`chunk_count`), split evenly;
     `progress(done, total)` is called after each chunk with frames solved so far (called once
     with (0, 0) when nothing needs solving), and `cancel()` is checked before each chunk:
     when it returns True, `SolveCancelledError` is raised (after the chunks already running
@@ -229,8 +239,8 @@ def edit_clip(
     # worker threads (numpy releases the GIL in its large loops and LAPACK calls) with results
     # identical to a serial solve. At most `threads` chunks are in flight; `cancel` is checked
     # before each chunk is started and progress is reported in frame order.
-    chunks = [todo[b : b + chunk] for b in range(0, total, chunk)]
-    n_threads = min(default_threads() if threads is None else threads, len(chunks))
+    n_threads = min(default_threads() if threads is None else threads, -(-total // chunk))
+    chunks = np.array_split(todo, chunk_count(total, chunk, n_threads))
     done = 0
     pool = ThreadPoolExecutor(n_threads) if n_threads > 1 else None
     try:

@@ -157,7 +157,12 @@ def _task_jacobian(
     """(b, m, n) relative Jacobian rows @ (J_x - Σ w J_goal_point), zero where not constrained."""
     J = kin.point_jacobian(task.effector, x)
     for frame, w, y in mobile:
-        J -= w[:, None, None] * kin.point_jacobian(frame, y)
+        # Only the goal frame's own columns: elsewhere its Jacobian is zero.
+        cols, Jg = kin.point_jacobian_columns(frame, y)
+        if cols is None:
+            J -= w[:, None, None] * Jg
+        else:
+            J[:, :, cols] -= w[:, None, None] * Jg
     if not (task.rows.shape == (3, 3) and np.array_equal(task.rows, _EYE3)):  # I: a point goal
         J = task.rows @ J
     if not constrained.all():

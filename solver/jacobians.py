@@ -53,6 +53,13 @@ class DofLayout:
     _groups: tuple[tuple[np.ndarray, np.ndarray], ...]  # per depth: (rows, parent rows or -1)
     _dof_row: np.ndarray  # (n,) evaluated-joint row of each unknown's joint
     _dof_slot: np.ndarray  # (n,) rotation slot, or position axis for a position unknown
+    # Constant parts of `evaluate`, built once (evaluate runs every iteration).
+    _E_ones: np.ndarray  # (3, 1, M, 9) the 1 entries of each slot's elementary rotation
+    _ax0: np.ndarray  # (M, 3) first slot's axis in the parent's frame
+    _t_offsets: np.ndarray  # (1, M, 3) joint offsets
+    _axis_flat: np.ndarray  # (3, n_rot) flat (M, 3, 3) indices: rotation unknowns' world axes
+    _pos_axis_flat: np.ndarray  # (3, n_pos) flat (M, 3, 3) indices into R_par: position axes
+    _pivot_flat: np.ndarray  # (3, n) flat (M, 3) indices: each unknown's joint origin
 
     @staticmethod
     def build(skeleton: Skeleton, columns: np.ndarray, joints: np.ndarray) -> DofLayout:
@@ -102,6 +109,12 @@ class DofLayout:
                 dof_slot[i] = skeleton.rotation_columns[a].index(int(c))
             else:
                 dof_slot[i] = skeleton.channel_axis[c]
+        e_ones = np.zeros((3, 1, M, 9))
+        e_ones[np.arange(3)[:, None], 0, np.arange(M)[None, :], entries[0]] = 1.0
+        rows_d, i3 = row[dof_joint], np.arange(3)[:, None]
+        # World axis i of a rotation unknown: component i of column `slot` of (M, 3, 3) row r.
+        axis_flat = rows_d[dof_rot] * 9 + i3 * 3 + dof_slot[dof_rot]
+        pos_axis_flat = rows_d[~dof_rot] * 9 + i3 * 3 + dof_slot[~dof_rot]
         return DofLayout(
             skeleton=skeleton,
             columns=_frozen(columns),
@@ -117,6 +130,12 @@ class DofLayout:
             _groups=tuple(groups),
             _dof_row=row[dof_joint],
             _dof_slot=dof_slot,
+            _E_ones=e_ones,
+            _ax0=np.eye(3)[slot_axis[:, 0]],
+            _t_offsets=np.asarray(skeleton.offsets[fk], dtype=float)[None],
+            _axis_flat=axis_flat,
+            _pos_axis_flat=pos_axis_flat,
+            _pivot_flat=rows_d * 3 + i3,
         )
 
     @property
@@ -171,15 +190,29 @@ class ChannelKinematics:
     def point_jacobian(self, joint: int, x_world: np.ndarray) -> np.ndarray:
         """(B, 3, n) Jacobian of the world point `x_world` (B, 3) fixed in `joint` with respect
         to the unknowns (radians / clip units); zero for unknowns that do not move `joint`."""
-        # -skew(x) @ Ar = Ar x x, column by column, without forming skew(x).
-        x, a = x_world[:, :, None], self._Ar
-        J = np.empty(a.shape)
-        J[:, 0] = x[:, 2] * a[:, 1] - x[:, 1] * a[:, 2]
-        J[:, 1] = x[:, 0] * a[:, 2] - x[:, 2] * a[:, 0]
-        J[:, 2] = x[:, 1] * a[:, 0] - x[:, 0] * a[:, 1]
-        J -= self._D
-        J *= self.layout.moves[joint]
+        cols, Jm = self.point_jacobian_columns(joint, x_world)
+        if cols is None:
+            return Jm
+        J = np.zeros(self._Ar.shape)
+        J[:, :, cols] = Jm
         return J
+
+    def point_jacobian_columns(
+        self, joint: int, x_world: np.ndarray
+    ) -> tuple[np.ndarray | None, np.ndarray]:
+        """`point_jacobian` on the unknowns that move `joint` only: (their indices (k,), or
+        None for all n; the Jacobian's columns (B, 3, k)); the other columns are zero."""
+        # -skew(x) @ Ar = Ar x x, column by column, without forming skew(x); only on the
+        # columns that move the joint (a chain is a fraction of the unknowns).
+        x, moves = x_world[:, :, None], self.layout.moves[joint]
+        cols = None if moves.all() else np.flatnonzero(moves)
+        a, D = (self._Ar, self._D) if cols is None else (self._Ar[:, :, cols], self._D[:, :, cols])
+        Jm = np.empty(a.shape)
+        Jm[:, 0] = x[:, 2] * a[:, 1] - x[:, 1] * a[:, 2]
+        Jm[:, 1] = x[:, 0] * a[:, 2] - x[:, 2] * a[:, 0]
+        Jm[:, 2] = x[:, 1] * a[:, 0] - x[:, 0] * a[:, 1]
+        Jm -= D
+        return cols, Jm
 
 
 def evaluate(layout: DofLayout, values: np.ndarray) -> ChannelKinematics:
@@ -190,10 +223,10 @@ def evaluate(layout: DofLayout, values: np.ndarray) -> ChannelKinematics:
     # Elementary rotations about each slot's axis i: 1 at (i, i), cos at (j, j) and (k, k),
     # -sin at (j, k), sin at (k, j) with j, k the next axes (padding slots: the identity).
     s, c = np.sin(ang), np.cos(ang)
-    E = np.zeros((3, B, M, 9))
-    ii, jj, kk, jk, kj = layout._slot_entries  # each (3, M) flat indices into the 3x3
+    E = np.empty((3, B, M, 9))
+    E[...] = layout._E_ones  # the 1 entries and the zeros, from the plan
+    _, jj, kk, jk, kj = layout._slot_entries  # each (3, M) flat indices into the 3x3
     sl, jt = np.arange(3)[:, None], np.arange(M)[None, :]
-    E[sl, :, jt, ii] = 1.0
     E[sl, :, jt, jj] = c.transpose(0, 2, 1)
     E[sl, :, jt, kk] = c.transpose(0, 2, 1)
     E[sl, :, jt, jk] = -s.transpose(0, 2, 1)
@@ -205,14 +238,15 @@ def evaluate(layout: DofLayout, values: np.ndarray) -> ChannelKinematics:
     # Slot axes in the parent's frame: after the slots before them.
     ax_local = np.empty((B, M, 3, 3))  # [..., :, slot]
     eye = np.eye(3)
-    ax_local[..., 0] = eye[layout._slot_axis[:, 0]]
+    ax_local[..., 0] = layout._ax0
     jt1 = np.arange(M)
     ax_local[..., 1] = Q1[:, jt1, :, layout._slot_axis[:, 1]].transpose(1, 0, 2)
     ax_local[..., 2] = Q2[:, jt1, :, layout._slot_axis[:, 2]].transpose(1, 0, 2)
-    sk = layout.skeleton
-    t_local = np.broadcast_to(sk.offsets[layout.fk_joints], (B, M, 3)).copy()
+    # C-contiguous on purpose: einsum's summation order (its rounding) follows the layout.
+    t_local = np.empty((B, M, 3))
+    t_local[...] = layout._t_offsets
     if layout._has_pos.any():
-        t_local = np.where(layout._has_pos, values[:, layout._pos_cols], t_local)
+        t_local[:, layout._has_pos] = values[:, layout._pos_cols[layout._has_pos]]
     R = np.empty((B, M, 3, 3))
     p = np.empty((B, M, 3))
     R_par = np.empty((B, M, 3, 3))
@@ -227,29 +261,28 @@ def evaluate(layout: DofLayout, values: np.ndarray) -> ChannelKinematics:
             R[:, rows] = Rp @ R_local[:, rows]
             p[:, rows] = p[:, par] + np.einsum("bkij,bkj->bki", Rp, t_local[:, rows])
     ax_world = R_par @ ax_local  # (B, M, 3, slot)
-    n = layout.n
-    axis = np.empty((B, n, 3))
+    # The unknowns' axes and pivots gathered straight into (B, 3, n), the layout the Jacobian
+    # products read (one flat gather each instead of a gather, a transpose and a scatter).
     rot = layout.dof_rotation
-    rows_r, slots_r = layout._dof_row[rot], layout._dof_slot[rot]
-    axis[:, rot] = ax_world[:, rows_r, :, slots_r].transpose(1, 0, 2)
-    rows_p, slots_p = layout._dof_row[~rot], layout._dof_slot[~rot]
-    axis[:, ~rot] = R_par[:, rows_p, :, slots_p].transpose(1, 0, 2)
-    pivot = p[:, layout._dof_row]
+    if rot.all():
+        a = ax_world.reshape(B, -1)[:, layout._axis_flat]
+    else:
+        a = np.empty((B, 3, layout.n))
+        a[:, :, rot] = ax_world.reshape(B, -1)[:, layout._axis_flat]
+        a[:, :, ~rot] = R_par.reshape(B, -1)[:, layout._pos_axis_flat]
+    q = p.reshape(B, -1)[:, layout._pivot_flat]  # (B, 3, n)
     # Jacobian pieces: rotation unknown i: axis_i x (x - pivot_i) = -skew(x) axis_i - axis_i x
     # pivot_i; position unknown: axis_i.
-    a = axis.transpose(0, 2, 1)  # (B, 3, n)
-    q = pivot.transpose(0, 2, 1)
-    cross_ap = np.stack(
-        [
-            a[:, 1] * q[:, 2] - a[:, 2] * q[:, 1],
-            a[:, 2] * q[:, 0] - a[:, 0] * q[:, 2],
-            a[:, 0] * q[:, 1] - a[:, 1] * q[:, 0],
-        ],
-        axis=1,
-    )
-    Ar = a * rot
-    D = np.where(rot, cross_ap, -a)
-    return ChannelKinematics(layout, R, p, axis, pivot, Ar, D)
+    D = np.empty((B, 3, layout.n))
+    np.subtract(a[:, 1] * q[:, 2], a[:, 2] * q[:, 1], out=D[:, 0])
+    np.subtract(a[:, 2] * q[:, 0], a[:, 0] * q[:, 2], out=D[:, 1])
+    np.subtract(a[:, 0] * q[:, 1], a[:, 1] * q[:, 0], out=D[:, 2])
+    if rot.all():
+        Ar = a
+    else:
+        Ar = a * rot
+        D[:, :, ~rot] = -a[:, :, ~rot]
+    return ChannelKinematics(layout, R, p, a.transpose(0, 2, 1), q.transpose(0, 2, 1), Ar, D)
 
 
 def take(kin: ChannelKinematics, index: np.ndarray) -> ChannelKinematics:

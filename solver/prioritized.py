@@ -224,18 +224,27 @@ def _masked_grams(A: np.ndarray, patterns: list[np.ndarray], free: np.ndarray) -
     bounds = [0, *cut.tolist(), code.size] if code.size else []
     runs = [(int(code[a]), a, b) for a, b in pairwise(bounds)]
     runs = [r for r in runs if r[0]]
-    G = np.zeros((K, B, m, m))
     if not runs:  # no pattern contains any column
-        return G
+        return np.zeros((K, B, m, m))
+    G = np.empty((K, B, m, m))
     Af = A if free.all() else A * free[:, None, :]
     AfT = np.ascontiguousarray(Af.swapaxes(1, 2))
     # Summed per pattern with plain adds, not one (K x runs) @ (runs x B m²) product: that is
     # large enough for OpenBLAS to start its own threads, which then fight the chunk threads.
+    # A pattern's first run is copied in, not added to zeros (the same sum, one pass less).
+    filled = [False] * K
     for c, a, b in runs:
         g = Af[:, :, a:b] @ AfT[:, a:b, :]
         for k in range(K):
             if c >> k & 1:
-                G[k] += g
+                if filled[k]:
+                    G[k] += g
+                else:
+                    G[k] = g
+                    filled[k] = True
+    for k in range(K):
+        if not filled[k]:
+            G[k] = 0.0
     return G
 
 
@@ -284,9 +293,9 @@ def prioritized_step(
     counts = np.cumsum([0] + [lv.J.shape[1] for lv in levels])  # rows above level k: counts[k]
     m = int(counts[-1])
     D = np.stack(masks).astype(float)  # (K, B, n), K = levels (+ preservation)
-    W = np.zeros((len(masks), B, m, m))
-    G = np.zeros((len(masks), B, m, m))
-    if m:
+    if not m:
+        W = G = np.zeros((len(masks), B, 0, 0))
+    else:
         G = _masked_grams(A, patterns, free)  # (K, B, m, m): G_k = A D_k Aᵀ
         # Thresholded Cholesky in priority order over the rows of levels <= k (all rows for
         # preservation): the block of the higher rows gives N_k, the level's own block the

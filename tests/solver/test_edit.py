@@ -12,7 +12,7 @@ from defmove_resources import resource_path
 from solver.binding import bind_constraint_set
 from solver.bvh import read_bvh
 from solver.constraint_set import constraint_set_from_dict, load_constraint_set
-from solver.edit import edit_clip
+from solver.edit import chunk_count, edit_clip
 from solver.errors import SolveCancelledError
 from solver.kinematics import forward_kinematics, point_in_joint
 from solver.skeleton import Skeleton
@@ -101,11 +101,13 @@ def test_range_resolve_equals_whole_solve_and_other_frames_come_from_base(dance)
 def test_progress_is_reported_per_chunk_and_cancel_stops_between_chunks(dance):
     bound = _set(dance)
     calls = []
-    res = edit_clip(dance, bound, chunk=8, progress=lambda d, t: calls.append((d, t)))
+    res = edit_clip(dance, bound, chunk=8, threads=2, progress=lambda d, t: calls.append((d, t)))
     total = int(res.solved.sum())
     assert calls[-1] == (total, total)
-    assert [d for d, _ in calls] == sorted(d for d, _ in calls)
-    assert len(calls) == -(-total // 8)
+    sizes = np.diff([0] + [d for d, _ in calls])  # frames per chunk
+    # Chunks of at most 8, as equal as possible, and as few as gives both threads equal shares.
+    assert sizes.max() <= 8 and sizes.max() - sizes.min() <= 1
+    assert len(calls) % 2 == 0 and len(calls) - 2 < -(-total // 8) <= len(calls)
 
     seen = []
 
@@ -113,10 +115,25 @@ def test_progress_is_reported_per_chunk_and_cancel_stops_between_chunks(dance):
         return len(seen) >= 2
 
     with pytest.raises(SolveCancelledError):
-        edit_clip(dance, bound, chunk=8, progress=lambda d, t: seen.append(d), cancel=cancel)
-    assert seen == [8, 16]
+        edit_clip(
+            dance, bound, chunk=8, threads=2, progress=lambda d, t: seen.append(d), cancel=cancel
+        )
+    assert seen == [d for d, _ in calls[:2]]
     with pytest.raises(SolveCancelledError):
         edit_clip(dance, bound, cancel=lambda: True)
+
+
+def test_chunk_split_gives_every_thread_equal_work():
+    for total in (1, 2, 3, 7, 8, 9, 100, 1248, 2752):
+        for chunk in (1, 5, 8, 256):
+            for threads in (1, 2, 3):
+                n = chunk_count(total, chunk, threads)
+                sizes = [len(c) for c in np.array_split(np.arange(total), n)]
+                assert min(sizes) >= 1 and max(sizes) <= chunk and max(sizes) - min(sizes) <= 1
+                # A multiple of the threads unless that would leave a chunk empty, and no
+                # more chunks than that needs.
+                assert n % threads == 0 or n == total
+                assert n - threads < -(-total // chunk) <= n
 
 
 def test_bad_arguments_are_refused(dance):
