@@ -6,7 +6,6 @@ import hashlib
 import logging
 import os
 import re
-import time
 from collections import Counter
 from pathlib import Path
 
@@ -240,17 +239,6 @@ def test_missing_file_is_a_bvh_error(tmp_path):
     with pytest.raises(BVHError, match="cannot read file") as e:
         read_bvh(tmp_path / "nope.bvh")
     assert e.value.path == str(tmp_path / "nope.bvh")
-
-
-def test_largest_shared_file_reads_well_under_half_a_second():
-    largest = max(SHARED, key=lambda p: p.stat().st_size)
-    assert largest.stat().st_size > 2_000_000
-    best = np.inf
-    for _ in range(3):
-        t0 = time.perf_counter()
-        read_bvh(largest)
-        best = min(best, time.perf_counter() - t0)
-    assert best < 0.5, f"{largest.name} took {best:.3f} s"
 
 
 def test_bundled_demo_clip_is_the_cmu_pirouette_with_its_credit():

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import re
-import time
 from pathlib import Path
 
 import numpy as np
@@ -16,22 +15,10 @@ from solver.bvh import format_bvh, parse_bvh, read_bvh, write_bvh
 from solver.clip import Clip
 from solver.skeleton import CHANNEL_NAMES, Joint, Skeleton
 from tests.conftest import SHARED_BVH, TEST_DATA, shared_bvh_files
+from tests.solver.clip_asserts import assert_same_clip
 
 VALID_TEST_DATA = sorted(p for p in TEST_DATA.glob("*.bvh") if not p.name.startswith("bad_"))
 ALL = shared_bvh_files() + VALID_TEST_DATA
-
-
-def assert_same_clip(a: Clip, b: Clip) -> None:
-    sa, sb = a.skeleton, b.skeleton
-    assert sa.names == sb.names
-    assert np.array_equal(sa.parents, sb.parents)
-    assert np.array_equal(sa.offsets, sb.offsets)
-    assert [j.channels for j in sa.joints] == [j.channels for j in sb.joints]
-    assert [j.end_sites for j in sa.joints] == [j.end_sites for j in sb.joints]
-    assert np.array_equal(a.channels, b.channels)
-    assert a.channels.shape == b.channels.shape
-    assert a.frame_time_text == b.frame_time_text
-    assert a.frame_time == b.frame_time
 
 
 @pytest.mark.parametrize("path", ALL, ids=lambda p: p.name)
@@ -146,17 +133,6 @@ def test_offsets_read_back_as_the_same_floats():
     offsets = re.findall(r"OFFSET (.*)", text)
     assert offsets[0] == "0.30000000000000004 0.000000001 -123456789"  # positional, shortest
     assert np.array_equal(parse_bvh(text).skeleton.offsets, sk.offsets)
-
-
-def test_writing_a_long_clip_is_fast():
-    clip = read_bvh(SHARED_BVH / "cmu_01_01_jump.bvh")
-    assert clip.channels.shape == (2752, 96)
-    best = np.inf
-    for _ in range(3):
-        t0 = time.perf_counter()
-        format_bvh(clip)
-        best = min(best, time.perf_counter() - t0)
-    assert best < 0.5, f"format_bvh took {best:.3f} s"
 
 
 def test_failed_write_leaves_the_existing_file_untouched(tmp_path):

@@ -22,6 +22,7 @@ from solver.clip import Clip
 from solver.errors import BVHError
 from solver.skeleton import CHANNEL_NAMES
 from tests.conftest import TEST_DATA, shared_bvh_files
+from tests.solver.clip_asserts import assert_same_clip
 
 FILE = "clips/take 1.bvh"
 KEYWORDS = r"\b(HIERARCHY|ROOT|JOINT|OFFSET|CHANNELS|End Site|MOTION|Frames|Frame Time)\b"
@@ -57,22 +58,10 @@ MUTATIONS: dict[str, Callable[[str], str]] = {
 }
 
 
-def same_clip(a: Clip, b: Clip) -> None:
-    sa, sb = a.skeleton, b.skeleton
-    assert sa.names == sb.names
-    assert np.array_equal(sa.parents, sb.parents)
-    assert np.array_equal(sa.offsets, sb.offsets)
-    assert [j.channels for j in sa.joints] == [j.channels for j in sb.joints]
-    assert [j.end_sites for j in sa.joints] == [j.end_sites for j in sb.joints]
-    assert a.channels.shape == b.channels.shape
-    assert np.array_equal(a.channels, b.channels)
-    assert a.frame_time_text == b.frame_time_text and a.frame_time == b.frame_time
-
-
 def round_trips(clip: Clip) -> None:
     text = format_bvh(clip)
     again = parse_bvh(text, FILE)
-    same_clip(clip, again)
+    assert_same_clip(clip, again)
     assert format_bvh(again) == text
 
 
@@ -87,7 +76,7 @@ def test_every_exporter_style_reads_as_the_same_clip(path: Path):
             clip = parse_bvh(text, FILE)
         except BVHError as exc:  # pragma: no cover - the failure message says which style
             pytest.fail(f"{name}: {exc}")
-        same_clip(original, clip)
+        assert_same_clip(original, clip)
     round_trips(original)  # the styles all read as `original`: one round trip covers them
 
 
