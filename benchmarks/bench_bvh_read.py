@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from solver.bvh import format_bvh, read_bvh
+from solver.files.bvh import format_bvh, read_bvh
 
 DEFAULT_FOLDER = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "bvh"
 

@@ -25,14 +25,14 @@ from pathlib import Path
 
 import numpy as np
 
-from solver.binding import bind_constraint_set
-from solver.bvh import read_bvh
 from solver.clip import Clip
-from solver.constraint_set import constraint_set_from_dict
-from solver.edit import default_threads, edit_clip
-from solver.hanim import resolve_joint
+from solver.files.bvh import read_bvh
+from solver.files.units import clip_units
+from solver.ik.edit import default_threads, edit_clip
 from solver.kinematics import forward_kinematics, to_joint_frame
-from solver.units import clip_units
+from solver.names.hanim import resolve_joint
+from solver.sets.binding import bind_constraint_set
+from solver.sets.io import constraint_set_from_dict
 
 SHARED_BVH = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "bvh"
 DEFAULT_CLIPS = (SHARED_BVH / "cmu_01_01_jump.bvh", SHARED_BVH / "cmu_131_03_hop_meters.bvh")

@@ -15,7 +15,7 @@ import numpy as np
 from defmove_gui import commands as cmd
 from defmove_gui import scene
 from defmove_gui.document import Document, Selection
-from solver.constraint_model import ConstraintSet, Goal, Recruit, Timing
+from solver.sets.model import ConstraintSet, Goal, Recruit, Timing
 
 Push = Callable[[cmd.SetEdit], None]
 
@@ -103,8 +103,8 @@ class EditActions:
         if frame == "world":
             v = p / doc.set_to_clip
             return (float(v[0]), float(v[1]), float(v[2]))
-        from solver.hanim import resolve_joint
         from solver.kinematics import to_joint_frame
+        from solver.names.hanim import resolve_joint
 
         fi = resolve_joint(list(doc.clip.skeleton.names), frame)  # type: ignore[union-attr]
         local = to_joint_frame(doc.edited_pose_at(doc.frame), fi, p[None])[0] / doc.set_to_clip

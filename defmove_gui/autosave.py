@@ -15,10 +15,10 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from solver.constraint_model import ConstraintSet
-from solver.constraint_set import dump_constraint_set, parse_constraint_set
 from solver.errors import InputError
-from solver.fileio import atomic_write_text
+from solver.files.atomic import atomic_write_text
+from solver.sets.io import dump_constraint_set, parse_constraint_set
+from solver.sets.model import ConstraintSet
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 from defmove_gui.document import Document, Selection
-from solver.constraint_model import Constraint, ConstraintSet, Goal, Recruit, Timing, Vec3
+from solver.sets.model import Constraint, ConstraintSet, Goal, Recruit, Timing, Vec3
 
 
 class Command(Protocol):

@@ -22,10 +22,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from solver.binding import bind_constraint_set
 from solver.clip import Clip
-from solver.constraint_model import BoundSet, Constraint, ConstraintSet, Goal
 from solver.kinematics import Pose, forward_kinematics
+from solver.sets.binding import bind_constraint_set
+from solver.sets.model import BoundSet, Constraint, ConstraintSet, Goal
 
 Listener = Callable[[str], None]
 

@@ -20,12 +20,12 @@ from PySide6.QtWidgets import QFileDialog, QMenu, QMessageBox
 
 from defmove_gui import autosave
 from defmove_gui.commands import SetEdit
-from solver.binding import bind_constraint_set
-from solver.bvh import read_bvh, write_bvh
 from solver.clip import Clip
-from solver.constraint_model import BoundSet, ConstraintSet
-from solver.constraint_set import load_constraint_set, save_constraint_set
 from solver.errors import InputError
+from solver.files.bvh import read_bvh, write_bvh
+from solver.sets.binding import bind_constraint_set
+from solver.sets.io import load_constraint_set, save_constraint_set
+from solver.sets.model import BoundSet, ConstraintSet
 
 if TYPE_CHECKING:
     from defmove_gui.main_window import MainWindow

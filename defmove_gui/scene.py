@@ -14,9 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from defmove_gui.document import Document
-from solver.constraint_model import BoundSet
-from solver.goals import activity, goal_track, instantaneous_goal
 from solver.kinematics import Pose, end_site_positions, point_in_joint, to_joint_frame
+from solver.sets.goals import activity, goal_track, instantaneous_goal
+from solver.sets.model import BoundSet
 
 
 @dataclass(frozen=True, eq=False)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from PySide6.QtWidgets import QLabel, QProgressBar, QStatusBar
 
 from defmove_gui.widgets.error_plot import level_index
-from solver.constraint_model import ConstraintSet
+from solver.sets.model import ConstraintSet
 
 
 def set_summary(cset: ConstraintSet) -> str:

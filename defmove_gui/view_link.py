@@ -15,8 +15,8 @@ from defmove_gui import scene
 from defmove_gui.actions import EditActions
 from defmove_gui.document import Document
 from defmove_gui.viewport.skeleton_view import GoalMarker, SkeletonView
+from solver.files.units import ClipUnits, clip_units
 from solver.kinematics import Pose, forward_kinematics
-from solver.units import ClipUnits, clip_units
 
 TRAJECTORY_INTERVAL_MS = 250  # the whole-clip trajectory costs a full FK: a few times a second
 

@@ -3,7 +3,7 @@
 `SolveController` watches the document. After every change of the clip or the set it cancels the
 running job and starts a new one for the document's `pending` frames, the current frame first (so
 the view answers within a frame or two), then the others in chunks, each chunk handed to the
-document as soon as it is solved. The solving itself is `solver.edit.edit_clip`, the very
+document as soon as it is solved. The solving itself is `solver.ik.edit.edit_clip`, the very
 function `defmove apply` uses, run on a Python thread; the UI thread never waits on it.
 
 A job carries the document revision it was started for; `Document.apply_solution` refuses a
@@ -23,9 +23,9 @@ from PySide6.QtCore import QObject, QTimer, Signal
 
 from defmove_gui.document import Document
 from solver.clip import Clip
-from solver.constraint_model import BoundSet
-from solver.edit import edit_clip
 from solver.errors import SolveCancelledError
+from solver.ik.edit import edit_clip
+from solver.sets.model import BoundSet
 
 log = logging.getLogger(__name__)
 

@@ -14,7 +14,7 @@ import numpy as np
 from pyqtgraph.Qt import QtCore, QtWidgets
 
 from defmove_gui.viewport.skeleton_view import GoalMarker, SkeletonView
-from solver.bvh import read_bvh
+from solver.files.bvh import read_bvh
 from solver.kinematics import end_site_positions, forward_kinematics
 
 

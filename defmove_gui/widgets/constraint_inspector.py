@@ -20,7 +20,7 @@ from defmove_gui.actions import EditActions
 from defmove_gui.document import Document
 from defmove_gui.widgets.inspector_parts import hint
 from defmove_gui.widgets.vector_field import VectorField
-from solver.constraint_model import Constraint
+from solver.sets.model import Constraint
 
 CONSTRAIN_MODES = ("point", "line", "plane")
 EMPTY_HINT = (

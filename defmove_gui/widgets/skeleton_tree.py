@@ -7,7 +7,7 @@ from PySide6.QtGui import QBrush, QColor
 from PySide6.QtWidgets import QTreeWidget, QTreeWidgetItem, QVBoxLayout, QWidget
 
 from defmove_gui.document import Document
-from solver.hanim import hanim_names
+from solver.names.hanim import hanim_names
 
 JOINT_ROLE = Qt.ItemDataRole.UserRole
 

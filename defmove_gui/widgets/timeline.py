@@ -27,7 +27,7 @@ from defmove_gui.commands import ordered_timing
 from defmove_gui.document import Document
 from defmove_gui.widgets.timeline_items import FrameAxis, GoalBar, ScrubViewBox, TimingHandle
 from defmove_gui.widgets.transport import Transport
-from solver.goals import activity
+from solver.sets.goals import activity
 
 AXIS_WIDTH = 190  # room for "name · P1 · kind" row labels; the error plot uses the same
 RULER = 0.7  # height of the ruler band above the first row, in rows

@@ -23,10 +23,10 @@ from PySide6.QtWidgets import QApplication
 if QApplication.instance() is None:
     QCoreApplication.setAttribute(Qt.ApplicationAttribute.AA_ShareOpenGLContexts)
 
-from solver.bvh import read_bvh, write_bvh
-from solver.constraint_model import Constraint, ConstraintSet, Goal
-from solver.constraint_set import save_constraint_set
+from solver.files.bvh import read_bvh, write_bvh
 from solver.kinematics import forward_kinematics
+from solver.sets.io import save_constraint_set
+from solver.sets.model import Constraint, ConstraintSet, Goal
 from tests.conftest import SHARED_BVH
 
 # The CMU dance the bundled demo comes from (SOURCES.md), cut short to keep the tests fast.

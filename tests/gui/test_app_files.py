@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 from PySide6.QtWidgets import QMessageBox
 
-from solver.binding import bind_constraint_set
-from solver.bvh import format_bvh, read_bvh
-from solver.constraint_set import load_constraint_set
-from solver.edit import edit_clip
+from solver.files.bvh import format_bvh, read_bvh
+from solver.ik.edit import edit_clip
+from solver.sets.binding import bind_constraint_set
+from solver.sets.io import load_constraint_set
 from tests.conftest import TEST_DATA
 from tests.gui.conftest import drop_files, short_dance, wait_solved
 

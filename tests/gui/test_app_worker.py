@@ -7,7 +7,7 @@ import threading
 import numpy as np
 
 from defmove_gui import workers
-from solver.edit import edit_clip
+from solver.ik.edit import edit_clip
 from tests.gui.conftest import wait_solved
 
 

@@ -9,7 +9,7 @@ from defmove_gui import commands as cmd
 from defmove_gui import scene
 from defmove_gui.actions import EditActions
 from defmove_gui.document import Document
-from solver.bvh import read_bvh
+from solver.files.bvh import read_bvh
 from solver.kinematics import point_in_joint
 from tests.gui.conftest import arm_set
 

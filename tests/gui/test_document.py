@@ -9,9 +9,9 @@ import pytest
 
 from defmove_gui import commands as cmd
 from defmove_gui.document import Document, Selection, active_frames, affected_frames
-from solver.bvh import read_bvh
-from solver.constraint_model import Constraint, ConstraintSet, Goal
 from solver.errors import ConstraintSetError
+from solver.files.bvh import read_bvh
+from solver.sets.model import Constraint, ConstraintSet, Goal
 from tests.gui.conftest import arm_set
 
 TIMES = np.arange(100) * 0.01  # 100 frames at 100 fps

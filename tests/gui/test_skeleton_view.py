@@ -16,7 +16,7 @@ from pyqtgraph.Qt import QtCore, QtGui, QtWidgets
 from defmove_gui import colors
 from defmove_gui.viewport import picking
 from defmove_gui.viewport.skeleton_view import GoalMarker, SkeletonView
-from solver.bvh import read_bvh
+from solver.files.bvh import read_bvh
 from solver.kinematics import end_site_positions, forward_kinematics
 from solver.skeleton import Joint, Skeleton
 from tests.gui.conftest import mouse

@@ -8,7 +8,7 @@ from PySide6.QtCore import QPointF
 from PySide6.QtWidgets import QApplication
 
 from defmove_gui.colors import activity_rgba
-from solver.goals import activity
+from solver.sets.goals import activity
 from tests.gui.conftest import drag, mouse, press_escape, start_drag, wait_solved
 
 

@@ -10,12 +10,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from solver.binding import bind_constraint_set, constraint_rows, recruited_joints
-from solver.bvh import read_bvh
 from solver.clip import Clip
-from solver.constraint_model import Constraint, ConstraintSet, Goal
-from solver.constraint_set import constraint_set_from_dict, load_constraint_set
 from solver.errors import ConstraintSetError
+from solver.files.bvh import read_bvh
+from solver.sets.binding import bind_constraint_set, constraint_rows, recruited_joints
+from solver.sets.io import constraint_set_from_dict, load_constraint_set
+from solver.sets.model import Constraint, ConstraintSet, Goal
 from solver.skeleton import Joint, Skeleton
 from tests.conftest import SHARED_BVH, TEST_DATA
 

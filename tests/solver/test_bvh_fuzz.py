@@ -7,9 +7,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from solver.bvh import format_bvh, parse_bvh, read_bvh
 from solver.clip import Clip
 from solver.errors import BVHError
+from solver.files.bvh import format_bvh, parse_bvh, read_bvh
 from tests.conftest import SHARED_BVH, TEST_DATA
 
 # Small real files (fast to parse many times) plus the hand-written quirky one.

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from solver.bvh import parse_bvh, read_bvh
 from solver.errors import BVHError, InputError
+from solver.files.bvh import parse_bvh, read_bvh
 from tests.conftest import SHARED_BVH, TEST_DATA
 
 # Line numbers on the right are the ones the cases below refer to.

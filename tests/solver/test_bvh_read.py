@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from solver.bvh import parse_bvh, read_bvh
 from solver.errors import BVHError
+from solver.files.bvh import parse_bvh, read_bvh
 from tests.conftest import SHARED_BVH, TEST_DATA, shared_bvh_files
 
 SHARED = shared_bvh_files()

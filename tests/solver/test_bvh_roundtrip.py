@@ -11,8 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from solver.bvh import format_bvh, parse_bvh, read_bvh, write_bvh
 from solver.clip import Clip
+from solver.files.bvh import format_bvh, parse_bvh, read_bvh, write_bvh
 from solver.skeleton import CHANNEL_NAMES, Joint, Skeleton
 from tests.conftest import SHARED_BVH, TEST_DATA, shared_bvh_files
 from tests.solver.clip_asserts import assert_same_clip

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from solver.bvh import read_bvh
+from solver.files.bvh import read_bvh
 from tests.conftest import SHARED_BVH, shared_bvh_files
 
 REPO = Path(__file__).resolve().parents[2]

@@ -14,8 +14,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from defmove_resources import resource_path
-from solver.constraint_model import Constraint, ConstraintSet, Goal
-from solver.constraint_set import (
+from solver.errors import ConstraintSetError, InputError
+from solver.sets.io import (
     check_constraint_set,
     constraint_set_from_dict,
     constraint_set_to_dict,
@@ -27,7 +27,7 @@ from solver.constraint_set import (
     unknown_fields,
     validate_document,
 )
-from solver.errors import ConstraintSetError, InputError
+from solver.sets.model import Constraint, ConstraintSet, Goal
 from tests.conftest import SHARED_SPECS, TEST_DATA
 
 SETS = TEST_DATA / "sets"

@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from solver.bvh import format_bvh, parse_bvh, read_bvh
 from solver.clip import Clip
 from solver.errors import BVHError
+from solver.files.bvh import format_bvh, parse_bvh, read_bvh
 from solver.skeleton import CHANNEL_NAMES
 from tests.conftest import TEST_DATA, shared_bvh_files
 from tests.solver.clip_asserts import assert_same_clip

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from solver.bvh import read_bvh
+from solver.files.bvh import read_bvh
 from solver.kinematics import forward_kinematics
 from tests.conftest import SHARED_BVH, SHARED_SPECS, TEST_DATA, shared_bvh_files
 
@@ -420,13 +420,13 @@ def test_batch_never_overwrites_an_input_clip(tmp_path: Path):
 # interrupted mid-write, deterministically.
 KILL_MID_WRITE = """
 import os, signal, sys
-import solver.cli
+import solver.cli.main
 real_fsync = os.fsync
 def fsync(fd):
     os.kill(os.getpid(), signal.SIGTERM)
     real_fsync(fd)
 os.fsync = fsync
-sys.exit(solver.cli.main(sys.argv[1:]))
+sys.exit(solver.cli.main.main(sys.argv[1:]))
 """
 
 

@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from solver.binding import bind_constraint_set
-from solver.bvh import read_bvh
-from solver.constraint_set import load_constraint_set, parse_constraint_set
 from solver.errors import ConstraintSetError
+from solver.files.bvh import read_bvh
+from solver.sets.binding import bind_constraint_set
+from solver.sets.io import load_constraint_set, parse_constraint_set
 from tests.conftest import SHARED_BVH, SHARED_SPECS
 
 SPEC = SHARED_SPECS / "constraint-set-v1.md"

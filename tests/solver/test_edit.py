@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from defmove_resources import resource_path
-from solver.binding import bind_constraint_set
-from solver.bvh import read_bvh
-from solver.constraint_set import constraint_set_from_dict, load_constraint_set
-from solver.edit import chunk_count, edit_clip
 from solver.errors import SolveCancelledError
+from solver.files.bvh import read_bvh
+from solver.ik.edit import chunk_count, edit_clip
 from solver.kinematics import forward_kinematics, point_in_joint
+from solver.sets.binding import bind_constraint_set
+from solver.sets.io import constraint_set_from_dict, load_constraint_set
 from solver.skeleton import Skeleton
 from tests.conftest import SHARED_BVH
 

@@ -9,12 +9,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from solver.binding import bind_constraint_set
 from solver.clip import Clip
-from solver.constraint_model import BoundConstraint
-from solver.constraint_set import constraint_set_from_dict
-from solver.goals import activity, goal_track, goal_tracks, instantaneous_goal
 from solver.kinematics import Pose, forward_kinematics, point_in_joint, to_joint_frame
+from solver.sets.binding import bind_constraint_set
+from solver.sets.goals import activity, goal_track, goal_tracks, instantaneous_goal
+from solver.sets.io import constraint_set_from_dict
+from solver.sets.model import BoundConstraint
 from solver.skeleton import Joint, Skeleton
 from tests.conftest import SHARED_SPECS
 

@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from solver.errors import InputError
-from solver.hanim import (
+from solver.names.hanim import (
     HANIM_1_1_TO_2_0,
     HANIM_2_0_NAMES,
     UnknownJointNameError,
@@ -30,7 +30,7 @@ _JOINT_LINE = re.compile(r"^[ \t]*(?:ROOT|JOINT)[ \t]+(.+?)[ \t]*$", re.M)
 
 
 def joint_names(path: Path) -> list[str]:
-    """Joint names of a BVH file in file order, read with a regex (independent of solver.bvh)."""
+    """Joint names of a BVH file in file order, read with a regex (not with solver.files.bvh)."""
     text = path.read_bytes().decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")
     return _JOINT_LINE.findall(text)
 

@@ -8,16 +8,16 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from solver.binding import bind_constraint_set
-from solver.bvh import read_bvh
 from solver.clip import Clip
-from solver.constraint_model import BoundConstraint, BoundGoal, BoundSet
-from solver.constraint_set import constraint_set_from_dict
-from solver.edit import edit_clip
-from solver.ik import SolverSettings
+from solver.files.bvh import read_bvh
+from solver.files.units import detect_up_axis, standing_height
+from solver.ik.edit import edit_clip
+from solver.ik.solve import SolverSettings
 from solver.kinematics import forward_kinematics, point_in_joint, to_joint_frame
+from solver.sets.binding import bind_constraint_set
+from solver.sets.io import constraint_set_from_dict
+from solver.sets.model import BoundConstraint, BoundGoal, BoundSet
 from solver.skeleton import Joint, Skeleton
-from solver.units import detect_up_axis, standing_height
 from tests.conftest import SHARED_BVH
 
 L1, L2 = 3.0, 2.0

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from solver.binding import constraint_rows
-from solver.bvh import read_bvh
-from solver.goals import GoalTerm
-from solver.ik import Task, task_error_jacobian
-from solver.jacobians import DofLayout, evaluate, solver_channels
+from solver.files.bvh import read_bvh
+from solver.ik.jacobians import DofLayout, evaluate, solver_channels
+from solver.ik.solve import Task, task_error_jacobian
 from solver.kinematics import forward_kinematics, point_in_joint
+from solver.sets.binding import constraint_rows
+from solver.sets.goals import GoalTerm
 from tests.conftest import SHARED_BVH
 
 # (file, rotation order it exercises): ZXY, ZYX, XYZ, YXZ.

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from solver.bvh import read_bvh
+from solver.files.bvh import read_bvh
 from solver.kinematics import (
     end_site_positions,
     forward_kinematics,

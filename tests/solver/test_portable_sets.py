@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 
 from defmove_resources import resource_path
-from solver.binding import bind_constraint_set
-from solver.bvh import read_bvh
-from solver.constraint_set import load_constraint_set
-from solver.edit import edit_clip
-from solver.goals import activity
+from solver.files.bvh import read_bvh
+from solver.files.units import UNIT_METRES, clip_units
+from solver.ik.edit import edit_clip
 from solver.kinematics import forward_kinematics, point_in_joint
-from solver.units import UNIT_METRES, clip_units
+from solver.sets.binding import bind_constraint_set
+from solver.sets.goals import activity
+from solver.sets.io import load_constraint_set
 from tests.conftest import SHARED_BVH
 
 CLIPS = [

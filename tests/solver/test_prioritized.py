@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.linalg import lstsq, null_space
 
-from solver.prioritized import Level, PriorityParams, orthonormal_rows, prioritized_step
+from solver.ik.priority import Level, PriorityParams, orthonormal_rows, prioritized_step
 
 EXACT = PriorityParams(rtol=1e-9, atol=1e-12)  # no damping: each level is an exact LS optimum
 RCOND = 1e-9  # the reference's rank threshold (relative singular value)

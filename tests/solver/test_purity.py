@@ -15,11 +15,14 @@ class Block(importlib.abc.MetaPathFinder):
         return None
 sys.meta_path.insert(0, Block())
 import importlib, pkgutil, solver
-for m in pkgutil.iter_modules(solver.__path__):
-    importlib.import_module('solver.' + m.name)
+# __main__ modules run the command when imported: they only call solver.cli.main.
+names = [m.name for m in pkgutil.walk_packages(solver.__path__, 'solver.')
+         if not m.name.endswith('.__main__')]
+for name in names:
+    importlib.import_module(name)
 leaked = [m for m in sys.modules if m.split('.')[0] in {'PySide6', 'pyqtgraph', 'OpenGL'}]
 assert not leaked, leaked
-print(len(list(pkgutil.iter_modules(solver.__path__))))
+print(len(names))
 """
 
 
@@ -28,5 +31,7 @@ def test_every_solver_module_imports_without_qt():
         [sys.executable, "-c", BLOCKER], capture_output=True, text=True, check=False
     )
     assert out.returncode == 0, out.stderr
-    n_modules = len(list(Path(solver.__file__).parent.glob("*.py"))) - 1  # minus __init__
+    top = Path(solver.__file__).parent
+    # Every module and subpackage below solver/ (walk_packages does not list the top __init__).
+    n_modules = len([p for p in top.rglob("*.py") if p.name != "__main__.py"]) - 1
     assert int(out.stdout.strip()) == n_modules

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from solver.bvh import read_bvh
+from solver.files.bvh import read_bvh
 from solver.rotations import (
     elementary_rotation,
     euler_to_matrix,

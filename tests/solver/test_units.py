@@ -8,10 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from solver.bvh import parse_bvh, read_bvh
 from solver.errors import UnitsError
-from solver.skeleton import Joint, Skeleton
-from solver.units import (
+from solver.files.bvh import parse_bvh, read_bvh
+from solver.files.units import (
     UNIT_METRES,
     ClipUnits,
     clip_units,
@@ -20,6 +19,7 @@ from solver.units import (
     standing_height,
     unit_factor,
 )
+from solver.skeleton import Joint, Skeleton
 from tests.conftest import SHARED_BVH, TEST_DATA
 
 # From ../shared/data/bvh/SOURCES.md (origin statements or the data). pymo_av_8walk: SOURCES says

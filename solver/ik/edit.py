@@ -1,6 +1,6 @@
 """Apply a bound constraint set to a clip: `edit_clip`.
 
-Frames are solved independently (solver.ik), in chunks of frames batched together. A frame is
+Frames are solved independently (solver.ik.solve), in chunks of frames batched together. A frame is
 solved only if some constraint has an active goal on it (`GoalTrack.goal_active`); every other
 frame comes out bit-identical to the input (or to `base` outside the requested `frames`).
 
@@ -25,12 +25,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from solver.clip import Clip
-from solver.constraint_model import BoundConstraint, BoundSet
 from solver.errors import SolveCancelledError
-from solver.goals import WORLD, GoalTerm, GoalTrack, goal_tracks
-from solver.ik import SolveOutput, SolverSettings, Task, skeleton_size, solve
-from solver.jacobians import DofLayout, solver_channels
+from solver.ik.jacobians import DofLayout, solver_channels
+from solver.ik.solve import SolveOutput, SolverSettings, Task, skeleton_size, solve
 from solver.kinematics import forward_kinematics
+from solver.sets.goals import WORLD, GoalTerm, GoalTrack, goal_tracks
+from solver.sets.model import BoundConstraint, BoundSet
 from solver.skeleton import Skeleton
 
 
@@ -144,6 +144,55 @@ def _tasks(
             )
         )
     return tasks
+
+
+def prepare_edit(
+    clip: Clip, bound: BoundSet, settings: SolverSettings | None = None
+) -> PreparedEdit:
+    """The problem of applying `bound` to `clip`, built once (goal tracks over the whole clip,
+    the unknowns, the tasks) and solved many times: `PreparedEdit.solve` for frames or the whole
+    clip (what `edit_clip` does), `PreparedEdit.solve_frame` for one frame (the editor's drag)."""
+    return PreparedEdit(clip, bound, settings or SolverSettings())
+
+
+class PreparedEdit:
+    """See `prepare_edit`. Immutable once built; safe to solve from several threads."""
+
+    def __init__(self, clip: Clip, bound: BoundSet, settings: SolverSettings) -> None:
+        self.clip, self.bound, self.settings = clip, bound, settings
+
+    def solve(
+        self,
+        frames: range | slice | np.ndarray | None = None,
+        *,
+        base: Clip | None = None,
+        progress: Callable[[int, int], None] | None = None,
+        cancel: Callable[[], bool] | None = None,
+        threads: int | None = None,
+    ) -> EditResult:
+        """`edit_clip` on the prepared problem (same arguments, same result)."""
+        return edit_clip(
+            self.clip,
+            self.bound,
+            frames=frames,
+            base=base,
+            progress=progress,
+            cancel=cancel,
+            settings=self.settings,
+            threads=threads,
+        )
+
+    def solve_frame(
+        self, frame: int, start: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One frame: (channels (C,) degrees / clip units, errors (K,) set units).
+
+        `start` (C,) the pose to start from (e.g. the frame's current solution while a goal is
+        dragged: the iteration then only follows the change); default its original pose. A
+        preview: the clip's own solution of the frame is `solve`'s (it depends on the frames
+        before it in its run)."""
+        res = self.solve(np.array([frame]), threads=1)
+        return np.array(res.clip.channels[frame]), np.array(res.errors[frame])
 
 
 def edit_clip(

@@ -2,7 +2,7 @@
 
 Every joint that has an H-Anim counterpart gets its 2.0 name (``l_radiocarpal``, ``l_talocrural``
 ...); 1.1 names (``l_wrist``, ``l_ankle``, ``HumanoidRoot``...) are accepted everywhere and
-resolve to the same joint. Names and sources: `solver.hanim_tables`.
+resolve to the same joint. Names and sources: `solver.names.tables`.
 
 How a skeleton is mapped
 ------------------------
@@ -14,7 +14,7 @@ How a skeleton is mapped
    CMU / Mixamo / LaFAN1 and the shoulder in Biovision, where ``LeftCollar`` is the clavicle.
 3. A joint already named with an H-Anim joint name (1.1 or 2.0, any case) keeps it (2.0 form).
 4. The other joints are looked up in the family's table. Spine and neck joints are named from
-   their count: see `solver.hanim_tables.SPINE_NAMES` (lowest spine joint vl5, the chest joint
+   their count: see `solver.names.tables.SPINE_NAMES` (lowest spine joint vl5, the chest joint
    that carries the clavicles vt10, lumbar names in between) and `NECK_NAMES` (one neck joint is
    vc4; two are vc7, vc4). The pelvis (``Hips``, ``hip``, ``Bip01``) is ``humanoid_root``; a
    floor-level trajectory joint above it (Bandai-Namco ``joint_Root``) has no counterpart.
@@ -31,7 +31,7 @@ import re
 from collections.abc import Sequence
 
 from solver.errors import InputError
-from solver.hanim_tables import (
+from solver.names.tables import (
     FAMILY_TABLES,
     HANIM_1_1_TO_2_0,
     HANIM_2_0_NAMES,

@@ -72,13 +72,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         level=logging.INFO if args.verbose else logging.WARNING,
         format="defmove: %(message)s",
     )
-    from solver import cli_commands
+    from solver.cli import commands
 
     command = {
-        "info": cli_commands.run_info,
-        "apply": cli_commands.run_apply,
-        "batch": cli_commands.run_batch,
-        "validate": cli_commands.run_validate,
+        "info": commands.run_info,
+        "apply": commands.run_apply,
+        "batch": commands.run_batch,
+        "validate": commands.run_validate,
     }[args.command]
     try:
         return command(args)

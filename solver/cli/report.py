@@ -6,7 +6,7 @@ import json
 from typing import Any
 
 from solver.clip import Clip
-from solver.constraint_model import BoundSet
+from solver.sets.model import BoundSet
 
 
 def edit_report(clip: Clip, bound: BoundSet, errors, solve_seconds: float) -> dict[str, Any]:

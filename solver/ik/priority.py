@@ -11,7 +11,7 @@ columns that affect it (not only the ones it recruits), an error ``e_k`` (B, m_k
 
 and last, joint-angle preservation, with the projector P onto null(all levels) inside its
 columns: ``Δθ += P α e_p`` restricted to those columns (e_p = θ_orig - θ; the form of
-Baerlocher & Boulic, see solver.ik for the choice of α). Each level's update (and the
+Baerlocher & Boulic, see solver.ik.solve for the choice of α). Each level's update (and the
 preservation step) may be scaled down to a largest change per unknown (`max_step`): a scaled
 update stays in the same subspace, so the guarantee below is kept.
 

@@ -18,7 +18,7 @@ from jsonschema.exceptions import ValidationError
 
 from defmove_resources import resource_path
 from solver.errors import ConstraintSetError
-from solver.set_json import json_path, short
+from solver.sets.strict_json import json_path, short
 
 FORMAT = "defmove.constraints"
 VERSION = 1

@@ -1,4 +1,4 @@
-"""Data for `solver.hanim`: the ISO/IEC 19774 joint names and the BVH naming-family tables.
+"""Data for `solver.names.hanim`: the ISO/IEC 19774 joint names and the BVH naming-family tables.
 
 Sources of the H-Anim names
 ---------------------------
@@ -16,7 +16,7 @@ Sources of the H-Anim names
 
 Family tables
 -------------
-Keys are *normalised* names (see `solver.hanim.normalize_name`: known prefixes stripped, lower
+Keys are *normalised* names (see `solver.names.hanim.normalize_name`: known prefixes stripped, lower
 case, separators removed). A value is a 2.0 name, None (a joint the family has that has no H-Anim
 counterpart, or whose counterpart is unclear; it still counts as evidence for the family), or a
 `Chain` role for spine and neck joints, which are named by their count (see SPINE_NAMES).

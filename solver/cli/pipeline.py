@@ -11,14 +11,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from solver.binding import bind_constraint_set
-from solver.bvh import format_bvh, read_bvh
-from solver.constraint_model import ConstraintSet
-from solver.constraint_set import load_constraint_set
-from solver.edit import EditResult, edit_clip
+from solver.cli.report import dump_report, edit_report
 from solver.errors import InputError
-from solver.fileio import atomic_write_text
-from solver.report import dump_report, edit_report
+from solver.files.atomic import atomic_write_text
+from solver.files.bvh import format_bvh, read_bvh
+from solver.ik.edit import EditResult, edit_clip
+from solver.sets.binding import bind_constraint_set
+from solver.sets.io import load_constraint_set
+from solver.sets.model import ConstraintSet
 
 
 @dataclass(frozen=True)

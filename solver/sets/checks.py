@@ -2,7 +2,7 @@
 
 These run on the model (`ConstraintSet`), not on the JSON document, so a set made in code is
 held to the same rules as one read from a file. Joint names are not checked here: they need a
-clip (`solver.binding`).
+clip (`solver.sets.binding`).
 """
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from solver.constraint_model import Constraint, ConstraintSet, Goal
 from solver.errors import ConstraintSetError
-from solver.set_json import JsonPath, json_path, short
+from solver.sets.model import Constraint, ConstraintSet, Goal
+from solver.sets.strict_json import JsonPath, json_path, short
 
 UNITS = ("clip", "m", "cm", "mm", "in")
 ROTATION_CHANNELS = ("Xrotation", "Yrotation", "Zrotation")

@@ -4,14 +4,14 @@ Validation runs in two passes, both before anything is solved:
 
 1. the JSON Schema `resources/constraint-set-v1.schema.json` (types, required fields, enums,
    array lengths), preceded by a check of `format` and `version` so that a foreign or newer file
-   is refused with that reason first (`solver.set_schema`);
-2. what a schema cannot say (`check_constraint_set`, `solver.set_checks`): timing order, unique
+   is refused with that reason first (`solver.sets.schema`);
+2. what a schema cannot say (`check_constraint_set`, `solver.sets.checks`): timing order, unique
    constraint names, min <= max in joint limits, non-zero normals and directions, finite numbers.
 
-The text itself is parsed strictly by `solver.set_json` (no NaN, no repeated keys). Joint names
-are checked against a clip later, by `solver.binding`. Every refusal is one `ConstraintSetError`
-naming the file, the JSON path (``constraints[2].goals[0].timing``) and the first problem found
-in document order.
+The text itself is parsed strictly by `solver.sets.strict_json` (no NaN, no repeated keys).
+Joint names are checked against a clip later, by `solver.sets.binding`. Every refusal is one
+`ConstraintSetError` naming the file, the JSON path (``constraints[2].goals[0].timing``) and the
+first problem found in document order.
 
 Round trip: fields the format does not know are kept in the `extra` mapping of the set, the
 constraint or the goal they appear in and written back after the known fields, so load -> dump
@@ -29,10 +29,9 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from solver.constraint_model import Constraint, ConstraintSet, Goal
 from solver.errors import ConstraintSetError
-from solver.fileio import atomic_write_text
-from solver.set_checks import (
+from solver.files.atomic import atomic_write_text
+from solver.sets.checks import (
     CONSTRAINT_FIELDS,
     GOAL_FIELDS,
     ROTATION_CHANNELS,
@@ -40,8 +39,9 @@ from solver.set_checks import (
     UNITS,
     check_constraint_set,
 )
-from solver.set_json import TOO_DEEP, JsonPath, json_path, parse_json, refuse_huge_integers
-from solver.set_schema import FORMAT, SCHEMA_RESOURCE, VERSION, schema, schema_check
+from solver.sets.model import Constraint, ConstraintSet, Goal
+from solver.sets.schema import FORMAT, SCHEMA_RESOURCE, VERSION, schema, schema_check
+from solver.sets.strict_json import TOO_DEEP, JsonPath, json_path, parse_json, refuse_huge_integers
 
 __all__ = [
     "FORMAT",

@@ -1,7 +1,7 @@
 """Bind a constraint set to a clip: names to indices, lengths to clip units, directions to rows.
 
 Joint names (effector, goal frame, recruit list, joint_limits keys) are the clip's own names or
-H-Anim names, resolved by `solver.hanim.resolve_joint`; an unknown one is refused at its JSON
+H-Anim names, resolved by `solver.names.hanim.resolve_joint`; an unknown one is refused at its JSON
 path with the closest valid names. Lengths (offsets, targets, goal offsets) are multiplied by
 `set_to_clip = UNIT_METRES[set units] / UNIT_METRES[clip units]` (1 for a set in "clip" units).
 
@@ -26,19 +26,19 @@ from collections.abc import Sequence
 import numpy as np
 
 from solver.clip import Clip
-from solver.constraint_model import (
+from solver.errors import ConstraintSetError
+from solver.files.units import UNIT_METRES
+from solver.files.units import clip_units as detect_clip_units
+from solver.names.hanim import resolve_joint
+from solver.sets.io import check_constraint_set, json_path
+from solver.sets.model import (
     BoundConstraint,
     BoundGoal,
     BoundSet,
     Constraint,
     ConstraintSet,
 )
-from solver.constraint_set import check_constraint_set, json_path
-from solver.errors import ConstraintSetError
-from solver.hanim import resolve_joint
 from solver.skeleton import Skeleton
-from solver.units import UNIT_METRES
-from solver.units import clip_units as detect_clip_units
 
 Parts = Sequence[str | int]
 

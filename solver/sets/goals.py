@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from solver.constraint_model import BoundConstraint, BoundSet
 from solver.kinematics import Pose, point_in_joint, to_joint_frame
+from solver.sets.model import BoundConstraint, BoundSet
 
 WORLD = -1
 

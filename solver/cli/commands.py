@@ -1,4 +1,5 @@
-"""The work of each `defmove` subcommand; `solver.cli` parses arguments and maps errors to exits."""
+"""The work of each `defmove` subcommand; `solver.cli.main` parses arguments and maps errors to
+exits."""
 
 from __future__ import annotations
 
@@ -9,16 +10,16 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-from solver.cli import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, print_json
+from solver.cli.main import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, print_json
 from solver.errors import InputError
 
 
 # ------------------------------------------------------------------------------------- info
 def clip_summary(path: str, units: str = "auto", up: str = "auto") -> dict:
     """The `info --json` object for the clip at `path`."""
-    from solver.bvh import read_bvh
-    from solver.hanim import hanim_names
-    from solver.units import clip_units
+    from solver.files.bvh import read_bvh
+    from solver.files.units import clip_units
+    from solver.names.hanim import hanim_names
 
     clip = read_bvh(path)
     info = clip_units(
@@ -67,7 +68,7 @@ def run_info(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------- apply
 def run_apply(args: argparse.Namespace) -> int:
-    from solver.pipeline import apply_files
+    from solver.cli.pipeline import apply_files
 
     summary = apply_files(args.clip, args.set, args.output, args.report, args.clip_units)
     print(
@@ -80,14 +81,14 @@ def run_apply(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------- validate
 def run_validate(args: argparse.Namespace) -> int:
-    from solver.constraint_set import load_constraint_set
+    from solver.sets.io import load_constraint_set
 
     cset = load_constraint_set(args.set)
     levels = sorted({c.priority for c in cset.constraints})
     where = ""
     if args.clip:
-        from solver.binding import bind_constraint_set
-        from solver.bvh import read_bvh
+        from solver.files.bvh import read_bvh
+        from solver.sets.binding import bind_constraint_set
 
         bind_constraint_set(cset, read_bvh(args.clip), path=args.set)
         where = f" and matches {args.clip}"
@@ -101,8 +102,8 @@ def run_validate(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------------------------- batch
 def _batch_job(clip: str, set_path: str, output: str, report: str | None, units: str):
     """Runs in a worker process: returns ("ok", summary) or ("bad"/"internal", message)."""
-    from solver.constraint_set import load_constraint_set
-    from solver.pipeline import apply_set
+    from solver.cli.pipeline import apply_set
+    from solver.sets.io import load_constraint_set
 
     try:
         cset = load_constraint_set(set_path)
@@ -138,7 +139,7 @@ class ProgressBar:
 
 
 def run_batch(args: argparse.Namespace) -> int:
-    from solver.constraint_set import load_constraint_set
+    from solver.sets.io import load_constraint_set
 
     load_constraint_set(args.set)  # a bad set is refused before any clip is touched
     names = [Path(c).name for c in args.clips]

@@ -7,7 +7,7 @@ never inherits a failure of its neighbour. (Starting from the neighbouring solve
 save iterations but would make the result depend on the solve order and the chunking.)
 
 One iteration, on the frames not yet finished:
-1. FK and the unknowns' world axes (solver.jacobians), every constraint's effector, instantaneous
+1. FK and the unknowns' world axes (solver.ik.jacobians), every constraint's effector, instantaneous
    goal (re-evaluated in the edited pose: mobile frames follow the edit) and error
    ``e = rows @ (g - x)``;
 2. halting, per frame: every constraint within `tolerance`; or the frame has stalled (no
@@ -18,10 +18,10 @@ One iteration, on the frames not yet finished:
 3. each error is clamped in length to `error_clamp` (the linearisation must hold; one factor
    per level, so clamping never changes the weighting of a level's compromise) and its
    Jacobian ``rows @ (J_effector - Σ_t w_t J_goal_point_t)`` (relative for mobile frames) built;
-4. the strict-priority step (solver.prioritized; each level's update and the preservation step
+4. the strict-priority step (solver.ik.priority; each level's update and the preservation step
    are scaled down to at most `max_step` / `max_preservation_step` radians per unknown, which
    keeps a level's subspace and so the priorities) inside the joint-limit clamping loop
-   (solver.limits).
+   (solver.ik.limits).
 
 Polishing (up to `polish_iterations` more steps): no preservation, and a level pushes toward
 its goal only while every level above it is met and it is not a conflicting level that has
@@ -52,12 +52,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from solver.goals import WORLD, GoalTerm
-from solver.jacobians import ChannelKinematics, DofLayout, evaluate, take
-from solver.limits import clamped_step
-from solver.prioritized import Level, PriorityParams, prioritized_step
+from solver.files.units import rest_points
+from solver.ik.jacobians import ChannelKinematics, DofLayout, evaluate, take
+from solver.ik.limits import clamped_step
+from solver.ik.priority import Level, PriorityParams, prioritized_step
+from solver.sets.goals import WORLD, GoalTerm
 from solver.skeleton import Skeleton
-from solver.units import rest_points
 
 _EYE3 = np.eye(3)
 
@@ -110,7 +110,7 @@ class Task:
     `effector` joint, `offset` (3,) its point in the joint's frame; `rows` (m, 3) world
     directions constrained; `priority` (1 highest); `recruited` (n,) bool over the layout's
     unknowns; `constrained` (B,) bool frames where it has rows; `terms` its goal as weighted
-    points fixed in frames (solver.goals.GoalTerm with (B,) weights and (B, 3) local points).
+    points fixed in frames (solver.sets.goals.GoalTerm with (B,) weights and (B, 3) local points).
     """
 
     effector: int
@@ -192,7 +192,7 @@ def solve(
 ) -> SolveOutput:
     """Solve B independent frames.
 
-    `base` (B, C + 1) solver values of the original frames (solver.jacobians.solver_channels);
+    `base` (B, C + 1) solver values of the original frames (solver.ik.jacobians.solver_channels);
     the unknowns start there (clamped into [lower, upper] (n,), ±inf where unlimited), and
     joint-angle preservation (if `preserve`) pulls them back there.
     """

@@ -15,7 +15,7 @@ import os
 import numpy as np
 
 from solver.clip import Clip
-from solver.fileio import atomic_write_text
+from solver.files.atomic import atomic_write_text
 from solver.skeleton import Skeleton
 
 # Decimals at least of an edited frame's values (1e-6 of a unit: a micrometre in metres).
