@@ -1,7 +1,8 @@
-"""Shared test fixtures: where the real BVH files of ../shared live."""
+"""Shared test fixtures: where the real BVH files of ../shared live; constraint-set documents."""
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -31,3 +32,14 @@ def shared_bvh_files() -> list[Path]:
 @pytest.fixture(scope="session")
 def shared_bvh_dir() -> Path:
     return SHARED_BVH
+
+
+def set_document(**fields) -> dict:
+    """A constraint-set JSON document (format 1, no constraints) with top-level `fields` set."""
+    return {"format": "defmove.constraints", "version": 1, "constraints": [], **fields}
+
+
+def write_set_document(path: Path, **fields) -> Path:
+    """`set_document(**fields)` written to `path` as JSON; returns `path`."""
+    path.write_text(json.dumps(set_document(**fields)), encoding="utf-8")
+    return path

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 
 import numpy as np
 import pytest
@@ -17,25 +16,17 @@ from solver.sets.binding import bind_constraint_set, constraint_rows, recruited_
 from solver.sets.io import constraint_set_from_dict, load_constraint_set
 from solver.sets.model import Constraint, ConstraintSet, Goal
 from solver.skeleton import Joint, Skeleton
-from tests.conftest import SHARED_BVH, TEST_DATA
+from tests.conftest import SHARED_BVH, TEST_DATA, set_document, write_set_document
+from tests.solver.skeletons import ZXY, right_arm_skeleton
 
 SETS = TEST_DATA / "sets"
-POS = ("Xposition", "Yposition", "Zposition")
-ZXY = ("Zrotation", "Xrotation", "Yrotation")
 
 
 def _skeleton() -> Skeleton:
-    """Hips (6 channels) -> Spine -> RArm -> RForeArm -> RHand, and Hips -> RThigh -> RShin."""
-    return Skeleton(
-        [
-            Joint("Hips", -1, (0.0, 90.0, 0.0), POS + ZXY),
-            Joint("Spine", 0, (0.0, 10.0, 0.0), ZXY),
-            Joint("RArm", 1, (-15.0, 30.0, 0.0), ("Xrotation", "Yrotation", "Zrotation")),
-            Joint("RForeArm", 2, (-28.0, 0.0, 0.0), ("Zrotation", "Xrotation")),
-            Joint("RHand", 3, (-25.0, 0.0, 0.0), ZXY, end_sites=((-8.0, 0.0, 0.0),)),
-            Joint("RThigh", 0, (-9.0, -5.0, 0.0), ZXY),
-            Joint("RShin", 5, (0.0, -42.0, 0.0), ("Xrotation",)),
-        ]
+    """The arm skeleton with a forearm lacking Yrotation, an End Site on the hand and a shin
+    that turns about X only (channels a joint lacks, for the limit checks)."""
+    return right_arm_skeleton(
+        forearm_channels=("Zrotation", "Xrotation"), hand_end_site=(-8.0, 0.0, 0.0), shin=True
     )
 
 
@@ -46,8 +37,7 @@ def _clip(frames: int = 5) -> Clip:
 
 
 def _set(**fields) -> ConstraintSet:
-    doc = {"format": "defmove.constraints", "version": 1, "constraints": [], **fields}
-    return constraint_set_from_dict(doc, "test.json")
+    return constraint_set_from_dict(set_document(**fields), "test.json")
 
 
 def _one(**constraint) -> ConstraintSet:
@@ -316,16 +306,8 @@ def test_bound_set_from_code_without_a_file():
 
 
 def test_error_names_the_file_it_was_loaded_from(tmp_path):
-    path = tmp_path / "set.json"
-    path.write_text(
-        json.dumps(
-            {
-                "format": "defmove.constraints",
-                "version": 1,
-                "constraints": [{"name": "x", "effector": "Elbow", "priority": 1}],
-            }
-        ),
-        encoding="utf-8",
+    path = write_set_document(
+        tmp_path / "set.json", constraints=[{"name": "x", "effector": "Elbow", "priority": 1}]
     )
     with pytest.raises(ConstraintSetError) as info:
         bind_constraint_set(load_constraint_set(path), _clip())

@@ -16,29 +16,12 @@ from solver.sets.goals import activity, goal_track, goal_tracks, instantaneous_g
 from solver.sets.io import constraint_set_from_dict
 from solver.sets.model import BoundConstraint
 from solver.skeleton import Joint, Skeleton
-from tests.conftest import SHARED_SPECS
+from tests.conftest import SHARED_SPECS, set_document
+from tests.solver.skeletons import POS, right_arm_skeleton
 
 VECTORS = SHARED_SPECS / "vectors"
 TOL = 1e-9
-POS = ("Xposition", "Yposition", "Zposition")
-ZXY = ("Zrotation", "Xrotation", "Yrotation")
-
-
-def _skeleton() -> Skeleton:
-    """Hips (6 channels) -> Spine -> RArm -> RForeArm -> RHand, and Hips -> RThigh."""
-    return Skeleton(
-        [
-            Joint("Hips", -1, (0.0, 90.0, 0.0), POS + ZXY),
-            Joint("Spine", 0, (0.0, 10.0, 0.0), ZXY),
-            Joint("RArm", 1, (-15.0, 30.0, 0.0), ("Xrotation", "Yrotation", "Zrotation")),
-            Joint("RForeArm", 2, (-28.0, 0.0, 0.0), ZXY),
-            Joint("RHand", 3, (-25.0, 0.0, 0.0), ZXY),
-            Joint("RThigh", 0, (-9.0, -5.0, 0.0), ZXY),
-        ]
-    )
-
-
-SKEL = _skeleton()
+SKEL = right_arm_skeleton()
 J = {name: i for i, name in enumerate(SKEL.names)}
 
 
@@ -62,12 +45,14 @@ def _edited(clip: Clip, seed: int = 7) -> Pose:
 
 
 def _bind(constraint: dict, clip: Clip) -> BoundConstraint:
-    doc = {
-        "format": "defmove.constraints",
-        "version": 1,
-        "constraints": [{"name": "c", "priority": 1, **constraint}],
-    }
+    doc = set_document(constraints=[{"name": "c", "priority": 1, **constraint}])
     return bind_constraint_set(constraint_set_from_dict(doc), clip).constraints[0]
+
+
+def _goal_doc(kind: str, value, frame: str, timing) -> dict:
+    """A goal as a set file writes it: a position's `target` or an offset's `offset`."""
+    key = "target" if kind == "position" else "offset"
+    return {"kind": kind, key: value, "frame": frame, "timing": timing}
 
 
 def _weights(track) -> np.ndarray:
@@ -115,16 +100,10 @@ def test_blend_matches_the_spec_vector():
     goals = []
     for g in vec["goals"]:
         key = "target" if g["kind"] == "position" else "offset"
-        goals.append({"kind": g["kind"], key: g[key], "timing": g["timing"], "frame": "world"})
+        goals.append(_goal_doc(g["kind"], g[key], "world", g["timing"]))
+    constraint = {"name": "e", "effector": "root", "priority": 1, "goals": goals}
     c = bind_constraint_set(
-        constraint_set_from_dict(
-            {
-                "format": "defmove.constraints",
-                "version": 1,
-                "constraints": [{"name": "e", "effector": "root", "priority": 1, "goals": goals}],
-            }
-        ),
-        clip,
+        constraint_set_from_dict(set_document(constraints=[constraint])), clip
     ).constraints[0]
     track = goal_track(c, times, pose)
     want_a = np.array([e["activities"] for e in vec["expected"]])
@@ -230,30 +209,10 @@ def test_mixed_frames_follow_the_goals_api_formula():
     clip = _moving_clip()
     original, edited = forward_kinematics(SKEL, clip.channels), _edited(clip)
     goals = [
-        {
-            "kind": "position",
-            "target": [3.0, 2.0, 1.0],
-            "frame": "Spine",
-            "timing": [0.1, 0.5, 1.0, 1.5],
-        },
-        {
-            "kind": "offset",
-            "offset": [1.0, 0.0, 2.0],
-            "frame": "world",
-            "timing": [0.3, 0.6, 1.1, 1.4],
-        },
-        {
-            "kind": "offset",
-            "offset": [0.0, -3.0, 0.0],
-            "frame": "Spine",
-            "timing": [0.9, 1.0, 1.8, 1.9],
-        },
-        {
-            "kind": "position",
-            "target": [0.0, 5.0, 0.0],
-            "frame": "RThigh",
-            "timing": [0.4, 0.4, 0.7, 0.9],
-        },
+        _goal_doc("position", [3.0, 2.0, 1.0], "Spine", [0.1, 0.5, 1.0, 1.5]),
+        _goal_doc("offset", [1.0, 0.0, 2.0], "world", [0.3, 0.6, 1.1, 1.4]),
+        _goal_doc("offset", [0.0, -3.0, 0.0], "Spine", [0.9, 1.0, 1.8, 1.9]),
+        _goal_doc("position", [0.0, 5.0, 0.0], "RThigh", [0.4, 0.4, 0.7, 0.9]),
     ]
     offset = np.array([1.0, 2.0, 0.0])
     c = _bind({"effector": "RHand", "offset": offset.tolist(), "goals": goals}, clip)
@@ -318,26 +277,13 @@ def test_constraint_without_goals_holds_its_original_trajectory_everywhere(hold)
 
 def test_tracks_of_a_bound_set_and_a_subset_of_frames():
     clip = _moving_clip()
-    doc = {
-        "format": "defmove.constraints",
-        "version": 1,
-        "constraints": [
-            {
-                "name": "a",
-                "effector": "RHand",
-                "priority": 1,
-                "goals": [
-                    {
-                        "kind": "position",
-                        "target": [1, 2, 3],
-                        "frame": "Spine",
-                        "timing": [0, 1, 1, 2],
-                    }
-                ],
-            },
+    goal = _goal_doc("position", [1, 2, 3], "Spine", [0, 1, 1, 2])
+    doc = set_document(
+        constraints=[
+            {"name": "a", "effector": "RHand", "priority": 1, "goals": [goal]},
             {"name": "b", "effector": "RThigh", "priority": 2},
-        ],
-    }
+        ]
+    )
     bound = bind_constraint_set(constraint_set_from_dict(doc), clip)
     original, edited = forward_kinematics(SKEL, clip.channels), _edited(clip)
     tracks = goal_tracks(bound, clip.times, original)
@@ -369,8 +315,7 @@ def _timing(draw, min_ramp: float = 0.0):
 def _goal(draw, frames=_frames, min_ramp: float = 0.0):
     kind = draw(st.sampled_from(["position", "offset"]))
     value = draw(st.lists(_coord, min_size=3, max_size=3))
-    key = "target" if kind == "position" else "offset"
-    return {"kind": kind, key: value, "frame": draw(frames), "timing": draw(_timing(min_ramp))}
+    return _goal_doc(kind, value, draw(frames), draw(_timing(min_ramp)))
 
 
 CLIP = _moving_clip(frames=40, frame_time=0.1)
