@@ -126,6 +126,16 @@ def wait_solved(qtbot, w) -> None:
     qtbot.waitUntil(lambda: not w.solver.busy and not w.doc.pending.any(), timeout=SOLVE_TIMEOUT_MS)
 
 
+def undo_all(qtbot, w, steps: int, start: ConstraintSet) -> None:
+    """Check the undo stack holds exactly `steps` edits, undo them all from the Edit menu, check
+    the set is `start` again and wait for the re-solve."""
+    assert w.undo_stack.count() == steps
+    for _ in range(steps):
+        w.menus.undo_action.trigger()
+    assert w.doc.cset == start
+    wait_solved(qtbot, w)
+
+
 def mouse(widget, kind: str, xy, button=None, buttons=None, mods=None) -> None:
     """Send one real mouse event at widget pixel `xy` ("press", "move", "release", "double");
     QTest's mouseMove does not carry held buttons, so drags are built from these."""

@@ -10,7 +10,7 @@ from PySide6.QtWidgets import QApplication
 
 from defmove_gui import scene
 from solver.kinematics import point_in_joint
-from tests.gui.conftest import drag, mouse, press_escape, start_drag, wait_solved
+from tests.gui.conftest import drag, mouse, press_escape, start_drag, undo_all, wait_solved
 
 PICK_RADIUS = 9.0  # the view's pick radius in pixels
 
@@ -228,12 +228,8 @@ def test_inspector_edits_are_each_one_undoable_command(window, qtbot):
     assert doc.cset.constraints[1].goals[0].frame == "chest"
     np.testing.assert_allclose(scene.goal_world(doc, 1, 0), before, atol=1e-9)
 
-    n = w.undo_stack.count()
-    assert n == 8  # recruit mode, N, constrain, hold, preserve, add limit, edit limit, frame
-    for _ in range(n):
-        w.menus.undo_action.trigger()
-    assert doc.cset == start
-    wait_solved(qtbot, w)
+    # recruit mode, N, constrain, hold, preserve, add limit, edit limit, frame
+    undo_all(qtbot, w, 8, start)
 
 
 def test_ticking_joints_in_the_tree_recruits_exactly_them(window):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +11,7 @@ from solver.files.bvh import format_bvh, read_bvh
 from solver.ik.edit import edit_clip
 from solver.sets.binding import bind_constraint_set
 from solver.sets.io import load_constraint_set
-from tests.conftest import TEST_DATA
+from tests.conftest import TEST_DATA, write_set_document
 from tests.gui.conftest import drop_files, short_dance, wait_solved
 
 Button = QMessageBox.StandardButton
@@ -93,15 +92,9 @@ def test_a_malformed_set_names_its_json_path_and_nothing_changes(window):
 
 def test_a_set_naming_joints_the_clip_lacks_is_refused_with_suggestions(window, tmp_path):
     snap = snapshot(window)
-    path = tmp_path / "foreign.json"
-    path.write_text(
-        json.dumps(
-            {
-                "format": "defmove.constraints",
-                "version": 1,
-                "constraints": [{"name": "hand", "effector": "rHandd", "priority": 1}],
-            }
-        )
+    path = write_set_document(
+        tmp_path / "foreign.json",
+        constraints=[{"name": "hand", "effector": "rHandd", "priority": 1}],
     )
     load_constraint_set(path)  # the file itself is valid
     assert not window.files.open_set(path)

@@ -191,6 +191,15 @@ def record(view) -> dict[str, list]:
     return got
 
 
+def hand_goal(view, constraint: int = 0) -> tuple[np.ndarray, dict[str, list], np.ndarray]:
+    """One goal marker of `constraint` up and forward of the figure's left hand, its signals
+    recorded: (the goal, what `record` collects, the goal's pixel)."""
+    _, p, _ = stick_figure()
+    goal = p[4] + (10.0, 40.0, 5.0)
+    view.set_goal_markers([GoalMarker(constraint, 0, goal, 0.6, p[4])])
+    return goal, record(view), view.project_clip_points(goal[None])[0]
+
+
 def drag(view, start_xy, steps, mods=None):
     mouse(view, "press", start_xy, mods=mods)
     for dx, dy in steps:
@@ -236,11 +245,7 @@ def test_drag_moves_the_goal_on_the_camera_facing_plane(view):
 
 
 def test_drag_with_x_held_stays_on_the_world_x_axis(view, qtbot):
-    _, p, _ = stick_figure()
-    goal = p[4] + (10.0, 40.0, 5.0)
-    view.set_goal_markers([GoalMarker(0, 0, goal, 0.6, p[4])])
-    got = record(view)
-    start = view.project_clip_points(goal[None])[0]
+    goal, got, start = hand_goal(view)
     qtbot.keyPress(view, Qt.Key.Key_X)
     drag(view, start, STEPS)
     qtbot.keyRelease(view, Qt.Key.Key_X)
@@ -249,18 +254,13 @@ def test_drag_with_x_held_stays_on_the_world_x_axis(view, qtbot):
         np.testing.assert_allclose(pos[1:], goal[1:], atol=1e-9)  # y and z untouched
     assert abs(positions[-1][0] - goal[0]) > 10.0  # and x really moved
     # after the key is released the next drag is free again
-    got2 = record(view)
-    view.set_goal_markers([GoalMarker(0, 0, goal, 0.6, p[4])])
+    _, got2, _ = hand_goal(view)
     drag(view, start, STEPS)
     assert np.abs(got2["finished"][0][2][1:] - goal[1:]).max() > 1.0
 
 
 def test_a_click_without_motion_selects_but_does_not_drag(view):
-    _, p, _ = stick_figure()
-    goal = p[4] + (10.0, 40.0, 5.0)
-    view.set_goal_markers([GoalMarker(3, 0, goal, 0.6, p[4])])
-    got = record(view)
-    xy = view.project_clip_points(goal[None])[0]
+    _, got, xy = hand_goal(view, constraint=3)
     mouse(view, "press", xy)
     mouse(view, "move", xy + 1.0)
     mouse(view, "release", xy + 1.0)
@@ -338,10 +338,7 @@ def test_middle_drag_pans_with_the_mouse(view):
 
 def test_alt_left_orbits_instead_of_grabbing_and_alt_right_zooms(view):
     _, p, _ = stick_figure()
-    goal = p[4] + (10.0, 40.0, 5.0)
-    view.set_goal_markers([GoalMarker(0, 0, goal, 0.6, p[4])])
-    got = record(view)
-    xy = view.project_clip_points(goal[None])[0]
+    goal, got, xy = hand_goal(view)
     alt = Qt.KeyboardModifier.AltModifier
     mouse(view, "press", xy, mods=alt)
     mouse(view, "move", xy + np.array([40.0, 0.0]), mods=alt)

@@ -9,7 +9,7 @@ from PySide6.QtWidgets import QApplication
 
 from defmove_gui.colors import activity_rgba
 from solver.sets.goals import activity
-from tests.gui.conftest import drag, mouse, press_escape, start_drag, wait_solved
+from tests.gui.conftest import drag, mouse, press_escape, start_drag, undo_all
 
 
 def to_pixels(tl, t: float, y: float) -> np.ndarray:
@@ -146,11 +146,7 @@ def test_dragging_a_whole_goal_bar_shifts_its_four_times_in_one_undoable_step(wi
     start_clipped = np.array(doc.cset.constraints[1].goals[0].timing)
     assert start_clipped[0] == pytest.approx(0.0, abs=1e-12)
     np.testing.assert_allclose(np.diff(start_clipped), np.diff(timing), atol=1e-9)
-    assert w.undo_stack.count() == 3
-    for _ in range(3):
-        w.menus.undo_action.trigger()
-    assert doc.cset == before
-    wait_solved(qtbot, w)
+    undo_all(qtbot, w, 3, before)
 
 
 def test_a_drag_off_the_bar_still_scrubs(window):
