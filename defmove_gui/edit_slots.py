@@ -17,23 +17,25 @@ class SelectionEdits:
 
     def add_constraint(self) -> None:
         """A constraint on the selected joint."""
-        if self.doc.clip is None:
-            return
         j = self.doc.selection.joint
-        if j < 0:
-            self.tell("Select a joint first (click it in the view or the skeleton tree)")
-            return
-        self.actions.add_constraint(j)
+        if self._can_add_to(j, "Select a joint first (click it in the view or the skeleton tree)"):
+            self.actions.add_constraint(j)
 
     def add_goal(self, kind: str) -> None:
         """A goal of `kind` on the selected constraint, around the current frame."""
-        if self.doc.clip is None:
-            return
         k = self.doc.selection.constraint
-        if k < 0:
-            self.tell("Select or add a constraint first (Ctrl+K)")
-            return
-        self.actions.add_goal(k, kind)
+        if self._can_add_to(k, "Select or add a constraint first (Ctrl+K)"):
+            self.actions.add_goal(k, kind)
+
+    def _can_add_to(self, selected: int, refusal: str) -> bool:
+        """True when a clip is open and `selected` (an index, -1 for none) names something;
+        with a clip but nothing selected, tells `refusal`."""
+        if self.doc.clip is None:
+            return False
+        if selected < 0:
+            self.tell(refusal)
+            return False
+        return True
 
     def duplicate_selected(self) -> None:
         k = self.doc.selection.constraint
