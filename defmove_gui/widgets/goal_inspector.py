@@ -14,6 +14,7 @@ from PySide6.QtWidgets import (
     QHBoxLayout,
     QLabel,
     QListWidget,
+    QPushButton,
     QVBoxLayout,
     QWidget,
 )
@@ -47,20 +48,16 @@ class GoalInspector(QGroupBox):
         self.goal_list.currentRowChanged.connect(self._goal_row_changed)
         layout.addWidget(self.goal_list)
         row = QHBoxLayout()
-        self.add_position_button = button(
-            "+ Position",
+        self.add_position_button = self._add_button(
+            "position",
             "Add a goal at the effector's current position, on around the current frame "
             "(Ctrl+G); then drag it in the view",
-            self,
         )
-        self.add_position_button.clicked.connect(lambda: self._add("position"))
-        self.add_offset_button = button(
-            "+ Offset",
+        self.add_offset_button = self._add_button(
+            "offset",
             "Add a goal that shifts the effector from its original motion by an offset, on "
             "around the current frame",
-            self,
         )
-        self.add_offset_button.clicked.connect(lambda: self._add("offset"))
         self.remove_goal_button = button("Remove", "Delete the selected goal (Del)", self)
         self.remove_goal_button.clicked.connect(
             lambda: self._with_goal(lambda k, g: self.actions.remove_goal(k, g))
@@ -125,6 +122,12 @@ class GoalInspector(QGroupBox):
             lambda: self._with_goal(self.actions.set_goal_to_effector)
         )
         form.addRow("", self.to_effector_button)
+
+    def _add_button(self, kind: str, tip: str) -> QPushButton:
+        """The "+ Position" or "+ Offset" button: a goal of `kind` on the selected constraint."""
+        b = button(f"+ {kind.capitalize()}", tip, self)
+        b.clicked.connect(lambda: self._add(kind))
+        return b
 
     def _combo(self, tip: str, setter) -> QComboBox:
         """A choice that calls `setter(k, g, chosen text)` on the selected goal."""

@@ -178,6 +178,18 @@ def test_delete_and_duplicate_act_on_the_selection(window):
     assert [len(c.goals) for c in w.doc.cset.constraints] == [1, 1]
 
 
+def test_the_goal_inspector_add_buttons_add_a_goal_of_their_kind(window):
+    w = window
+    goals = w.panel.goals
+    assert goals.add_position_button.text() == "+ Position"
+    assert goals.add_offset_button.text() == "+ Offset"
+    w.doc.select(constraint=0)
+    goals.add_offset_button.click()
+    goals.add_position_button.click()
+    assert [g.kind for g in w.doc.cset.constraints[0].goals] == ["position", "offset", "position"]
+    assert [g.kind for g in w.doc.cset.constraints[1].goals] == ["position"]
+
+
 def test_inspector_edits_are_each_one_undoable_command(window, qtbot):
     w = window
     doc = w.doc
