@@ -52,52 +52,58 @@ def test_base_text_is_valid():
     assert clip.n_frames == 2 and clip.skeleton.names == ("Hips", "Spine")
 
 
-# (case id, text, expected line, words the message must contain)
-CASES = [
-    ("no hierarchy", _text({1: None}), 1, "expected 'HIERARCHY'"),
-    ("no motion", "\n".join(BASE_LINES[:15]) + "\n", 16, "no MOTION section"),
-    ("short row", _text({20: "1 91 1 5 5 5 2 3"}), 20, "short motion row: 8 values, expected 9"),
-    ("long row", _text({19: "0 90 0 0 0 0 1 2 3 4"}), 19, "long motion row: 10 values"),
-    ("non-numeric", _text({20: "1 91 1 5 abc 5 2 3 4"}), 20, "non-numeric motion value 'abc'"),
-    ("malformed number", _text({20: "1 91 1 5 1.2.3 5 2 3 4"}), 20, "non-numeric motion value"),
-    ("lone sign", _text({19: "0 90 0 - 0 0 1 2 3"}), 19, "non-numeric motion value '-'"),
-    ("comma decimal", _text({19: "0 90,5 0 0 0 0 1 2 3"}), 19, "non-numeric motion value '90,5'"),
-    ("unclosed brace", _text({14: None}), 15, "unbalanced braces"),
-    ("extra brace", _text(insert={16: "}"}), 16, "unbalanced braces"),
+# (case id, line number, what that line becomes, words the message must contain): one line of
+# BASE_LINES made faulty, and the error names that very line.
+FAULTY_LINE = [
+    ("short row", 20, "1 91 1 5 5 5 2 3", "short motion row: 8 values, expected 9"),
+    ("long row", 19, "0 90 0 0 0 0 1 2 3 4", "long motion row: 10 values"),
+    ("non-numeric", 20, "1 91 1 5 abc 5 2 3 4", "non-numeric motion value 'abc'"),
+    ("malformed number", 20, "1 91 1 5 1.2.3 5 2 3 4", "non-numeric motion value"),
+    ("lone sign", 19, "0 90 0 - 0 0 1 2 3", "non-numeric motion value '-'"),
+    ("comma decimal", 19, "0 90,5 0 0 0 0 1 2 3", "non-numeric motion value '90,5'"),
     (
         "unknown channel",
-        _text({9: "\t\tCHANNELS 3 Zrotation Xrotation Qrotation"}),
         9,
+        "\t\tCHANNELS 3 Zrotation Xrotation Qrotation",
         "unknown channel 'Qrotation'",
     ),
     (
         "channel count",
-        _text({9: "\t\tCHANNELS 4 Zrotation Xrotation Yrotation"}),
         9,
+        "\t\tCHANNELS 4 Zrotation Xrotation Yrotation",
         "CHANNELS says 4 but lists 3",
     ),
-    ("channel twice", _text({9: "\t\tCHANNELS 3 Zrotation Xrotation Zrotation"}), 9, "twice"),
-    ("channel count not a number", _text({9: "\t\tCHANNELS x Zrotation"}), 9, "needs a count"),
-    ("negative frames", _text({17: "Frames: -2"}), 17, "negative frame count -2"),
-    ("fractional frames", _text({17: "Frames: 2.5"}), 17, "whole number"),
+    ("channel twice", 9, "\t\tCHANNELS 3 Zrotation Xrotation Zrotation", "twice"),
+    ("channel count not a number", 9, "\t\tCHANNELS x Zrotation", "needs a count"),
+    ("negative frames", 17, "Frames: -2", "negative frame count -2"),
+    ("fractional frames", 17, "Frames: 2.5", "whole number"),
+    ("zero frame time", 18, "Frame Time: 0", "frame time must be positive"),
+    ("negative frame time", 18, "Frame Time: -0.03", "frame time must be positive"),
+    ("frame time text", 18, "Frame Time: fast", "needs a number"),
+    ("duplicate names", 6, "\tJOINT Hips", "duplicate joint name 'Hips'"),
+    ("nan", 20, "1 91 nan 5 5 5 2 3 4", "non-finite motion value 'nan'"),
+    ("inf", 19, "0 90 0 0 -inf 0 1 2 3", "non-finite motion value '-inf'"),
+    ("overflow", 20, "1 91 1 5 5 5 2 3 1e999", "out of range"),
+    ("offset nan", 8, "\t\tOFFSET 0 nan 0", "not a number: 'nan'"),
+    ("offset short", 8, "\t\tOFFSET 0 10", "OFFSET needs 3 numbers, found 2"),
+    ("offset overflow", 12, "\t\t\tOFFSET 0 1e400 0", "out of range"),
+    ("joint outside root", 2, "JOINT Hips", "expected 'ROOT'"),
+    ("root without name", 2, "ROOT", "ROOT without a name"),
+    ("root inside joint", 6, "\tROOT Spine", "ROOT inside joint 'Hips'"),
+    ("junk keyword", 8, "\t\tOFSET 0 10 0", "unexpected 'OFSET'"),
+    ("end without site", 10, "\t\tEnd Sight", "expected 'End Site'"),
+    ("nul byte", 4, "\tOFFSET 0 0\x00 0", "binary data"),
+]
+# (case id, text, expected line, words the message must contain): lines deleted or inserted,
+# and whole texts.
+OTHER_FAULTS = [
+    ("no hierarchy", _text({1: None}), 1, "expected 'HIERARCHY'"),
+    ("no motion", "\n".join(BASE_LINES[:15]) + "\n", 16, "no MOTION section"),
+    ("unclosed brace", _text({14: None}), 15, "unbalanced braces"),
+    ("extra brace", _text(insert={16: "}"}), 16, "unbalanced braces"),
     ("missing frame time", _text({18: None}), 18, "missing 'Frame Time:'"),
     ("missing frames", _text({17: None}), 18, "missing 'Frames:'"),
     ("frame time only", "\n".join(BASE_LINES[:16]) + "\nFrames: 0\n", 17, "'Frame Time:'"),
-    ("zero frame time", _text({18: "Frame Time: 0"}), 18, "frame time must be positive"),
-    ("negative frame time", _text({18: "Frame Time: -0.03"}), 18, "frame time must be positive"),
-    ("frame time text", _text({18: "Frame Time: fast"}), 18, "needs a number"),
-    ("duplicate names", _text({6: "\tJOINT Hips"}), 6, "duplicate joint name 'Hips'"),
-    ("nan", _text({20: "1 91 nan 5 5 5 2 3 4"}), 20, "non-finite motion value 'nan'"),
-    ("inf", _text({19: "0 90 0 0 -inf 0 1 2 3"}), 19, "non-finite motion value '-inf'"),
-    ("overflow", _text({20: "1 91 1 5 5 5 2 3 1e999"}), 20, "out of range"),
-    ("offset nan", _text({8: "\t\tOFFSET 0 nan 0"}), 8, "not a number: 'nan'"),
-    ("offset short", _text({8: "\t\tOFFSET 0 10"}), 8, "OFFSET needs 3 numbers, found 2"),
-    ("offset overflow", _text({12: "\t\t\tOFFSET 0 1e400 0"}), 12, "out of range"),
-    ("joint outside root", _text({2: "JOINT Hips"}), 2, "expected 'ROOT'"),
-    ("root without name", _text({2: "ROOT"}), 2, "ROOT without a name"),
-    ("root inside joint", _text({6: "\tROOT Spine"}), 6, "ROOT inside joint 'Hips'"),
-    ("junk keyword", _text({8: "\t\tOFSET 0 10 0"}), 8, "unexpected 'OFSET'"),
-    ("end without site", _text({10: "\t\tEnd Sight"}), 10, "expected 'End Site'"),
     ("end site channels", _text(insert={12: "\t\t\tCHANNELS 0"}), 12, "in an End Site"),
     ("end site no offset", _text({12: None}), 10, "End Site without OFFSET"),
     ("no brace after joint", _text({7: None}), 7, "expected '{' after JOINT Spine"),
@@ -105,7 +111,10 @@ CASES = [
     ("empty text", "", 1, "empty file"),
     ("blank text", "  \n\t\n\r\n", 1, "empty file"),
     ("hierarchy only", "HIERARCHY\n", 2, "no ROOT"),
-    ("nul byte", _text({4: "\tOFFSET 0 0\x00 0"}), 4, "binary data"),
+]
+CASES = [
+    *((case, _text({n: line}), n, words) for case, n, line, words in FAULTY_LINE),
+    *OTHER_FAULTS,
 ]
 
 
