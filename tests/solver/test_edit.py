@@ -11,7 +11,7 @@ import pytest
 from defmove_resources import resource_path
 from solver.errors import SolveCancelledError
 from solver.files.bvh import read_bvh
-from solver.ik.edit import chunk_count, edit_clip
+from solver.ik.edit import edit_clip, runs
 from solver.kinematics import forward_kinematics, point_in_joint
 from solver.sets.binding import bind_constraint_set
 from solver.sets.io import constraint_set_from_dict, load_constraint_set
@@ -98,16 +98,17 @@ def test_range_resolve_equals_whole_solve_and_other_frames_come_from_base(dance)
     np.testing.assert_array_equal(idle.clip.channels[:5], dance.channels[:5])
 
 
-def test_progress_is_reported_per_chunk_and_cancel_stops_between_chunks(dance):
+def test_progress_is_reported_per_piece_and_cancel_stops_between_pieces(dance):
     bound = _set(dance)
     calls = []
     res = edit_clip(dance, bound, chunk=8, threads=2, progress=lambda d, t: calls.append((d, t)))
     total = int(res.solved.sum())
     assert calls[-1] == (total, total)
-    sizes = np.diff([0] + [d for d, _ in calls])  # frames per chunk
-    # Chunks of at most 8, as equal as possible, and as few as gives both threads equal shares.
-    assert sizes.max() <= 8 and sizes.max() - sizes.min() <= 1
-    assert len(calls) % 2 == 0 and len(calls) - 2 < -(-total // 8) <= len(calls)
+    sizes = np.diff([0] + [d for d, _ in calls])  # frames per piece
+    # Each run is solved in pieces of at most 8 frames, progress reported after each piece.
+    lengths = [e - s for s, e in runs(res.solved)]
+    assert sizes.min() >= 1 and sizes.max() <= 8
+    assert len(calls) == sum(-(-n // 8) for n in lengths)
 
     seen = []
 
@@ -118,22 +119,9 @@ def test_progress_is_reported_per_chunk_and_cancel_stops_between_chunks(dance):
         edit_clip(
             dance, bound, chunk=8, threads=2, progress=lambda d, t: seen.append(d), cancel=cancel
         )
-    assert seen == [d for d, _ in calls[:2]]
+    assert len(seen) == 2
     with pytest.raises(SolveCancelledError):
         edit_clip(dance, bound, cancel=lambda: True)
-
-
-def test_chunk_split_gives_every_thread_equal_work():
-    for total in (1, 2, 3, 7, 8, 9, 100, 1248, 2752):
-        for chunk in (1, 5, 8, 256):
-            for threads in (1, 2, 3):
-                n = chunk_count(total, chunk, threads)
-                sizes = [len(c) for c in np.array_split(np.arange(total), n)]
-                assert min(sizes) >= 1 and max(sizes) <= chunk and max(sizes) - min(sizes) <= 1
-                # A multiple of the threads unless that would leave a chunk empty, and no
-                # more chunks than that needs.
-                assert n % threads == 0 or n == total
-                assert n - threads < -(-total // chunk) <= n
 
 
 def test_bad_arguments_are_refused(dance):

@@ -12,7 +12,7 @@ from solver.clip import Clip
 from solver.files.bvh import read_bvh
 from solver.files.units import detect_up_axis, standing_height
 from solver.ik.edit import edit_clip
-from solver.ik.solve import SolverSettings
+from solver.ik.problem import SolverSettings
 from solver.kinematics import forward_kinematics, point_in_joint, to_joint_frame
 from solver.sets.binding import bind_constraint_set
 from solver.sets.io import constraint_set_from_dict

@@ -1,4 +1,5 @@
-"""Channel-space FK and Jacobians against forward_kinematics and central finite differences."""
+"""The compiled kernels' FK and Jacobians against forward_kinematics and central finite
+differences."""
 
 from __future__ import annotations
 
@@ -6,11 +7,17 @@ import numpy as np
 import pytest
 
 from solver.files.bvh import read_bvh
-from solver.ik.jacobians import DofLayout, evaluate, solver_channels
-from solver.ik.solve import Task, task_error_jacobian
+from solver.ik import kernels
+from solver.ik.problem import (
+    FKPlan,
+    build_problem,
+    frame_kinematics,
+    solver_values,
+    task_error_jacobian,
+)
 from solver.kinematics import forward_kinematics, point_in_joint
 from solver.sets.binding import constraint_rows
-from solver.sets.goals import GoalTerm
+from solver.sets.model import BoundConstraint, BoundGoal, BoundSet
 from tests.conftest import SHARED_BVH
 
 # (file, rotation order it exercises): ZXY, ZYX, XYZ, YXZ.
@@ -46,18 +53,27 @@ def _chain_columns(sk, joints):
     return np.array(sorted(cols))
 
 
-def _fd_point(sk, channels, layout, joint, offset):
-    """(B, 3, n) central differences of the world point through forward_kinematics."""
-    B = channels.shape[0]
-    out = np.zeros((B, 3, layout.n))
-    for i, c in enumerate(layout.columns):
+def _fd_point(sk, channels, plan, joint, offset):
+    """(3, n) central differences of the world point through forward_kinematics (one frame)."""
+    out = np.zeros((3, plan.columns.size))
+    for i, c in enumerate(plan.columns):
         step = np.degrees(H) if sk.channel_is_rotation[c] else H
         d = np.zeros(sk.n_channels)
         d[c] = step
-        xp = point_in_joint(forward_kinematics(sk, channels + d), joint, offset)
-        xm = point_in_joint(forward_kinematics(sk, channels - d), joint, offset)
-        out[:, :, i] = (xp - xm) / (2 * H)
+        xp = point_in_joint(forward_kinematics(sk, (channels + d)[None]), joint, offset)[0]
+        xm = point_in_joint(forward_kinematics(sk, (channels - d)[None]), joint, offset)[0]
+        out[:, i] = (xp - xm) / (2 * H)
     return out
+
+
+def _point_jacobian(plan, R, p, axis, pivot, joint, offset):
+    """The kernels' Jacobian (3, n) of the point `offset` fixed in `joint` (kernels.task_rows
+    builds every task's rows from it)."""
+    r = plan.row(joint)
+    x = p[r] + R[r] @ offset
+    J3 = np.zeros((3, plan.columns.size))
+    kernels._add_point_jacobian(plan.moves, plan.dof_slot, axis, pivot, r, x, 1.0, J3)
+    return J3
 
 
 @pytest.mark.parametrize(("name", "order"), CLIPS)
@@ -70,14 +86,14 @@ def test_clip_exercises_its_rotation_order(name, order):
 def test_positions_match_forward_kinematics(name, order):
     clip, sk = _load(name)
     joints = _leaves(sk)
-    layout = DofLayout.build(sk, _chain_columns(sk, joints), np.array(joints))
+    plan = FKPlan.build(sk, _chain_columns(sk, joints), set(joints))
     frames = clip.channels[:: max(1, clip.n_frames // 7)]
-    kin = evaluate(layout, solver_channels(sk, frames))
     pose = forward_kinematics(sk, frames)
-    for j in layout.fk_joints:
-        r = layout.row(int(j))
-        np.testing.assert_allclose(kin.p[:, r], pose.p_world[:, j], atol=1e-9)
-        np.testing.assert_allclose(kin.R[:, r], pose.R_world[:, j], atol=1e-12)
+    for b, values in enumerate(solver_values(sk, frames)):
+        R, p, _, _ = frame_kinematics(plan, values)
+        for r, j in enumerate(plan.joints):
+            np.testing.assert_allclose(p[r], pose.p_world[b, j], atol=1e-9)
+            np.testing.assert_allclose(R[r], pose.R_world[b, j], atol=1e-12)
 
 
 @pytest.mark.parametrize(("name", "order"), CLIPS)
@@ -85,69 +101,65 @@ def test_point_jacobian_matches_finite_differences(name, order):
     clip, sk = _load(name)
     rng = np.random.default_rng(len(name))
     joints = _leaves(sk)
-    layout = DofLayout.build(sk, _chain_columns(sk, joints), np.array(joints))
-    assert (~layout.dof_rotation).any(), "the root's position channels take part"
+    plan = FKPlan.build(sk, _chain_columns(sk, joints), set(joints))
+    assert (plan.dof_slot >= 3).any(), "the root's position channels take part"
     frames = clip.channels[[0, clip.n_frames // 3, clip.n_frames - 1]]
-    kin = evaluate(layout, solver_channels(sk, frames))
     size = np.ptp(forward_kinematics(sk, frames).p_world, axis=1).max()
-    for j in joints:
-        offset = rng.normal(scale=0.1 * size, size=3)
-        x = kin.point(j, offset)
-        J = kin.point_jacobian(j, x)
-        J_fd = _fd_point(sk, frames, layout, j, offset)
-        np.testing.assert_allclose(J, J_fd, atol=1e-6 * size, rtol=1e-6)
-        # Unknowns that do not move the joint have zero columns.
-        assert np.all(J[:, :, ~layout.moves[j]] == 0)
+    for channels, values in zip(frames, solver_values(sk, frames), strict=True):
+        R, p, axis, pivot = frame_kinematics(plan, values)
+        for j in joints:
+            offset = rng.normal(scale=0.1 * size, size=3)
+            J = _point_jacobian(plan, R, p, axis, pivot, j, offset)
+            np.testing.assert_allclose(
+                J, _fd_point(sk, channels, plan, j, offset), atol=1e-6 * size, rtol=1e-6
+            )
+            # Unknowns that do not move the joint have zero columns.
+            assert np.all(J[:, ~plan.moves[plan.row(j)]] == 0)
 
 
-def _task(layout, effector, offset, rows, terms, B):
-    return Task(
-        effector=effector,
-        offset=np.asarray(offset, dtype=float),
-        rows=rows,
-        priority=1,
-        recruited=np.ones(layout.n, dtype=bool),
-        constrained=np.ones(B, dtype=bool),
-        terms=terms,
+def _goal_set(sk, hand, head, chest, rows, goals) -> BoundSet:
+    c = BoundConstraint(
+        "hand",
+        1,
+        hand,
+        np.array([1.0, -2.0, 0.5]),
+        tuple(sk.chain(hand)) + tuple(sk.chain(head)),
+        rows,
+        True,
+        goals,
     )
-
-
-def _fd_task(layout, task, values):
-    """(B, m, n) central differences of rows @ (x - g) through `evaluate` of shifted values."""
-    B = values.shape[0]
-    out = np.zeros((B, task.rows.shape[0], layout.n))
-    for i, c in enumerate(layout.columns):
-        d = np.zeros(values.shape[1])
-        d[c] = H
-        ep, _ = task_error_jacobian(evaluate(layout, values + d), task)
-        em, _ = task_error_jacobian(evaluate(layout, values - d), task)
-        out[:, :, i] = -(ep - em) / (2 * H)  # the Jacobian of x - g is minus de/dθ
-    return out
+    return BoundSet((c,), preserve_joint_angles=True, limits={}, set_to_clip=1.0)
 
 
 @pytest.mark.parametrize("constrain", ["point", "line", "plane"])
 def test_task_jacobian_point_line_plane_and_mobile_frame(constrain):
     clip, sk = _load("cmu_05_11_dance_pirouette.bvh")
     hand, head, chest = sk.index("lHand"), sk.index("head"), sk.index("chest")
-    layout = DofLayout.build(sk, _chain_columns(sk, [hand, head]), np.array([hand, head, chest]))
-    frames = clip.channels[[10, 300, 500]]
-    B = frames.shape[0]
-    values = solver_channels(sk, frames)
     direction = {"point": None, "line": (0.3, 1.0, -0.2), "plane": (0.5, 0.2, 1.0)}[constrain]
     rows = constraint_rows(constrain, direction)
-    rng = np.random.default_rng(7)
+    always = (0.0, 0.0, clip.duration, clip.duration)
     # A goal mixing the world, the head's frame and the chest's frame (mobile frames whose
-    # joints the hand's chain shares: the relative Jacobian matters).
-    terms = (
-        GoalTerm(-1, np.full(B, 0.2), rng.normal(size=(B, 3)) * 20),
-        GoalTerm(head, np.full(B, 0.5), rng.normal(size=(B, 3)) * 10),
-        GoalTerm(chest, np.full(B, 0.3), rng.normal(size=(B, 3)) * 10),
+    # joints the hand's chain shares: the relative Jacobian matters), all active at once.
+    goals = (
+        BoundGoal("position", np.array([10.0, 5.0, -20.0]), always, -1),
+        BoundGoal("offset", np.array([3.0, -4.0, 8.0]), always, head),
+        BoundGoal("position", np.array([-6.0, 2.0, 9.0]), always, chest),
     )
-    task = _task(layout, hand, (1.0, -2.0, 0.5), rows, terms, B)
-    _, J = task_error_jacobian(evaluate(layout, values), task)
-    assert J.shape == (B, rows.shape[0], layout.n)
-    np.testing.assert_allclose(J, _fd_task(layout, task, values), atol=1e-5, rtol=1e-6)
-    # The mobile terms contribute: without them the Jacobian differs.
-    plain = _task(layout, hand, (1.0, -2.0, 0.5), rows, terms[:1], B)
-    _, J_plain = task_error_jacobian(evaluate(layout, values), plain)
-    assert np.abs(J - J_plain).max() > 1.0
+    problem = build_problem(clip, _goal_set(sk, hand, head, chest, rows, goals))
+    world_only = build_problem(clip, _goal_set(sk, hand, head, chest, rows, goals[:1]))
+    cols = problem.plan.columns
+    for f in (10, 300, 500):
+        values = problem.base_values[f]
+        _, J = task_error_jacobian(problem, f, values)
+        assert J.shape == (rows.shape[0], cols.size)
+        J_fd = np.zeros_like(J)
+        for i, c in enumerate(cols):
+            d = np.zeros(values.shape[0])
+            d[c] = H
+            ep, _ = task_error_jacobian(problem, f, values + d)
+            em, _ = task_error_jacobian(problem, f, values - d)
+            J_fd[:, i] = -(ep - em) / (2 * H)  # the Jacobian of x - g is minus de/dθ
+        np.testing.assert_allclose(J, J_fd, atol=1e-5, rtol=1e-6)
+        # The mobile terms contribute: without them the Jacobian differs.
+        _, J_plain = task_error_jacobian(world_only, f, world_only.base_values[f])
+        assert np.abs(J - J_plain).max() > 1.0

@@ -1,13 +1,91 @@
-"""The strict-priority core on random matrices, against an independent computation."""
+"""The compiled strict-priority step (solver.ik.kernels.priority_step) on random matrices,
+against an independent computation (SciPy null spaces and least squares)."""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.linalg import lstsq, null_space
 
-from solver.ik.priority import Level, PriorityParams, orthonormal_rows, prioritized_step
+from solver.ik import kernels
+
+
+@dataclass(frozen=True)
+class PriorityParams:
+    """The kernel settings the priority step reads (lengths in the Jacobian's units)."""
+
+    rtol: float = 1e-6
+    atol: float = 1e-12
+    damping_epsilon: float = 0.0
+    damping_max: float = 0.0
+    preservation_gain: float = 1.0
+
+
+@dataclass(frozen=True, eq=False)
+class Level:
+    """One level on B frames: `J` (B, m, n), `e` (B, m), `recruited` (n,) bool."""
+
+    J: np.ndarray
+    e: np.ndarray
+    recruited: np.ndarray
+
+
+def prioritized_step(levels, *, params, preserve_error=None, start=None, free=None):
+    """Δθ (B, n): the kernel's step frame by frame on the stacked levels (highest first)."""
+    B, n = levels[0].J.shape[0], levels[0].J.shape[2]
+    st_vec = np.zeros(kernels.N_SETTINGS)
+    st_vec[kernels.S_RTOL], st_vec[kernels.S_ATOL] = params.rtol, params.atol
+    st_vec[kernels.S_EPS], st_vec[kernels.S_LAM] = params.damping_epsilon, params.damping_max
+    st_vec[kernels.S_ALPHA] = params.preservation_gain
+    st_vec[kernels.S_MAX_STEP] = st_vec[kernels.S_MAX_PSTEP] = np.inf
+    level_start = np.cumsum([0] + [lv.J.shape[1] for lv in levels]).astype(np.int64)
+    recruit = np.array([lv.recruited for lv in levels], dtype=bool)
+    out = np.zeros((B, n))
+    for b in range(B):
+        A = np.ascontiguousarray(np.concatenate([lv.J[b] for lv in levels]))
+        e = np.concatenate([lv.e[b] for lv in levels])
+        kernels.priority_step(
+            A,
+            e,
+            level_start,
+            recruit,
+            np.ones(n, dtype=bool) if free is None else free[b].copy(),
+            np.zeros(n) if start is None else start[b].copy(),
+            np.zeros(n) if preserve_error is None else preserve_error[b].copy(),
+            preserve_error is not None,
+            np.ones(n),
+            st_vec,
+            np.empty_like(A),
+            out[b],
+        )
+    return out
+
+
+def orthonormal_rows(A, rtol):
+    """The kernel's thresholded basis of A's rows (B, M, n), dropped rows as zero rows."""
+    out = np.zeros_like(A)
+    for b in range(A.shape[0]):
+        N = np.zeros_like(A[b])
+        # The kernel packs the kept rows first; spread them back to their row positions.
+        count = kernels._basis(A[b], A.shape[1], np.ones(A.shape[2], dtype=bool), rtol, 1e-12, N)
+        kept = [q for q in range(A.shape[1]) if _kept_row(A[b], q, rtol)]
+        assert len(kept) == count
+        out[b, kept] = N[:count]
+    return out
+
+
+def _kept_row(A, q, rtol):
+    """Row q is independent of the rows before it (relative residual above rtol)."""
+    if not np.linalg.norm(A[q]) > 1e-12:
+        return False
+    if q == 0:
+        return True
+    coef = lstsq(A[:q].T, A[q])[0]
+    return np.linalg.norm(A[q] - A[:q].T @ coef) > rtol * np.linalg.norm(A[q])
+
 
 EXACT = PriorityParams(rtol=1e-9, atol=1e-12)  # no damping: each level is an exact LS optimum
 RCOND = 1e-9  # the reference's rank threshold (relative singular value)

@@ -1,0 +1,672 @@
+"""The compiled per-frame solver: FK, task errors and Jacobians, the strict-priority step, the
+joint-limit clamping loop and the iteration, for one frame at a time, and spans of frames solved
+by continuation (each frame warm-started from its solved predecessor).
+
+Everything here is small dense algebra (~12 task rows, ~40 unknowns) written as loops over plain
+arrays and compiled with Numba (`cache=True`: compiled once per machine, then loaded from the
+cache; `nogil=True`: spans run on threads in parallel). The arrays are built once per set by
+`solver.ik.problem` (`Problem`); nothing here allocates per frame beyond small scratch arrays.
+
+Conventions (all arrays float64 unless said otherwise):
+- values (V,) a frame's solver values: clip channels with rotations in radians, plus a zero pad
+  at index V - 1 for missing slots; theta (n,) the unknowns, `dof_col` (n,) their value index.
+- FK rows `r` in topological order over the evaluated joints (M of them): `fk_parent` (M,) row
+  of the parent or -1, `fk_offset` (M, 3), `fk_rot_col` / `fk_rot_axis` (M, 3) each rotation
+  slot's value index (V - 1: none) and axis 0/1/2, `fk_pos_col` (M, 3) the value index that
+  replaces each offset component, or -1.
+- unknown i is a rotation slot `dof_slot[i]` (0..2) or a root position axis (3 + axis) of row
+  `dof_row[i]`; `moves` (M, n) bool: unknown i moves row r.
+- tasks k (K): effector row and offset, `rows` (K, 3, 3) of which the first `task_m[k]` count,
+  stacked level by level in `row_start` (K,) of the (m_total,) stacked error; `level_start`
+  (L + 1,) the stacked row ranges of the levels; `task_level` (K,); `level_recruit` (L, n) bool.
+- goal terms t (T) of task k in `term_start[k]:term_start[k+1]`: `term_row` (T,) row of the
+  frame carrying the point or -1 for the world; per frame f weight `term_weight[f, t]` and local
+  point `term_point[f, t]` (3,); `constrained` (F, K) bool.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_JIT = {"cache": True, "nogil": True, "fastmath": False}
+
+# Settings vector indices (see `settings_vector`).
+S_MAX_IT, S_POLISH, S_TOL, S_VTOL, S_PTOL, S_CLAMP = 0, 1, 2, 3, 4, 5
+S_RTOL, S_ATOL, S_EPS, S_LAM, S_ALPHA, S_MAX_STEP, S_MAX_PSTEP = 6, 7, 8, 9, 10, 11, 12
+S_LIMIT_LOOPS, S_PRESERVE, S_SIZE = 13, 14, 15
+N_SETTINGS = 16
+
+
+@njit(**_JIT)
+def _elementary(axis: int, angle: float, E: np.ndarray) -> None:
+    """E (3, 3) = rotation by `angle` radians about coordinate axis `axis`."""
+    c, s = np.cos(angle), np.sin(angle)
+    for a in range(3):
+        for b in range(3):
+            E[a, b] = 0.0
+    i = axis
+    j, k = (i + 1) % 3, (i + 2) % 3
+    E[i, i] = 1.0
+    E[j, j] = c
+    E[k, k] = c
+    E[j, k] = -s
+    E[k, j] = s
+
+
+@njit(**_JIT)
+def _matmul3(A: np.ndarray, B: np.ndarray, out: np.ndarray) -> None:
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = A[a, 0] * B[0, b] + A[a, 1] * B[1, b] + A[a, 2] * B[2, b]
+
+
+@njit(**_JIT)
+def forward(
+    values, fk_parent, fk_offset, fk_rot_col, fk_rot_axis, fk_pos_col, R, p, R_par, ax_local
+) -> None:
+    """FK of one frame: R (M, 3, 3) world rotations, p (M, 3) world origins, R_par (M, 3, 3) the
+    parent's world rotation (identity for a root), ax_local (M, 3, 3) [r, slot] each rotation
+    slot's axis in the parent's frame (after the slots before it)."""
+    M = fk_parent.shape[0]
+    E = np.empty((3, 3))
+    Q = np.empty((3, 3))
+    T = np.empty((3, 3))
+    t = np.empty(3)
+    for r in range(M):
+        for a in range(3):
+            for b in range(3):
+                Q[a, b] = 1.0 if a == b else 0.0
+        for sl in range(3):
+            ax = fk_rot_axis[r, sl]
+            for a in range(3):
+                ax_local[r, sl, a] = Q[a, ax]  # column `ax` of the slots so far
+            _elementary(ax, values[fk_rot_col[r, sl]], E)
+            _matmul3(Q, E, T)
+            Q[:, :] = T
+        for a in range(3):
+            c = fk_pos_col[r, a]
+            t[a] = fk_offset[r, a] if c < 0 else values[c]
+        par = fk_parent[r]
+        if par < 0:
+            for a in range(3):
+                for b in range(3):
+                    R_par[r, a, b] = 1.0 if a == b else 0.0
+                    R[r, a, b] = Q[a, b]
+                p[r, a] = t[a]
+        else:
+            R_par[r] = R[par]
+            _matmul3(R[par], Q, T)
+            R[r] = T
+            for a in range(3):
+                p[r, a] = (
+                    p[par, a] + R[par, a, 0] * t[0] + R[par, a, 1] * t[1] + R[par, a, 2] * t[2]
+                )
+
+
+@njit(**_JIT)
+def unknown_axes(dof_row, dof_slot, p, R_par, ax_local, axis, pivot) -> None:
+    """axis (n, 3) world direction of each unknown, pivot (n, 3) its joint's world origin."""
+    for i in range(dof_row.shape[0]):
+        r, s = dof_row[i], dof_slot[i]
+        for a in range(3):
+            if s < 3:
+                axis[i, a] = (
+                    R_par[r, a, 0] * ax_local[r, s, 0]
+                    + R_par[r, a, 1] * ax_local[r, s, 1]
+                    + R_par[r, a, 2] * ax_local[r, s, 2]
+                )
+            else:
+                axis[i, a] = R_par[r, a, s - 3]
+            pivot[i, a] = p[r, a]
+
+
+@njit(**_JIT)
+def _point(R, p, r, local, out) -> None:
+    for a in range(3):
+        out[a] = p[r, a] + R[r, a, 0] * local[0] + R[r, a, 1] * local[1] + R[r, a, 2] * local[2]
+
+
+@njit(**_JIT)
+def _add_point_jacobian(moves, dof_slot, axis, pivot, r, x, w, J3) -> None:
+    """J3 (3, n) += w * d x / d theta for the world point x (3,) fixed in row r."""
+    for i in range(dof_slot.shape[0]):
+        if not moves[r, i]:
+            continue
+        if dof_slot[i] < 3:
+            dx, dy, dz = x[0] - pivot[i, 0], x[1] - pivot[i, 1], x[2] - pivot[i, 2]
+            J3[0, i] += w * (axis[i, 1] * dz - axis[i, 2] * dy)
+            J3[1, i] += w * (axis[i, 2] * dx - axis[i, 0] * dz)
+            J3[2, i] += w * (axis[i, 0] * dy - axis[i, 1] * dx)
+        else:
+            for a in range(3):
+                J3[a, i] += w * axis[i, a]
+
+
+@njit(**_JIT)
+def task_rows(
+    f,
+    R,
+    p,
+    axis,
+    pivot,
+    moves,
+    dof_slot,
+    task_row,
+    task_offset,
+    rows,
+    task_m,
+    row_start,
+    term_start,
+    term_row,
+    term_weight,
+    term_point,
+    constrained,
+    e,
+    J,
+) -> None:
+    """Every task's error e (m_total,) = rows @ (g - x) and Jacobian J (m_total, n) of that
+    error's negative, i.e. of rows @ (x - g) (the solver steps along +J^+ e); zero rows where a
+    task is not constrained on frame f. g is re-evaluated in the current pose: a goal fixed in a
+    moving frame follows it, and its Jacobian is subtracted (the relative Jacobian)."""
+    n = dof_slot.shape[0]
+    K = task_row.shape[0]
+    x = np.empty(3)
+    y = np.empty(3)
+    g = np.empty(3)
+    J3 = np.empty((3, n))
+    for k in range(K):
+        r0, m = row_start[k], task_m[k]
+        if not constrained[f, k]:
+            for q in range(m):
+                e[r0 + q] = 0.0
+                J[r0 + q, :] = 0.0
+            continue
+        _point(R, p, task_row[k], task_offset[k], x)
+        J3[:, :] = 0.0
+        _add_point_jacobian(moves, dof_slot, axis, pivot, task_row[k], x, 1.0, J3)
+        g[:] = 0.0
+        for t in range(term_start[k], term_start[k + 1]):
+            w = term_weight[f, t]
+            if term_row[t] < 0:
+                for a in range(3):
+                    g[a] += w * term_point[f, t, a]
+            else:
+                _point(R, p, term_row[t], term_point[f, t], y)
+                for a in range(3):
+                    g[a] += w * y[a]
+                if w != 0.0:
+                    _add_point_jacobian(moves, dof_slot, axis, pivot, term_row[t], y, -w, J3)
+        for q in range(m):
+            acc = 0.0
+            for a in range(3):
+                acc += rows[k, q, a] * (g[a] - x[a])
+            e[r0 + q] = acc
+            for i in range(n):
+                J[r0 + q, i] = (
+                    rows[k, q, 0] * J3[0, i] + rows[k, q, 1] * J3[1, i] + rows[k, q, 2] * J3[2, i]
+                )
+
+
+@njit(**_JIT)
+def _basis(A, c, mask, rtol, atol, N) -> int:
+    """Orthonormal rows N[:count] spanning the significant row space of A[:c] restricted to the
+    columns `mask` (n,) bool, in row order; returns count. A row whose residual after the rows
+    before it is at most rtol x its norm (or atol) is dropped: dependent rows go in priority
+    order. Gram-Schmidt with a second orthogonalisation pass (twice is enough)."""
+    n = A.shape[1]
+    count = 0
+    v = np.empty(n)
+    for q in range(c):
+        norm2 = 0.0
+        for i in range(n):
+            v[i] = A[q, i] if mask[i] else 0.0
+            norm2 += v[i] * v[i]
+        if norm2 <= atol * atol:
+            continue
+        for _ in range(2):
+            for b in range(count):
+                d = 0.0
+                for i in range(n):
+                    d += N[b, i] * v[i]
+                for i in range(n):
+                    v[i] -= d * N[b, i]
+        res2 = 0.0
+        for i in range(n):
+            res2 += v[i] * v[i]
+        if res2 <= rtol * rtol * norm2 or res2 <= atol * atol:
+            continue
+        s = 1.0 / np.sqrt(res2)
+        for i in range(n):
+            N[count, i] = v[i] * s
+        count += 1
+    return count
+
+
+@njit(**_JIT)
+def _project_out(N, count, v) -> None:
+    """v (n,) minus its part in the span of N[:count] (orthonormal), applied twice (refinement)."""
+    n = v.shape[0]
+    for _ in range(2):
+        for b in range(count):
+            d = 0.0
+            for i in range(n):
+                d += N[b, i] * v[i]
+            for i in range(n):
+                v[i] -= d * N[b, i]
+
+
+@njit(**_JIT)
+def _limit_step(u, max_step, step_scale) -> None:
+    """Scale u (n,) down (direction kept) so that no |u_i| / step_scale_i exceeds max_step."""
+    big = 0.0
+    for i in range(u.shape[0]):
+        big = max(big, abs(u[i]) / step_scale[i])
+    if big > max_step:
+        u *= max_step / big
+
+
+@njit(**_JIT)
+def priority_step(
+    A, e, level_start, level_recruit, free, start, pe, preserve, step_scale, st, N, out
+) -> float:
+    """One strict-priority update: out (n,) = Δθ for the stacked task rows A (m_total, n), their
+    errors e (m_total,), the levels `level_start` (L + 1,) highest first, each with its column
+    mask `level_recruit[k] & free`. `start` (n,) is a fixed part of Δθ (columns clamped at a
+    limit, not free); `pe` (n,) the preservation error θ_orig - θ, used when `preserve`.
+    N (m_total, n) is scratch. Returns the preservation step's size (max |Δ_i| / step_scale_i).
+
+    Level k's update lies in its columns and in the null space of every higher row (the higher
+    levels' FULL rows: their effectors must not move even through columns they do not recruit):
+        u_k = Ĵ_k^{+λ} (e_k - J_k Δθ),   Ĵ_k = J_k D_k P_k,   P_k = I - N_kᵀ N_k on D_k
+    with N_k an orthonormal basis of the higher rows restricted to D_k, and Maciejewski-Klein
+    damping of Ĵ_k. Preservation is the lowest level: Δθ += P_all α pe.
+    """
+    m_total, n = A.shape
+    L = level_start.shape[0] - 1
+    rtol, atol = st[S_RTOL], st[S_ATOL]
+    eps, lam_max = st[S_EPS], st[S_LAM]
+    out[:] = start
+    mask = np.empty(n, dtype=np.bool_)
+    u = np.empty(n)
+    for k in range(L):
+        c, c1 = level_start[k], level_start[k + 1]
+        mk = c1 - c
+        if mk == 0:
+            continue
+        for i in range(n):
+            mask[i] = level_recruit[k, i] and free[i]
+        count = _basis(A, c, mask, rtol, atol, N)
+        # Ĵ: the level's masked rows with the higher rows' span removed; r the compensated error.
+        Jh = np.zeros((mk, n))
+        r = np.empty(mk)
+        scale2 = 0.0
+        for q in range(mk):
+            acc = 0.0
+            for i in range(n):
+                acc += A[c + q, i] * out[i]
+                if mask[i]:
+                    Jh[q, i] = A[c + q, i]
+                    scale2 += A[c + q, i] * A[c + q, i]
+            r[q] = e[c + q] - acc
+            _project_out(N, count, Jh[q])
+        scale = max(np.sqrt(scale2), atol)
+        # Damped pseudo-inverse from the SVD of Ĵ itself (not of Ĵ Ĵᵀ, which squares the
+        # condition number and blurs the rank decision below ~1e-8 of the scale).
+        U, sig, Vt = np.linalg.svd(Jh, full_matrices=False)
+        smin = np.inf
+        for q in range(sig.shape[0]):
+            if sig[q] > rtol * scale and sig[q] > atol:
+                smin = min(smin, sig[q])
+        lam2 = 0.0
+        if eps > 0.0 and lam_max > 0.0 and smin < eps:
+            ratio = smin / eps if np.isfinite(smin) else 0.0
+            lam2 = lam_max * lam_max * (1.0 - ratio * ratio)
+        u[:] = 0.0
+        for q in range(sig.shape[0]):
+            if not (sig[q] > rtol * scale and sig[q] > atol):
+                continue
+            z = 0.0
+            for a in range(mk):
+                z += U[a, q] * r[a]
+            z *= sig[q] / (sig[q] * sig[q] + lam2)
+            for i in range(n):
+                if mask[i]:  # exactly 0 elsewhere (the SVD leaves rounding-level dust there)
+                    u[i] += z * Vt[q, i]
+        _project_out(N, count, u)
+        _limit_step(u, st[S_MAX_STEP], step_scale)
+        out += u
+    if not preserve:
+        return 0.0
+    for i in range(n):
+        mask[i] = free[i]
+    count = _basis(A, m_total, mask, rtol, atol, N)
+    for i in range(n):
+        u[i] = st[S_ALPHA] * pe[i] if mask[i] else 0.0
+    _project_out(N, count, u)
+    _limit_step(u, st[S_MAX_PSTEP], step_scale)
+    size = 0.0
+    for i in range(n):
+        size = max(size, abs(u[i]) / step_scale[i])
+    out += u
+    return size
+
+
+@njit(**_JIT)
+def _clamped_step(
+    theta,
+    lower,
+    upper,
+    limited,
+    vs,
+    A,
+    e,
+    level_start,
+    level_recruit,
+    pe,
+    preserve,
+    step_scale,
+    st,
+    N,
+    d,
+) -> float:
+    """The joint-limit clamping loop around `priority_step`: d (n,) = Δθ (unscaled unknowns)
+    with θ + Δθ inside [lower, upper]. A column that would leave its range is clamped to the
+    limit it crosses, removed from every level (its fixed motion stays in Δθ, so every level's
+    compensation term sees it), and the step is solved again; at most `max_limit_loops` times;
+    a final clip guarantees the range. A, e, pe and the step are in scaled unknowns (θ / vs).
+    Returns the preservation step's size."""
+    n = theta.shape[0]
+    free = np.ones(n, dtype=np.bool_)
+    start = np.zeros(n)
+    ds = np.empty(n)
+    size = priority_step(
+        A, e, level_start, level_recruit, free, start, pe, preserve, step_scale, st, N, ds
+    )
+    any_limited = False
+    for i in range(n):
+        any_limited = any_limited or limited[i]
+    if any_limited:
+        for _ in range(int(st[S_LIMIT_LOOPS])):
+            hit = False
+            for i in range(n):
+                new = theta[i] + ds[i] * vs[i]
+                if limited[i] and free[i] and (new < lower[i] or new > upper[i]):
+                    hit = True
+                    free[i] = False
+                    start[i] = (min(max(new, lower[i]), upper[i]) - theta[i]) / vs[i]
+            if not hit:
+                break
+            size = priority_step(
+                A, e, level_start, level_recruit, free, start, pe, preserve, step_scale, st, N, ds
+            )
+    for i in range(n):
+        d[i] = min(max(theta[i] + ds[i] * vs[i], lower[i]), upper[i]) - theta[i]
+    return size
+
+
+@njit(**_JIT)
+def solve_frame(
+    f,
+    theta,
+    values,
+    theta0,
+    lower,
+    upper,
+    limited,
+    vs,
+    step_scale,
+    fk_parent,
+    fk_offset,
+    fk_rot_col,
+    fk_rot_axis,
+    fk_pos_col,
+    dof_col,
+    dof_row,
+    dof_slot,
+    moves,
+    task_row,
+    task_offset,
+    rows,
+    task_m,
+    row_start,
+    task_level,
+    level_start,
+    level_recruit,
+    term_start,
+    term_row,
+    term_weight,
+    term_point,
+    constrained,
+    st,
+    err,
+) -> int:
+    """Iterate frame f from theta (n,) (updated in place) to the solution; err (K,) the final
+    errors (clip units). `values` (V,) the frame's solver values (scratch: the unknowns are
+    written into it). Returns the iterations taken.
+
+    Halting: met (every task within tolerance), or stalled (no error changed by more than the
+    variation tolerance and the last preservation step was below its tolerance), or the cap;
+    a stalled or capped frame then polishes (up to `polish` more steps with no preservation, in
+    which a level pushes only while every level above it is met and it is not a conflicting
+    level that has stopped improving): this removes the second-order drift that lower levels
+    and preservation leave in the higher ones.
+    """
+    M = fk_parent.shape[0]
+    n = theta.shape[0]
+    K = task_row.shape[0]
+    L = level_start.shape[0] - 1
+    m_total = level_start[L]
+    size = st[S_SIZE]
+    tol, vtol, ptol = st[S_TOL] * size, st[S_VTOL] * size, st[S_PTOL]
+    max_it, n_polish = int(st[S_MAX_IT]), int(st[S_POLISH])
+    last = max_it + n_polish
+    preserve = st[S_PRESERVE] > 0.0
+    R = np.empty((M, 3, 3))
+    p = np.empty((M, 3))
+    R_par = np.empty((M, 3, 3))
+    ax_local = np.empty((M, 3, 3))
+    axis = np.empty((n, 3))
+    pivot = np.empty((n, 3))
+    e = np.empty(m_total)
+    J = np.empty((m_total, n))
+    N = np.empty((m_total, n))
+    pe = np.zeros(n)
+    d = np.empty(n)
+    prev = np.full(K, np.inf)
+    steady = np.empty(K, dtype=np.bool_)
+    level_norm = np.empty(L)
+    pres_size = 0.0
+    polish = False
+    polish_left = n_polish
+    it = 0
+    while True:
+        for i in range(n):
+            values[dof_col[i]] = theta[i]
+        forward(
+            values, fk_parent, fk_offset, fk_rot_col, fk_rot_axis, fk_pos_col, R, p, R_par, ax_local
+        )
+        unknown_axes(dof_row, dof_slot, p, R_par, ax_local, axis, pivot)
+        task_rows(
+            f,
+            R,
+            p,
+            axis,
+            pivot,
+            moves,
+            dof_slot,
+            task_row,
+            task_offset,
+            rows,
+            task_m,
+            row_start,
+            term_start,
+            term_row,
+            term_weight,
+            term_point,
+            constrained,
+            e,
+            J,
+        )
+        met = True
+        stalled = pres_size <= ptol
+        for k in range(K):
+            acc = 0.0
+            for q in range(task_m[k]):
+                acc += e[row_start[k] + q] ** 2
+            err[k] = np.sqrt(acc)
+            met = met and err[k] <= tol
+            steady[k] = abs(err[k] - prev[k]) <= vtol
+            stalled = stalled and steady[k]
+            prev[k] = err[k]
+        stop = stalled or it >= max_it
+        if polish:
+            polish_left -= 1
+        fin = met or (polish and (stalled or polish_left < 0)) or it == last
+        fin = fin or (not polish and stop and n_polish == 0)
+        if fin or n == 0:
+            return it
+        if not polish and stop:
+            polish = True
+        # Error clamping, one factor per level (clamping never changes the weighting of a
+        # level's compromise); while polishing, only levels below met levels push, and not a
+        # conflicting level (unmet, no longer moving) below the top.
+        for lv in range(L):
+            level_norm[lv] = 0.0
+        for k in range(K):
+            level_norm[task_level[k]] = max(level_norm[task_level[k]], err[k])
+        above_met = True
+        for lv in range(L):
+            norm = level_norm[lv]
+            factor = min(1.0, st[S_CLAMP] * size / max(norm, 1e-300))
+            if polish:
+                conflicting = lv > 0 and norm > tol
+                for k in range(K):
+                    if task_level[k] == lv:
+                        conflicting = conflicting and steady[k]
+                if not (above_met and not conflicting):
+                    factor = 0.0
+            for q in range(level_start[lv], level_start[lv + 1]):
+                e[q] *= factor
+            above_met = above_met and norm <= tol
+        # Scaled unknowns: radians, and root translation in units of vs (see Problem).
+        for q in range(m_total):
+            for i in range(n):
+                J[q, i] *= vs[i]
+        use_pe = preserve and not polish
+        if use_pe:
+            for i in range(n):
+                pe[i] = (theta0[i] - theta[i]) / vs[i]
+        pres_size = _clamped_step(
+            theta,
+            lower,
+            upper,
+            limited,
+            vs,
+            J,
+            e,
+            level_start,
+            level_recruit,
+            pe,
+            use_pe,
+            step_scale,
+            st,
+            N,
+            d,
+        )
+        for i in range(n):
+            theta[i] = min(max(theta[i] + d[i], lower[i]), upper[i])
+        it += 1
+
+
+@njit(**_JIT)
+def solve_span(
+    frames,
+    carry,
+    base_values,
+    theta0,
+    lower,
+    upper,
+    limited,
+    vs,
+    step_scale,
+    fk_parent,
+    fk_offset,
+    fk_rot_col,
+    fk_rot_axis,
+    fk_pos_col,
+    dof_col,
+    dof_row,
+    dof_slot,
+    moves,
+    task_row,
+    task_offset,
+    rows,
+    task_m,
+    row_start,
+    task_level,
+    level_start,
+    level_recruit,
+    term_start,
+    term_row,
+    term_weight,
+    term_point,
+    constrained,
+    st,
+    out_theta,
+    out_err,
+    out_iter,
+) -> None:
+    """Solve `frames` (k,) in order by continuation: frame f starts from θ_orig[f] + carry
+    (clipped into the limits), carry (n,) being what the edit added to the frame before
+    (zeros at a run's first frame: the original pose); carry is updated in place. Results in
+    out_theta (k, n), out_err (k, K), out_iter (k,)."""
+    n = theta0.shape[1]
+    theta = np.empty(n)
+    values = np.empty(base_values.shape[1])
+    err = np.empty(task_row.shape[0])
+    for j in range(frames.shape[0]):
+        f = frames[j]
+        for i in range(n):
+            theta[i] = min(max(theta0[f, i] + carry[i], lower[i]), upper[i])
+        values[:] = base_values[f]
+        it = solve_frame(
+            f,
+            theta,
+            values,
+            theta0[f],
+            lower,
+            upper,
+            limited,
+            vs,
+            step_scale,
+            fk_parent,
+            fk_offset,
+            fk_rot_col,
+            fk_rot_axis,
+            fk_pos_col,
+            dof_col,
+            dof_row,
+            dof_slot,
+            moves,
+            task_row,
+            task_offset,
+            rows,
+            task_m,
+            row_start,
+            task_level,
+            level_start,
+            level_recruit,
+            term_start,
+            term_row,
+            term_weight,
+            term_point,
+            constrained,
+            st,
+            err,
+        )
+        for i in range(n):
+            out_theta[j, i] = theta[i]
+            carry[i] = theta[i] - theta0[f, i]
+        out_err[j] = err
+        out_iter[j] = it

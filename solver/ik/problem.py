@@ -1,0 +1,424 @@
+"""The prepared problem: a bound constraint set on a clip as the plain arrays the compiled
+kernels read (solver.ik.kernels), built once per set and solved many times.
+
+Unknowns are the clip's channel values of the recruited joints: their rotation channels (in
+radians) and the root's position channels when a root is recruited (clip units). Solving on each
+joint's own Euler channels from the original values keeps every joint in its rotation order and
+continuous with the original: nothing is re-extracted or unwrapped afterwards.
+
+The least-squares metric, damping and preservation work on scaled unknowns: radians, and root
+translation in units of `translation_scale` x size, so a solve does not depend on the clip's
+length unit (with raw units a metre clip made root translation 20x cheaper than a CMU-unit clip,
+and the pivot of the whole body about both held feet oscillated; docs/solver.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from solver.clip import Clip
+from solver.files.units import rest_points
+from solver.kinematics import forward_kinematics
+from solver.rotations import AXIS_INDEX
+from solver.sets.goals import WORLD, goal_tracks
+from solver.sets.model import BoundConstraint, BoundSet
+from solver.skeleton import Skeleton
+
+from . import kernels as kn
+
+
+def skeleton_size(skeleton: Skeleton) -> float:
+    """Largest extent of the rest pose (offsets only, End Sites included), clip units: the
+    length that tolerances and clamps are relative to (a standing figure's height)."""
+    pts = rest_points(skeleton)
+    extent = float((pts.max(axis=0) - pts.min(axis=0)).max())
+    return extent if extent > 0 else 1.0
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Iteration parameters; lengths are fractions of the skeleton size.
+
+    `error_clamp` longest error a constraint may ask for in one iteration; `tolerance` error
+    below which a constraint is met; `variation_tolerance` error change below which a frame has
+    stopped progressing; `max_iterations` the cap; `rank_tolerance` relative rank threshold of
+    projectors and inverses; `damping_epsilon` / `damping_max` ε and λ_max of the damping;
+    `preservation_gain` α of joint-angle preservation; `max_limit_loops` bound of the clamping
+    loop; `max_step` / `max_preservation_step` largest change of one unknown (radians; root
+    translation: fraction of the size) per level and iteration; `preservation_tolerance`
+    preservation step (radians) below which preservation counts as converged;
+    `polish_iterations` the final steps of a stalled frame; `translation_scale` the root
+    translation (fraction of the size) that weighs like one radian.
+    """
+
+    max_iterations: int = 40
+    error_clamp: float = 0.2
+    tolerance: float = 1e-6
+    variation_tolerance: float = 1e-4
+    rank_tolerance: float = 1e-6
+    damping_epsilon: float = 0.01
+    damping_max: float = 0.04
+    preservation_gain: float = 0.5
+    max_limit_loops: int = 8
+    max_step: float = 0.4
+    max_preservation_step: float = 0.2
+    preservation_tolerance: float = 1e-3
+    polish_iterations: int = 6
+    translation_scale: float = 0.02
+
+
+def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarray:
+    """The kernels' settings array (kernels.N_SETTINGS,), lengths in clip units."""
+    v = np.zeros(kn.N_SETTINGS)
+    v[kn.S_MAX_IT] = st.max_iterations
+    v[kn.S_POLISH] = st.polish_iterations
+    v[kn.S_TOL] = st.tolerance
+    v[kn.S_VTOL] = st.variation_tolerance
+    v[kn.S_PTOL] = st.preservation_tolerance
+    v[kn.S_CLAMP] = st.error_clamp
+    v[kn.S_RTOL] = st.rank_tolerance
+    v[kn.S_ATOL] = 1e-12 * size
+    v[kn.S_EPS] = st.damping_epsilon * size
+    v[kn.S_LAM] = st.damping_max * size
+    v[kn.S_ALPHA] = st.preservation_gain
+    v[kn.S_MAX_STEP] = st.max_step
+    v[kn.S_MAX_PSTEP] = st.max_preservation_step
+    v[kn.S_LIMIT_LOOPS] = st.max_limit_loops
+    v[kn.S_PRESERVE] = 1.0 if preserve else 0.0
+    v[kn.S_SIZE] = size
+    return v
+
+
+def recruited_columns(skeleton: Skeleton, constraint: BoundConstraint) -> np.ndarray:
+    """Clip columns a constraint may move: its recruited joints' rotation channels, plus the
+    position channels of a recruited root."""
+    cols: list[int] = []
+    for j in constraint.recruit_joints:
+        cols.extend(skeleton.rotation_columns[j])
+        if skeleton.parents[j] < 0:
+            cols.extend(int(c) for c in skeleton.position_columns[j] if c >= 0)
+    return np.unique(np.array(cols, dtype=np.int64))
+
+
+def clamp_limits(channels: np.ndarray, limits) -> np.ndarray:
+    """(F, C) channels with every limited column clamped into its range (a copy)."""
+    out = np.array(channels, dtype=float)
+    for c, (lo, hi) in limits.items():
+        out[:, c] = np.clip(out[:, c], lo, hi)
+    return out
+
+
+def solver_values(skeleton: Skeleton, channels_deg: np.ndarray) -> np.ndarray:
+    """(F, C) clip channels (degrees) -> (F, C + 1) solver values: rotations in radians,
+    positions unchanged, plus a zero pad column (index C) read by missing rotation slots."""
+    out = np.zeros((channels_deg.shape[0], skeleton.n_channels + 1))
+    out[:, :-1] = channels_deg
+    rot = np.flatnonzero(skeleton.channel_is_rotation)
+    out[:, rot] = np.radians(out[:, rot])
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class FKPlan:
+    """FK of the joints that matter, in topological order (see solver.ik.kernels), and the
+    unknowns: `columns` (n,) clip columns (sorted), `rows` (M,) the evaluated joints."""
+
+    columns: np.ndarray
+    joints: np.ndarray
+    parent: np.ndarray
+    offset: np.ndarray
+    rot_col: np.ndarray
+    rot_axis: np.ndarray
+    pos_col: np.ndarray
+    dof_col: np.ndarray
+    dof_row: np.ndarray
+    dof_slot: np.ndarray
+    moves: np.ndarray
+
+    @staticmethod
+    def build(skeleton: Skeleton, columns: np.ndarray, needed: set[int]) -> FKPlan:
+        columns = np.unique(np.asarray(columns, dtype=np.int64))
+        pad = skeleton.n_channels
+        dof_joint = skeleton.channel_joint[columns]
+        is_rot = skeleton.channel_is_rotation[columns]
+        if np.any(~is_rot & (skeleton.parents[dof_joint] >= 0)):
+            raise ValueError("only root position channels can be unknowns")
+        need = np.zeros(skeleton.n_joints, dtype=bool)
+        for j in {*needed, *map(int, dof_joint)}:
+            need[list(skeleton.chain(j))] = True
+        joints = np.flatnonzero(need)  # topological: parents come first
+        row = np.full(skeleton.n_joints, -1, dtype=np.int64)
+        row[joints] = np.arange(joints.size)
+        M = joints.size
+        rot_col = np.full((M, 3), pad, dtype=np.int64)
+        rot_axis = np.zeros((M, 3), dtype=np.int64)
+        for r, j in enumerate(joints):
+            order, cols = skeleton.rotation_order[j], skeleton.rotation_columns[j]
+            for s, (letter, col) in enumerate(zip(order, cols, strict=True)):
+                rot_col[r, s], rot_axis[r, s] = col, AXIS_INDEX[letter]
+        parents = skeleton.parents[joints]
+        dof_slot = np.empty(columns.size, dtype=np.int64)
+        for i, (c, a) in enumerate(zip(columns, dof_joint, strict=True)):
+            if is_rot[i]:
+                dof_slot[i] = skeleton.rotation_columns[a].index(int(c))
+            else:
+                dof_slot[i] = 3 + skeleton.channel_axis[c]
+        moves = np.zeros((M, columns.size), dtype=bool)
+        for i, a in enumerate(dof_joint):
+            below = [a, *skeleton.descendants(int(a))]
+            moves[row[below][row[below] >= 0], i] = True
+        return FKPlan(
+            columns=columns,
+            joints=joints,
+            parent=np.where(parents < 0, -1, row[np.maximum(parents, 0)]),
+            offset=np.ascontiguousarray(skeleton.offsets[joints], dtype=float),
+            rot_col=rot_col,
+            rot_axis=rot_axis,
+            pos_col=np.ascontiguousarray(skeleton.position_columns[joints], dtype=np.int64),
+            dof_col=columns.copy(),
+            dof_row=row[dof_joint],
+            dof_slot=dof_slot,
+            moves=moves,
+        )
+
+    def row(self, joint: int) -> int:
+        r = np.flatnonzero(self.joints == joint)
+        if r.size == 0:
+            raise KeyError(f"joint {joint} is not evaluated by this plan")
+        return int(r[0])
+
+    def fk_args(self) -> tuple:
+        return (self.parent, self.offset, self.rot_col, self.rot_axis, self.pos_col)
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A bound set on a clip as kernel arrays, over all F frames of the clip.
+
+    `active` (F,) bool: frames where some goal is active (the frames to solve); `base_values`
+    (F, V) the original frames as solver values with every limited channel clamped into its
+    range; `theta0` (F, n) their unknowns (the start and the preservation target); the rest is
+    described in solver.ik.kernels.
+    """
+
+    clip: Clip
+    bound: BoundSet
+    settings: SolverSettings
+    size: float
+    plan: FKPlan
+    active: np.ndarray
+    base_values: np.ndarray
+    theta0: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    limited: np.ndarray
+    vs: np.ndarray
+    step_scale: np.ndarray
+    task_args: tuple
+    st: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return int(self.plan.columns.size)
+
+    def kernel_args(self) -> tuple:
+        """The arguments of kernels.solve_span after (frames, carry)."""
+        p = self.plan
+        return (
+            self.base_values,
+            self.theta0,
+            self.lower,
+            self.upper,
+            self.limited,
+            self.vs,
+            self.step_scale,
+            *p.fk_args(),
+            p.dof_col,
+            p.dof_row,
+            p.dof_slot,
+            p.moves,
+            *self.task_args,
+            self.st,
+        )
+
+    def channels(self, frames: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """Clip channels (k, C) of `frames` with solved unknowns `theta` (k, n): the original
+        (limits clamped) elsewhere; a channel the solve left exactly at its start keeps its
+        exact original text (no degree-radian round trip)."""
+        sk = self.clip.skeleton
+        cols = self.plan.columns
+        out = clamp_limits(self.clip.channels[frames], self.bound.limits)
+        rot = sk.channel_is_rotation[cols]
+        values = np.where(rot, np.degrees(theta), theta)
+        values = np.where(theta == self.theta0[frames], out[:, cols], values)
+        out[:, cols] = values
+        return clamp_limits(out, self.bound.limits)
+
+
+def _limit_arrays(skeleton: Skeleton, columns: np.ndarray, limits) -> tuple[np.ndarray, np.ndarray]:
+    """Solver-unit bounds (n,) for the unknown `columns` (radians for rotations, ±inf: none)."""
+    lower = np.full(columns.size, -np.inf)
+    upper = np.full(columns.size, np.inf)
+    for i, c in enumerate(columns):
+        if int(c) in limits:
+            lo, hi = limits[int(c)]
+            f = np.radians if skeleton.channel_is_rotation[c] else float
+            lower[i], upper[i] = f(lo), f(hi)
+    return lower, upper
+
+
+def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None = None) -> Problem:
+    """The kernel arrays of `bound` on every frame of `clip` (the ORIGINAL motion: the goals'
+    original trajectories and the preservation target)."""
+    st = settings or SolverSettings()
+    sk = clip.skeleton
+    F, K = clip.n_frames, len(bound.constraints)
+    tracks = goal_tracks(bound, clip.times, forward_kinematics(sk, clip.channels)) if K else ()
+    active = np.any([t.goal_active for t in tracks], axis=0) if K else np.zeros(F, dtype=bool)
+    recruited = [recruited_columns(sk, c) for c in bound.constraints]
+    columns = np.unique(np.concatenate(recruited)) if K else np.zeros(0, dtype=np.int64)
+    needed = {c.effector for c in bound.constraints}
+    needed |= {term.frame for t in tracks for term in t.terms if term.frame != WORLD}
+    plan = FKPlan.build(sk, columns, needed)
+    size = skeleton_size(sk)
+    lower, upper = _limit_arrays(sk, plan.columns, bound.limits)
+    base_values = solver_values(sk, clamp_limits(clip.channels, bound.limits))
+    theta0 = np.ascontiguousarray(np.clip(base_values[:, plan.columns], lower, upper))
+    rot = sk.channel_is_rotation[plan.columns]
+    vs = np.where(rot, 1.0, st.translation_scale * size)
+    step_scale = np.where(rot, 1.0, size) / vs
+
+    # Tasks stacked level by level (highest first), each level's tasks in set order.
+    priorities = sorted({c.priority for c in bound.constraints})
+    order = sorted(range(K), key=lambda k: (priorities.index(bound.constraints[k].priority), k))
+    task_m = np.array(
+        [np.asarray(c.rows).reshape(-1, 3).shape[0] for c in bound.constraints], dtype=np.int64
+    ).reshape(K)
+    row_start = np.zeros(K, dtype=np.int64)
+    level_start = np.zeros(len(priorities) + 1, dtype=np.int64)
+    at = 0
+    for k in order:
+        row_start[k] = at
+        at += int(task_m[k])
+        level_start[priorities.index(bound.constraints[k].priority) + 1] = at
+    for lv in range(1, len(level_start)):
+        level_start[lv] = max(level_start[lv], level_start[lv - 1])
+    task_level = np.array(
+        [priorities.index(c.priority) for c in bound.constraints], dtype=np.int64
+    ).reshape(K)
+    level_recruit = np.zeros((len(priorities), plan.columns.size), dtype=bool)
+    rows = np.zeros((K, 3, 3))
+    for k, c in enumerate(bound.constraints):
+        level_recruit[task_level[k]] |= np.isin(plan.columns, recruited[k])
+        r = np.asarray(c.rows, dtype=float).reshape(-1, 3)
+        rows[k, : r.shape[0]] = r
+    term_start = np.zeros(K + 1, dtype=np.int64)
+    term_row, weights, points = [], [], []
+    for k, t in enumerate(tracks):
+        for term in t.terms:
+            term_row.append(-1 if term.frame == WORLD else plan.row(term.frame))
+            weights.append(term.weight)
+            points.append(term.local_point)
+        term_start[k + 1] = len(term_row)
+    T = len(term_row)
+    term_weight = np.ascontiguousarray(np.stack(weights, axis=1)) if T else np.zeros((F, 0))
+    term_point = np.ascontiguousarray(np.stack(points, axis=1)) if T else np.zeros((F, 0, 3))
+    constrained = (
+        np.ascontiguousarray(np.stack([t.constrained for t in tracks], axis=1))
+        if K
+        else np.zeros((F, 0), dtype=bool)
+    )
+    task_args = (
+        np.array([plan.row(c.effector) for c in bound.constraints], dtype=np.int64).reshape(K),
+        np.array([c.offset for c in bound.constraints], dtype=float).reshape(K, 3),
+        rows,
+        task_m,
+        row_start,
+        task_level,
+        level_start,
+        level_recruit,
+        term_start,
+        np.array(term_row, dtype=np.int64),
+        term_weight,
+        term_point,
+        constrained,
+    )
+    return Problem(
+        clip=clip,
+        bound=bound,
+        settings=st,
+        size=size,
+        plan=plan,
+        active=active,
+        base_values=base_values,
+        theta0=theta0,
+        lower=lower,
+        upper=upper,
+        limited=np.isfinite(lower) | np.isfinite(upper),
+        vs=vs,
+        step_scale=step_scale,
+        task_args=task_args,
+        st=settings_vector(st, size, bound.preserve_joint_angles),
+    )
+
+
+def frame_kinematics(plan: FKPlan, values: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The kernels' FK of one frame's solver values (V,): world rotations R (M, 3, 3) and origins
+    p (M, 3) of `plan.joints`, and each unknown's world axis and pivot (n, 3) (for tests and
+    tools; the solver calls the kernels directly)."""
+    M, n = plan.joints.size, plan.columns.size
+    R, p = np.empty((M, 3, 3)), np.empty((M, 3))
+    R_par, ax_local = np.empty((M, 3, 3)), np.empty((M, 3, 3))
+    axis, pivot = np.empty((n, 3)), np.empty((n, 3))
+    kn.forward(np.asarray(values, dtype=float), *plan.fk_args(), R, p, R_par, ax_local)
+    kn.unknown_axes(plan.dof_row, plan.dof_slot, p, R_par, ax_local, axis, pivot)
+    return R, p, axis, pivot
+
+
+def task_error_jacobian(problem: Problem, frame: int, values: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Every task's stacked error e (m_total,) and Jacobian J (m_total, n) (of rows @ (x - g),
+    unscaled unknowns) on `frame` with the solver values `values` (V,) (for tests and tools)."""
+    plan = problem.plan
+    R, p, axis, pivot = frame_kinematics(plan, values)
+    level_start = problem.task_args[6]
+    m_total = int(level_start[-1])
+    e, J = np.empty(m_total), np.empty((m_total, plan.columns.size))
+    (
+        task_row,
+        task_offset,
+        rows,
+        task_m,
+        row_start,
+        _,
+        _,
+        _,
+        term_start,
+        term_row,
+        weight,
+        point,
+        constrained,
+    ) = problem.task_args
+    kn.task_rows(
+        int(frame),
+        R,
+        p,
+        axis,
+        pivot,
+        plan.moves,
+        plan.dof_slot,
+        task_row,
+        task_offset,
+        rows,
+        task_m,
+        row_start,
+        term_start,
+        term_row,
+        weight,
+        point,
+        constrained,
+        e,
+        J,
+    )
+    return e, J
