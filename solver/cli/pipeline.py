@@ -90,7 +90,9 @@ def apply_set(
     text = format_bvh(result.clip)
     report_text = None
     if report is not None:
-        report_text = dump_report(edit_report(clip, bound, result.errors, result.solve_seconds))
+        report_text = dump_report(
+            edit_report(clip, result.clip, bound, result.errors, result.solve_seconds)
+        )
     _write(output, text)
     if report_text is not None:
         _write(report, report_text)

@@ -1,4 +1,4 @@
-"""The `--report` JSON of `defmove apply` (see ../shared/specs/cli.md)."""
+"""The `--report` JSON of `defmove apply` (see ../shared/specs/cli.md and docs/cli.md)."""
 
 from __future__ import annotations
 
@@ -6,18 +6,22 @@ import json
 from typing import Any
 
 from solver.clip import Clip
+from solver.ik.smoothness import edit_smoothness
 from solver.sets.model import BoundSet
 
 
-def edit_report(clip: Clip, bound: BoundSet, errors, solve_seconds: float) -> dict[str, Any]:
-    """The report document: frames, frame time, solve time, per-constraint error per frame.
+def edit_report(
+    original: Clip, edited: Clip, bound: BoundSet, errors, solve_seconds: float
+) -> dict[str, Any]:
+    """The report document: frames, frame time, solve time, per-constraint error per frame, and
+    how smooth the edit is (`solver.ik.smoothness`).
 
     `errors` (F, K) distances in the set's units between each effector and its instantaneous goal
     in the constrained dimensions (0 where the constraint is not active), K in `bound` order.
     """
     return {
-        "frames": clip.n_frames,
-        "frame_time": clip.frame_time,
+        "frames": original.n_frames,
+        "frame_time": original.frame_time,
         "solve_seconds": float(solve_seconds),
         "constraints": [
             {
@@ -27,6 +31,31 @@ def edit_report(clip: Clip, bound: BoundSet, errors, solve_seconds: float) -> di
             }
             for k, c in enumerate(bound.constraints)
         ],
+        **smoothness_fields(original, edited),
+    }
+
+
+def smoothness_fields(original: Clip, edited: Clip) -> dict[str, Any]:
+    """`"smoothness"`: {joint name: largest |u_{t+1} − u_t| in degrees}, as the contract says;
+    `"smoothness_summary"`: the worst rotation jump, the translation figure (joints with position
+    channels: the root) and the bounds in force at the clip's frame rate (issue 7's rule)."""
+    s = edit_smoothness(original, edited)
+    worst = s.worst_rotation()
+    return {
+        "smoothness": s.joint_max_deg(),
+        "smoothness_summary": {
+            "frame_rate": s.frame_rate,
+            "rotation_bound_deg": s.rotation_bound_deg,
+            "rotation_max_deg": worst.value,
+            "rotation_max_joint": worst.joint or None,
+            "rotation_max_frame": worst.frame if worst.frame >= 0 else None,
+            "rotation_values_over_bound": len(s.rotation_jumps()),
+            "translation_unit": "figure size per frame^2",
+            "translation_bound": s.translation_bound,
+            "translation_max": s.worst_translation().value,
+            "translation_values_over_bound": len(s.translation_jumps()),
+            "figure_size": s.size,
+        },
     }
 
 

@@ -245,7 +245,11 @@ def test_apply_report_has_exactly_the_contract_shape(tmp_path: Path):
     assert out.returncode == 0, out.stderr
     doc = json.loads(report.read_text(encoding="utf-8"))
     clip = read_bvh(SHORT)
-    assert set(doc) == {"frames", "frame_time", "solve_seconds", "constraints"}
+    contract = {"frames", "frame_time", "solve_seconds", "constraints", "smoothness"}
+    assert set(doc) == contract | {"smoothness_summary"}  # the one addition: docs/cli.md
+    assert list(doc["smoothness"]) == list(clip.skeleton.names)
+    assert all(isinstance(v, float | int) and v >= 0 for v in doc["smoothness"].values())
+    assert max(doc["smoothness"].values()) > 0  # measured on the edited clip, not the input
     assert doc["frames"] == clip.n_frames == 24
     assert doc["frame_time"] == declared_frame_time(SHORT)
     assert isinstance(doc["solve_seconds"], float | int) and doc["solve_seconds"] >= 0

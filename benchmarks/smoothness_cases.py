@@ -1,0 +1,134 @@
+"""The edits on which issue 7's smoothness rule must hold, as named cases.
+
+- the three demo edits (`resources/demo_arm_*.json` on `resources/demo_dance.bvh`);
+- the solver benchmark's reference set (`bench_solver.reference_set`: feet P1, elbow P2,
+  conflicting wrist P3, all active on every frame) on both reference clips;
+- a reach edit with conflicting levels (`reach_set`) on shared clips of other naming families,
+  up axes and frame rates.
+
+`benchmarks/smoothness_report.py` runs them on whole clips; `tests/solver/test_smoothness.py`
+runs them through the same builders.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.bench_solver import SHARED_BVH, reference_set
+from defmove_resources import resource_path
+from solver.clip import Clip
+from solver.files.bvh import read_bvh
+from solver.files.units import AXES, clip_units
+from solver.ik.problem import skeleton_size
+from solver.sets.binding import bind_constraint_set
+from solver.sets.io import constraint_set_from_dict, load_constraint_set
+from solver.sets.model import BoundSet
+
+
+def reach_set(clip: Clip) -> dict:
+    """A reach edit with conflicting levels, as a v1 document (H-Anim names, clip units).
+
+    Both feet hold their paths (P1); the left hand rises by 15% of the figure's size (P2) while
+    the left elbow is pushed down by 10% (P3): the hand cannot rise that far above a lowered
+    elbow, so P3 gives way. Both goals are offsets from the original path (always within reach)
+    along the clip's up axis, and ease in and out with smoothstep ramps of a fifth of the clip
+    each: on from 20% to 40% of its duration, off from 60% to 80%.
+    """
+    up = np.zeros(3)
+    up[AXES.index(clip_units(clip).up)] = 1.0
+    size = skeleton_size(clip.skeleton)
+    T = clip.duration
+    timing = [round(f * T, 6) for f in (0.2, 0.4, 0.6, 0.8)]
+
+    def offset_goal(fraction: float) -> list[dict]:
+        offset = [float(v) for v in fraction * size * up]
+        return [{"kind": "offset", "offset": offset, "frame": "world", "timing": timing}]
+
+    return {
+        "format": "defmove.constraints",
+        "version": 1,
+        "units": "clip",
+        "preserve_joint_angles": True,
+        "constraints": [
+            {"name": "left foot", "effector": "l_talocrural", "priority": 1},
+            {"name": "right foot", "effector": "r_talocrural", "priority": 1},
+            {
+                "name": "left hand up",
+                "effector": "l_radiocarpal",
+                "priority": 2,
+                "goals": offset_goal(0.15),
+            },
+            {
+                "name": "left elbow down",
+                "effector": "l_elbow",
+                "priority": 3,
+                "goals": offset_goal(-0.10),
+            },
+        ],
+    }
+
+
+@dataclass(frozen=True)
+class SmoothnessCase:
+    """One edit: `clip` a BVH path, from its frame `first_frame` on; `make_set` builds the v1
+    document from that clip, or `set_path` names a constraint-set file."""
+
+    name: str
+    clip: Path
+    make_set: Callable[[Clip], dict] | None = None
+    set_path: Path | None = None
+    first_frame: int = 0
+
+    def load(self) -> tuple[Clip, BoundSet]:
+        """The clip and the set bound to it."""
+        clip = read_bvh(self.clip)
+        if self.first_frame:
+            clip = clip.with_channels(clip.channels[self.first_frame :])
+        if self.set_path is not None:
+            cset = load_constraint_set(self.set_path)
+        else:
+            cset = constraint_set_from_dict(self.make_set(clip))
+        return clip, bind_constraint_set(cset, clip)
+
+
+DEMO_CASES = tuple(
+    SmoothnessCase(
+        f"demo {variant}",
+        resource_path("demo_dance.bvh"),
+        set_path=resource_path(f"demo_arm_{variant}.json"),
+    )
+    for variant in ("elbow_first", "wrist_first", "same_level")
+)
+# Frame 0 of cmu_01_01 is the BVH conversion's rest pose: the original itself turns the left
+# forearm by 136° into frame 1. An edit that meets the same root-frame goals on both frames must
+# add about as much there whatever the solver, so the rule is measured from frame 1 on.
+REFERENCE_CASES = (
+    SmoothnessCase(
+        "reference cmu_01_01_jump.bvh",
+        SHARED_BVH / "cmu_01_01_jump.bvh",
+        make_set=reference_set,
+        first_frame=1,
+    ),
+    SmoothnessCase(
+        "reference cmu_131_03_hop_meters.bvh",
+        SHARED_BVH / "cmu_131_03_hop_meters.bvh",
+        make_set=reference_set,
+    ),
+)
+REACH_CLIPS = (
+    "cmu_05_11_dance_pirouette.bvh",  # Poser names, 120 fps, cm
+    "pymo_av_8walk_xyz.bvh",  # PyMO, XYZ order, 120 fps, inches
+    "fair1_jumping_zup.bvh",  # Z up, 119.88 fps
+    "mocapbank_19joints_crlf.bvh",  # Biovision, 30 fps
+    "bandai_walk_normal_001.bvh",  # Bandai-Namco, 6 channels on every joint, 30 fps
+    "mixamo_style_fingers_freebvh.bvh",  # Mixamo, 30 fps, 69 frames
+    "cmu_jumping_jacks_30fps.bvh",  # CMU (3ds Max naming), 30 fps
+)
+REACH_CASES = tuple(
+    SmoothnessCase(f"reach {name}", SHARED_BVH / name, make_set=reach_set) for name in REACH_CLIPS
+)
+ALL_CASES = DEMO_CASES + REFERENCE_CASES + REACH_CASES

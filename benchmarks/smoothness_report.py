@@ -1,0 +1,86 @@
+"""How smooth the solver's edits are: issue 7's rule on every case of `smoothness_cases`.
+
+    .venv/bin/python benchmarks/smoothness_report.py [NAME_PART ...] [--json]
+
+Solves each case on its whole clip (or only the cases whose name contains one of the given
+parts) and prints the largest |u_{t+1} − u_t| (degrees) with its joint and frame, how many
+joint-frames and frames exceed the bound, the largest added root-translation second difference
+(fraction of the figure's size per frame²) and the bounds in force at the clip's frame rate
+(`solver.ik.smoothness`). The rule holds where both "over" counts are 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # `benchmarks` run as a script
+
+from benchmarks.smoothness_cases import ALL_CASES, SmoothnessCase
+from solver.ik.edit import edit_clip
+from solver.ik.smoothness import edit_smoothness
+
+
+def measure(case: SmoothnessCase) -> dict:
+    """Solve `case` once and return its smoothness figures."""
+    clip, bound = case.load()
+    start = time.perf_counter()
+    result = edit_clip(clip, bound)
+    seconds = time.perf_counter() - start
+    s = edit_smoothness(clip, result.clip)
+    worst, jumps = s.worst_rotation(), s.rotation_jumps()
+    worst_t, jumps_t = s.worst_translation(), s.translation_jumps()
+    return {
+        "case": case.name,
+        "frames": clip.n_frames,
+        "solved": int(result.solved.sum()),
+        "frame_rate": round(s.frame_rate, 3),
+        "solve_seconds": round(seconds, 3),
+        "rotation_bound_deg": s.rotation_bound_deg,
+        "rotation_max_deg": worst.value,
+        "rotation_max_joint": worst.joint,
+        "rotation_max_frame": worst.frame,
+        "rotation_over": len(jumps),
+        "rotation_frames_over": len({j.frame for j in jumps}),
+        "translation_bound": s.translation_bound,
+        "translation_max": worst_t.value,
+        "translation_max_frame": worst_t.frame,
+        "translation_over": len(jumps_t),
+        "holds": s.holds,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("names", nargs="*", help="run only cases whose name contains one of these")
+    ap.add_argument("--json", action="store_true", help="print the figures as JSON lines")
+    args = ap.parse_args()
+    cases = [c for c in ALL_CASES if not args.names or any(n in c.name for n in args.names)]
+    for case in cases:
+        f = measure(case)
+        if args.json:
+            print(json.dumps(f), flush=True)
+            continue
+        verdict = "holds" if f["holds"] else "FAILS"
+        print(
+            f"{f['case']}: {f['frames']} frames at {f['frame_rate']:g} fps, "
+            f"{f['solved']} solved in {f['solve_seconds']:.2f} s: {verdict}"
+        )
+        print(
+            f"  rotation: max {f['rotation_max_deg']:.2f}° on {f['rotation_max_joint']} "
+            f"at frame {f['rotation_max_frame']}; {f['rotation_over']} joint-frames on "
+            f"{f['rotation_frames_over']} frames over {f['rotation_bound_deg']:.2f}°"
+        )
+        print(
+            f"  root translation: max {f['translation_max']:.2e} of the size per frame² "
+            f"at frame {f['translation_max_frame']}; {f['translation_over']} over "
+            f"{f['translation_bound']:.2e}",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
