@@ -27,6 +27,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 
 from solver.clip import Clip
 from solver.errors import SolveCancelledError
@@ -107,15 +108,28 @@ class PreparedEdit:
     def bound(self) -> BoundSet:
         return self.problem.bound
 
-    def _span(self, frames: np.ndarray, carry: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Solve `frames` (consecutive, in order) by continuation from `carry` (n,), updated."""
+    def _span(
+        self, frames: np.ndarray, carry: np.ndarray, target: np.ndarray
+    ) -> tuple[np.ndarray, ...]:
+        """Solve `frames` (consecutive, in order) by continuation from `carry` (n,), updated,
+        with preservation pulling towards `target` (k, n)."""
         pb = self.problem
         k, K = frames.size, len(pb.bound.constraints)
         theta = np.empty((k, pb.n))
         err = np.empty((k, K))
         its = np.empty(k, dtype=np.int64)
-        kernels.solve_span(frames, carry, *pb.kernel_args(), theta, err, its)
+        kernels.solve_span(frames, carry, target, *pb.kernel_args(), theta, err, its)
         return theta, err, its
+
+    def _smoothed_target(self, s: int, e: int, theta: np.ndarray) -> np.ndarray:
+        """Preservation targets (e - s, n) of the run [s, e) for the second pass: the original
+        unknowns plus the first pass's edit (theta (e - s, n) - original) low-passed along time
+        (Gaussian, σ = `smoothing_seconds`; zero beyond the run, where the clip is original)."""
+        pb = self.problem
+        theta0 = pb.theta0[s:e]
+        sigma = pb.settings.smoothing_seconds / pb.clip.frame_time
+        delta = gaussian_filter1d(theta - theta0, sigma, axis=0, mode="constant", cval=0.0)
+        return np.clip(theta0 + delta, pb.lower, pb.upper)
 
     def solve(
         self,
@@ -156,12 +170,9 @@ class PreparedEdit:
         errors = np.zeros((F, K))
         iterations = np.zeros(F, dtype=np.int64)
         solved = np.zeros(F, dtype=bool)
-        # Each run that holds a wanted active frame, solved from its start to its last one.
-        spans = []
-        for s, e in self.runs:
-            hit = np.flatnonzero(wanted[s:e])
-            if hit.size:
-                spans.append((s, s + int(hit[-1]) + 1))
+        # Each run that holds a wanted active frame, solved whole (its smoothing pass reads
+        # the whole run).
+        spans = [(s, e) for s, e in self.runs if wanted[s:e].any()]
         total = sum(e - s for s, e in spans)
         if total == 0:
             if progress is not None:
@@ -173,12 +184,23 @@ class PreparedEdit:
         results: queue.Queue = queue.Queue()
 
         def solve_run(s: int, e: int) -> None:
-            carry = np.zeros(pb.n)
-            for a in range(s, e, chunk):
-                if stop.is_set():
-                    return
-                fr = np.arange(a, min(e, a + chunk))
-                results.put((fr, *self._span(fr, carry)))
+            """Both passes over the run [s, e) (see the module docstring), in pieces."""
+            first = np.empty((e - s, pb.n))
+            target = pb.theta0[s:e]
+            smooth = pb.settings.smoothing_seconds > 0
+            for final in (False, True) if smooth else (True,):
+                carry = np.zeros(pb.n)
+                for a in range(s, e, chunk):
+                    if stop.is_set():
+                        return
+                    fr = np.arange(a, min(e, a + chunk))
+                    theta, err, its = self._span(fr, carry, target[a - s : a - s + fr.size])
+                    if final:
+                        results.put((fr, theta, err, its))
+                    else:
+                        first[a - s : a - s + fr.size] = theta
+                if not final:
+                    target = self._smoothed_target(s, e, first)
 
         n_threads = min(default_threads() if threads is None else threads, len(spans))
         done = 0
@@ -237,7 +259,8 @@ class PreparedEdit:
             rot = pb.clip.skeleton.channel_is_rotation[pb.plan.columns]
             carry = np.where(rot, np.radians(start_values), start_values) - pb.theta0[f]
         fr = np.array([f])
-        theta, err, _ = self._span(fr, carry)
+        # Preservation holds the start's edit: the preview follows the change only.
+        theta, err, _ = self._span(fr, carry, (pb.theta0[f] + carry)[None])
         return pb.channels(fr, theta)[0], err[0] / pb.bound.set_to_clip
 
 

@@ -34,8 +34,8 @@ _JIT = {"cache": True, "nogil": True, "fastmath": False}
 # Settings vector indices (see `settings_vector`).
 S_MAX_IT, S_POLISH, S_TOL, S_VTOL, S_PTOL, S_CLAMP = 0, 1, 2, 3, 4, 5
 S_RTOL, S_ATOL, S_EPS, S_LAM, S_ALPHA, S_MAX_STEP, S_MAX_PSTEP = 6, 7, 8, 9, 10, 11, 12
-S_LIMIT_LOOPS, S_PRESERVE, S_SIZE = 13, 14, 15
-N_SETTINGS = 16
+S_LIMIT_LOOPS, S_PRESERVE, S_SIZE, S_LM = 13, 14, 15, 16
+N_SETTINGS = 17
 
 
 @njit(**_JIT)
@@ -62,28 +62,107 @@ def _matmul3(A: np.ndarray, B: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit(**_JIT)
+def exp_so3(w, out) -> None:
+    """out (3, 3) = exp([w]x), the rotation by |w| radians about w (3,) (Rodrigues)."""
+    th2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+    th = np.sqrt(th2)
+    if th < 1e-8:  # series to second order: exact in floating point here
+        a, b = 1.0 - th2 / 6.0, 0.5 - th2 / 24.0
+    else:
+        a, b = np.sin(th) / th, (1.0 - np.cos(th)) / th2
+    x, y, z = w[0], w[1], w[2]
+    out[0, 0] = 1.0 - b * (y * y + z * z)
+    out[1, 1] = 1.0 - b * (x * x + z * z)
+    out[2, 2] = 1.0 - b * (x * x + y * y)
+    out[0, 1] = b * x * y - a * z
+    out[1, 0] = b * x * y + a * z
+    out[0, 2] = b * x * z + a * y
+    out[2, 0] = b * x * z - a * y
+    out[1, 2] = b * y * z - a * x
+    out[2, 1] = b * y * z + a * x
+
+
+@njit(**_JIT)
+def log_so3(R, out) -> None:
+    """out (3,) = the rotation vector w with exp([w]x) = R (3, 3), |w| <= pi."""
+    c = min(1.0, max(-1.0, 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)))
+    th = np.arccos(c)
+    vx, vy, vz = R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]
+    if th < 1e-6:
+        f = 0.5 + th * th / 12.0
+        out[0], out[1], out[2] = f * vx, f * vy, f * vz
+    elif th < 3.0:
+        f = th / (2.0 * np.sin(th))
+        out[0], out[1], out[2] = f * vx, f * vy, f * vz
+    else:  # near pi: the axis from the symmetric part (the skew part vanishes)
+        k = 0
+        if R[1, 1] > R[k, k]:
+            k = 1
+        if R[2, 2] > R[k, k]:
+            k = 2
+        ax = np.empty(3)
+        for a in range(3):
+            ax[a] = 0.5 * (R[a, k] + R[k, a]) if a != k else R[k, k] - c
+        ax /= np.sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2])
+        v = vx * ax[0] + vy * ax[1] + vz * ax[2]
+        if v < 0.0:
+            ax = -ax
+        for a in range(3):
+            out[a] = th * ax[a]
+
+
+@njit(**_JIT)
+def channel_rotation(values, rot_col, rot_axis, out) -> None:
+    """out (3, 3) the local rotation of one row's rotation channels (rot_col, rot_axis (3,))."""
+    E = np.empty((3, 3))
+    T = np.empty((3, 3))
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = 1.0 if a == b else 0.0
+    for sl in range(3):
+        _elementary(rot_axis[sl], values[rot_col[sl]], E)
+        _matmul3(out, E, T)
+        out[:, :] = T
+
+
+@njit(**_JIT)
 def forward(
-    values, fk_parent, fk_offset, fk_rot_col, fk_rot_axis, fk_pos_col, R, p, R_par, ax_local
+    values,
+    fk_parent,
+    fk_offset,
+    fk_rot_col,
+    fk_rot_axis,
+    fk_pos_col,
+    free_rot,
+    R_free,
+    R,
+    p,
+    R_par,
+    ax_local,
 ) -> None:
     """FK of one frame: R (M, 3, 3) world rotations, p (M, 3) world origins, R_par (M, 3, 3) the
     parent's world rotation (identity for a root), ax_local (M, 3, 3) [r, slot] each rotation
-    slot's axis in the parent's frame (after the slots before it)."""
+    slot's axis in the parent's frame (after the slots before it). Rows with `free_rot` (M,)
+    take their local rotation from R_free (M, 3, 3) instead of their channels."""
     M = fk_parent.shape[0]
     E = np.empty((3, 3))
     Q = np.empty((3, 3))
     T = np.empty((3, 3))
     t = np.empty(3)
     for r in range(M):
-        for a in range(3):
-            for b in range(3):
-                Q[a, b] = 1.0 if a == b else 0.0
-        for sl in range(3):
-            ax = fk_rot_axis[r, sl]
+        if free_rot[r]:
+            Q[:, :] = R_free[r]
+        else:
             for a in range(3):
-                ax_local[r, sl, a] = Q[a, ax]  # column `ax` of the slots so far
-            _elementary(ax, values[fk_rot_col[r, sl]], E)
-            _matmul3(Q, E, T)
-            Q[:, :] = T
+                for b in range(3):
+                    Q[a, b] = 1.0 if a == b else 0.0
+            for sl in range(3):
+                ax = fk_rot_axis[r, sl]
+                for a in range(3):
+                    ax_local[r, sl, a] = Q[a, ax]  # column `ax` of the slots so far
+                _elementary(ax, values[fk_rot_col[r, sl]], E)
+                _matmul3(Q, E, T)
+                Q[:, :] = T
         for a in range(3):
             c = fk_pos_col[r, a]
             t[a] = fk_offset[r, a] if c < 0 else values[c]
@@ -105,12 +184,16 @@ def forward(
 
 
 @njit(**_JIT)
-def unknown_axes(dof_row, dof_slot, p, R_par, ax_local, axis, pivot) -> None:
-    """axis (n, 3) world direction of each unknown, pivot (n, 3) its joint's world origin."""
+def unknown_axes(dof_row, dof_slot, R, p, R_par, ax_local, axis, pivot) -> None:
+    """axis (n, 3) world direction of each unknown, pivot (n, 3) its joint's world origin.
+    Slot 0-2: a rotation channel; 3-5: a root position axis; 6-8: component 0-2 of a free
+    joint's rotation increment (about the joint's own axes)."""
     for i in range(dof_row.shape[0]):
         r, s = dof_row[i], dof_slot[i]
         for a in range(3):
-            if s < 3:
+            if s >= 6:
+                axis[i, a] = R[r, a, s - 6]
+            elif s < 3:
                 axis[i, a] = (
                     R_par[r, a, 0] * ax_local[r, s, 0]
                     + R_par[r, a, 1] * ax_local[r, s, 1]
@@ -133,7 +216,7 @@ def _add_point_jacobian(moves, dof_slot, axis, pivot, r, x, w, J3) -> None:
     for i in range(dof_slot.shape[0]):
         if not moves[r, i]:
             continue
-        if dof_slot[i] < 3:
+        if dof_slot[i] < 3 or dof_slot[i] >= 6:  # a rotation
             dx, dy, dz = x[0] - pivot[i, 0], x[1] - pivot[i, 1], x[2] - pivot[i, 2]
             J3[0, i] += w * (axis[i, 1] * dz - axis[i, 2] * dy)
             J3[1, i] += w * (axis[i, 2] * dx - axis[i, 0] * dz)
@@ -322,6 +405,15 @@ def priority_step(
         if eps > 0.0 and lam_max > 0.0 and smin < eps:
             ratio = smin / eps if np.isfinite(smin) else 0.0
             lam2 = lam_max * lam_max * (1.0 - ratio * ratio)
+        # Levenberg-Marquardt damping from the level's own error (Sugihara 2011): an
+        # unreachable goal leaves a large residual along a vanishing singular direction, where
+        # the undamped step |e| / σ is huge and the iteration oscillates; with λ² ∝ |e|² the
+        # step stays bounded and settles at the least-squares optimum. It vanishes as a
+        # reachable goal is met, so exact solutions stay exact.
+        e2 = 0.0
+        for q in range(mk):
+            e2 += e[c + q] * e[c + q]
+        lam2 = max(lam2, st[S_LM] * e2)
         u[:] = 0.0
         for q in range(sig.shape[0]):
             if not (sig[q] > rtol * scale and sig[q] > atol):
@@ -401,8 +493,38 @@ def _clamped_step(
                 A, e, level_start, level_recruit, free, start, pe, preserve, step_scale, st, N, ds
             )
     for i in range(n):
-        d[i] = min(max(theta[i] + ds[i] * vs[i], lower[i]), upper[i]) - theta[i]
+        if limited[i]:
+            d[i] = min(max(theta[i] + ds[i] * vs[i], lower[i]), upper[i]) - theta[i]
+        else:
+            d[i] = ds[i] * vs[i]
     return size
+
+
+@njit(**_JIT)
+def _offset_rotation(R0, theta, idx, out, X, w) -> None:
+    """out (3, 3) = R0 exp([ω]x) with ω = theta[idx] (idx (3,)); exactly R0 where ω is 0."""
+    w[0], w[1], w[2] = theta[idx[0]], theta[idx[1]], theta[idx[2]]
+    if w[0] == 0.0 and w[1] == 0.0 and w[2] == 0.0:
+        out[:, :] = R0
+        return
+    exp_so3(w, X)
+    _matmul3(R0, X, out)
+
+
+@njit(**_JIT)
+def _offset_vector(Ra, Rb, idx, out, X, w) -> None:
+    """out[idx] = log(Raᵀ Rb) (idx (3,)): the increment about Ra's axes that turns Ra onto Rb;
+    exactly 0 where Ra and Rb are equal."""
+    same = True
+    for a in range(3):
+        for b in range(3):
+            same = same and Ra[a, b] == Rb[a, b]
+            X[a, b] = Ra[0, a] * Rb[0, b] + Ra[1, a] * Rb[1, b] + Ra[2, a] * Rb[2, b]
+    if same:
+        w[:] = 0.0
+    else:
+        log_so3(X, w)
+    out[idx[0]], out[idx[1]], out[idx[2]] = w[0], w[1], w[2]
 
 
 @njit(**_JIT)
@@ -410,7 +532,7 @@ def solve_frame(
     f,
     theta,
     values,
-    theta0,
+    target,
     lower,
     upper,
     limited,
@@ -421,6 +543,8 @@ def solve_frame(
     fk_rot_col,
     fk_rot_axis,
     fk_pos_col,
+    free_rot,
+    free_idx,
     dof_col,
     dof_row,
     dof_slot,
@@ -443,7 +567,14 @@ def solve_frame(
 ) -> int:
     """Iterate frame f from theta (n,) (updated in place) to the solution; err (K,) the final
     errors (clip units). `values` (V,) the frame's solver values (scratch: the unknowns are
-    written into it). Returns the iterations taken.
+    written into it); `target` (n,) what joint-angle preservation pulls the unknowns towards.
+    Returns the iterations taken.
+
+    A free row r (`free_rot`, its unknowns `free_idx[r]` (3,)) turns by a rotation increment
+    about its own axes: its local rotation is R0 exp([ω]x) with R0 its original channels' (from
+    `values`), and theta holds ω; `target` holds the preservation target's ω. Euler channels
+    near gimbal lock would make a small rotation change a large channel change (and a channel
+    offset a large rotation change): the increments have no such singularity.
 
     Halting: met (every task within tolerance), or stalled (no error changed by more than the
     variation tolerance and the last preservation step was below its tolerance), or the cap;
@@ -479,14 +610,37 @@ def solve_frame(
     pres_size = 0.0
     polish = False
     polish_left = n_polish
+    # Free rows: original rotation R0, current R_free = R0 exp(ω), preservation target R_goal.
+    R0 = np.empty((M, 3, 3))
+    R_free = np.empty((M, 3, 3))
+    R_goal = np.empty((M, 3, 3))
+    X = np.empty((3, 3))
+    w = np.empty(3)
+    for r in range(M):
+        if free_rot[r]:
+            channel_rotation(values, fk_rot_col[r], fk_rot_axis[r], R0[r])
+            _offset_rotation(R0[r], theta, free_idx[r], R_free[r], X, w)
+            _offset_rotation(R0[r], target, free_idx[r], R_goal[r], X, w)
     it = 0
     while True:
         for i in range(n):
-            values[dof_col[i]] = theta[i]
+            if dof_slot[i] < 6:
+                values[dof_col[i]] = theta[i]
         forward(
-            values, fk_parent, fk_offset, fk_rot_col, fk_rot_axis, fk_pos_col, R, p, R_par, ax_local
+            values,
+            fk_parent,
+            fk_offset,
+            fk_rot_col,
+            fk_rot_axis,
+            fk_pos_col,
+            free_rot,
+            R_free,
+            R,
+            p,
+            R_par,
+            ax_local,
         )
-        unknown_axes(dof_row, dof_slot, p, R_par, ax_local, axis, pivot)
+        unknown_axes(dof_row, dof_slot, R, p, R_par, ax_local, axis, pivot)
         task_rows(
             f,
             R,
@@ -525,6 +679,9 @@ def solve_frame(
         fin = met or (polish and (stalled or polish_left < 0)) or it == last
         fin = fin or (not polish and stop and n_polish == 0)
         if fin or n == 0:
+            for r in range(M):  # theta's ω of the free rows: exactly 0 where never turned
+                if free_rot[r]:
+                    _offset_vector(R0[r], R_free[r], free_idx[r], theta, X, w)
             return it
         if not polish and stop:
             polish = True
@@ -556,7 +713,10 @@ def solve_frame(
         use_pe = preserve and not polish
         if use_pe:
             for i in range(n):
-                pe[i] = (theta0[i] - theta[i]) / vs[i]
+                pe[i] = (target[i] - theta[i]) / vs[i]
+            for r in range(M):  # the increment that turns R_free onto R_goal
+                if free_rot[r]:
+                    _offset_vector(R_free[r], R_goal[r], free_idx[r], pe, X, w)
         pres_size = _clamped_step(
             theta,
             lower,
@@ -575,7 +735,16 @@ def solve_frame(
             d,
         )
         for i in range(n):
-            theta[i] = min(max(theta[i] + d[i], lower[i]), upper[i])
+            if dof_slot[i] < 6:
+                theta[i] = min(max(theta[i] + d[i], lower[i]), upper[i])
+        for r in range(M):
+            if free_rot[r]:
+                i0, i1, i2 = free_idx[r, 0], free_idx[r, 1], free_idx[r, 2]
+                if d[i0] != 0.0 or d[i1] != 0.0 or d[i2] != 0.0:
+                    w[0], w[1], w[2] = d[i0], d[i1], d[i2]
+                    exp_so3(w, X)
+                    _matmul3(R_free[r], X, R[0])  # R[0] as scratch: FK rewrites it
+                    R_free[r] = R[0]
         it += 1
 
 
@@ -583,6 +752,7 @@ def solve_frame(
 def solve_span(
     frames,
     carry,
+    target,
     base_values,
     theta0,
     lower,
@@ -595,6 +765,8 @@ def solve_span(
     fk_rot_col,
     fk_rot_axis,
     fk_pos_col,
+    free_rot,
+    free_idx,
     dof_col,
     dof_row,
     dof_slot,
@@ -619,8 +791,9 @@ def solve_span(
 ) -> None:
     """Solve `frames` (k,) in order by continuation: frame f starts from θ_orig[f] + carry
     (clipped into the limits), carry (n,) being what the edit added to the frame before
-    (zeros at a run's first frame: the original pose); carry is updated in place. Results in
-    out_theta (k, n), out_err (k, K), out_iter (k,)."""
+    (zeros at a run's first frame: the original pose); carry is updated in place. `target`
+    (k, n) the preservation target of each frame. Results in out_theta (k, n), out_err (k, K),
+    out_iter (k,)."""
     n = theta0.shape[1]
     theta = np.empty(n)
     values = np.empty(base_values.shape[1])
@@ -634,7 +807,7 @@ def solve_span(
             f,
             theta,
             values,
-            theta0[f],
+            target[j],
             lower,
             upper,
             limited,
@@ -645,6 +818,8 @@ def solve_span(
             fk_rot_col,
             fk_rot_axis,
             fk_pos_col,
+            free_rot,
+            free_idx,
             dof_col,
             dof_row,
             dof_slot,

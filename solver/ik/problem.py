@@ -17,11 +17,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from solver.clip import Clip
 from solver.files.units import rest_points
 from solver.kinematics import forward_kinematics
-from solver.rotations import AXIS_INDEX
+from solver.rotations import AXIS_INDEX, euler_to_matrix, matrix_to_euler
 from solver.sets.goals import WORLD, goal_tracks
 from solver.sets.model import BoundConstraint, BoundSet
 from solver.skeleton import Skeleton
@@ -67,6 +68,8 @@ class SolverSettings:
     preservation_tolerance: float = 1e-3
     polish_iterations: int = 6
     translation_scale: float = 0.02
+    smoothing_seconds: float = 0.05
+    error_damping: float = 0.5
 
 
 def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarray:
@@ -88,6 +91,7 @@ def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarr
     v[kn.S_LIMIT_LOOPS] = st.max_limit_loops
     v[kn.S_PRESERVE] = 1.0 if preserve else 0.0
     v[kn.S_SIZE] = size
+    v[kn.S_LM] = st.error_damping
     return v
 
 
@@ -123,7 +127,13 @@ def solver_values(skeleton: Skeleton, channels_deg: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True, eq=False)
 class FKPlan:
     """FK of the joints that matter, in topological order (see solver.ik.kernels), and the
-    unknowns: `columns` (n,) clip columns (sorted), `rows` (M,) the evaluated joints."""
+    unknowns: `columns` (n,) clip columns (sorted), `joints` (M,) the evaluated joints.
+
+    A recruited joint with three rotation channels and no joint limit is a free row
+    (`free_rot` (M,) bool): its unknowns are a rotation increment about its own axes
+    (`free_idx` (M, 3), dof_slot 6-8) instead of its Euler channels, so that no recruited
+    joint has a gimbal lock. A limited joint keeps its channels: its limits are on them.
+    """
 
     columns: np.ndarray
     joints: np.ndarray
@@ -136,9 +146,15 @@ class FKPlan:
     dof_row: np.ndarray
     dof_slot: np.ndarray
     moves: np.ndarray
+    free_rot: np.ndarray
+    free_idx: np.ndarray
 
     @staticmethod
-    def build(skeleton: Skeleton, columns: np.ndarray, needed: set[int]) -> FKPlan:
+    def build(
+        skeleton: Skeleton, columns: np.ndarray, needed: set[int], limited: frozenset = frozenset()
+    ) -> FKPlan:
+        """The plan for unknown `columns`, the `needed` joints (effectors, goal frames) and the
+        `limited` clip columns (joints with any of them keep Euler-channel unknowns)."""
         columns = np.unique(np.asarray(columns, dtype=np.int64))
         pad = skeleton.n_channels
         dof_joint = skeleton.channel_joint[columns]
@@ -165,6 +181,21 @@ class FKPlan:
                 dof_slot[i] = skeleton.rotation_columns[a].index(int(c))
             else:
                 dof_slot[i] = 3 + skeleton.channel_axis[c]
+        free_rot = np.zeros(M, dtype=bool)
+        free_idx = np.zeros((M, 3), dtype=np.int64)
+        position = {int(c): i for i, c in enumerate(columns)}
+        for r, j in enumerate(joints):
+            cols = skeleton.rotation_columns[j]
+            if (
+                len(cols) == 3
+                and len(set(skeleton.rotation_order[j])) == 3
+                and all(c in position for c in cols)
+                and not any(c in limited for c in cols)
+            ):
+                free_rot[r] = True
+                for a, c in enumerate(cols):
+                    free_idx[r, a] = position[c]
+                    dof_slot[position[c]] = 6 + a
         moves = np.zeros((M, columns.size), dtype=bool)
         for i, a in enumerate(dof_joint):
             below = [a, *skeleton.descendants(int(a))]
@@ -181,6 +212,8 @@ class FKPlan:
             dof_row=row[dof_joint],
             dof_slot=dof_slot,
             moves=moves,
+            free_rot=free_rot,
+            free_idx=free_idx,
         )
 
     def row(self, joint: int) -> int:
@@ -235,6 +268,8 @@ class Problem:
             self.vs,
             self.step_scale,
             *p.fk_args(),
+            p.free_rot,
+            p.free_idx,
             p.dof_col,
             p.dof_row,
             p.dof_slot,
@@ -246,14 +281,30 @@ class Problem:
     def channels(self, frames: np.ndarray, theta: np.ndarray) -> np.ndarray:
         """Clip channels (k, C) of `frames` with solved unknowns `theta` (k, n): the original
         (limits clamped) elsewhere; a channel the solve left exactly at its start keeps its
-        exact original text (no degree-radian round trip)."""
+        exact original text (no degree-radian round trip). A free row's rotation R0 exp([ω]x)
+        is written back as Euler angles in its own order, continuous with the original."""
         sk = self.clip.skeleton
-        cols = self.plan.columns
+        plan = self.plan
+        cols = plan.columns
         out = clamp_limits(self.clip.channels[frames], self.bound.limits)
+        original = out.copy()
         rot = sk.channel_is_rotation[cols]
         values = np.where(rot, np.degrees(theta), theta)
         values = np.where(theta == self.theta0[frames], out[:, cols], values)
         out[:, cols] = values
+        for r in np.flatnonzero(plan.free_rot):
+            j = int(plan.joints[r])
+            jc = list(sk.rotation_columns[j])
+            w = theta[:, plan.free_idx[r]]  # (k, 3)
+            moved = np.any(w != 0.0, axis=1)
+            out[:, jc] = original[:, jc]
+            if moved.any():
+                order = sk.rotation_order[j]
+                ref = np.radians(original[moved][:, jc])
+                R = euler_to_matrix(ref, order) @ Rotation.from_rotvec(w[moved]).as_matrix()
+                out[np.flatnonzero(moved)[:, None], jc] = np.degrees(
+                    matrix_to_euler(R, order, reference=ref)
+                )
         return clamp_limits(out, self.bound.limits)
 
 
@@ -281,11 +332,12 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
     columns = np.unique(np.concatenate(recruited)) if K else np.zeros(0, dtype=np.int64)
     needed = {c.effector for c in bound.constraints}
     needed |= {term.frame for t in tracks for term in t.terms if term.frame != WORLD}
-    plan = FKPlan.build(sk, columns, needed)
+    plan = FKPlan.build(sk, columns, needed, frozenset(int(c) for c in bound.limits))
     size = skeleton_size(sk)
     lower, upper = _limit_arrays(sk, plan.columns, bound.limits)
     base_values = solver_values(sk, clamp_limits(clip.channels, bound.limits))
     theta0 = np.ascontiguousarray(np.clip(base_values[:, plan.columns], lower, upper))
+    theta0[:, plan.dof_slot >= 6] = 0.0  # a free row's unknowns: its rotation increment
     rot = sk.channel_is_rotation[plan.columns]
     vs = np.where(rot, 1.0, st.translation_scale * size)
     step_scale = np.where(rot, 1.0, size) / vs
@@ -364,24 +416,41 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
     )
 
 
-def frame_kinematics(plan: FKPlan, values: np.ndarray) -> tuple[np.ndarray, ...]:
-    """The kernels' FK of one frame's solver values (V,): world rotations R (M, 3, 3) and origins
-    p (M, 3) of `plan.joints`, and each unknown's world axis and pivot (n, 3) (for tests and
-    tools; the solver calls the kernels directly)."""
+def free_rotations(plan: FKPlan, values: np.ndarray) -> np.ndarray:
+    """(M, 3, 3) the local rotations of the free rows from their channels in `values` (V,)
+    (identity on the other rows)."""
+    R_free = np.broadcast_to(np.eye(3), (plan.joints.size, 3, 3)).copy()
+    for r in np.flatnonzero(plan.free_rot):
+        kn.channel_rotation(values, plan.rot_col[r], plan.rot_axis[r], R_free[r])
+    return R_free
+
+
+def frame_kinematics(
+    plan: FKPlan, values: np.ndarray, R_free: np.ndarray | None = None
+) -> tuple[np.ndarray, ...]:
+    """The kernels' FK of one frame's solver values (V,), the free rows turned to `R_free`
+    (M, 3, 3) (default: their channels): world rotations R (M, 3, 3) and origins p (M, 3) of
+    `plan.joints`, and each unknown's world axis and pivot (n, 3) (for tests and tools; the
+    solver calls the kernels directly)."""
+    values = np.asarray(values, dtype=float)
+    R_free = free_rotations(plan, values) if R_free is None else R_free
     M, n = plan.joints.size, plan.columns.size
     R, p = np.empty((M, 3, 3)), np.empty((M, 3))
     R_par, ax_local = np.empty((M, 3, 3)), np.empty((M, 3, 3))
     axis, pivot = np.empty((n, 3)), np.empty((n, 3))
-    kn.forward(np.asarray(values, dtype=float), *plan.fk_args(), R, p, R_par, ax_local)
-    kn.unknown_axes(plan.dof_row, plan.dof_slot, p, R_par, ax_local, axis, pivot)
+    kn.forward(values, *plan.fk_args(), plan.free_rot, R_free, R, p, R_par, ax_local)
+    kn.unknown_axes(plan.dof_row, plan.dof_slot, R, p, R_par, ax_local, axis, pivot)
     return R, p, axis, pivot
 
 
-def task_error_jacobian(problem: Problem, frame: int, values: np.ndarray) -> tuple[np.ndarray, ...]:
+def task_error_jacobian(
+    problem: Problem, frame: int, values: np.ndarray, R_free: np.ndarray | None = None
+) -> tuple[np.ndarray, ...]:
     """Every task's stacked error e (m_total,) and Jacobian J (m_total, n) (of rows @ (x - g),
-    unscaled unknowns) on `frame` with the solver values `values` (V,) (for tests and tools)."""
+    unscaled unknowns) on `frame` with the solver values `values` (V,) and free rows at
+    `R_free` (see `frame_kinematics`) (for tests and tools)."""
     plan = problem.plan
-    R, p, axis, pivot = frame_kinematics(plan, values)
+    R, p, axis, pivot = frame_kinematics(plan, values, R_free)
     level_start = problem.task_args[6]
     m_total = int(level_start[-1])
     e, J = np.empty(m_total), np.empty((m_total, plan.columns.size))

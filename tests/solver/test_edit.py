@@ -171,15 +171,14 @@ def test_demo_sets_edit_the_arm_with_the_priority_set_three_ways(demo_clip, key)
     else:
         assert elbow.min() > 0.5 and wrist.min() > 0.5
         np.testing.assert_allclose(elbow, wrist, rtol=0.2)
-    # The arm visibly moved, and the edit brought no new jumps into the channels.
+    # The arm visibly moved. (That the edit adds no jump is the smoothness rule, checked on
+    # the rotations by tests/solver/test_smoothness.py: near the hip's gimbal lock its Euler
+    # channels swing whatever the rotation does, so channel jumps prove nothing.)
     sk = demo_clip.skeleton
     hand = sk.index("lHand")
     before = point_in_joint(forward_kinematics(sk, demo_clip.channels[frames]), hand, np.zeros(3))
     after = point_in_joint(forward_kinematics(sk, res.clip.channels[frames]), hand, np.zeros(3))
     assert np.linalg.norm(after - before, axis=1)[plateau].min() > 10.0
-    jumps_after = np.abs(np.diff(res.clip.channels[frames], axis=0))
-    jumps_before = np.abs(np.diff(demo_clip.channels[frames], axis=0))
-    assert np.all(jumps_after <= jumps_before + 30.0)
 
 
 # ------------------------------------------------------------ determinism and length units

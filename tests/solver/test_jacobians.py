@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from solver.files.bvh import read_bvh
 from solver.ik import kernels
@@ -12,10 +13,12 @@ from solver.ik.problem import (
     FKPlan,
     build_problem,
     frame_kinematics,
+    free_rotations,
     solver_values,
     task_error_jacobian,
 )
 from solver.kinematics import forward_kinematics, point_in_joint
+from solver.rotations import euler_to_matrix, matrix_to_euler
 from solver.sets.binding import constraint_rows
 from solver.sets.model import BoundConstraint, BoundGoal, BoundSet
 from tests.conftest import SHARED_BVH
@@ -53,15 +56,31 @@ def _chain_columns(sk, joints):
     return np.array(sorted(cols))
 
 
+def _moved_channels(sk, channels, plan, i, h):
+    """(C,) channels with unknown i moved by h (radians / clip units): a channel unknown adds
+    h to its channel; a free row's unknown turns its joint by h about the joint's own axis,
+    written back as the joint's Euler channels (so forward_kinematics stays independent)."""
+    out = np.array(channels, dtype=float)
+    s = plan.dof_slot[i]
+    if s < 6:
+        c = plan.columns[i]
+        out[c] += np.degrees(h) if sk.channel_is_rotation[c] else h
+        return out
+    j = int(plan.joints[plan.dof_row[i]])
+    cols, order = list(sk.rotation_columns[j]), sk.rotation_order[j]
+    ref = np.radians(out[cols])
+    R = euler_to_matrix(ref, order) @ Rotation.from_rotvec(h * np.eye(3)[s - 6]).as_matrix()
+    out[cols] = np.degrees(matrix_to_euler(R, order, reference=ref))
+    return out
+
+
 def _fd_point(sk, channels, plan, joint, offset):
     """(3, n) central differences of the world point through forward_kinematics (one frame)."""
     out = np.zeros((3, plan.columns.size))
-    for i, c in enumerate(plan.columns):
-        step = np.degrees(H) if sk.channel_is_rotation[c] else H
-        d = np.zeros(sk.n_channels)
-        d[c] = step
-        xp = point_in_joint(forward_kinematics(sk, (channels + d)[None]), joint, offset)[0]
-        xm = point_in_joint(forward_kinematics(sk, (channels - d)[None]), joint, offset)[0]
+    for i in range(plan.columns.size):
+        plus, minus = (_moved_channels(sk, channels, plan, i, h) for h in (H, -H))
+        xp = point_in_joint(forward_kinematics(sk, plus[None]), joint, offset)[0]
+        xm = point_in_joint(forward_kinematics(sk, minus[None]), joint, offset)[0]
         out[:, i] = (xp - xm) / (2 * H)
     return out
 
@@ -102,7 +121,9 @@ def test_point_jacobian_matches_finite_differences(name, order):
     rng = np.random.default_rng(len(name))
     joints = _leaves(sk)
     plan = FKPlan.build(sk, _chain_columns(sk, joints), set(joints))
-    assert (plan.dof_slot >= 3).any(), "the root's position channels take part"
+    slots = plan.dof_slot
+    assert ((slots >= 3) & (slots < 6)).any(), "the root's position channels take part"
+    assert plan.free_rot.any(), "free rows (rotation increments) take part"
     frames = clip.channels[[0, clip.n_frames // 3, clip.n_frames - 1]]
     size = np.ptp(forward_kinematics(sk, frames).p_world, axis=1).max()
     for channels, values in zip(frames, solver_values(sk, frames), strict=True):
@@ -115,6 +136,20 @@ def test_point_jacobian_matches_finite_differences(name, order):
             )
             # Unknowns that do not move the joint have zero columns.
             assert np.all(J[:, ~plan.moves[plan.row(j)]] == 0)
+
+
+def _shifted(plan, values, i, h):
+    """(values, R_free) with unknown i moved by h: a channel unknown adds h to its value; a free
+    row's unknown turns the row by h about its own axis (R_free exp(h e_a))."""
+    values = np.array(values, dtype=float)
+    R_free = free_rotations(plan, values)
+    s = plan.dof_slot[i]
+    if s >= 6:
+        r = plan.dof_row[i]
+        R_free[r] = R_free[r] @ Rotation.from_rotvec(h * np.eye(3)[s - 6]).as_matrix()
+    else:
+        values[plan.columns[i]] += h
+    return values, R_free
 
 
 def _goal_set(sk, hand, head, chest, rows, goals) -> BoundSet:
@@ -153,11 +188,9 @@ def test_task_jacobian_point_line_plane_and_mobile_frame(constrain):
         _, J = task_error_jacobian(problem, f, values)
         assert J.shape == (rows.shape[0], cols.size)
         J_fd = np.zeros_like(J)
-        for i, c in enumerate(cols):
-            d = np.zeros(values.shape[0])
-            d[c] = H
-            ep, _ = task_error_jacobian(problem, f, values + d)
-            em, _ = task_error_jacobian(problem, f, values - d)
+        for i in range(cols.size):
+            ep, _ = task_error_jacobian(problem, f, *_shifted(problem.plan, values, i, H))
+            em, _ = task_error_jacobian(problem, f, *_shifted(problem.plan, values, i, -H))
             J_fd[:, i] = -(ep - em) / (2 * H)  # the Jacobian of x - g is minus de/dθ
         np.testing.assert_allclose(J, J_fd, atol=1e-5, rtol=1e-6)
         # The mobile terms contribute: without them the Jacobian differs.
