@@ -5,6 +5,7 @@ Views subscribe with `Document.subscribe(callback)`; the callback receives the e
 - "clip"      a new clip (and with it a new set, solution and selection);
 - "set"       the constraint set changed (edit, undo, load);
 - "solution"  solved frames arrived (`edited_channels` / `errors` changed);
+- "preview"   a pending frame shows a preview of its solution (`show_preview`);
 - "frame"     the current frame moved;
 - "selection" the selected joint, constraint or goal changed;
 - "paths"     the clip or set file path changed (title, recent files).
@@ -230,6 +231,17 @@ class Document:
         if new != self.selection:
             self.selection = new
             self._emit("selection")
+
+    def show_preview(self, frame: int, channels: np.ndarray) -> bool:
+        """Show `channels` (C,) as pending frame `frame`'s pose: the solver's quick preview of
+        it (the current frame during a goal drag or while an edit re-solves). The frame stays
+        pending, so its real solution still replaces it; refused (False) for a frame that is
+        not pending."""
+        if self.clip is None or not 0 <= frame < self.n_frames or not self.pending[frame]:
+            return False
+        self.edited_channels[frame] = channels
+        self._emit("preview")
+        return True
 
     def apply_solution(
         self,

@@ -72,7 +72,7 @@ class MainWindow(QMainWindow):
         self.resize(1400, 860)
         self.view = SkeletonView(self)
         self.setCentralWidget(self.view)
-        self.view_link = ViewLink(self.doc, self.view, self.actions)
+        self.view_link = ViewLink(self.doc, self.view, self.actions, self.solver)
         self._build_docks()
         self.menus = WindowActions(self)
         self.files.recent_menu = build_menus(self, self.menus)
@@ -128,6 +128,10 @@ class MainWindow(QMainWindow):
         self.doc.subscribe(self._on_doc)
         self.undo_stack.cleanChanged.connect(self._clean_changed)
         self.undo_stack.indexChanged.connect(self.files.schedule_autosave)
+        if not self.solver.is_ready:
+            self.status.show_preparing()
+        self.solver.ready.connect(self.status.show_ready)
+        self.solver.previewing.connect(self.status.show_previewing)
         self.solver.progress.connect(self.status.show_progress)
         self.solver.idle.connect(self.status.show_idle)
         self.solver.idle.connect(self.files.solver_idle)
@@ -179,6 +183,7 @@ class MainWindow(QMainWindow):
         if not self.actions.live_active:
             return
         self.view.cancel_drag()
+        self.view_link.cancel_drag()
         self.timeline.cancel_drag()
         self.actions.cancel_live()
         self.status.tell("Drag cancelled", 2000)
@@ -278,4 +283,5 @@ class MainWindow(QMainWindow):
         self.files.stop_autosave()
         self.files.drop_autosave()  # saved or knowingly discarded
         self.solver.shutdown()
+        self.view_link.shutdown()
         event.accept()

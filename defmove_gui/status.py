@@ -7,6 +7,8 @@ from PySide6.QtWidgets import QLabel, QProgressBar, QStatusBar
 from defmove_gui.widgets.error_plot import level_index
 from solver.sets.model import ConstraintSet
 
+PREPARING = "preparing the solver…"
+
 
 def set_summary(cset: ConstraintSet) -> str:
     """'3 constraints, 2 levels' (the number of distinct priorities)."""
@@ -45,6 +47,25 @@ class SolveStatus:
         self.solve_bar.setMaximum(max(total, 1))
         self.solve_bar.setValue(done)
         self.solve_label.setText(f"solving frames {first}–{last}")
+
+    def show_preparing(self) -> None:
+        """The solver's kernels are compiling (first start) or loading: edits wait for them."""
+        self.solve_bar.setVisible(False)
+        self.solve_label.setText(PREPARING)
+        self.solve_label.setToolTip(
+            "The solver is compiling its fast kernels (the first start takes a few seconds, "
+            "later starts load them from disk); your edits are solved as soon as it is ready"
+        )
+
+    def show_ready(self) -> None:
+        if self.solve_label.text() == PREPARING:
+            self.solve_label.setText("")
+        self.solve_label.setToolTip("What the solver is doing")
+
+    def show_previewing(self, frame: int) -> None:
+        """A goal drag: the current frame follows it, the other frames solve on release."""
+        self.solve_bar.setVisible(False)
+        self.solve_label.setText(f"frame {frame} follows the drag · the rest solves on release")
 
     def show_idle(self) -> None:
         self.solve_bar.setVisible(False)

@@ -1,36 +1,71 @@
 """The link between the document and the 3D view: what the view shows, and what its mouse does.
 
 The document's events schedule a redraw of the current frame (coalesced: one per event-loop
-turn) and, less often, of the selected effector's whole-clip trajectories (a full FK). Clicks
+turn) and, less often, of the selected effector's whole-clip trajectories (a full FK of the
+clip: 90-180 ms on a long clip, so computed on a worker thread, the newest request only). Clicks
 select; a goal drag is shown live and becomes one undo command on release (`EditActions`'
-live edits), or nothing at all when cancelled.
+live edits), or nothing at all when cancelled. During the drag the solver previews the
+current frame for the newest goal position and re-solves the rest after the release
+(`SolveController.begin_drag` / `end_drag`).
 """
 
 from __future__ import annotations
 
+import contextlib
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
 import numpy as np
-from PySide6.QtCore import QObject, QTimer
+from PySide6.QtCore import QObject, QTimer, Signal
 
 from defmove_gui import scene
 from defmove_gui.actions import EditActions
 from defmove_gui.document import Document
 from defmove_gui.viewport.skeleton_view import GoalMarker, SkeletonView
+from defmove_gui.workers import NewestOnlyThread
 from solver.files.units import ClipUnits, clip_units
-from solver.kinematics import Pose, forward_kinematics
+from solver.kinematics import Pose, forward_kinematics, point_in_joint
+from solver.skeleton import Skeleton
+
+if TYPE_CHECKING:
+    from defmove_gui.workers import SolveController
 
 TRAJECTORY_INTERVAL_MS = 250  # the whole-clip trajectory costs a full FK: a few times a second
+
+
+@dataclass(frozen=True, eq=False)
+class PathsRequest:
+    """Request `number`: the paths of the point `offset` (3,) in joint `effector`, over the
+    original `pose` and over the edited `channels` (F, C) of `skeleton`."""
+
+    number: int
+    skeleton: Skeleton
+    channels: np.ndarray
+    original: Pose
+    effector: int
+    offset: np.ndarray
 
 
 class ViewLink(QObject):
     """Keeps `view` showing `doc` and turns the view's mouse into selections and edits."""
 
-    def __init__(self, doc: Document, view: SkeletonView, actions: EditActions):
+    _paths_ready = Signal(int, object, object)
+
+    def __init__(
+        self,
+        doc: Document,
+        view: SkeletonView,
+        actions: EditActions,
+        solver: SolveController | None = None,
+    ):
         super().__init__(view)
-        self.doc, self.view, self.actions = doc, view, actions
+        self.doc, self.view, self.actions, self.solver = doc, view, actions, solver
         self.units: ClipUnits | None = None
-        self._edited_pose: Pose | None = None  # full edited Pose, for the trajectories
         self._view_timer = _single_shot(self, 0, self.refresh_view)
         self._traj_timer = _single_shot(self, 150, self.refresh_trajectories)
+        self._paths_asked = 0  # number of the newest trajectory request
+        self._paths = NewestOnlyThread(self._compute_paths, "trajectories")
+        self._paths_ready.connect(self._show_paths)
         doc.subscribe(self._on_doc)
         view.jointClicked.connect(self._joint_clicked)
         view.goalClicked.connect(lambda k, g: doc.select(constraint=k, goal=g))
@@ -43,18 +78,24 @@ class ViewLink(QObject):
     def _on_doc(self, event: str) -> None:
         if event == "clip":
             self._on_new_clip()
-        if event in ("clip", "set", "frame", "selection", "solution"):
+        if event == "set" and self._preview_coming():
+            pass  # the preview's redraw shows this set: one frame drawn per move, not two
+        elif event in ("clip", "set", "frame", "selection", "solution", "preview"):
             self._view_timer.start()
         if event in ("clip", "selection"):
             self._traj_timer.start(0)
         elif event == "solution" and not self._traj_timer.isActive():
             self._traj_timer.start(TRAJECTORY_INTERVAL_MS)
 
+    def _preview_coming(self) -> bool:
+        """A goal drag's set change whose preview of the current frame is on its way."""
+        s, doc = self.solver, self.doc
+        return s is not None and s.dragging and s.is_ready and bool(doc.pending[doc.frame])
+
     def _on_new_clip(self) -> None:
         clip = self.doc.clip
         self.units = clip_units(clip, self.doc.clip_units_override)
         self.view.set_skeleton(clip.skeleton, self.units.up, self.units.height)
-        self._edited_pose = None
 
     def refresh_view(self) -> None:
         """Push the current frame's pose, effectors and goals to the 3D view."""
@@ -76,15 +117,41 @@ class ViewLink(QObject):
         view.set_instantaneous_goals(st.instantaneous if len(st.instantaneous) else None)
 
     def refresh_trajectories(self) -> None:
-        """The selected effector's original and edited paths over the whole clip."""
+        """The selected effector's original and edited paths over the whole clip, drawn once
+        the worker thread has them (an older request's paths are never drawn)."""
         doc = self.doc
         k = doc.selection.constraint
+        self._paths_asked += 1
         if doc.clip is None or not 0 <= k < len(doc.cset.constraints):
             self.view.set_trajectories(None, None)
             return
-        self._edited_pose = forward_kinematics(doc.clip.skeleton, doc.edited_channels)
-        original, edited = scene.trajectories(doc, k, self._edited_pose)
-        self.view.set_trajectories(original, edited)
+        bc = doc.bound.constraints[k]  # type: ignore[union-attr]
+        self._paths.request(
+            PathsRequest(
+                self._paths_asked,
+                doc.clip.skeleton,
+                np.array(doc.edited_channels),
+                doc.original_pose,  # type: ignore[arg-type]
+                bc.effector,
+                np.asarray(bc.offset, dtype=float),
+            )
+        )
+
+    def _compute_paths(self, req: PathsRequest) -> None:  # on the worker thread
+        edited = point_in_joint(
+            forward_kinematics(req.skeleton, req.channels), req.effector, req.offset
+        )
+        original = point_in_joint(req.original, req.effector, req.offset)
+        with contextlib.suppress(RuntimeError):  # the window closed meanwhile
+            self._paths_ready.emit(req.number, original, edited)
+
+    def _show_paths(self, number: int, original: np.ndarray, edited: np.ndarray) -> None:
+        if number == self._paths_asked:
+            self.view.set_trajectories(original, edited)
+
+    def shutdown(self, timeout: float = 2.0) -> None:
+        """Stop the trajectory thread (at exit)."""
+        self._paths.stop(timeout)
 
     # ------------------------------------------------------------------ view -> document
     def _joint_clicked(self, joint: int) -> None:
@@ -98,10 +165,20 @@ class ViewLink(QObject):
     def _goal_drag_started(self, k: int, g: int) -> None:
         self.doc.select(constraint=k, goal=g)
         self.actions.begin_live(f"Move goal {g + 1} of {self.doc.cset.constraints[k].name}")
+        if self.solver is not None:
+            self.solver.begin_drag()
 
     def _goal_drag_finished(self, k: int, g: int, world: np.ndarray) -> None:
         self.actions.live_goal_world(k, g, world)
         self.actions.end_live()
+        if self.solver is not None:
+            self.solver.end_drag()
+
+    def cancel_drag(self) -> None:
+        """Esc during a goal drag: the solver leaves its drag mode (the caller puts the set
+        back)."""
+        if self.solver is not None:
+            self.solver.end_drag()
 
 
 def _single_shot(parent: QObject, msecs: int, slot) -> QTimer:

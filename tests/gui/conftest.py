@@ -9,6 +9,7 @@ shared, which only counts before the QApplication exists (gui-testing.md).
 from __future__ import annotations
 
 import os
+import threading
 
 if not os.environ.get("QT_QPA_PLATFORM"):
     os.environ["QT_QPA_PLATFORM"] = "xcb" if os.environ.get("DISPLAY") else "offscreen"
@@ -247,4 +248,69 @@ class ViewSpy:
 def view_spy(window):
     spy = ViewSpy(window.view)
     window.view_link.refresh_view()
+    return spy
+
+
+class SpiedPrep:
+    """A real PreparedEdit whose `solve` / `solve_frame` calls are recorded by its `SolverSpy`
+    (and may be held or made to fail by the spy's hooks, on the solving thread)."""
+
+    def __init__(self, spy: SolverSpy, prep, bound):
+        self.spy, self.prep, self.bound = spy, prep, bound
+
+    def solve(self, frames=None, **kw):
+        n = self.spy.before("solve", np.array(frames), self.bound)
+        result = self.prep.solve(frames, **kw)
+        self.spy.after("solve", n)
+        return result
+
+    def solve_frame(self, frame, start=None):
+        n = self.spy.before("frame", int(frame), self.bound)
+        result = self.prep.solve_frame(frame, start)
+        self.spy.after("frame", n)
+        return result
+
+
+class SolverSpy:
+    """Stands in for `defmove_gui.workers.prepare_edit`: real preparations, every solve call
+    recorded in `calls` as (kind, frames, bound) with kind "solve" (frames: array) or "frame"
+    (a preview: one frame index). When set, `hooks[kind](n)` runs before the n-th call of a
+    kind (from 1) and `hooks[kind + " done"](n)` after it returned."""
+
+    def __init__(self, real):
+        self.real = real
+        self.calls: list[tuple] = []
+        self.hooks: dict = {}
+        self._lock = threading.Lock()
+
+    def __call__(self, clip, bound, settings=None):
+        return SpiedPrep(self, self.real(clip, bound, settings), bound)
+
+    def before(self, kind: str, frames, bound) -> int:
+        with self._lock:
+            self.calls.append((kind, frames, bound))
+            n = sum(1 for c in self.calls if c[0] == kind)
+        self._run_hook(kind, n)
+        return n
+
+    def after(self, kind: str, n: int) -> None:
+        self._run_hook(kind + " done", n)
+
+    def _run_hook(self, name: str, n: int) -> None:
+        hook = self.hooks.get(name)
+        if hook is not None:
+            hook(n)
+
+    def of(self, kind: str) -> list[tuple]:
+        with self._lock:
+            return [c for c in self.calls if c[0] == kind]
+
+
+@pytest.fixture
+def solver_spy(monkeypatch):
+    """Every preparation the window's solver makes from now on is a `SolverSpy`'s."""
+    from defmove_gui import workers
+
+    spy = SolverSpy(workers.prepare_edit)
+    monkeypatch.setattr(workers, "prepare_edit", spy)
     return spy

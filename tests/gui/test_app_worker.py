@@ -16,22 +16,30 @@ def fresh_solution(doc) -> np.ndarray:
     return edit_clip(doc.clip, doc.bound).clip.channels
 
 
-def test_the_current_frame_is_solved_first(window, qtbot, monkeypatch):
+def test_solve_calls_are_runs_of_pending_frames_the_one_at_the_cursor_first():
+    pending = np.array([3, 4, 5, 9, 10, 20, 21, 22, 23])
+    calls = workers.solve_calls(pending, current=10)
+    assert [c.tolist() for c in calls] == [[9, 10], [20, 21, 22, 23], [3, 4, 5]]
+    after_all = workers.solve_calls(pending, current=30)  # past the last run: from the start
+    assert [c.tolist() for c in after_all] == [[3, 4, 5], [9, 10], [20, 21, 22, 23]]
+    capped = workers.solve_calls(pending, current=21, most=3)
+    assert [c.tolist() for c in capped] == [[20, 21, 22], [23], [3, 4, 5], [9, 10]]
+    assert workers.solve_calls(np.zeros(0, dtype=np.int64), 0) == []
+
+
+def test_the_current_frame_is_previewed_and_its_run_solved_first(window, qtbot, solver_spy):
     w = window
-    calls = []
-    real = workers.edit_clip
-
-    def spy(clip, bound, *, frames=None, **kw):
-        calls.append(np.array(frames))
-        return real(clip, bound, frames=frames, **kw)
-
-    monkeypatch.setattr(workers, "edit_clip", spy)
+    built = w.solver.cache.built
     w.doc.set_frame(w.doc.n_frames // 2)
     w.actions.set_priority(1, 1)
     wait_solved(qtbot, w)
-    assert calls[0].tolist() == [w.doc.frame]
-    solved = np.concatenate(calls)
+    previews, solves = solver_spy.of("frame"), solver_spy.of("solve")
+    assert [c[1] for c in previews] == [w.doc.frame]
+    assert w.doc.frame in solves[0][1]
+    solved = np.concatenate([c[1] for c in solves])
     assert sorted(solved.tolist()) == sorted(set(solved.tolist()))  # no frame twice
+    assert len(solves) == 1  # one run of pending frames: one call
+    assert w.solver.cache.built == built + 1  # the preview and the job shared one preparation
     np.testing.assert_allclose(w.doc.edited_channels, fresh_solution(w.doc), atol=1e-9)
 
 
@@ -51,21 +59,18 @@ def test_rapid_edits_cancel_and_restart_and_the_last_edit_wins(window, qtbot):
 
 
 def test_a_result_that_finishes_after_the_next_edit_never_reaches_the_view(
-    window, view_spy, qtbot, monkeypatch
+    window, view_spy, qtbot, solver_spy
 ):
     w = window
     release = threading.Event()
     first_call = threading.Event()
-    real = workers.edit_clip
 
-    def late(clip, bound, **kw):
-        result = real(clip, bound, **kw)
-        if not first_call.is_set():
+    def late(n):
+        if n == 1:  # the first real solve is handed over only after the next edit
             first_call.set()
-            release.wait(10)  # finish only after the next edit has been made
-        return result
+            release.wait(10)
 
-    monkeypatch.setattr(workers, "edit_clip", late)
+    solver_spy.hooks["solve done"] = late
     solutions = []
     w.doc.subscribe(lambda e: e == "solution" and solutions.append(w.doc.revision))
     w.doc.set_frame(w.doc.n_frames // 2)
@@ -94,11 +99,11 @@ def test_progress_shows_in_the_status_bar(window, qtbot):
     assert w.status.solve_label.text() == "solved" and not w.status.solve_bar.isVisible()
 
 
-def test_a_solver_failure_is_told_not_swallowed(window, qtbot, monkeypatch):
-    def broken(*args, **kwargs):
+def test_a_solver_failure_is_told_not_swallowed(window, qtbot, solver_spy):
+    def broken(n):
         raise FloatingPointError("singular matrix in level 2")
 
-    monkeypatch.setattr(workers, "edit_clip", broken)
+    solver_spy.hooks["solve"] = solver_spy.hooks["frame"] = broken
     window.actions.set_priority(1, 1)
     qtbot.waitUntil(lambda: bool(window.errors_shown), timeout=5000)
     title, message = window.errors_shown[0]

@@ -1,0 +1,324 @@
+"""The editor's drag benchmark: a mouse move on the demo's elbow goal -> the new pose drawn, and
+the UI thread's event-loop latency while a whole clip re-solves. Drives the real window:
+
+    xvfb-run -a -s "-screen 0 1280x1024x24" env QT_QPA_PLATFORM=xcb \\
+        .venv/bin/python benchmarks/bench_drag.py [--moves N] [--solves N] [--no-long]
+
+MainWindow (1280x800) opens the demo dance with its set, on frame 270 (the elbow goal fully
+on); the left-elbow goal marker is dragged with real mouse events (a QMouseEvent per move sent
+to the 3D view, as Qt delivers the window system's) round a circle of 40 px. What is timed:
+
+- warm-up: window created -> the solver's `ready` (its kernels compiled or loaded);
+- move -> drawn, paced: from sending one move to the end of the first paint of the 3D view
+  (its `frameSwapped` signal: the frame composed and swapped) that shows the pose previewed
+  for that move's goal position; the next move is sent once it is drawn;
+- move -> drawn, 60 Hz: moves sent every 16.7 ms by a timer whatever the solver does, as a
+  hand moves; a move's time runs to the first drawn pose solved for it or for a later move
+  (the solver coalesces: a move overtaken before it is solved counts the newer move's pose);
+- release -> solved: from the release to the real re-solve of the goal's range in the document;
+- event-loop latency while a whole clip re-solves: a 5 ms QTimer records each tick's lateness
+  (interval - 5 ms) from an edit that makes every active frame pending (toggling joint-angle
+  preservation) until the solver is idle. On the demo (180 active frames) and, unless
+  --no-long, on CMU jump (2752 frames) with bench_solver's reference set, every frame active.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from bench_solver import DEFAULT_CLIPS, reference_set
+from PySide6.QtCore import QCoreApplication, QEvent, QPointF, Qt, QTimer
+from PySide6.QtGui import QMouseEvent
+from PySide6.QtWidgets import QApplication
+
+from defmove_gui import scene
+from defmove_gui.main_window import MainWindow
+from defmove_gui.settings import Settings
+from defmove_resources import resource_path
+from solver.files.bvh import read_bvh
+from solver.sets.io import constraint_set_from_dict
+
+ELBOW = 2  # the demo set's constraints: the two feet, the left elbow, the left wrist
+DRAG_FRAME = 270  # 2.25 s: inside the elbow goal's hold (2.0-2.5 s)
+RADIUS_PX = 40.0
+START_PX = 8.0  # an untimed first move, past Qt's drag threshold
+TICK_MS = 5
+
+
+def wait_until(app: QApplication, condition, timeout: float = 30.0) -> None:
+    deadline = time.perf_counter() + timeout
+    while not condition():
+        if time.perf_counter() > deadline:
+            raise TimeoutError("the editor did not get there in time")
+        app.processEvents()
+        time.sleep(0.0005)
+
+
+def send_mouse(view, kind: QEvent.Type, xy, buttons) -> None:
+    pos = QPointF(float(xy[0]), float(xy[1]))
+    button = Qt.MouseButton.NoButton if kind == QEvent.Type.MouseMove else Qt.MouseButton.LeftButton
+    ev = QMouseEvent(
+        kind, pos, view.mapToGlobal(pos), button, buttons, Qt.KeyboardModifier.NoModifier
+    )
+    QApplication.sendEvent(view, ev)
+
+
+class DrawLog:
+    """When each goal position reached the document, its preview, the view's paint, the screen.
+
+    Every list holds (time, revision), a revision being one goal position: `applied` each set
+    update (a move reached the document); `previewed` each preview handed to the document (the
+    revision it was solved for); `painted` each end of the view's paintGL and `drawn` each
+    frame swapped (composed on screen), with the revision of the preview its pose came from."""
+
+    def __init__(self, w: MainWindow):
+        self.w = w
+        self.shown = -1  # revision of the preview in the document's current frame
+        self.posed = -1  # revision of the pose handed to the view
+        self.applied: list[tuple[float, int]] = []
+        self.previewed: list[tuple[float, int]] = []
+        self.painted: list[tuple[float, int]] = []
+        self.drawn: list[tuple[float, int]] = []
+        w.doc.subscribe(self._on_doc)
+        view = w.view
+        real_set_pose, real_paint = view.set_pose, view.paintGL
+
+        def set_pose(p_world, end_sites=None):
+            self.posed = self.shown
+            real_set_pose(p_world, end_sites)
+
+        def paint_gl():
+            posed = self.posed
+            real_paint()
+            self.painted.append((time.perf_counter(), posed))
+
+        view.set_pose, view.paintGL = set_pose, paint_gl
+        view.frameSwapped.connect(lambda: self.drawn.append((time.perf_counter(), self.posed)))
+
+    def _on_doc(self, event: str) -> None:
+        now = time.perf_counter()
+        if event == "preview":
+            self.shown = self.w.solver.last_preview.request.revision
+            self.previewed.append((now, self.shown))
+        elif event == "set":
+            self.applied.append((now, self.w.doc.revision))
+
+    @staticmethod
+    def first(events: list[tuple[float, int]], revision: int, after: float) -> float | None:
+        """The first event at or after `after` for `revision` or a later one."""
+        return next((t for t, r in events if r >= revision and t >= after), None)
+
+    def first_drawn(self, revision: int, after: float) -> float | None:
+        return self.first(self.drawn, revision, after)
+
+    def revision_of_move(self, sent: float) -> int | None:
+        return next((r for t, r in self.applied if t >= sent), None)
+
+    def timings(self, sent: list[float]) -> dict[str, list[float]]:
+        """For moves sent at `sent`: ms from each to its preview, paint and frame on screen."""
+        out: dict[str, list[float]] = {"previewed": [], "painted": [], "drawn": []}
+        for t0 in sent:
+            rev = self.revision_of_move(t0)
+            if rev is None:
+                continue
+            for name in out:
+                t = self.first(getattr(self, name), rev, t0)
+                if t is not None:
+                    out[name].append(1e3 * (t - t0))
+        return out
+
+
+def open_window(app: QApplication, clip, cset) -> tuple[MainWindow, float]:
+    t = time.perf_counter()
+    w = MainWindow(Settings("/tmp/defmove-bench-drag.ini"))
+    w.resize(1280, 800)
+    w.show()
+    wait_until(app, lambda: w.view.isVisible() and w.solver.is_ready, timeout=600)
+    warm = time.perf_counter() - t
+    if isinstance(clip, (str, Path)):
+        assert w.files.load(clip, cset), w.errors_shown
+    else:
+        w.doc.load(clip, cset)
+    wait_solved(app, w)
+    return w, warm
+
+
+def wait_solved(app: QApplication, w: MainWindow, timeout: float = 120.0) -> None:
+    wait_until(app, lambda: not w.solver.busy and not w.doc.pending.any(), timeout)
+
+
+def circle(start: np.ndarray, n: int) -> list[np.ndarray]:
+    """n points round a circle through `start` (one turn per 60 moves)."""
+    a = 2 * np.pi * np.arange(1, n + 1) / 60
+    return [start + RADIUS_PX * np.array([np.cos(x) - 1.0, np.sin(x)]) for x in a]
+
+
+def drag_paced(app, w: MainWindow, log: DrawLog, moves: int) -> dict[str, list[float]]:
+    view = w.view
+    start = grab_elbow(app, w, log)
+    left = Qt.MouseButton.LeftButton
+    sent = []
+    for xy in circle(start, moves):
+        rev0 = w.doc.revision
+        sent.append(time.perf_counter())
+        send_mouse(view, QEvent.Type.MouseMove, xy, left)
+        wait_until(app, lambda r=rev0: w.doc.revision > r, 5)
+        rev = w.doc.revision
+        wait_until(app, lambda r=rev, t=sent[-1]: log.first_drawn(r, t) is not None, 10)
+    release(app, w, xy)
+    return log.timings(sent)
+
+
+def drag_streamed(
+    app, w: MainWindow, log: DrawLog, moves: int
+) -> tuple[dict[str, list[float]], float]:
+    """Moves at 60 Hz; returns the moves' timings (`DrawLog.timings`) and release -> solved."""
+    view = w.view
+    start = grab_elbow(app, w, log)
+    left = Qt.MouseButton.LeftButton
+    path = circle(start, moves)
+    sent: list[float] = []
+    timer = QTimer()
+    timer.setTimerType(Qt.TimerType.PreciseTimer)
+
+    def tick() -> None:
+        if len(sent) < len(path):
+            sent.append(time.perf_counter())
+            send_mouse(view, QEvent.Type.MouseMove, path[len(sent) - 1], left)
+        else:
+            timer.stop()
+
+    timer.timeout.connect(tick)
+    timer.start(17)
+    wait_until(app, lambda: len(sent) == len(path) and not timer.isActive(), 60)
+    last_rev = w.doc.revision
+    wait_until(app, lambda: log.first_drawn(last_rev, sent[-1]) is not None, 10)
+    times = log.timings(sent)
+    t_release = time.perf_counter()
+    release(app, w, path[-1])
+    return times, time.perf_counter() - t_release
+
+
+def grab_elbow(app, w: MainWindow, log: DrawLog) -> np.ndarray:
+    """Press on the elbow goal's marker and move past the drag threshold (untimed); returns
+    where the mouse is, the drag under way."""
+    w.doc.set_frame(DRAG_FRAME)
+    app.processEvents()
+    xy = w.view.project_clip_points(scene.goal_world(w.doc, ELBOW, 0)[None])[0]
+    send_mouse(w.view, QEvent.Type.MouseButtonPress, xy, Qt.MouseButton.LeftButton)
+    rev = w.doc.revision
+    xy = xy + np.array([0.0, -START_PX])
+    send_mouse(w.view, QEvent.Type.MouseMove, xy, Qt.MouseButton.LeftButton)
+    wait_until(app, lambda: w.doc.revision > rev, 5)
+    wait_until(app, lambda: log.first_drawn(w.doc.revision, 0.0) is not None, 10)
+    return xy
+
+
+def release(app, w: MainWindow, xy) -> None:
+    send_mouse(w.view, QEvent.Type.MouseButtonRelease, xy, Qt.MouseButton.NoButton)
+    wait_solved(app, w)
+
+
+def loop_latency_during_solves(app, w: MainWindow, solves: int) -> tuple[list[float], list[float]]:
+    """Lateness (ms) of every 5 ms tick while whole-clip re-solves run, and each solve's time."""
+    late: list[float] = []
+    last = [time.perf_counter()]
+    timer = QTimer()
+    timer.setTimerType(Qt.TimerType.PreciseTimer)
+
+    def tick() -> None:
+        now = time.perf_counter()
+        late.append(max(0.0, (now - last[0]) * 1e3 - TICK_MS))
+        last[0] = now
+
+    timer.timeout.connect(tick)
+    seconds = []
+    for _ in range(solves):
+        app.processEvents()
+        t = time.perf_counter()
+        last[0] = t
+        timer.start(TICK_MS)
+        w.actions.set_preserve(not w.doc.cset.preserve_joint_angles)
+        wait_solved(app, w)
+        timer.stop()
+        seconds.append(time.perf_counter() - t)
+    return late, seconds
+
+
+def stats(values_ms: list[float]) -> str:
+    v = np.asarray(values_ms)
+    return f"median {np.median(v):.1f} ms, max {v.max():.1f} ms (n={v.size})"
+
+
+def frame_cost(app, w: MainWindow, log: DrawLog, n: int = 20) -> list[float]:
+    """ms from asking the view to repaint (nothing new) to the frame on screen: the floor
+    under every figure above on this display (the whole window is composed per frame)."""
+    out = []
+    for _ in range(n):
+        count = len(log.drawn)
+        t = time.perf_counter()
+        w.view.update()
+        wait_until(app, lambda c=count: len(log.drawn) > c, 5)
+        out.append(1e3 * (log.drawn[-1][0] - t))
+        time.sleep(0.02)
+    return out
+
+
+def print_drag(name: str, timings: dict[str, list[float]]) -> None:
+    print(f"  drag, moves {name}:")
+    print(f"    move -> preview in the document:  {stats(timings['previewed'])}")
+    print(f"    move -> pose painted (paintGL):   {stats(timings['painted'])}")
+    print(f"    move -> pose on screen (swapped): {stats(timings['drawn'])}")
+
+
+def print_latency(app, w: MainWindow, solves: int) -> None:
+    late, seconds = loop_latency_during_solves(app, w, solves)
+    print(f"  event-loop lateness during whole-clip re-solves: {stats(late)}")
+    print(f"    re-solve wall times: {', '.join(f'{s:.2f}' for s in seconds)} s")
+
+
+def close(w: MainWindow) -> None:
+    w.undo_stack.setClean()
+    w.solver.shutdown()
+    w.close()
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--moves", type=int, default=120, help="mouse moves per drag")
+    ap.add_argument("--solves", type=int, default=4, help="whole-clip re-solves per clip")
+    ap.add_argument("--no-long", action="store_true", help="skip the CMU jump latency run")
+    args = ap.parse_args()
+    QCoreApplication.setAttribute(Qt.ApplicationAttribute.AA_ShareOpenGLContexts)
+    app = QApplication(sys.argv[:1])
+
+    demo = resource_path("demo_dance.bvh"), resource_path("demo_constraints.json")
+    w, warm = open_window(app, *demo)
+    log = DrawLog(w)
+    view = w.view
+    print(f"demo dance, window 1280x800, 3D view {view.width()}x{view.height()} px")
+    print(f"  warm-up (window -> solver ready): {warm:.2f} s")
+    print(f"  a frame with nothing new, update -> on screen: {stats(frame_cost(app, w, log))}")
+    print_drag("paced (the next once drawn)", drag_paced(app, w, log, args.moves))
+    streamed, solved = drag_streamed(app, w, log, args.moves)
+    print_drag("at 60 Hz", streamed)
+    print(f"  release -> range re-solved: {1e3 * solved:.0f} ms")
+    print(f"  previews drawn {w.solver.previews_shown}, preparations {w.solver.cache.built}")
+    print_latency(app, w, args.solves)
+    close(w)
+
+    if not args.no_long and DEFAULT_CLIPS[0].exists():
+        clip = read_bvh(DEFAULT_CLIPS[0])
+        w, _ = open_window(app, clip, constraint_set_from_dict(reference_set(clip)))
+        print(f"{DEFAULT_CLIPS[0].name}, {clip.n_frames} frames, the reference set")
+        print_latency(app, w, args.solves)
+        close(w)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
