@@ -15,6 +15,10 @@ to the 3D view, as Qt delivers the window system's) round a circle of 40 px. Wha
 - move -> drawn, 60 Hz: moves sent every 16.7 ms by a timer whatever the solver does, as a
   hand moves; a move's time runs to the first drawn pose solved for it or for a later move
   (the solver coalesces: a move overtaken before it is solved counts the newer move's pose);
+- for each move also: move -> the preview in the document (solved on the preview thread and
+  handed over) and move -> the view's paintGL done with that pose; and the preview thread's own
+  prepare_edit and solve_frame times. "A frame with nothing new" is the cost of one frame of
+  the window on this display (update -> swapped): the floor under the on-screen figures;
 - release -> solved: from the release to the real re-solve of the goal's range in the document;
 - event-loop latency while a whole clip re-solves: a 5 ms QTimer records each tick's lateness
   (interval - 5 ms) from an edit that makes every active frame pending (toggling joint-angle
@@ -83,6 +87,7 @@ class DrawLog:
         self.previewed: list[tuple[float, int]] = []
         self.painted: list[tuple[float, int]] = []
         self.drawn: list[tuple[float, int]] = []
+        self.preview_ms: list[tuple[float, float]] = []  # (prepare, solve_frame) per preview
         w.doc.subscribe(self._on_doc)
         view = w.view
         real_set_pose, real_paint = view.set_pose, view.paintGL
@@ -102,8 +107,10 @@ class DrawLog:
     def _on_doc(self, event: str) -> None:
         now = time.perf_counter()
         if event == "preview":
-            self.shown = self.w.solver.last_preview.request.revision
+            preview = self.w.solver.last_preview
+            self.shown = preview.request.revision
             self.previewed.append((now, self.shown))
+            self.preview_ms.append((1e3 * preview.prepare_seconds, 1e3 * preview.solve_seconds))
         elif event == "set":
             self.applied.append((now, self.w.doc.revision))
 
@@ -308,6 +315,8 @@ def main() -> int:
     print_drag("at 60 Hz", streamed)
     print(f"  release -> range re-solved: {1e3 * solved:.0f} ms")
     print(f"  previews drawn {w.solver.previews_shown}, preparations {w.solver.cache.built}")
+    prepare, solve = np.array(log.preview_ms).T
+    print(f"  preview thread: prepare_edit {stats(prepare)}; solve_frame {stats(solve)}")
     print_latency(app, w, args.solves)
     close(w)
 

@@ -105,9 +105,14 @@ class PreviewRequest:
 
 @dataclass(frozen=True, eq=False)
 class PreviewResult:
+    """A solved preview: `channels` (C,), `errors` (K,); the seconds its preparation (0 when
+    the revision's PreparedEdit was already built) and its solve took."""
+
     request: PreviewRequest
-    channels: np.ndarray  # (C,)
-    errors: np.ndarray  # (K,)
+    channels: np.ndarray
+    errors: np.ndarray
+    prepare_seconds: float
+    solve_seconds: float
 
 
 class NewestOnlyThread:
@@ -325,14 +330,18 @@ class SolveController(QObject):
 
     def _solve_preview(self, req: PreviewRequest) -> None:
         try:
+            t0 = time.perf_counter()
             prep = self.cache.get(req.revision, req.clip, req.bound)
+            t1 = time.perf_counter()
             channels, errors = prep.solve_frame(req.frame, start=req.start)
+            t2 = time.perf_counter()
         except Exception:
             # Not told to the animator: the real solve of the same frame follows and tells.
             log.exception("preview solve failed")
             return
+        result = PreviewResult(req, np.array(channels), np.array(errors), t1 - t0, t2 - t1)
         with contextlib.suppress(RuntimeError):  # the window closed meanwhile
-            self._preview_ready.emit(PreviewResult(req, np.array(channels), np.array(errors)))
+            self._preview_ready.emit(result)
 
     def _run(self, job: SolveJob) -> None:
         done = 0
