@@ -109,16 +109,17 @@ class PreparedEdit:
         return self.problem.bound
 
     def _span(
-        self, frames: np.ndarray, carry: np.ndarray, target: np.ndarray
+        self, frames: np.ndarray, carry: np.ndarray, lm: np.ndarray, target: np.ndarray
     ) -> tuple[np.ndarray, ...]:
-        """Solve `frames` (consecutive, in order) by continuation from `carry` (n,), updated,
-        with preservation pulling towards `target` (k, n)."""
+        """Solve `frames` (consecutive, in order) by continuation from `carry` (n,) and the
+        damping state `lm` (L,), both updated, with preservation pulling towards `target`
+        (k, n)."""
         pb = self.problem
         k, K = frames.size, len(pb.bound.constraints)
         theta = np.empty((k, pb.n))
         err = np.empty((k, K))
         its = np.empty(k, dtype=np.int64)
-        kernels.solve_span(frames, carry, target, *pb.kernel_args(), theta, err, its)
+        kernels.solve_span(frames, carry, lm, target, *pb.kernel_args(), theta, err, its)
         return theta, err, its
 
     def _smoothed_target(self, s: int, e: int, theta: np.ndarray) -> np.ndarray:
@@ -189,12 +190,12 @@ class PreparedEdit:
             target = pb.theta0[s:e]
             smooth = pb.settings.smoothing_seconds > 0
             for final in (False, True) if smooth else (True,):
-                carry = np.zeros(pb.n)
+                carry, lm = np.zeros(pb.n), np.zeros(pb.n_levels)
                 for a in range(s, e, chunk):
                     if stop.is_set():
                         return
                     fr = np.arange(a, min(e, a + chunk))
-                    theta, err, its = self._span(fr, carry, target[a - s : a - s + fr.size])
+                    theta, err, its = self._span(fr, carry, lm, target[a - s : a - s + fr.size])
                     if final:
                         results.put((fr, theta, err, its))
                     else:
@@ -260,7 +261,7 @@ class PreparedEdit:
             carry = np.where(rot, np.radians(start_values), start_values) - pb.theta0[f]
         fr = np.array([f])
         # Preservation holds the start's edit: the preview follows the change only.
-        theta, err, _ = self._span(fr, carry, (pb.theta0[f] + carry)[None])
+        theta, err, _ = self._span(fr, carry, np.zeros(pb.n_levels), (pb.theta0[f] + carry)[None])
         return pb.channels(fr, theta)[0], err[0] / pb.bound.set_to_clip
 
 

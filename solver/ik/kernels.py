@@ -34,8 +34,8 @@ _JIT = {"cache": True, "nogil": True, "fastmath": False}
 # Settings vector indices (see `settings_vector`).
 S_MAX_IT, S_POLISH, S_TOL, S_VTOL, S_PTOL, S_CLAMP = 0, 1, 2, 3, 4, 5
 S_RTOL, S_ATOL, S_EPS, S_LAM, S_ALPHA, S_MAX_STEP, S_MAX_PSTEP = 6, 7, 8, 9, 10, 11, 12
-S_LIMIT_LOOPS, S_PRESERVE, S_SIZE, S_LM = 13, 14, 15, 16
-N_SETTINGS = 17
+S_LIMIT_LOOPS, S_PRESERVE, S_SIZE, S_SDLS, S_LM = 13, 14, 15, 16, 17
+N_SETTINGS = 18
 
 
 @njit(**_JIT)
@@ -351,12 +351,13 @@ def _limit_step(u, max_step, step_scale) -> None:
 
 @njit(**_JIT)
 def priority_step(
-    A, e, level_start, level_recruit, free, start, pe, preserve, step_scale, st, N, out
+    A, e, level_start, level_recruit, lm, free, start, pe, preserve, step_scale, st, N, out
 ) -> float:
     """One strict-priority update: out (n,) = Δθ for the stacked task rows A (m_total, n), their
     errors e (m_total,), the levels `level_start` (L + 1,) highest first, each with its column
     mask `level_recruit[k] & free`. `start` (n,) is a fixed part of Δθ (columns clamped at a
-    limit, not free); `pe` (n,) the preservation error θ_orig - θ, used when `preserve`.
+    limit, not free); `pe` (n,) the preservation error θ_orig - θ, used when `preserve`;
+    `lm` (L,) each level's Levenberg-Marquardt factor: λ² >= lm |e_k|².
     N (m_total, n) is scratch. Returns the preservation step's size (max |Δ_i| / step_scale_i).
 
     Level k's update lies in its columns and in the null space of every higher row (the higher
@@ -405,16 +406,26 @@ def priority_step(
         if eps > 0.0 and lam_max > 0.0 and smin < eps:
             ratio = smin / eps if np.isfinite(smin) else 0.0
             lam2 = lam_max * lam_max * (1.0 - ratio * ratio)
-        # Levenberg-Marquardt damping from the level's own error (Sugihara 2011): an
-        # unreachable goal leaves a large residual along a vanishing singular direction, where
-        # the undamped step |e| / σ is huge and the iteration oscillates; with λ² ∝ |e|² the
-        # step stays bounded and settles at the least-squares optimum. It vanishes as a
-        # reachable goal is met, so exact solutions stay exact.
-        e2 = 0.0
-        for q in range(mk):
-            e2 += e[c + q] * e[c + q]
-        lam2 = max(lam2, st[S_LM] * e2)
+        if lm[k] > 0.0:
+            e2 = 0.0
+            for q in range(mk):
+                e2 += e[c + q] * e[c + q]
+            lam2 = max(lam2, lm[k] * e2)
+        # Selectively damped directions (Buss & Kim 2005): each singular direction's step is
+        # capped by how far it would move the level's points per unit of that step, M_q =
+        # Σ_i |v_qi| ρ_i / σ_q (ρ_i the norm of column i of Ĵ): ~1 where the direction is well
+        # conditioned (full step), large near a singularity, e.g. a stretched arm at an
+        # unreachable goal, where the step |e| / σ would be huge and the iteration oscillate.
+        # Unit-free, so a long reachable translation is not slowed. Disabled when S_SDLS is 0.
+        rho = np.zeros(n)
+        for i in range(n):
+            if mask[i]:
+                acc = 0.0
+                for q in range(mk):
+                    acc += Jh[q, i] * Jh[q, i]
+                rho[i] = np.sqrt(acc)
         u[:] = 0.0
+        phi = np.empty(n)
         for q in range(sig.shape[0]):
             if not (sig[q] > rtol * scale and sig[q] > atol):
                 continue
@@ -422,9 +433,17 @@ def priority_step(
             for a in range(mk):
                 z += U[a, q] * r[a]
             z *= sig[q] / (sig[q] * sig[q] + lam2)
+            big = 0.0
+            moves_q = 0.0
             for i in range(n):
-                if mask[i]:  # exactly 0 elsewhere (the SVD leaves rounding-level dust there)
-                    u[i] += z * Vt[q, i]
+                phi[i] = z * Vt[q, i] if mask[i] else 0.0  # exactly 0 off the mask
+                big = max(big, abs(phi[i]) / step_scale[i])
+                moves_q += abs(Vt[q, i]) * rho[i] if mask[i] else 0.0
+            if st[S_SDLS] > 0.0:
+                gamma = st[S_SDLS] * min(1.0, sig[q] / max(moves_q, 1e-300))
+                if big > gamma:
+                    phi *= gamma / big
+            u += phi
         _project_out(N, count, u)
         _limit_step(u, st[S_MAX_STEP], step_scale)
         out += u
@@ -455,6 +474,7 @@ def _clamped_step(
     e,
     level_start,
     level_recruit,
+    lm,
     pe,
     preserve,
     step_scale,
@@ -473,7 +493,7 @@ def _clamped_step(
     start = np.zeros(n)
     ds = np.empty(n)
     size = priority_step(
-        A, e, level_start, level_recruit, free, start, pe, preserve, step_scale, st, N, ds
+        A, e, level_start, level_recruit, lm, free, start, pe, preserve, step_scale, st, N, ds
     )
     any_limited = False
     for i in range(n):
@@ -490,7 +510,19 @@ def _clamped_step(
             if not hit:
                 break
             size = priority_step(
-                A, e, level_start, level_recruit, free, start, pe, preserve, step_scale, st, N, ds
+                A,
+                e,
+                level_start,
+                level_recruit,
+                lm,
+                free,
+                start,
+                pe,
+                preserve,
+                step_scale,
+                st,
+                N,
+                ds,
             )
     for i in range(n):
         if limited[i]:
@@ -502,13 +534,30 @@ def _clamped_step(
 
 @njit(**_JIT)
 def _offset_rotation(R0, theta, idx, out, X, w) -> None:
-    """out (3, 3) = R0 exp([ω]x) with ω = theta[idx] (idx (3,)); exactly R0 where ω is 0."""
+    """out (3, 3) = exp([ω]x) R0 with ω = theta[idx] (idx (3,)), the offset in the parent's
+    frame; exactly R0 where ω is 0."""
     w[0], w[1], w[2] = theta[idx[0]], theta[idx[1]], theta[idx[2]]
     if w[0] == 0.0 and w[1] == 0.0 and w[2] == 0.0:
         out[:, :] = R0
         return
     exp_so3(w, X)
-    _matmul3(R0, X, out)
+    _matmul3(X, R0, out)
+
+
+@njit(**_JIT)
+def _offset_of(R0, R, idx, out, X, w) -> None:
+    """out[idx] = log(R R0ᵀ) (idx (3,)): the offset in the parent's frame that turns R0 onto R;
+    exactly 0 where they are equal."""
+    same = True
+    for a in range(3):
+        for b in range(3):
+            same = same and R0[a, b] == R[a, b]
+            X[a, b] = R[a, 0] * R0[b, 0] + R[a, 1] * R0[b, 1] + R[a, 2] * R0[b, 2]
+    if same:
+        w[:] = 0.0
+    else:
+        log_so3(X, w)
+    out[idx[0]], out[idx[1]], out[idx[2]] = w[0], w[1], w[2]
 
 
 @njit(**_JIT)
@@ -563,6 +612,7 @@ def solve_frame(
     term_point,
     constrained,
     st,
+    lm,
     err,
 ) -> int:
     """Iterate frame f from theta (n,) (updated in place) to the solution; err (K,) the final
@@ -570,9 +620,11 @@ def solve_frame(
     written into it); `target` (n,) what joint-angle preservation pulls the unknowns towards.
     Returns the iterations taken.
 
-    A free row r (`free_rot`, its unknowns `free_idx[r]` (3,)) turns by a rotation increment
-    about its own axes: its local rotation is R0 exp([ω]x) with R0 its original channels' (from
-    `values`), and theta holds ω; `target` holds the preservation target's ω. Euler channels
+    A free row r (`free_rot`, its unknowns `free_idx[r]` (3,)) turns by rotation increments
+    about its own axes; its local rotation is exp([ω]x) R0 with R0 its original channels' (from
+    `values`) and ω the edit's offset in the parent's frame (a constant offset there adds no
+    rotation to the joint's motion, which is what the smoothness rule measures); theta holds
+    ω, `target` the preservation target's ω. Euler channels
     near gimbal lock would make a small rotation change a large channel change (and a channel
     offset a large rotation change): the increments have no such singularity.
 
@@ -607,10 +659,11 @@ def solve_frame(
     prev = np.full(K, np.inf)
     steady = np.empty(K, dtype=np.bool_)
     level_norm = np.empty(L)
+    prev_level = np.full(L, np.inf)
     pres_size = 0.0
     polish = False
     polish_left = n_polish
-    # Free rows: original rotation R0, current R_free = R0 exp(ω), preservation target R_goal.
+    # Free rows: original rotation R0, current R_free = exp(ω) R0, preservation target R_goal.
     R0 = np.empty((M, 3, 3))
     R_free = np.empty((M, 3, 3))
     R_goal = np.empty((M, 3, 3))
@@ -681,7 +734,7 @@ def solve_frame(
         if fin or n == 0:
             for r in range(M):  # theta's ω of the free rows: exactly 0 where never turned
                 if free_rot[r]:
-                    _offset_vector(R0[r], R_free[r], free_idx[r], theta, X, w)
+                    _offset_of(R0[r], R_free[r], free_idx[r], theta, X, w)
             return it
         if not polish and stop:
             polish = True
@@ -692,6 +745,14 @@ def solve_frame(
             level_norm[lv] = 0.0
         for k in range(K):
             level_norm[task_level[k]] = max(level_norm[task_level[k]], err[k])
+        # Levenberg-Marquardt damping from the level's own error, switched on where the level's
+        # error grew from one iteration to the next (an overshoot: at an unreachable goal the
+        # step |e| / σ along a vanishing singular direction is huge and the iteration
+        # oscillates), then kept and decaying over the following frames (see solve_span).
+        for lv in range(L):
+            if level_norm[lv] > prev_level[lv] + tol:
+                lm[lv] = min(max(3.0 * lm[lv], st[S_LM]), 10.0)
+            prev_level[lv] = level_norm[lv]
         above_met = True
         for lv in range(L):
             norm = level_norm[lv]
@@ -727,6 +788,7 @@ def solve_frame(
             e,
             level_start,
             level_recruit,
+            lm,
             pe,
             use_pe,
             step_scale,
@@ -752,6 +814,7 @@ def solve_frame(
 def solve_span(
     frames,
     carry,
+    lm,
     target,
     base_values,
     theta0,
@@ -791,55 +854,96 @@ def solve_span(
 ) -> None:
     """Solve `frames` (k,) in order by continuation: frame f starts from θ_orig[f] + carry
     (clipped into the limits), carry (n,) being what the edit added to the frame before
-    (zeros at a run's first frame: the original pose); carry is updated in place. `target`
+    (zeros at a run's first frame: the original pose); carry is updated in place, and so is
+    `lm` (L,), each level's Levenberg-Marquardt factor (halved at each frame). `target`
     (k, n) the preservation target of each frame. Results in out_theta (k, n), out_err (k, K),
     out_iter (k,)."""
     n = theta0.shape[1]
+    K = task_row.shape[0]
+    L = level_start.shape[0] - 1
     theta = np.empty(n)
     values = np.empty(base_values.shape[1])
-    err = np.empty(task_row.shape[0])
+    err = np.empty(K)
+    # Start evaluations: the errors of a pose, no iteration.
+    st_eval = st.copy()
+    st_eval[S_MAX_IT] = 0.0
+    st_eval[S_POLISH] = 0.0
+    zero_target = np.zeros(n)
+    lm_eval = np.zeros(L)
+    warm_err = np.zeros(L)
+    cold_err = np.zeros(L)
+    margin = 0.05 * st[S_SIZE]
+    tol = st[S_TOL] * st[S_SIZE]
     for j in range(frames.shape[0]):
         f = frames[j]
+        lm *= 0.5
+        warm = False
         for i in range(n):
-            theta[i] = min(max(theta0[f, i] + carry[i], lower[i]), upper[i])
-        values[:] = base_values[f]
-        it = solve_frame(
-            f,
-            theta,
-            values,
-            target[j],
-            lower,
-            upper,
-            limited,
-            vs,
-            step_scale,
-            fk_parent,
-            fk_offset,
-            fk_rot_col,
-            fk_rot_axis,
-            fk_pos_col,
-            free_rot,
-            free_idx,
-            dof_col,
-            dof_row,
-            dof_slot,
-            moves,
-            task_row,
-            task_offset,
-            rows,
-            task_m,
-            row_start,
-            task_level,
-            level_start,
-            level_recruit,
-            term_start,
-            term_row,
-            term_weight,
-            term_point,
-            constrained,
-            st,
-            err,
-        )
+            warm = warm or carry[i] != 0.0
+        # Continuation, unless the edit carried from the frame before fits this frame far worse
+        # than the original pose does (a cut in the clip, or frames far apart): then the frame
+        # starts from its original pose, as a run's first frame does.
+        # mode 0: evaluate the warm start, 1: evaluate the cold start, 2: solve.
+        for mode in range(0 if warm else 2, 3):
+            if mode == 2 and warm:
+                cold = False
+                above_ok = True
+                for lv in range(L):
+                    if above_ok and cold_err[lv] < warm_err[lv] - margin:
+                        cold = True
+                    above_ok = above_ok and cold_err[lv] <= warm_err[lv] + tol
+                if cold:
+                    carry[:] = 0.0
+            use = carry if mode != 1 else zero_target
+            for i in range(n):
+                theta[i] = min(max(theta0[f, i] + use[i], lower[i]), upper[i])
+            values[:] = base_values[f]
+            st_used = st if mode == 2 else st_eval
+            tgt = target[j] if mode == 2 else zero_target
+            lm_used = lm if mode == 2 else lm_eval
+            it = solve_frame(
+                f,
+                theta,
+                values,
+                tgt,
+                lower,
+                upper,
+                limited,
+                vs,
+                step_scale,
+                fk_parent,
+                fk_offset,
+                fk_rot_col,
+                fk_rot_axis,
+                fk_pos_col,
+                free_rot,
+                free_idx,
+                dof_col,
+                dof_row,
+                dof_slot,
+                moves,
+                task_row,
+                task_offset,
+                rows,
+                task_m,
+                row_start,
+                task_level,
+                level_start,
+                level_recruit,
+                term_start,
+                term_row,
+                term_weight,
+                term_point,
+                constrained,
+                st_used,
+                lm_used,
+                err,
+            )
+            if mode < 2:
+                acc = warm_err if mode == 0 else cold_err
+                acc[:] = 0.0
+                for k in range(K):
+                    acc[task_level[k]] = max(acc[task_level[k]], err[k])
         for i in range(n):
             out_theta[j, i] = theta[i]
             carry[i] = theta[i] - theta0[f, i]

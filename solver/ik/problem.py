@@ -57,7 +57,7 @@ class SolverSettings:
     max_iterations: int = 40
     error_clamp: float = 0.2
     tolerance: float = 1e-6
-    variation_tolerance: float = 1e-4
+    variation_tolerance: float = 1e-6
     rank_tolerance: float = 1e-6
     damping_epsilon: float = 0.01
     damping_max: float = 0.04
@@ -69,6 +69,7 @@ class SolverSettings:
     polish_iterations: int = 6
     translation_scale: float = 0.02
     smoothing_seconds: float = 0.05
+    direction_step: float = 0.0
     error_damping: float = 0.5
 
 
@@ -91,6 +92,7 @@ def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarr
     v[kn.S_LIMIT_LOOPS] = st.max_limit_loops
     v[kn.S_PRESERVE] = 1.0 if preserve else 0.0
     v[kn.S_SIZE] = size
+    v[kn.S_SDLS] = st.direction_step
     v[kn.S_LM] = st.error_damping
     return v
 
@@ -256,6 +258,10 @@ class Problem:
     def n(self) -> int:
         return int(self.plan.columns.size)
 
+    @property
+    def n_levels(self) -> int:
+        return int(self.task_args[6].size - 1)
+
     def kernel_args(self) -> tuple:
         """The arguments of kernels.solve_span after (frames, carry)."""
         p = self.plan
@@ -281,7 +287,7 @@ class Problem:
     def channels(self, frames: np.ndarray, theta: np.ndarray) -> np.ndarray:
         """Clip channels (k, C) of `frames` with solved unknowns `theta` (k, n): the original
         (limits clamped) elsewhere; a channel the solve left exactly at its start keeps its
-        exact original text (no degree-radian round trip). A free row's rotation R0 exp([ω]x)
+        exact original text (no degree-radian round trip). A free row's rotation exp([ω]x) R0
         is written back as Euler angles in its own order, continuous with the original."""
         sk = self.clip.skeleton
         plan = self.plan
@@ -301,7 +307,7 @@ class Problem:
             if moved.any():
                 order = sk.rotation_order[j]
                 ref = np.radians(original[moved][:, jc])
-                R = euler_to_matrix(ref, order) @ Rotation.from_rotvec(w[moved]).as_matrix()
+                R = Rotation.from_rotvec(w[moved]).as_matrix() @ euler_to_matrix(ref, order)
                 out[np.flatnonzero(moved)[:, None], jc] = np.degrees(
                     matrix_to_euler(R, order, reference=ref)
                 )

@@ -52,6 +52,7 @@ def prioritized_step(levels, *, params, preserve_error=None, start=None, free=No
             e,
             level_start,
             recruit,
+            np.zeros(len(levels)),  # no Levenberg-Marquardt term: exact least squares
             np.ones(n, dtype=bool) if free is None else free[b].copy(),
             np.zeros(n) if start is None else start[b].copy(),
             np.zeros(n) if preserve_error is None else preserve_error[b].copy(),
