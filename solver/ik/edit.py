@@ -36,6 +36,8 @@ from solver.sets.model import BoundSet
 from . import kernels
 from .problem import Problem, SolverSettings, build_problem
 
+_TRUNCATE = 4.0  # the smoothing Gaussian's reach, in σ
+
 
 @dataclass(frozen=True, eq=False)
 class EditResult:
@@ -122,15 +124,28 @@ class PreparedEdit:
         kernels.solve_span(frames, carry, lm, target, *pb.kernel_args(), theta, err, its)
         return theta, err, its
 
-    def _smoothed_target(self, s: int, e: int, theta: np.ndarray) -> np.ndarray:
-        """Preservation targets (e - s, n) of the run [s, e) for the second pass: the original
-        unknowns plus the first pass's edit (theta (e - s, n) - original) low-passed along time
-        (Gaussian, σ = `smoothing_seconds`; zero beyond the run, where the clip is original)."""
+    @property
+    def smoothing_radius(self) -> int:
+        """Frames on each side that the second pass's target of a frame reads (σ = smoothing
+        seconds in frames, the Gaussian truncated at 4 σ as scipy does)."""
+        sigma = self.problem.settings.smoothing_seconds / self.problem.clip.frame_time
+        return int(_TRUNCATE * sigma + 0.5)
+
+    def _smoothed_target(self, s: int, e: int, a: int, b: int, first: np.ndarray) -> np.ndarray:
+        """Preservation targets (b - a, n) of frames [a, b) of the run [s, e) for the second
+        pass: the original unknowns plus the first pass's edit (first (e - s, n) - original)
+        low-passed along time (Gaussian, σ = `smoothing_seconds`; zero beyond the run, where
+        the clip is original). Reads first[a - radius : b + radius] only (each output of the
+        filter depends on its window alone), so any split of the run gives the same values."""
         pb = self.problem
-        theta0 = pb.theta0[s:e]
+        r = self.smoothing_radius
+        lo, hi = max(s, a - r), min(e, b + r)
+        theta0 = pb.theta0[lo:hi]
         sigma = pb.settings.smoothing_seconds / pb.clip.frame_time
-        delta = gaussian_filter1d(theta - theta0, sigma, axis=0, mode="constant", cval=0.0)
-        return np.clip(theta0 + delta, pb.lower, pb.upper)
+        delta = gaussian_filter1d(
+            first[lo - s : hi - s] - theta0, sigma, axis=0, mode="constant", truncate=_TRUNCATE
+        )
+        return np.clip(theta0 + delta, pb.lower, pb.upper)[a - lo : b - lo]
 
     def solve(
         self,
@@ -184,30 +199,51 @@ class PreparedEdit:
         stop = threading.Event()
         results: queue.Queue = queue.Queue()
 
-        def solve_run(s: int, e: int) -> None:
-            """Both passes over the run [s, e) (see the module docstring), in pieces."""
-            first = np.empty((e - s, pb.n))
-            target = pb.theta0[s:e]
-            smooth = pb.settings.smoothing_seconds > 0
-            for final in (False, True) if smooth else (True,):
-                carry, lm = np.zeros(pb.n), np.zeros(pb.n_levels)
-                for a in range(s, e, chunk):
-                    if stop.is_set():
-                        return
-                    fr = np.arange(a, min(e, a + chunk))
-                    theta, err, its = self._span(fr, carry, lm, target[a - s : a - s + fr.size])
-                    if final:
-                        results.put((fr, theta, err, its))
-                    else:
-                        first[a - s : a - s + fr.size] = theta
-                if not final:
-                    target = self._smoothed_target(s, e, first)
+        smooth = pb.settings.smoothing_seconds > 0
+        radius = self.smoothing_radius
 
-        n_threads = min(default_threads() if threads is None else threads, len(spans))
+        def first_pass(s: int, e: int, first: np.ndarray, done1: list, ready: threading.Condition):
+            """The run [s, e)'s first pass (preservation towards the original), in pieces;
+            `done1[0]` the frames done so far, announced on `ready`."""
+            carry, lm = np.zeros(pb.n), np.zeros(pb.n_levels)
+            for a in range(s, e, chunk):
+                if stop.is_set():
+                    return
+                fr = np.arange(a, min(e, a + chunk))
+                first[a - s : a - s + fr.size] = self._span(fr, carry, lm, pb.theta0[fr])[0]
+                with ready:
+                    done1[0] = a - s + fr.size
+                    ready.notify_all()
+
+        def final_pass(s: int, e: int, first, done1: list, ready: threading.Condition):
+            """The run's final pass, each piece as soon as the first pass has solved the frames
+            its smoothed target reads (the two passes of a run run side by side)."""
+            carry, lm = np.zeros(pb.n), np.zeros(pb.n_levels)
+            for a in range(s, e, chunk):
+                fr = np.arange(a, min(e, a + chunk))
+                if smooth:
+                    need = min(e, fr[-1] + 1 + radius) - s
+                    with ready:
+                        while done1[0] < need and not stop.is_set():
+                            ready.wait(0.05)
+                    target = self._smoothed_target(s, e, a, fr[-1] + 1, first)
+                else:
+                    target = pb.theta0[fr]
+                if stop.is_set():
+                    return
+                results.put((fr, *self._span(fr, carry, lm, target)))
+
+        tasks = []
+        for s, e in spans:  # a run's first pass is queued before its final pass
+            shared = (np.empty((e - s, pb.n)), [0], threading.Condition())
+            if smooth:
+                tasks.append((first_pass, s, e, *shared))
+            tasks.append((final_pass, s, e, *shared))
+        n_threads = min(default_threads() if threads is None else threads, len(tasks))
         done = 0
         pool = ThreadPoolExecutor(n_threads)
         try:
-            futures = [pool.submit(solve_run, s, e) for s, e in spans]
+            futures = [pool.submit(*task) for task in tasks]
             while done < total:
                 if cancel is not None and cancel():
                     raise SolveCancelledError("solve cancelled")

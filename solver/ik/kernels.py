@@ -34,8 +34,12 @@ _JIT = {"cache": True, "nogil": True, "fastmath": False}
 # Settings vector indices (see `settings_vector`).
 S_MAX_IT, S_POLISH, S_TOL, S_VTOL, S_PTOL, S_CLAMP = 0, 1, 2, 3, 4, 5
 S_RTOL, S_ATOL, S_EPS, S_LAM, S_ALPHA, S_MAX_STEP, S_MAX_PSTEP = 6, 7, 8, 9, 10, 11, 12
-S_LIMIT_LOOPS, S_PRESERVE, S_SIZE, S_SDLS, S_LM = 13, 14, 15, 16, 17
-N_SETTINGS = 18
+S_LIMIT_LOOPS, S_PRESERVE, S_SIZE, S_LM = 13, 14, 15, 16
+N_SETTINGS = 17
+
+# Below this fraction of the scale² a Gram matrix's eigenvalue is rounding (its entries are
+# known to ~eps x scale²): the Cholesky fast path is not trusted there.
+_GRAM_FLOOR = 1e-8
 
 
 @njit(**_JIT)
@@ -292,18 +296,17 @@ def task_rows(
 
 
 @njit(**_JIT)
-def _basis(A, c, mask, rtol, atol, N) -> int:
-    """Orthonormal rows N[:count] spanning the significant row space of A[:c] restricted to the
-    columns `mask` (n,) bool, in row order; returns count. A row whose residual after the rows
-    before it is at most rtol x its norm (or atol) is dropped: dependent rows go in priority
-    order. Gram-Schmidt with a second orthogonalisation pass (twice is enough)."""
+def _basis(A, r0, c, N, rtol, atol, count) -> int:
+    """Extend the orthonormal rows N[:count] (spanning A[:r0]) with rows r0..c-1 of A (·, n);
+    returns the new count. A row whose residual after the rows before it is at most rtol x
+    its norm (or atol) is dropped: dependent rows go in priority order. Gram-Schmidt with a
+    second orthogonalisation pass (twice is enough)."""
     n = A.shape[1]
-    count = 0
     v = np.empty(n)
-    for q in range(c):
+    for q in range(r0, c):
         norm2 = 0.0
         for i in range(n):
-            v[i] = A[q, i] if mask[i] else 0.0
+            v[i] = A[q, i]
             norm2 += v[i] * v[i]
         if norm2 <= atol * atol:
             continue
@@ -324,6 +327,47 @@ def _basis(A, c, mask, rtol, atol, N) -> int:
             N[count, i] = v[i] * s
         count += 1
     return count
+
+
+@njit(**_JIT)
+def _cholesky_solve(S, r, y) -> float:
+    """y = S⁻¹ r for a small symmetric S (m, m) by Cholesky, in place of S (its factor L).
+    Returns a lower bound on S's smallest eigenvalue, 1 / ||L⁻¹||_F² (0 if S is not positive
+    definite)."""
+    m = S.shape[0]
+    for j in range(m):
+        d = S[j, j]
+        for k in range(j):
+            d -= S[j, k] * S[j, k]
+        if not d > 0.0:
+            return 0.0
+        S[j, j] = np.sqrt(d)
+        for i in range(j + 1, m):
+            x = S[i, j]
+            for k in range(j):
+                x -= S[i, k] * S[j, k]
+            S[i, j] = x / S[j, j]
+    for i in range(m):  # forward: L z = r
+        x = r[i]
+        for k in range(i):
+            x -= S[i, k] * y[k]
+        y[i] = x / S[i, i]
+    for i in range(m - 1, -1, -1):  # back: Lᵀ y = z
+        x = y[i]
+        for k in range(i + 1, m):
+            x -= S[k, i] * y[k]
+        y[i] = x / S[i, i]
+    # ||L⁻¹||_F² column by column of L⁻¹ (forward substitution on unit vectors).
+    inv2 = 0.0
+    col = np.empty(m)
+    for j in range(m):
+        for i in range(m):
+            x = 1.0 if i == j else 0.0
+            for k in range(i):
+                x -= S[i, k] * col[k]
+            col[i] = x / S[i, i]
+            inv2 += col[i] * col[i]
+    return 1.0 / inv2
 
 
 @njit(**_JIT)
@@ -357,8 +401,8 @@ def priority_step(
     errors e (m_total,), the levels `level_start` (L + 1,) highest first, each with its column
     mask `level_recruit[k] & free`. `start` (n,) is a fixed part of Δθ (columns clamped at a
     limit, not free); `pe` (n,) the preservation error θ_orig - θ, used when `preserve`;
-    `lm` (L,) each level's Levenberg-Marquardt factor: λ² >= lm |e_k|².
-    N (m_total, n) is scratch. Returns the preservation step's size (max |Δ_i| / step_scale_i).
+    `lm` (L,) each level's Levenberg-Marquardt factor: λ² >= lm |e_k|². N (m_total, n) is
+    scratch. Returns the preservation step's size (max |Δ_i| / step_scale_i).
 
     Level k's update lies in its columns and in the null space of every higher row (the higher
     levels' FULL rows: their effectors must not move even through columns they do not recruit):
@@ -371,96 +415,135 @@ def priority_step(
     rtol, atol = st[S_RTOL], st[S_ATOL]
     eps, lam_max = st[S_EPS], st[S_LAM]
     out[:] = start
-    mask = np.empty(n, dtype=np.bool_)
+    # Each level works on its own columns only (a limb's rows are zero elsewhere): A's
+    # columns `cols[:nk]` copied to Ac, the basis N[:count] in those coordinates.
+    cols = np.empty(n, dtype=np.int64)
+    basis_mask = np.zeros(n, dtype=np.bool_)
+    Ac = np.empty((m_total, n))
     u = np.empty(n)
+    count = 0
+    nk = 0
+    basis_rows = -1  # rows of A the basis N[:count] spans (with basis_mask); -1: none yet
     for k in range(L):
         c, c1 = level_start[k], level_start[k + 1]
         mk = c1 - c
         if mk == 0:
             continue
+        same = basis_rows >= 0
         for i in range(n):
-            mask[i] = level_recruit[k, i] and free[i]
-        count = _basis(A, c, mask, rtol, atol, N)
-        # Ĵ: the level's masked rows with the higher rows' span removed; r the compensated error.
-        Jh = np.zeros((mk, n))
+            same = same and (level_recruit[k, i] and free[i]) == basis_mask[i]
+        # Levels recruiting the same columns share one basis, extended level by level.
+        if not same:
+            nk = 0
+            for i in range(n):
+                basis_mask[i] = level_recruit[k, i] and free[i]
+                if basis_mask[i]:
+                    cols[nk] = i
+                    nk += 1
+            for q in range(m_total):
+                for j in range(nk):
+                    Ac[q, j] = A[q, cols[j]]
+            count, basis_rows = 0, 0
+        Acn = Ac[:, :nk]
+        count = _basis(Acn, basis_rows, c, N, rtol, atol, count)
+        basis_rows = c
+        if nk == 0:  # every column of the level is clamped or not recruited
+            continue
+        # Ĵ: the level's rows with the higher rows' span removed; r the compensated error.
+        Jh = np.empty((mk, nk))
         r = np.empty(mk)
         scale2 = 0.0
+        e2 = 0.0
         for q in range(mk):
             acc = 0.0
             for i in range(n):
                 acc += A[c + q, i] * out[i]
-                if mask[i]:
-                    Jh[q, i] = A[c + q, i]
-                    scale2 += A[c + q, i] * A[c + q, i]
+            for j in range(nk):
+                Jh[q, j] = Acn[c + q, j]
+                scale2 += Jh[q, j] * Jh[q, j]
             r[q] = e[c + q] - acc
+            e2 += e[c + q] * e[c + q]
             _project_out(N, count, Jh[q])
         scale = max(np.sqrt(scale2), atol)
-        # Damped pseudo-inverse from the SVD of Ĵ itself (not of Ĵ Ĵᵀ, which squares the
-        # condition number and blurs the rank decision below ~1e-8 of the scale).
-        U, sig, Vt = np.linalg.svd(Jh, full_matrices=False)
-        smin = np.inf
-        for q in range(sig.shape[0]):
-            if sig[q] > rtol * scale and sig[q] > atol:
-                smin = min(smin, sig[q])
-        lam2 = 0.0
-        if eps > 0.0 and lam_max > 0.0 and smin < eps:
-            ratio = smin / eps if np.isfinite(smin) else 0.0
-            lam2 = lam_max * lam_max * (1.0 - ratio * ratio)
-        if lm[k] > 0.0:
-            e2 = 0.0
-            for q in range(mk):
-                e2 += e[c + q] * e[c + q]
-            lam2 = max(lam2, lm[k] * e2)
-        # Selectively damped directions (Buss & Kim 2005): each singular direction's step is
-        # capped by how far it would move the level's points per unit of that step, M_q =
-        # Σ_i |v_qi| ρ_i / σ_q (ρ_i the norm of column i of Ĵ): ~1 where the direction is well
-        # conditioned (full step), large near a singularity, e.g. a stretched arm at an
-        # unreachable goal, where the step |e| / σ would be huge and the iteration oscillate.
-        # Unit-free, so a long reachable translation is not slowed. Disabled when S_SDLS is 0.
-        rho = np.zeros(n)
-        for i in range(n):
-            if mask[i]:
+        lam2_lm = lm[k] * e2
+        # Fast path: y = (Ĵ Ĵᵀ + λ²)⁻¹ r by Cholesky where its factor certifies σ_min² above
+        # the damping threshold ε², the rank threshold and the floor below which Ĵ Ĵᵀ (a Gram
+        # matrix: it squares the condition number) cannot be trusted; elsewhere the SVD of Ĵ.
+        S = Jh @ Jh.T
+        for q in range(mk):
+            S[q, q] += lam2_lm
+        y = np.empty(mk)
+        uc = np.zeros(nk)
+        floor = max(max(eps * eps, (rtol * scale) ** 2), _GRAM_FLOOR * scale * scale)
+        if _cholesky_solve(S, r, y) - lam2_lm > floor:
+            for j in range(nk):
                 acc = 0.0
                 for q in range(mk):
-                    acc += Jh[q, i] * Jh[q, i]
-                rho[i] = np.sqrt(acc)
+                    acc += Jh[q, j] * y[q]
+                uc[j] = acc
+        else:
+            _damped_svd_step(Jh, r, rtol * scale, atol, eps, lam_max, lam2_lm, uc)
+        _project_out(N, count, uc)
         u[:] = 0.0
-        phi = np.empty(n)
-        for q in range(sig.shape[0]):
-            if not (sig[q] > rtol * scale and sig[q] > atol):
-                continue
-            z = 0.0
-            for a in range(mk):
-                z += U[a, q] * r[a]
-            z *= sig[q] / (sig[q] * sig[q] + lam2)
-            big = 0.0
-            moves_q = 0.0
-            for i in range(n):
-                phi[i] = z * Vt[q, i] if mask[i] else 0.0  # exactly 0 off the mask
-                big = max(big, abs(phi[i]) / step_scale[i])
-                moves_q += abs(Vt[q, i]) * rho[i] if mask[i] else 0.0
-            if st[S_SDLS] > 0.0:
-                gamma = st[S_SDLS] * min(1.0, sig[q] / max(moves_q, 1e-300))
-                if big > gamma:
-                    phi *= gamma / big
-            u += phi
-        _project_out(N, count, u)
+        for j in range(nk):
+            u[cols[j]] = uc[j]
         _limit_step(u, st[S_MAX_STEP], step_scale)
         out += u
     if not preserve:
         return 0.0
+    # Preservation in the null space of every row, on the free columns.
+    nf = 0
     for i in range(n):
-        mask[i] = free[i]
-    count = _basis(A, m_total, mask, rtol, atol, N)
-    for i in range(n):
-        u[i] = st[S_ALPHA] * pe[i] if mask[i] else 0.0
-    _project_out(N, count, u)
+        if free[i]:
+            cols[nf] = i
+            nf += 1
+    for q in range(m_total):
+        for j in range(nf):
+            Ac[q, j] = A[q, cols[j]]
+    Af = Ac[:, :nf]
+    count = _basis(Af, 0, m_total, N, rtol, atol, 0)
+    uc = np.empty(nf)
+    for j in range(nf):
+        uc[j] = st[S_ALPHA] * pe[cols[j]]
+    _project_out(N, count, uc)
+    u[:] = 0.0
+    for j in range(nf):
+        u[cols[j]] = uc[j]
     _limit_step(u, st[S_MAX_PSTEP], step_scale)
     size = 0.0
     for i in range(n):
         size = max(size, abs(u[i]) / step_scale[i])
     out += u
     return size
+
+
+@njit(**_JIT)
+def _damped_svd_step(Jh, r, sig_floor, atol, eps, lam_max, lam2_lm, u) -> None:
+    """u (n,) = Ĵ^{+λ} r from the SVD of Ĵ (mk, n) itself (not of Ĵ Ĵᵀ, which squares the
+    condition number and blurs the rank decision): singular values at or below `sig_floor`
+    (or atol) count as zero; λ² is Maciejewski-Klein's from the smallest kept one (0 above
+    ε, rising to λ_max² as it falls to 0), or the Levenberg-Marquardt term if larger."""
+    U, sig, Vt = np.linalg.svd(Jh, full_matrices=False)
+    smin = np.inf
+    for q in range(sig.shape[0]):
+        if sig[q] > sig_floor and sig[q] > atol:
+            smin = min(smin, sig[q])
+    lam2 = 0.0
+    if eps > 0.0 and lam_max > 0.0 and smin < eps:
+        ratio = smin / eps if np.isfinite(smin) else 0.0
+        lam2 = lam_max * lam_max * (1.0 - ratio * ratio)
+    lam2 = max(lam2, lam2_lm)
+    n = u.shape[0]
+    u[:] = 0.0
+    for q in range(sig.shape[0]):
+        if not (sig[q] > sig_floor and sig[q] > atol):
+            continue
+        z = 0.0
+        for a in range(r.shape[0]):
+            z += U[a, q] * r[a]
+        z *= sig[q] / (sig[q] * sig[q] + lam2)
+        for i in range(n):
+            u[i] += z * Vt[q, i]
 
 
 @njit(**_JIT)

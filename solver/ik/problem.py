@@ -69,7 +69,6 @@ class SolverSettings:
     polish_iterations: int = 6
     translation_scale: float = 0.02
     smoothing_seconds: float = 0.05
-    direction_step: float = 0.0
     error_damping: float = 0.5
 
 
@@ -92,7 +91,6 @@ def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarr
     v[kn.S_LIMIT_LOOPS] = st.max_limit_loops
     v[kn.S_PRESERVE] = 1.0 if preserve else 0.0
     v[kn.S_SIZE] = size
-    v[kn.S_SDLS] = st.direction_step
     v[kn.S_LM] = st.error_damping
     return v
 

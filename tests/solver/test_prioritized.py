@@ -71,7 +71,7 @@ def orthonormal_rows(A, rtol):
     for b in range(A.shape[0]):
         N = np.zeros_like(A[b])
         # The kernel packs the kept rows first; spread them back to their row positions.
-        count = kernels._basis(A[b], A.shape[1], np.ones(A.shape[2], dtype=bool), rtol, 1e-12, N)
+        count = kernels._basis(A[b], 0, A.shape[1], N, rtol, 1e-12, 0)
         kept = [q for q in range(A.shape[1]) if _kept_row(A[b], q, rtol)]
         assert len(kept) == count
         out[b, kept] = N[:count]
