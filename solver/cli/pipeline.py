@@ -15,6 +15,7 @@ from solver.cli.report import dump_report, edit_report
 from solver.errors import InputError
 from solver.files.atomic import atomic_write_text
 from solver.files.bvh import format_bvh, read_bvh
+from solver.ik import kernels
 from solver.ik.edit import EditResult, edit_clip
 from solver.sets.binding import bind_constraint_set
 from solver.sets.io import load_constraint_set
@@ -86,6 +87,8 @@ def apply_set(
     check_output_paths([clip_path, set_path or cset.source], [output, report])
     clip = read_bvh(clip_path)
     bound = bind_constraint_set(cset, clip, clip_units=units_override(clip_units), path=set_path)
+    # Load (or on a fresh install, compile) the kernels first: solve_seconds is the solve.
+    kernels.warm_up()
     result: EditResult = edit_clip(clip, bound)
     text = format_bvh(result.clip)
     report_text = None

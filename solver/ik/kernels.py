@@ -1032,3 +1032,13 @@ def solve_span(
             carry[i] = theta[i] - theta0[f, i]
         out_err[j] = err
         out_iter[j] = it
+
+
+def warm_up() -> None:
+    """Compile the kernels, or load them from Numba's cache, by solving a tiny problem through
+    the same calls (and so the same argument types) as every real solve. The first solve after
+    an install compiles (tens of seconds); later processes load from the cache. The editor
+    calls this at start on a thread; `defmove apply` before it times the solve."""
+    from solver.ik.warmup import solve_tiny_problem  # the problem needs the set model
+
+    solve_tiny_problem()

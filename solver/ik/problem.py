@@ -14,6 +14,8 @@ and the pivot of the whole body about both held feet oscillated; docs/solver.md)
 
 from __future__ import annotations
 
+import threading
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,7 +23,7 @@ from scipy.spatial.transform import Rotation
 
 from solver.clip import Clip
 from solver.files.units import rest_points
-from solver.kinematics import forward_kinematics
+from solver.kinematics import Pose, forward_kinematics
 from solver.rotations import AXIS_INDEX, euler_to_matrix, matrix_to_euler
 from solver.sets.goals import WORLD, goal_tracks
 from solver.sets.model import BoundConstraint, BoundSet
@@ -324,13 +326,29 @@ def _limit_arrays(skeleton: Skeleton, columns: np.ndarray, limits) -> tuple[np.n
     return lower, upper
 
 
+_POSES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_POSES_LOCK = threading.Lock()
+
+
+def original_pose(clip: Clip) -> Pose:
+    """FK of every frame of `clip`, computed once per clip (clips are immutable): the editor
+    prepares a new problem on every move of a drag, for the same clip."""
+    with _POSES_LOCK:
+        pose = _POSES.get(clip)
+    if pose is None:
+        pose = forward_kinematics(clip.skeleton, clip.channels)
+        with _POSES_LOCK:
+            _POSES[clip] = pose
+    return pose
+
+
 def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None = None) -> Problem:
     """The kernel arrays of `bound` on every frame of `clip` (the ORIGINAL motion: the goals'
     original trajectories and the preservation target)."""
     st = settings or SolverSettings()
     sk = clip.skeleton
     F, K = clip.n_frames, len(bound.constraints)
-    tracks = goal_tracks(bound, clip.times, forward_kinematics(sk, clip.channels)) if K else ()
+    tracks = goal_tracks(bound, clip.times, original_pose(clip)) if K else ()
     active = np.any([t.goal_active for t in tracks], axis=0) if K else np.zeros(F, dtype=bool)
     recruited = [recruited_columns(sk, c) for c in bound.constraints]
     columns = np.unique(np.concatenate(recruited)) if K else np.zeros(0, dtype=np.int64)
