@@ -50,6 +50,8 @@ def measure(case: SmoothnessCase) -> dict:
         "translation_max_frame": worst_t.frame,
         "translation_over": len(jumps_t),
         "holds": s.holds,
+        "over_beyond_original_jerk": len(s.excess_jumps()),
+        "holds_beyond_original": s.holds_beyond_original,
     }
 
 
@@ -65,6 +67,12 @@ def main() -> None:
             print(json.dumps(f), flush=True)
             continue
         verdict = "holds" if f["holds"] else "FAILS"
+        if not f["holds"]:
+            verdict += (
+                "; holds beyond the original's own jerk"
+                if f["holds_beyond_original"]
+                else f"; {f['over_beyond_original_jerk']} beyond the original's own jerk"
+            )
         print(
             f"{f['case']}: {f['frames']} frames at {f['frame_rate']:g} fps, "
             f"{f['solved']} solved in {f['solve_seconds']:.2f} s: {verdict}"

@@ -50,6 +50,7 @@ def smoothness_fields(original: Clip, edited: Clip) -> dict[str, Any]:
             "rotation_max_joint": worst.joint or None,
             "rotation_max_frame": worst.frame if worst.frame >= 0 else None,
             "rotation_values_over_bound": len(s.rotation_jumps()),
+            "rotation_values_over_bound_beyond_original_jerk": len(s.excess_jumps()),
             "translation_unit": "figure size per frame^2",
             "translation_bound": s.translation_bound,
             "translation_max": s.worst_translation().value,

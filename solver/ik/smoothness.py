@@ -21,6 +21,16 @@ The rule (issue 7), at 100 fps or more: every rotation value ≤ 1.5° and every
 1/r², so below 100 fps both bounds are multiplied by (100 / r)² (16.7° at 30 fps). Above 100 fps
 they are not tightened: the issue states them for its 120 fps clips.
 
+Compensation. Where the ORIGINAL clip itself jerks (a mocap glitch: the demo dance's hips
+change their per-frame rotation by 6.2° at frame 243, CMU jump's left arm by 18.9° at frame
+1116), an edit that holds a point in the world or in the root's frame must add the opposite
+jerk to the joints between it and the glitch: that is the goal met, not a pop the edit adds.
+`original_jerk_deg` holds, wherever a value exceeds the bound, the original's own
+|w_{t+1} − w_t| summed over the joint and its ancestors, and `original_translation` the
+original's own translation second difference (the demo's root: 155e-4 of the size at frame
+243, 30 times the bound); `excess_jumps` and `holds_beyond_original` apply the rule to what is
+left beyond them. `holds` is the rule as stated, without allowance.
+
 `log_map` is exact up to π. A joint that turns by nearly π in ONE frame has an ambiguous
 rotation vector (±π about the same axis) and could count as a jump of up to 360° even where the
 edit did not change it (no real motion turns a joint that fast). An Euler angle crossing ±180°
@@ -66,7 +76,10 @@ class Smoothness:
     `rotation_deg` (F-2, J) |u_{t+1} − u_t| in degrees, row t centred on frame t + 1;
     `translation` (F-2, P) the added translation's second difference over `size`, for the
     joints `translation_joints` (P,) that have position channels; `size` the figure's size in
-    clip units; `rotation_bound_deg` and `translation_bound` the bounds at `frame_rate`.
+    clip units; `rotation_bound_deg` and `translation_bound` the bounds at `frame_rate`;
+    `original_jerk_deg` (F-2, J) the original's own jerk along each joint's chain, computed
+    where `rotation_deg` exceeds the bound (0 elsewhere), `original_translation` (F-2, P) the
+    original's own translation second difference over `size` (see the module docstring).
     """
 
     joint_names: tuple[str, ...]
@@ -77,6 +90,8 @@ class Smoothness:
     frame_rate: float
     rotation_bound_deg: float
     translation_bound: float
+    original_jerk_deg: np.ndarray
+    original_translation: np.ndarray
 
     def joint_max_deg(self) -> dict[str, float]:
         """Per joint name the largest |u_{t+1} − u_t|, degrees (0 on a clip of < 3 frames)."""
@@ -98,6 +113,22 @@ class Smoothness:
     def translation_jumps(self) -> list[Jump]:
         """Every translation value above the bound, by frame then joint."""
         return self._over(self.translation, self.translation_joints, self.translation_bound)
+
+    def excess_jumps(self) -> list[Jump]:
+        """Every rotation value above the bound plus the original's own jerk along the joint's
+        chain at that frame, by frame then joint; `value` is the raw value."""
+        over = self.rotation_deg > self.rotation_bound_deg + self.original_jerk_deg
+        rows, cols = np.nonzero(over)
+        return [
+            Jump(int(t) + 1, self.joint_names[k], float(self.rotation_deg[t, k]))
+            for t, k in zip(rows, cols, strict=True)
+        ]
+
+    @property
+    def holds_beyond_original(self) -> bool:
+        """The rule with the allowance for the original's own jerks (module docstring)."""
+        over_t = self.translation > self.translation_bound + self.original_translation
+        return not self.excess_jumps() and not over_t.any()
 
     @property
     def holds(self) -> bool:
@@ -146,13 +177,16 @@ def edit_smoothness(original: Clip, edited: Clip) -> Smoothness:
     size = skeleton_size(sk)
     moved = tuple(int(j) for j in np.flatnonzero((sk.position_columns >= 0).any(axis=1)))
     translation = np.zeros((rows, len(moved)))
+    own = np.zeros((rows, len(moved)))
     if rows and moved:
-        added = local_translations(sk, edited.channels) - local_translations(sk, original.channels)
-        second = np.diff(added[:, list(moved)], n=2, axis=0)  # (F-2, P, 3)
-        translation = np.linalg.norm(second, axis=2) / size
+        base = local_translations(sk, original.channels)[:, list(moved)]
+        added = local_translations(sk, edited.channels)[:, list(moved)] - base
+        translation = np.linalg.norm(np.diff(added, n=2, axis=0), axis=2) / size  # (F-2, P)
+        own = np.linalg.norm(np.diff(base, n=2, axis=0), axis=2) / size
 
     rate = 1.0 / original.frame_time
     scale = rate_scale(rate)
+    bound = ROTATION_BOUND_DEG * scale
     return Smoothness(
         joint_names=sk.names,
         rotation_deg=rotation_deg,
@@ -160,9 +194,37 @@ def edit_smoothness(original: Clip, edited: Clip) -> Smoothness:
         translation=translation,
         size=size,
         frame_rate=rate,
-        rotation_bound_deg=ROTATION_BOUND_DEG * scale,
+        rotation_bound_deg=bound,
         translation_bound=TRANSLATION_BOUND * scale,
+        original_jerk_deg=_original_chain_jerk(original, rotation_deg > bound),
+        original_translation=own,
     )
+
+
+def _original_chain_jerk(original: Clip, where: np.ndarray) -> np.ndarray:
+    """(F-2, J) degrees: at the rows and joints of `where` (F-2, J) bool, the original's
+    |w_{t+1} − w_t| summed over the joint and its ancestors; 0 elsewhere."""
+    sk = original.skeleton
+    out = np.zeros(where.shape)
+    rows_needed = np.flatnonzero(where.any(axis=1))
+    if rows_needed.size == 0:
+        return out
+    # The original's own second difference at those rows, per joint of any needed chain.
+    chains = {int(j): sk.chain(int(j)) for j in np.flatnonzero(where.any(axis=0))}
+    jerk = {}
+    for a in sorted({a for chain in chains.values() for a in chain}):
+        order, cols = sk.rotation_order[a], list(sk.rotation_columns[a])
+        if not order:
+            jerk[a] = np.zeros(rows_needed.size)
+            continue
+        steps = np.union1d(rows_needed, rows_needed + 1)
+        w = _step_rotvecs(original.channels[:, cols], order, steps)
+        at = np.searchsorted(steps, rows_needed)
+        jerk[a] = np.degrees(np.linalg.norm(w[at + 1] - w[at], axis=1))
+    for j, chain in chains.items():
+        total = sum(jerk[a] for a in chain)
+        out[rows_needed, j] = np.where(where[rows_needed, j], total, 0.0)
+    return out
 
 
 def _step_rotvecs(angles_deg: np.ndarray, order: str, steps: np.ndarray) -> np.ndarray:
