@@ -330,9 +330,9 @@ def _basis(A, r0, c, N, rtol, atol, count) -> int:
 
 
 @njit(**_JIT)
-def _cholesky_solve(S, r, y) -> float:
-    """y = S⁻¹ r for a small symmetric S (m, m) by Cholesky, in place of S (its factor L).
-    Returns a lower bound on S's smallest eigenvalue, 1 / ||L⁻¹||_F² (0 if S is not positive
+def _cholesky_factor(S) -> float:
+    """Cholesky factor L of a small symmetric S (m, m), in place (lower triangle). Returns a
+    lower bound on S's smallest eigenvalue, 1 / ||L⁻¹||_F² (0 if S is not positive
     definite)."""
     m = S.shape[0]
     for j in range(m):
@@ -347,18 +347,7 @@ def _cholesky_solve(S, r, y) -> float:
             for k in range(j):
                 x -= S[i, k] * S[j, k]
             S[i, j] = x / S[j, j]
-    for i in range(m):  # forward: L z = r
-        x = r[i]
-        for k in range(i):
-            x -= S[i, k] * y[k]
-        y[i] = x / S[i, i]
-    for i in range(m - 1, -1, -1):  # back: Lᵀ y = z
-        x = y[i]
-        for k in range(i + 1, m):
-            x -= S[k, i] * y[k]
-        y[i] = x / S[i, i]
-    # ||L⁻¹||_F² column by column of L⁻¹ (forward substitution on unit vectors).
-    inv2 = 0.0
+    inv2 = 0.0  # ||L⁻¹||_F², column by column of L⁻¹ (forward substitution on unit vectors)
     col = np.empty(m)
     for j in range(m):
         for i in range(m):
@@ -368,6 +357,80 @@ def _cholesky_solve(S, r, y) -> float:
             col[i] = x / S[i, i]
             inv2 += col[i] * col[i]
     return 1.0 / inv2
+
+
+@njit(**_JIT)
+def _cholesky_apply(L, r, y) -> None:
+    """y = (L Lᵀ)⁻¹ r for the factor L of `_cholesky_factor`."""
+    m = L.shape[0]
+    for i in range(m):  # forward: L z = r
+        x = r[i]
+        for k in range(i):
+            x -= L[i, k] * y[k]
+        y[i] = x / L[i, i]
+    for i in range(m - 1, -1, -1):  # back: Lᵀ y = z
+        x = y[i]
+        for k in range(i + 1, m):
+            x -= L[k, i] * y[k]
+        y[i] = x / L[i, i]
+
+
+@njit(**_JIT)
+def _cholesky_solve(S, r, y) -> float:
+    """y = S⁻¹ r for a small symmetric S (m, m) by Cholesky, in place of S; returns the bound
+    of `_cholesky_factor` (y is undefined where it is 0)."""
+    bound = _cholesky_factor(S)
+    if bound > 0.0:
+        _cholesky_apply(S, r, y)
+    return bound
+
+
+@njit(**_JIT)
+def _null_part_gram(Af, v, floor_rel) -> bool:
+    """v (n,) minus its part in the row space of Af (m, n), through the Gram matrix Af Afᵀ
+    (rows of zero norm skipped), applied twice (one step of iterative refinement). Returns
+    False, leaving v unchanged, where the Gram matrix is not certified well conditioned
+    (smallest eigenvalue bound below `floor_rel` x its largest diagonal): the caller then
+    uses Gram-Schmidt, which decides the rank row by row."""
+    m, n = Af.shape
+    keep = np.empty(m, dtype=np.int64)
+    mk = 0
+    big = 0.0
+    for q in range(m):
+        acc = 0.0
+        for i in range(n):
+            acc += Af[q, i] * Af[q, i]
+        if acc > 0.0:
+            keep[mk] = q
+            mk += 1
+            big = max(big, acc)
+    if mk == 0:
+        return True
+    G = np.empty((mk, mk))
+    for a in range(mk):
+        for b in range(a + 1):
+            acc = 0.0
+            for i in range(n):
+                acc += Af[keep[a], i] * Af[keep[b], i]
+            G[a, b] = acc
+            G[b, a] = acc
+    if not _cholesky_factor(G) > floor_rel * big:
+        return False
+    z = np.empty(mk)
+    y = np.empty(mk)
+    for _ in range(2):
+        for a in range(mk):
+            acc = 0.0
+            for i in range(n):
+                acc += Af[keep[a], i] * v[i]
+            z[a] = acc
+        _cholesky_apply(G, z, y)
+        for i in range(n):
+            acc = 0.0
+            for a in range(mk):
+                acc += Af[keep[a], i] * y[a]
+            v[i] -= acc
+    return True
 
 
 @njit(**_JIT)
@@ -501,11 +564,12 @@ def priority_step(
         for j in range(nf):
             Ac[q, j] = A[q, cols[j]]
     Af = Ac[:, :nf]
-    count = _basis(Af, 0, m_total, N, rtol, atol, 0)
     uc = np.empty(nf)
     for j in range(nf):
         uc[j] = st[S_ALPHA] * pe[cols[j]]
-    _project_out(N, count, uc)
+    if not _null_part_gram(Af, uc, _GRAM_FLOOR):
+        count = _basis(Af, 0, m_total, N, rtol, atol, 0)
+        _project_out(N, count, uc)
     u[:] = 0.0
     for j in range(nf):
         u[cols[j]] = uc[j]
@@ -968,7 +1032,9 @@ def solve_span(
         # starts from its original pose, as a run's first frame does.
         # mode 0: evaluate the warm start, 1: evaluate the cold start, 2: solve.
         for mode in range(0 if warm else 2, 3):
-            if mode == 2 and warm:
+            if mode == 1 and warm_err.max() <= margin:
+                continue  # the original pose cannot do better by the margin: no need to look
+            if mode == 2 and warm and warm_err.max() > margin:
                 cold = False
                 above_ok = True
                 for lv in range(L):
