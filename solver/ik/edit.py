@@ -292,9 +292,7 @@ class PreparedEdit:
             return np.array(pb.clip.channels[f]), np.zeros(K)
         carry = np.zeros(pb.n)
         if start is not None:
-            start_values = np.asarray(start, dtype=float)[pb.plan.columns]
-            rot = pb.clip.skeleton.channel_is_rotation[pb.plan.columns]
-            carry = np.where(rot, np.radians(start_values), start_values) - pb.theta0[f]
+            carry = pb.unknowns(f, start) - pb.theta0[f]
         fr = np.array([f])
         # Preservation holds the start's edit: the preview follows the change only.
         theta, err, _ = self._span(fr, carry, np.zeros(pb.n_levels), (pb.theta0[f] + carry)[None])

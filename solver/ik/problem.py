@@ -284,6 +284,25 @@ class Problem:
             self.st,
         )
 
+    def unknowns(self, frame: int, channels: np.ndarray) -> np.ndarray:
+        """theta (n,) of a pose of `frame` given as clip channels (C,): the inverse of
+        `channels` (a free row's ω is the offset that turns its original rotation onto the
+        pose's)."""
+        sk = self.clip.skeleton
+        plan = self.plan
+        channels = np.asarray(channels, dtype=float)
+        cols = plan.columns
+        rot = sk.channel_is_rotation[cols]
+        theta = np.where(rot, np.radians(channels[cols]), channels[cols])
+        original = clamp_limits(self.clip.channels[frame : frame + 1], self.bound.limits)[0]
+        for r in np.flatnonzero(plan.free_rot):
+            j = int(plan.joints[r])
+            jc, order = list(sk.rotation_columns[j]), sk.rotation_order[j]
+            R = euler_to_matrix(np.radians(channels[jc]), order)
+            R0 = euler_to_matrix(np.radians(original[jc]), order)
+            theta[plan.free_idx[r]] = Rotation.from_matrix(R @ R0.T).as_rotvec()
+        return theta
+
     def channels(self, frames: np.ndarray, theta: np.ndarray) -> np.ndarray:
         """Clip channels (k, C) of `frames` with solved unknowns `theta` (k, n): the original
         (limits clamped) elsewhere; a channel the solve left exactly at its start keeps its
@@ -298,19 +317,21 @@ class Problem:
         values = np.where(rot, np.degrees(theta), theta)
         values = np.where(theta == self.theta0[frames], out[:, cols], values)
         out[:, cols] = values
-        for r in np.flatnonzero(plan.free_rot):
-            j = int(plan.joints[r])
-            jc = list(sk.rotation_columns[j])
-            w = theta[:, plan.free_idx[r]]  # (k, 3)
-            moved = np.any(w != 0.0, axis=1)
+        # Free rows, grouped by rotation order: one conversion per order for every frame.
+        free = np.flatnonzero(plan.free_rot)
+        orders = {sk.rotation_order[int(plan.joints[r])] for r in free}
+        for order in sorted(orders):
+            rows = [r for r in free if sk.rotation_order[int(plan.joints[r])] == order]
+            jc = np.array([sk.rotation_columns[int(plan.joints[r])] for r in rows])  # (g, 3)
+            w = theta[:, plan.free_idx[rows]]  # (k, g, 3)
+            moved = np.any(w != 0.0, axis=2)  # (k, g): exactly the original where not turned
             out[:, jc] = original[:, jc]
-            if moved.any():
-                order = sk.rotation_order[j]
-                ref = np.radians(original[moved][:, jc])
-                R = Rotation.from_rotvec(w[moved]).as_matrix() @ euler_to_matrix(ref, order)
-                out[np.flatnonzero(moved)[:, None], jc] = np.degrees(
-                    matrix_to_euler(R, order, reference=ref)
-                )
+            if not moved.any():
+                continue
+            fi, gi = np.nonzero(moved)
+            ref = np.radians(original[fi[:, None], jc[gi]])  # (N, 3)
+            R = Rotation.from_rotvec(w[fi, gi]).as_matrix() @ euler_to_matrix(ref, order)
+            out[fi[:, None], jc[gi]] = np.degrees(matrix_to_euler(R, order, reference=ref))
         return clamp_limits(out, self.bound.limits)
 
 

@@ -11,7 +11,7 @@ import pytest
 from defmove_resources import resource_path
 from solver.errors import SolveCancelledError
 from solver.files.bvh import read_bvh
-from solver.ik.edit import edit_clip, runs
+from solver.ik.edit import edit_clip, prepare_edit, runs
 from solver.kinematics import forward_kinematics, point_in_joint
 from solver.sets.binding import bind_constraint_set
 from solver.sets.io import constraint_set_from_dict, load_constraint_set
@@ -260,3 +260,20 @@ def test_a_set_that_recruits_nothing_moves_nothing_and_reports_its_errors(recrui
     assert np.array_equal(result.clip.channels, clip.channels)
     assert result.solved.any()
     assert (result.errors[result.solved, 2:] > 0).any()  # the arm goals are simply not met
+
+
+def test_a_preview_started_from_the_runs_solution_stays_on_it(demo_clip):
+    """`solve_frame` from a frame's own solved pose (what the editor shows when a drag starts)
+    returns that pose: the start's edit is read back exactly, rotation increments included."""
+    cset = load_constraint_set(resource_path("demo_constraints.json"))
+    bound = bind_constraint_set(cset, demo_clip)
+    prepared = prepare_edit(demo_clip, bound)
+    solved = prepared.solve()
+    assert prepared.problem.plan.free_rot.any()
+    for f in (200, 250, 300):
+        channels, errors = prepared.solve_frame(f, start=solved.clip.channels[f])
+        assert np.abs(channels - solved.clip.channels[f]).max() < 0.05
+        np.testing.assert_allclose(errors, solved.errors[f], atol=1e-3)
+    # From the original pose instead, the preview still meets the goals.
+    channels, errors = prepared.solve_frame(250)
+    assert errors[:3].max() < 1e-3
