@@ -73,27 +73,26 @@ def reference_set(clip: Clip) -> dict:
             }
         ]
 
+    return feet_held_set(
+        ("l_ankle", "r_ankle"),
+        {"name": "left elbow", "effector": "l_elbow", "priority": 2, "goals": goal(elbow_target)},
+        {"name": "left wrist", "effector": "l_wrist", "priority": 3, "goals": goal(wrist_target)},
+    )
+
+
+def feet_held_set(feet: tuple[str, str], *constraints: dict) -> dict:
+    """A v1 document (clip units, preservation): both `feet` (H-Anim names) hold their paths at
+    priority 1, then `constraints`."""
+    held = [
+        {"name": f"{side} foot", "effector": name, "priority": 1}
+        for side, name in zip(("left", "right"), feet, strict=True)
+    ]
     return {
         "format": "defmove.constraints",
         "version": 1,
         "units": "clip",
         "preserve_joint_angles": True,
-        "constraints": [
-            {"name": "left foot", "effector": "l_ankle", "priority": 1},
-            {"name": "right foot", "effector": "r_ankle", "priority": 1},
-            {
-                "name": "left elbow",
-                "effector": "l_elbow",
-                "priority": 2,
-                "goals": goal(elbow_target),
-            },
-            {
-                "name": "left wrist",
-                "effector": "l_wrist",
-                "priority": 3,
-                "goals": goal(wrist_target),
-            },
-        ],
+        "constraints": [*held, *constraints],
     }
 
 

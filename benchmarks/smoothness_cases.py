@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.bench_solver import SHARED_BVH, reference_set
+from benchmarks.bench_solver import SHARED_BVH, feet_held_set, reference_set
 from defmove_resources import resource_path
 from solver.clip import Clip
 from solver.files.bvh import read_bvh
@@ -48,28 +48,13 @@ def reach_set(clip: Clip) -> dict:
         offset = [float(v) for v in fraction * size * up]
         return [{"kind": "offset", "offset": offset, "frame": "world", "timing": timing}]
 
-    return {
-        "format": "defmove.constraints",
-        "version": 1,
-        "units": "clip",
-        "preserve_joint_angles": True,
-        "constraints": [
-            {"name": "left foot", "effector": "l_talocrural", "priority": 1},
-            {"name": "right foot", "effector": "r_talocrural", "priority": 1},
-            {
-                "name": "left hand up",
-                "effector": "l_radiocarpal",
-                "priority": 2,
-                "goals": offset_goal(0.15),
-            },
-            {
-                "name": "left elbow down",
-                "effector": "l_elbow",
-                "priority": 3,
-                "goals": offset_goal(-0.10),
-            },
-        ],
-    }
+    hand = {"name": "left hand up", "effector": "l_radiocarpal", "priority": 2}
+    elbow = {"name": "left elbow down", "effector": "l_elbow", "priority": 3}
+    return feet_held_set(
+        ("l_talocrural", "r_talocrural"),
+        {**hand, "goals": offset_goal(0.15)},
+        {**elbow, "goals": offset_goal(-0.10)},
+    )
 
 
 @dataclass(frozen=True)

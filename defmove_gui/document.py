@@ -24,6 +24,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from solver.clip import Clip
+from solver.ik.problem import original_pose
 from solver.kinematics import Pose, forward_kinematics
 from solver.sets.binding import bind_constraint_set
 from solver.sets.model import BoundSet, Constraint, ConstraintSet, Goal
@@ -156,7 +157,7 @@ class Document:
         self.set_path = set_path
         self.bound = self.bind(cset) if bound is None else bound
         self.cset = cset
-        self.original_pose = forward_kinematics(clip.skeleton, clip.channels)
+        self.original_pose = original_pose(clip)  # shared with the solver's prepared problems
         self.edited_channels = np.array(clip.channels, dtype=float, copy=True)
         self.errors = np.zeros((clip.n_frames, len(cset.constraints)))
         self.pending = np.ones(clip.n_frames, dtype=bool)

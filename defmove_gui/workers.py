@@ -48,12 +48,12 @@ PROGRESS_INTERVAL = 0.25  # s between progress reports within a solve call: each
 
 
 def warm_up_kernels() -> None:
-    """Compile the solver's kernels, or load them from their disk cache; returns when ready."""
-    try:
-        from solver.ik.kernels import warm_up
-    except ImportError:  # a solver without a warm-up step is ready as it is
-        return
-    warm_up()
+    """Compile the solver's kernels, or load them from their disk cache; returns when ready.
+    A first compile runs in a child process: Numba holds the GIL while it compiles (about 30 s),
+    which would freeze the window."""
+    from solver.ik.kernels import warm_up
+
+    warm_up(in_subprocess=True)
 
 
 def solve_calls(pending: np.ndarray, current: int, most: int | None = None) -> list[np.ndarray]:

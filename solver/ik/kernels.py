@@ -22,6 +22,11 @@ Conventions (all arrays float64 unless said otherwise):
 - goal terms t (T) of task k in `term_start[k]:term_start[k+1]`: `term_row` (T,) row of the
   frame carrying the point or -1 for the world; per frame f weight `term_weight[f, t]` and local
   point `term_point[f, t]` (3,); `constrained` (F, K) bool.
+The arrays travel in three tuples (`Problem.kernel_args`): `bounds` (lower, upper, limited, vs,
+step_scale), each (n,): the unknowns' limits and scales; `plan` (fk_parent, fk_offset,
+fk_rot_col, fk_rot_axis, fk_pos_col, free_rot, free_idx, dof_col, dof_row, dof_slot, moves);
+`tasks` (task_row, task_offset, rows, task_m, row_start, task_level, level_start,
+level_recruit, term_start, term_row, term_weight, term_point, constrained).
 """
 
 from __future__ import annotations
@@ -130,24 +135,13 @@ def channel_rotation(values, rot_col, rot_axis, out) -> None:
 
 
 @njit(**_JIT)
-def forward(
-    values,
-    fk_parent,
-    fk_offset,
-    fk_rot_col,
-    fk_rot_axis,
-    fk_pos_col,
-    free_rot,
-    R_free,
-    R,
-    p,
-    R_par,
-    ax_local,
-) -> None:
+def forward(values, fk, free_rot, R_free, R, p, R_par, ax_local) -> None:
     """FK of one frame: R (M, 3, 3) world rotations, p (M, 3) world origins, R_par (M, 3, 3) the
     parent's world rotation (identity for a root), ax_local (M, 3, 3) [r, slot] each rotation
     slot's axis in the parent's frame (after the slots before it). Rows with `free_rot` (M,)
-    take their local rotation from R_free (M, 3, 3) instead of their channels."""
+    take their local rotation from R_free (M, 3, 3) instead of their channels. `fk` the FK plan
+    (fk_parent, fk_offset, fk_rot_col, fk_rot_axis, fk_pos_col)."""
+    fk_parent, fk_offset, fk_rot_col, fk_rot_axis, fk_pos_col = fk
     M = fk_parent.shape[0]
     E = np.empty((3, 3))
     Q = np.empty((3, 3))
@@ -231,31 +225,20 @@ def _add_point_jacobian(moves, dof_slot, axis, pivot, r, x, w, J3) -> None:
 
 
 @njit(**_JIT)
-def task_rows(
-    f,
-    R,
-    p,
-    axis,
-    pivot,
-    moves,
-    dof_slot,
-    task_row,
-    task_offset,
-    rows,
-    task_m,
-    row_start,
-    term_start,
-    term_row,
-    term_weight,
-    term_point,
-    constrained,
-    e,
-    J,
-) -> None:
+def task_rows(f, R, p, axis, pivot, moves, dof_slot, tasks, e, J) -> None:
     """Every task's error e (m_total,) = rows @ (g - x) and Jacobian J (m_total, n) of that
     error's negative, i.e. of rows @ (x - g) (the solver steps along +J^+ e); zero rows where a
     task is not constrained on frame f. g is re-evaluated in the current pose: a goal fixed in a
     moving frame follows it, and its Jacobian is subtracted (the relative Jacobian)."""
+    task_row, task_offset, rows, task_m, row_start = (
+        tasks[0],
+        tasks[1],
+        tasks[2],
+        tasks[3],
+        tasks[4],
+    )
+    term_start, term_row, term_weight, term_point = tasks[8], tasks[9], tasks[10], tasks[11]
+    constrained = tasks[12]
     n = dof_slot.shape[0]
     K = task_row.shape[0]
     x = np.empty(3)
@@ -310,13 +293,7 @@ def _basis(A, r0, c, N, rtol, atol, count) -> int:
             norm2 += v[i] * v[i]
         if norm2 <= atol * atol:
             continue
-        for _ in range(2):
-            for b in range(count):
-                d = 0.0
-                for i in range(n):
-                    d += N[b, i] * v[i]
-                for i in range(n):
-                    v[i] -= d * N[b, i]
+        _project_out(N, count, v)
         res2 = 0.0
         for i in range(n):
             res2 += v[i] * v[i]
@@ -457,6 +434,21 @@ def _limit_step(u, max_step, step_scale) -> None:
 
 
 @njit(**_JIT)
+def _gather_columns(A, mask, cols, Ac) -> int:
+    """The columns of A (m, n) where `mask` (n,): their indices into cols[:k] and the columns
+    into Ac[:, :k]; returns k."""
+    k = 0
+    for i in range(mask.shape[0]):
+        if mask[i]:
+            cols[k] = i
+            k += 1
+    for q in range(A.shape[0]):
+        for j in range(k):
+            Ac[q, j] = A[q, cols[j]]
+    return k
+
+
+@njit(**_JIT)
 def priority_step(
     A, e, level_start, level_recruit, lm, free, start, pe, preserve, step_scale, st, N, out
 ) -> float:
@@ -497,15 +489,9 @@ def priority_step(
             same = same and (level_recruit[k, i] and free[i]) == basis_mask[i]
         # Levels recruiting the same columns share one basis, extended level by level.
         if not same:
-            nk = 0
             for i in range(n):
                 basis_mask[i] = level_recruit[k, i] and free[i]
-                if basis_mask[i]:
-                    cols[nk] = i
-                    nk += 1
-            for q in range(m_total):
-                for j in range(nk):
-                    Ac[q, j] = A[q, cols[j]]
+            nk = _gather_columns(A, basis_mask, cols, Ac)
             count, basis_rows = 0, 0
         Acn = Ac[:, :nk]
         count = _basis(Acn, basis_rows, c, N, rtol, atol, count)
@@ -555,14 +541,7 @@ def priority_step(
     if not preserve:
         return 0.0
     # Preservation in the null space of every row, on the free columns.
-    nf = 0
-    for i in range(n):
-        if free[i]:
-            cols[nf] = i
-            nf += 1
-    for q in range(m_total):
-        for j in range(nf):
-            Ac[q, j] = A[q, cols[j]]
+    nf = _gather_columns(A, free, cols, Ac)
     Af = Ac[:, :nf]
     uc = np.empty(nf)
     for j in range(nf):
@@ -612,22 +591,7 @@ def _damped_svd_step(Jh, r, sig_floor, atol, eps, lam_max, lam2_lm, u) -> None:
 
 @njit(**_JIT)
 def _clamped_step(
-    theta,
-    lower,
-    upper,
-    limited,
-    vs,
-    A,
-    e,
-    level_start,
-    level_recruit,
-    lm,
-    pe,
-    preserve,
-    step_scale,
-    st,
-    N,
-    d,
+    theta, bounds, A, e, level_start, level_recruit, lm, pe, preserve, st, N, d
 ) -> float:
     """The joint-limit clamping loop around `priority_step`: d (n,) = Δθ (unscaled unknowns)
     with θ + Δθ inside [lower, upper]. A column that would leave its range is clamped to the
@@ -635,6 +599,7 @@ def _clamped_step(
     compensation term sees it), and the step is solved again; at most `max_limit_loops` times;
     a final clip guarantees the range. A, e, pe and the step are in scaled unknowns (θ / vs).
     Returns the preservation step's size."""
+    lower, upper, limited, vs, step_scale = bounds
     n = theta.shape[0]
     free = np.ones(n, dtype=np.bool_)
     start = np.zeros(n)
@@ -692,30 +657,18 @@ def _offset_rotation(R0, theta, idx, out, X, w) -> None:
 
 
 @njit(**_JIT)
-def _offset_of(R0, R, idx, out, X, w) -> None:
-    """out[idx] = log(R R0ᵀ) (idx (3,)): the offset in the parent's frame that turns R0 onto R;
-    exactly 0 where they are equal."""
-    same = True
-    for a in range(3):
-        for b in range(3):
-            same = same and R0[a, b] == R[a, b]
-            X[a, b] = R[a, 0] * R0[b, 0] + R[a, 1] * R0[b, 1] + R[a, 2] * R0[b, 2]
-    if same:
-        w[:] = 0.0
-    else:
-        log_so3(X, w)
-    out[idx[0]], out[idx[1]], out[idx[2]] = w[0], w[1], w[2]
-
-
-@njit(**_JIT)
-def _offset_vector(Ra, Rb, idx, out, X, w) -> None:
-    """out[idx] = log(Raᵀ Rb) (idx (3,)): the increment about Ra's axes that turns Ra onto Rb;
+def _rotation_between(Ra, Rb, in_parent, idx, out, X, w) -> None:
+    """out[idx] (idx (3,)) = the rotation vector that turns Ra onto Rb: log(Rb Raᵀ), an offset
+    in the parent's frame, if `in_parent`, else log(Raᵀ Rb), an increment about Ra's own axes;
     exactly 0 where Ra and Rb are equal."""
     same = True
     for a in range(3):
         for b in range(3):
             same = same and Ra[a, b] == Rb[a, b]
-            X[a, b] = Ra[0, a] * Rb[0, b] + Ra[1, a] * Rb[1, b] + Ra[2, a] * Rb[2, b]
+            if in_parent:
+                X[a, b] = Rb[a, 0] * Ra[b, 0] + Rb[a, 1] * Ra[b, 1] + Rb[a, 2] * Ra[b, 2]
+            else:
+                X[a, b] = Ra[0, a] * Rb[0, b] + Ra[1, a] * Rb[1, b] + Ra[2, a] * Rb[2, b]
     if same:
         w[:] = 0.0
     else:
@@ -724,56 +677,20 @@ def _offset_vector(Ra, Rb, idx, out, X, w) -> None:
 
 
 @njit(**_JIT)
-def solve_frame(
-    f,
-    theta,
-    values,
-    target,
-    lower,
-    upper,
-    limited,
-    vs,
-    step_scale,
-    fk_parent,
-    fk_offset,
-    fk_rot_col,
-    fk_rot_axis,
-    fk_pos_col,
-    free_rot,
-    free_idx,
-    dof_col,
-    dof_row,
-    dof_slot,
-    moves,
-    task_row,
-    task_offset,
-    rows,
-    task_m,
-    row_start,
-    task_level,
-    level_start,
-    level_recruit,
-    term_start,
-    term_row,
-    term_weight,
-    term_point,
-    constrained,
-    st,
-    lm,
-    err,
-) -> int:
+def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, err) -> int:
     """Iterate frame f from theta (n,) (updated in place) to the solution; err (K,) the final
-    errors (clip units). `values` (V,) the frame's solver values (scratch: the unknowns are
-    written into it); `target` (n,) what joint-angle preservation pulls the unknowns towards.
-    Returns the iterations taken.
+    errors (clip units). `bounds`, `plan` and `tasks` are the tuples of arrays described in the
+    module docstring (`Problem.kernel_args`). `values` (V,) the frame's solver values (scratch:
+    the unknowns are written into it); `target` (n,) what joint-angle preservation pulls the
+    unknowns towards. Returns the iterations taken.
 
     A free row r (`free_rot`, its unknowns `free_idx[r]` (3,)) turns by rotation increments
     about its own axes; its local rotation is exp([ω]x) R0 with R0 its original channels' (from
     `values`) and ω the edit's offset in the parent's frame (a constant offset there adds no
     rotation to the joint's motion, which is what the smoothness rule measures); theta holds
-    ω, `target` the preservation target's ω. Euler channels
-    near gimbal lock would make a small rotation change a large channel change (and a channel
-    offset a large rotation change): the increments have no such singularity.
+    ω, `target` the preservation target's ω. Euler channels near gimbal lock would make a small
+    rotation change a large channel change (and a channel offset a large rotation change): the
+    increments have no such singularity.
 
     Halting: met (every task within tolerance), or stalled (no error changed by more than the
     variation tolerance and the last preservation step was below its tolerance), or the cap;
@@ -782,7 +699,13 @@ def solve_frame(
     level that has stopped improving): this removes the second-order drift that lower levels
     and preservation leave in the higher ones.
     """
-    M = fk_parent.shape[0]
+    lower, upper, vs = bounds[0], bounds[1], bounds[3]
+    fk = plan[:5]
+    fk_rot_col, fk_rot_axis = plan[2], plan[3]
+    free_rot, free_idx, dof_col, dof_row, dof_slot, moves = plan[5:]
+    task_row, task_m, row_start = tasks[0], tasks[3], tasks[4]
+    task_level, level_start, level_recruit = tasks[5], tasks[6], tasks[7]
+    M = plan[0].shape[0]
     n = theta.shape[0]
     K = task_row.shape[0]
     L = level_start.shape[0] - 1
@@ -826,42 +749,9 @@ def solve_frame(
         for i in range(n):
             if dof_slot[i] < 6:
                 values[dof_col[i]] = theta[i]
-        forward(
-            values,
-            fk_parent,
-            fk_offset,
-            fk_rot_col,
-            fk_rot_axis,
-            fk_pos_col,
-            free_rot,
-            R_free,
-            R,
-            p,
-            R_par,
-            ax_local,
-        )
+        forward(values, fk, free_rot, R_free, R, p, R_par, ax_local)
         unknown_axes(dof_row, dof_slot, R, p, R_par, ax_local, axis, pivot)
-        task_rows(
-            f,
-            R,
-            p,
-            axis,
-            pivot,
-            moves,
-            dof_slot,
-            task_row,
-            task_offset,
-            rows,
-            task_m,
-            row_start,
-            term_start,
-            term_row,
-            term_weight,
-            term_point,
-            constrained,
-            e,
-            J,
-        )
+        task_rows(f, R, p, axis, pivot, moves, dof_slot, tasks, e, J)
         met = True
         stalled = pres_size <= ptol
         for k in range(K):
@@ -881,7 +771,7 @@ def solve_frame(
         if fin or n == 0:
             for r in range(M):  # theta's ω of the free rows: exactly 0 where never turned
                 if free_rot[r]:
-                    _offset_of(R0[r], R_free[r], free_idx[r], theta, X, w)
+                    _rotation_between(R0[r], R_free[r], True, free_idx[r], theta, X, w)
             return it
         if not polish and stop:
             polish = True
@@ -924,24 +814,9 @@ def solve_frame(
                 pe[i] = (target[i] - theta[i]) / vs[i]
             for r in range(M):  # the increment that turns R_free onto R_goal
                 if free_rot[r]:
-                    _offset_vector(R_free[r], R_goal[r], free_idx[r], pe, X, w)
+                    _rotation_between(R_free[r], R_goal[r], False, free_idx[r], pe, X, w)
         pres_size = _clamped_step(
-            theta,
-            lower,
-            upper,
-            limited,
-            vs,
-            J,
-            e,
-            level_start,
-            level_recruit,
-            lm,
-            pe,
-            use_pe,
-            step_scale,
-            st,
-            N,
-            d,
+            theta, bounds, J, e, level_start, level_recruit, lm, pe, use_pe, st, N, d
         )
         for i in range(n):
             if dof_slot[i] < 6:
@@ -965,35 +840,9 @@ def solve_span(
     target,
     base_values,
     theta0,
-    lower,
-    upper,
-    limited,
-    vs,
-    step_scale,
-    fk_parent,
-    fk_offset,
-    fk_rot_col,
-    fk_rot_axis,
-    fk_pos_col,
-    free_rot,
-    free_idx,
-    dof_col,
-    dof_row,
-    dof_slot,
-    moves,
-    task_row,
-    task_offset,
-    rows,
-    task_m,
-    row_start,
-    task_level,
-    level_start,
-    level_recruit,
-    term_start,
-    term_row,
-    term_weight,
-    term_point,
-    constrained,
+    bounds,
+    plan,
+    tasks,
     st,
     out_theta,
     out_err,
@@ -1005,6 +854,8 @@ def solve_span(
     `lm` (L,), each level's Levenberg-Marquardt factor (halved at each frame). `target`
     (k, n) the preservation target of each frame. Results in out_theta (k, n), out_err (k, K),
     out_iter (k,)."""
+    lower, upper = bounds[0], bounds[1]
+    task_row, task_level, level_start = tasks[0], tasks[5], tasks[6]
     n = theta0.shape[1]
     K = task_row.shape[0]
     L = level_start.shape[0] - 1
@@ -1050,44 +901,7 @@ def solve_span(
             st_used = st if mode == 2 else st_eval
             tgt = target[j] if mode == 2 else zero_target
             lm_used = lm if mode == 2 else lm_eval
-            it = solve_frame(
-                f,
-                theta,
-                values,
-                tgt,
-                lower,
-                upper,
-                limited,
-                vs,
-                step_scale,
-                fk_parent,
-                fk_offset,
-                fk_rot_col,
-                fk_rot_axis,
-                fk_pos_col,
-                free_rot,
-                free_idx,
-                dof_col,
-                dof_row,
-                dof_slot,
-                moves,
-                task_row,
-                task_offset,
-                rows,
-                task_m,
-                row_start,
-                task_level,
-                level_start,
-                level_recruit,
-                term_start,
-                term_row,
-                term_weight,
-                term_point,
-                constrained,
-                st_used,
-                lm_used,
-                err,
-            )
+            it = solve_frame(f, theta, values, tgt, bounds, plan, tasks, st_used, lm_used, err)
             if mode < 2:
                 acc = warm_err if mode == 0 else cold_err
                 acc[:] = 0.0
@@ -1100,11 +914,28 @@ def solve_span(
         out_iter[j] = it
 
 
-def warm_up() -> None:
+def warm_up(in_subprocess: bool = False) -> None:
     """Compile the kernels, or load them from Numba's cache, by solving a tiny problem through
     the same calls (and so the same argument types) as every real solve. The first solve after
-    an install compiles (tens of seconds); later processes load from the cache. The editor
-    calls this at start on a thread; `defmove apply` before it times the solve."""
+    an install compiles (about 30 s); later processes load from the cache (about 0.3 s).
+    `defmove apply` calls this before it times the solve.
+
+    Compiling holds the GIL the whole time: with `in_subprocess` the compile (if any) happens in
+    a child process first, so that a caller's other threads (the editor's UI) keep running,
+    and this process then only loads the cache."""
+    global _warm
+    if _warm:  # once per process: the kernels stay loaded
+        return
+    if in_subprocess:
+        import subprocess
+        import sys
+
+        code = "from solver.ik import kernels; kernels.warm_up()"
+        subprocess.run([sys.executable, "-c", code], check=False, capture_output=True)
     from solver.ik.warmup import solve_tiny_problem  # the problem needs the set model
 
     solve_tiny_problem()
+    _warm = True
+
+
+_warm = False  # warm_up has run in this process

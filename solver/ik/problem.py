@@ -246,13 +246,17 @@ class Problem:
     active: np.ndarray
     base_values: np.ndarray
     theta0: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
-    limited: np.ndarray
-    vs: np.ndarray
-    step_scale: np.ndarray
+    bounds: tuple
     task_args: tuple
     st: np.ndarray
+
+    @property
+    def lower(self) -> np.ndarray:
+        return self.bounds[0]
+
+    @property
+    def upper(self) -> np.ndarray:
+        return self.bounds[1]
 
     @property
     def n(self) -> int:
@@ -263,26 +267,11 @@ class Problem:
         return int(self.task_args[6].size - 1)
 
     def kernel_args(self) -> tuple:
-        """The arguments of kernels.solve_span after (frames, carry)."""
+        """The arguments of kernels.solve_span after (frames, carry, lm, target): the original
+        frames, their unknowns, and the bounds, plan and tasks tuples (solver.ik.kernels)."""
         p = self.plan
-        return (
-            self.base_values,
-            self.theta0,
-            self.lower,
-            self.upper,
-            self.limited,
-            self.vs,
-            self.step_scale,
-            *p.fk_args(),
-            p.free_rot,
-            p.free_idx,
-            p.dof_col,
-            p.dof_row,
-            p.dof_slot,
-            p.moves,
-            *self.task_args,
-            self.st,
-        )
+        plan = (*p.fk_args(), p.free_rot, p.free_idx, p.dof_col, p.dof_row, p.dof_slot, p.moves)
+        return (self.base_values, self.theta0, self.bounds, plan, self.task_args, self.st)
 
     def unknowns(self, frame: int, channels: np.ndarray) -> np.ndarray:
         """theta (n,) of a pose of `frame` given as clip channels (C,): the inverse of
@@ -440,23 +429,13 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
         term_point,
         constrained,
     )
+    # The unknowns' limits (radians / clip units, ±inf: none) and scales (see the module
+    # docstring): the kernels' `bounds` tuple.
+    bounds = (lower, upper, np.isfinite(lower) | np.isfinite(upper), vs, step_scale)
+    st_vector = settings_vector(st, size, bound.preserve_joint_angles)
     return Problem(
-        clip=clip,
-        bound=bound,
-        settings=st,
-        size=size,
-        plan=plan,
-        active=active,
-        base_values=base_values,
-        theta0=theta0,
-        lower=lower,
-        upper=upper,
-        limited=np.isfinite(lower) | np.isfinite(upper),
-        vs=vs,
-        step_scale=step_scale,
-        task_args=task_args,
-        st=settings_vector(st, size, bound.preserve_joint_angles),
-    )
+        clip, bound, st, size, plan, active, base_values, theta0, bounds, task_args, st_vector
+    )  # in field order
 
 
 def free_rotations(plan: FKPlan, values: np.ndarray) -> np.ndarray:
@@ -481,7 +460,7 @@ def frame_kinematics(
     R, p = np.empty((M, 3, 3)), np.empty((M, 3))
     R_par, ax_local = np.empty((M, 3, 3)), np.empty((M, 3, 3))
     axis, pivot = np.empty((n, 3)), np.empty((n, 3))
-    kn.forward(values, *plan.fk_args(), plan.free_rot, R_free, R, p, R_par, ax_local)
+    kn.forward(values, plan.fk_args(), plan.free_rot, R_free, R, p, R_par, ax_local)
     kn.unknown_axes(plan.dof_row, plan.dof_slot, R, p, R_par, ax_local, axis, pivot)
     return R, p, axis, pivot
 
@@ -494,43 +473,7 @@ def task_error_jacobian(
     `R_free` (see `frame_kinematics`) (for tests and tools)."""
     plan = problem.plan
     R, p, axis, pivot = frame_kinematics(plan, values, R_free)
-    level_start = problem.task_args[6]
-    m_total = int(level_start[-1])
+    m_total = int(problem.task_args[6][-1])
     e, J = np.empty(m_total), np.empty((m_total, plan.columns.size))
-    (
-        task_row,
-        task_offset,
-        rows,
-        task_m,
-        row_start,
-        _,
-        _,
-        _,
-        term_start,
-        term_row,
-        weight,
-        point,
-        constrained,
-    ) = problem.task_args
-    kn.task_rows(
-        int(frame),
-        R,
-        p,
-        axis,
-        pivot,
-        plan.moves,
-        plan.dof_slot,
-        task_row,
-        task_offset,
-        rows,
-        task_m,
-        row_start,
-        term_start,
-        term_row,
-        weight,
-        point,
-        constrained,
-        e,
-        J,
-    )
+    kn.task_rows(int(frame), R, p, axis, pivot, plan.moves, plan.dof_slot, problem.task_args, e, J)
     return e, J
