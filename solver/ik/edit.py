@@ -6,14 +6,18 @@ each run is solved in frame order by continuation: its first frame starts from t
 pose, every later frame from the original pose plus what the edit added to the frame before
 (solver.ik.kernels.solve_span). The iterate then follows one IK branch along the run and halts
 close to the same point on neighbouring frames: no branch flip, no jitter between frames, and
-a few iterations per frame instead of tens.
+a few iterations per frame instead of tens. Each run is solved twice: the first pass pulls
+preservation towards the original pose, the final pass towards the original plus the first
+pass's edit low-passed along time (`smoothing_seconds`), so that where the nearest optimum of the
+redundant joints switches between frames the motion follows the smoothed edit (docs/solver.md).
 
 The result is a pure function of (clip, set, settings): the runs come from the clip and the set
 alone, a run is always solved from its first frame, and runs are independent of each other, so
 the result does not depend on the threads, on the order runs are solved in, or on which frames
 were asked for (a re-solve of some frames solves their runs from the start and returns what a
-whole-clip solve gives there). Runs are solved on threads (the kernels release the GIL); a run
-is solved in pieces of `chunk` frames so that progress and cancel are seen between pieces.
+whole-clip solve gives there). Runs, and the two passes of a run, are solved on threads (the
+kernels release the GIL); a pass goes in pieces of `chunk` frames so that progress and cancel
+are seen between pieces, carrying its exact state from piece to piece.
 """
 
 from __future__ import annotations
@@ -161,11 +165,11 @@ class PreparedEdit:
 
         Frames outside `frames` are copied from `base` (default: the clip, the ORIGINAL motion
         the goals and preservation refer to). Each requested active frame gets the value of a
-        whole-clip solve: its run is solved from the run's first frame up to the last requested
-        frame in it. `progress(done, total)` is called with solved frames so far (in the calling
-        thread; once with (0, 0) when nothing needs solving); `cancel()` is checked between
-        pieces of `chunk` frames, raising `SolveCancelledError`. `threads` solve runs
-        concurrently (default `default_threads()`).
+        whole-clip solve: every run holding one is solved whole. `progress(done, total)` is
+        called with the run frames solved so far (in the calling thread; once with (0, 0) when
+        nothing needs solving); `cancel()` is checked between pieces of `chunk` frames, raising
+        `SolveCancelledError`. `threads` solve runs and passes concurrently (default
+        `default_threads()`).
         """
         t_start = time.perf_counter()
         pb = self.problem
@@ -264,7 +268,7 @@ class PreparedEdit:
         finally:
             stop.set()
             pool.shutdown(wait=True, cancel_futures=True)
-        # Frames of a run before the first wanted one were solved only to reach it.
+        # Frames of a run that were not asked for were solved only to solve the run.
         unwanted = solved & ~wanted
         out[unwanted] = src.channels[unwanted]
         errors[unwanted] = 0.0

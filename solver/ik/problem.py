@@ -1,10 +1,11 @@
 """The prepared problem: a bound constraint set on a clip as the plain arrays the compiled
 kernels read (solver.ik.kernels), built once per set and solved many times.
 
-Unknowns are the clip's channel values of the recruited joints: their rotation channels (in
-radians) and the root's position channels when a root is recruited (clip units). Solving on each
-joint's own Euler channels from the original values keeps every joint in its rotation order and
-continuous with the original: nothing is re-extracted or unwrapped afterwards.
+Unknowns belong to the recruited joints. A joint with three rotation channels and no limit
+turns by a rotation increment about its own axes (a "free row": no gimbal lock); its result is
+written back as Euler angles in its own order, continuous with the original. A limited joint,
+or one with fewer rotation channels, keeps its Euler channels (radians) as unknowns; a recruited
+root's position channels are unknowns in clip units.
 
 The least-squares metric, damping and preservation work on scaled unknowns: radians, and root
 translation in units of `translation_scale` x size, so a solve does not depend on the clip's
@@ -53,7 +54,10 @@ class SolverSettings:
     translation: fraction of the size) per level and iteration; `preservation_tolerance`
     preservation step (radians) below which preservation counts as converged;
     `polish_iterations` the final steps of a stalled frame; `translation_scale` the root
-    translation (fraction of the size) that weighs like one radian.
+    translation (fraction of the size) that weighs like one radian; `smoothing_seconds` σ of
+    the low-pass of the first pass's edit that the final pass preserves (0: one pass);
+    `error_damping` the Levenberg-Marquardt factor a level's damping starts at when its error
+    grows (solver.ik.kernels).
     """
 
     max_iterations: int = 40
