@@ -12,8 +12,8 @@ spec's g = p0 + sum a_i (G_i - p0), divided by S where S > 1; with one mobile fr
 blend in F's local coordinates carried by F's edited pose.
 
 A `GoalTrack` stores g as weighted points fixed in frames (`GoalTerm`s, one per distinct frame),
-so the solver re-evaluates g in the edited pose with `instantaneous_goal` on every iteration
-without redoing the blend. See /work/notes/GOALS_API.md for the contract with the solver.
+so the solver re-evaluates g in the edited pose on every iteration without redoing the blend
+(`instantaneous_goal` here; solver.ik.problem packs the terms for the compiled kernels).
 """
 
 from __future__ import annotations
