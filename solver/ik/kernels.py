@@ -737,6 +737,7 @@ def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, err) -> i
     R0 = np.empty((M, 3, 3))
     R_free = np.empty((M, 3, 3))
     R_goal = np.empty((M, 3, 3))
+    T = np.empty((3, 3))
     X = np.empty((3, 3))
     w = np.empty(3)
     for r in range(M):
@@ -827,8 +828,8 @@ def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, err) -> i
                 if d[i0] != 0.0 or d[i1] != 0.0 or d[i2] != 0.0:
                     w[0], w[1], w[2] = d[i0], d[i1], d[i2]
                     exp_so3(w, X)
-                    _matmul3(R_free[r], X, R[0])  # R[0] as scratch: FK rewrites it
-                    R_free[r] = R[0]
+                    _matmul3(R_free[r], X, T)
+                    R_free[r] = T
         it += 1
 
 
