@@ -852,7 +852,7 @@ def solve_span(
     """Solve `frames` (k,) in order by continuation: frame f starts from θ_orig[f] + carry
     (clipped into the limits), carry (n,) being what the edit added to the frame before
     (zeros at a run's first frame: the original pose); carry is updated in place, and so is
-    `lm` (L,), each level's Levenberg-Marquardt factor (halved at each frame). `target`
+    `lm` (L,), each level's Levenberg-Marquardt factor (× 0.9 at each frame). `target`
     (k, n) the preservation target of each frame. Results in out_theta (k, n), out_err (k, K),
     out_iter (k,)."""
     lower, upper = bounds[0], bounds[1]
@@ -875,7 +875,7 @@ def solve_span(
     tol = st[S_TOL] * st[S_SIZE]
     for j in range(frames.shape[0]):
         f = frames[j]
-        lm *= 0.5
+        lm *= 0.9  # decays over ~10 frames: 0.5 let jump's hips bump where it re-triggered
         warm = False
         for i in range(n):
             warm = warm or carry[i] != 0.0

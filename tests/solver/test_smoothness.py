@@ -302,15 +302,14 @@ def describe(s: Smoothness) -> str:
 
 # Cases the rule does not hold on yet, with what was measured (the default settings, 2026-12-16).
 KNOWN_FAILURES = {
-    "reference cmu_01_01_jump.bvh": "26 joint-frames of 2751 beyond the bound and the original's "
-    "jerk: single-frame 1.8-3.2° bumps of the hips where one frame halts later than its "
-    "neighbours (5 vs 12-15 iterations)",
-    "reference cmu_131_03_hop_meters.bvh": "one hips value of 1.68° (bound 1.5°) at frame 795",
-    "reach fair1_jumping_zup.bvh": "71° at frame 288: the raised hand's goal leaves the reach "
+    "reference cmu_01_01_jump.bvh": "11 joint-frames of 2751 beyond the bound and the original's "
+    "jerk: single-frame 1.8-3° bumps of the hips where one frame halts later than its "
+    "neighbours",
+    "reach fair1_jumping_zup.bvh": "72° at frame 288: the raised hand's goal leaves the reach "
     "(frames 286-298 at the iteration cap), then the arm snaps back",
-    "reach bandai_walk_normal_001.bvh": "29° on LowerArm_L at frame 140 (bound 16.7° at 30 fps) "
+    "reach bandai_walk_normal_001.bvh": "37° on LowerArm_L at frame 140 (bound 16.7° at 30 fps) "
     "where the conflict between hand and elbow grows fast",
-    "reach mixamo_style_fingers_freebvh.bvh": "27° on the left forearm at frame 49 (bound "
+    "reach mixamo_style_fingers_freebvh.bvh": "25° on the left forearm at frame 49 (bound "
     "16.7° at 30 fps)",
 }
 
