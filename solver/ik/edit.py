@@ -245,29 +245,42 @@ class PreparedEdit:
             tasks.append((final_pass, s, e, *shared))
         n_threads = min(default_threads() if threads is None else threads, len(tasks))
         done = 0
-        pool = ThreadPoolExecutor(n_threads)
+
+        def take(item) -> None:
+            nonlocal done
+            fr, theta, err, its = item
+            out[fr] = pb.channels(fr, theta)
+            errors[fr] = err / pb.bound.set_to_clip
+            iterations[fr] = its
+            solved[fr] = True
+            done += fr.size
+            if progress is not None:
+                progress(done, total)
+
+        if total <= chunk:  # one piece per pass: in this thread (starting threads costs more)
+            for task in tasks:
+                if cancel is not None and cancel():
+                    raise SolveCancelledError("solve cancelled")
+                task[0](*task[1:])
+                while not results.empty():
+                    take(results.get())
+            n_threads = 0
+        pool = ThreadPoolExecutor(n_threads) if n_threads else None
         try:
-            futures = [pool.submit(*task) for task in tasks]
+            futures = [pool.submit(*task) for task in tasks] if pool else []
             while done < total:
                 if cancel is not None and cancel():
                     raise SolveCancelledError("solve cancelled")
                 try:
-                    fr, theta, err, its = results.get(timeout=0.05)
+                    take(results.get(timeout=0.05))
                 except queue.Empty:
                     for fut in futures:
                         if fut.done() and fut.exception() is not None:
                             raise fut.exception() from None
-                    continue
-                out[fr] = pb.channels(fr, theta)
-                errors[fr] = err / pb.bound.set_to_clip
-                iterations[fr] = its
-                solved[fr] = True
-                done += fr.size
-                if progress is not None:
-                    progress(done, total)
         finally:
             stop.set()
-            pool.shutdown(wait=True, cancel_futures=True)
+            if pool is not None:
+                pool.shutdown(wait=True, cancel_futures=True)
         # Frames of a run that were not asked for were solved only to solve the run.
         unwanted = solved & ~wanted
         out[unwanted] = src.channels[unwanted]

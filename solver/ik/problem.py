@@ -26,7 +26,7 @@ from solver.clip import Clip
 from solver.files.units import rest_points
 from solver.kinematics import Pose, forward_kinematics
 from solver.rotations import AXIS_INDEX, euler_to_matrix, matrix_to_euler
-from solver.sets.goals import WORLD, goal_tracks
+from solver.sets.goals import WORLD, activity, goal_tracks
 from solver.sets.model import BoundConstraint, BoundSet
 from solver.skeleton import Skeleton
 
@@ -344,16 +344,32 @@ _POSES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _POSES_LOCK = threading.Lock()
 
 
-def original_pose(clip: Clip) -> Pose:
-    """FK of every frame of `clip`, computed once per clip (clips are immutable): the editor
-    prepares a new problem on every move of a drag, for the same clip."""
+def original_pose(clip: Clip, frames: np.ndarray | None = None) -> Pose:
+    """FK of every frame of `clip` (or of `frames` (k,) only), the whole clip's computed once
+    per clip (clips are immutable): the editor prepares a new problem on every move of a drag,
+    for the same clip. Frames asked for are taken from that pose where it exists, else computed
+    alone (not kept)."""
     with _POSES_LOCK:
         pose = _POSES.get(clip)
+    if frames is not None:
+        if pose is None:
+            return forward_kinematics(clip.skeleton, clip.channels[frames])
+        return Pose(pose.R_world[frames], pose.p_world[frames])
     if pose is None:
         pose = forward_kinematics(clip.skeleton, clip.channels)
         with _POSES_LOCK:
             _POSES[clip] = pose
     return pose
+
+
+def active_frames(bound: BoundSet, times: np.ndarray) -> np.ndarray:
+    """(F,) bool: frames at `times` (F,) where some goal of some constraint is active (the
+    frames a solve changes; GoalTrack.goal_active, from the timings alone)."""
+    active = np.zeros(len(times), dtype=bool)
+    for c in bound.constraints:
+        for g in c.goals:
+            active |= activity(times, g.timing) > 0
+    return active
 
 
 def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None = None) -> Problem:
@@ -362,8 +378,11 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
     st = settings or SolverSettings()
     sk = clip.skeleton
     F, K = clip.n_frames, len(bound.constraints)
-    tracks = goal_tracks(bound, clip.times, original_pose(clip)) if K else ()
-    active = np.any([t.goal_active for t in tracks], axis=0) if K else np.zeros(F, dtype=bool)
+    # Goal tracks (and the FK of the original they need) on the active frames only: the other
+    # frames are never solved, and a short edit of a long clip costs what the edit covers.
+    active = active_frames(bound, clip.times)
+    idx = np.flatnonzero(active)
+    tracks = goal_tracks(bound, clip.times[idx], original_pose(clip, idx)) if K else ()
     recruited = [recruited_columns(sk, c) for c in bound.constraints]
     columns = np.unique(np.concatenate(recruited)) if K else np.zeros(0, dtype=np.int64)
     needed = {c.effector for c in bound.constraints}
@@ -411,13 +430,15 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
             points.append(term.local_point)
         term_start[k + 1] = len(term_row)
     T = len(term_row)
-    term_weight = np.ascontiguousarray(np.stack(weights, axis=1)) if T else np.zeros((F, 0))
-    term_point = np.ascontiguousarray(np.stack(points, axis=1)) if T else np.zeros((F, 0, 3))
-    constrained = (
-        np.ascontiguousarray(np.stack([t.constrained for t in tracks], axis=1))
-        if K
-        else np.zeros((F, 0), dtype=bool)
-    )
+    # Per frame of the clip (zero weight and unconstrained on the frames never solved).
+    term_weight = np.zeros((F, T))
+    term_point = np.zeros((F, T, 3))
+    constrained = np.zeros((F, K), dtype=bool)
+    if T:
+        term_weight[idx] = np.stack(weights, axis=1)
+        term_point[idx] = np.stack(points, axis=1)
+    if K:
+        constrained[idx] = np.stack([t.constrained for t in tracks], axis=1)
     task_args = (
         np.array([plan.row(c.effector) for c in bound.constraints], dtype=np.int64).reshape(K),
         np.array([c.offset for c in bound.constraints], dtype=float).reshape(K, 3),
