@@ -24,6 +24,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from solver.clip import Clip
+from solver.ik.edit import runs
 from solver.ik.problem import original_pose
 from solver.kinematics import Pose, forward_kinematics
 from solver.sets.binding import bind_constraint_set
@@ -293,7 +294,8 @@ def affected_frames(before: ConstraintSet, after: ConstraintSet, times: np.ndarr
     """(F,) bool: the frames whose solution can differ between two sets.
 
     A change confined to goals (value, timing, frame, kind; goals added or removed while the
-    constraint keeps at least one) affects the union of those goals' windows, old and new. Any
+    constraint keeps at least one) affects the union of those goals' windows, old and new,
+    widened to the whole runs of active frames they touch (the solver's unit). Any
     other change (priority, recruit, limits, preservation, a constraint added or removed, ...)
     affects every frame where some goal is active, before or after.
     """
@@ -322,7 +324,15 @@ def affected_frames(before: ConstraintSet, after: ConstraintSet, times: np.ndarr
             for g in (gb, ga):
                 if g is not None:
                     out |= goal_window(g, times)
-    return out
+    # The solver solves runs of consecutive active frames as one unit (continuation carries a
+    # change forward, the smoothing pass a little back): every run the change touches, before
+    # or after, is affected whole.
+    widened = out.copy()
+    for active in (active_frames(before, times), active_frames(after, times)):
+        for start, stop in runs(active):
+            if out[start:stop].any():
+                widened[start:stop] = True
+    return widened
 
 
 def _remap_errors(errors: np.ndarray, old: ConstraintSet, new: ConstraintSet) -> np.ndarray:

@@ -1,2 +1,2 @@
-"""The prioritized IK: kinematics and Jacobians in channel space, the priority step, joint limits,
-and the solve of a whole clip."""
+"""The prioritized IK: the prepared problem, the compiled per-frame kernels (FK, Jacobians, the
+priority step, joint limits), runs of frames by continuation, the smoothness metric."""

@@ -92,7 +92,7 @@ def _frame_indices(frames: range | slice | np.ndarray | None, n_frames: int) -> 
 def prepare_edit(
     clip: Clip, bound: BoundSet, settings: SolverSettings | None = None
 ) -> PreparedEdit:
-    """The problem of applying `bound` to `clip`, built once (goal tracks over the whole clip,
+    """The problem of applying `bound` to `clip`, built once (goal tracks on its active frames,
     the unknowns, the tasks as kernel arrays) and solved many times: `PreparedEdit.solve` for
     frames or the whole clip (what `edit_clip` does), `PreparedEdit.solve_frame` for one frame
     (the editor's drag)."""

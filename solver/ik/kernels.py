@@ -363,12 +363,12 @@ def _cholesky_solve(S, r, y) -> float:
 
 
 @njit(**_JIT)
-def _null_part_gram(Af, v, floor_rel) -> bool:
+def _null_part_gram(Af, v, floor_rel, atol) -> bool:
     """v (n,) minus its part in the row space of Af (m, n), through the Gram matrix Af Afᵀ
-    (rows of zero norm skipped), applied twice (one step of iterative refinement). Returns
-    False, leaving v unchanged, where the Gram matrix is not certified well conditioned
-    (smallest eigenvalue bound below `floor_rel` x its largest diagonal): the caller then
-    uses Gram-Schmidt, which decides the rank row by row."""
+    (rows of norm at most atol skipped, as Gram-Schmidt drops them), applied twice (one step
+    of iterative refinement). Returns False, leaving v unchanged, where the Gram matrix is not
+    certified well conditioned (smallest eigenvalue bound below `floor_rel` x its largest
+    diagonal): the caller then uses Gram-Schmidt, which decides the rank row by row."""
     m, n = Af.shape
     keep = np.empty(m, dtype=np.int64)
     mk = 0
@@ -377,7 +377,7 @@ def _null_part_gram(Af, v, floor_rel) -> bool:
         acc = 0.0
         for i in range(n):
             acc += Af[q, i] * Af[q, i]
-        if acc > 0.0:
+        if acc > atol * atol:
             keep[mk] = q
             mk += 1
             big = max(big, acc)
@@ -546,7 +546,7 @@ def priority_step(
     uc = np.empty(nf)
     for j in range(nf):
         uc[j] = st[S_ALPHA] * pe[cols[j]]
-    if not _null_part_gram(Af, uc, _GRAM_FLOOR):
+    if not _null_part_gram(Af, uc, _GRAM_FLOOR, atol):
         count = _basis(Af, 0, m_total, N, rtol, atol, 0)
         _project_out(N, count, uc)
     u[:] = 0.0
@@ -932,7 +932,14 @@ def warm_up(in_subprocess: bool = False) -> None:
         import sys
 
         code = "from solver.ik import kernels; kernels.warm_up()"
-        subprocess.run([sys.executable, "-c", code], check=False, capture_output=True)
+        child = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True)
+        if child.returncode != 0:  # compiled here instead (holding the GIL): say why
+            import logging
+
+            logging.getLogger(__name__).warning(
+                "the kernels' compile in a child process failed (%s): compiling here",
+                child.stderr.decode(errors="replace").strip().splitlines()[-1:],
+            )
     from solver.ik.warmup import solve_tiny_problem  # the problem needs the set model
 
     solve_tiny_problem()

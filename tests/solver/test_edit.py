@@ -182,9 +182,21 @@ def test_demo_sets_edit_the_arm_with_the_priority_set_three_ways(demo_clip, key)
 
 
 # ------------------------------------------------------------ determinism and length units
-def test_results_do_not_depend_on_thread_count_or_chunk_size(dance):
-    bound = _set(dance)
-    serial = edit_clip(dance, bound, threads=1)
+def _two_runs(clip):
+    """The hand goal twice, in two separate windows: two runs of active frames."""
+    first = _set(clip, hold=False, window=(0.5, 0.7, 0.9, 1.1))
+    second = _set(clip, hold=False, window=(2.0, 2.2, 2.4, 2.6))
+    hand = first.constraints[1]
+    both = replace(hand, goals=hand.goals + second.constraints[1].goals)
+    return replace(first, constraints=(first.constraints[0], both))
+
+
+@pytest.mark.parametrize("make", [_set, _two_runs], ids=["one run", "two runs"])
+def test_results_do_not_depend_on_thread_count_or_chunk_size(dance, make):
+    bound = make(dance)
+    serial = edit_clip(dance, bound, threads=1)  # one piece per pass: in the calling thread
+    if make is _two_runs:
+        assert len(runs(serial.solved)) == 2
     for kwargs in ({"threads": 2}, {"threads": 2, "chunk": 7}, {"threads": 1, "chunk": 5}):
         other = edit_clip(dance, bound, **kwargs)
         np.testing.assert_array_equal(other.clip.channels, serial.clip.channels, str(kwargs))
@@ -264,7 +276,9 @@ def test_a_set_that_recruits_nothing_moves_nothing_and_reports_its_errors(recrui
 
 def test_a_preview_started_from_the_runs_solution_stays_on_it(demo_clip):
     """`solve_frame` from a frame's own solved pose (what the editor shows when a drag starts)
-    returns that pose: the start's edit is read back exactly, rotation increments included."""
+    returns that pose to a hundredth of a degree: the start's edit is read back, rotation
+    increments included (they were once taken as channel differences), and the iteration only
+    settles within the halting tolerance."""
     cset = load_constraint_set(resource_path("demo_constraints.json"))
     bound = bind_constraint_set(cset, demo_clip)
     prepared = prepare_edit(demo_clip, bound)
@@ -272,7 +286,7 @@ def test_a_preview_started_from_the_runs_solution_stays_on_it(demo_clip):
     assert prepared.problem.plan.free_rot.any()
     for f in (200, 250, 300):
         channels, errors = prepared.solve_frame(f, start=solved.clip.channels[f])
-        assert np.abs(channels - solved.clip.channels[f]).max() < 0.05
+        assert np.abs(channels - solved.clip.channels[f]).max() < 0.01  # degrees / cm
         np.testing.assert_allclose(errors, solved.errors[f], atol=1e-3)
     # From the original pose instead, the preview still meets the goals.
     channels, errors = prepared.solve_frame(250)
