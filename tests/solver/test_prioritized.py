@@ -22,6 +22,7 @@ class PriorityParams:
     damping_epsilon: float = 0.0
     damping_max: float = 0.0
     preservation_gain: float = 1.0
+    lm: float = 0.0  # every level's Levenberg-Marquardt factor (λ² >= lm |e_k|²)
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,7 +53,7 @@ def prioritized_step(levels, *, params, preserve_error=None, start=None, free=No
             e,
             level_start,
             recruit,
-            np.zeros(len(levels)),  # no Levenberg-Marquardt term: exact least squares
+            np.full(len(levels), params.lm),
             np.ones(n, dtype=bool) if free is None else free[b].copy(),
             np.zeros(n) if start is None else start[b].copy(),
             np.zeros(n) if preserve_error is None else preserve_error[b].copy(),
@@ -91,6 +92,8 @@ def _kept_row(A, q, rtol):
 EXACT = PriorityParams(rtol=1e-9, atol=1e-12)  # no damping: each level is an exact LS optimum
 RCOND = 1e-9  # the reference's rank threshold (relative singular value)
 DAMPED = PriorityParams(rtol=1e-9, atol=1e-12, damping_epsilon=0.5, damping_max=0.3)
+# Levenberg-Marquardt damping on every level (the kernels switch it on where a level overshoots).
+LM = PriorityParams(rtol=1e-9, atol=1e-12, lm=0.5)
 
 
 @st.composite
@@ -159,7 +162,7 @@ def test_adding_lower_levels_never_changes_what_a_higher_level_achieves(problem,
         Level(rng.normal(size=(B, 3, n)) * 5, rng.normal(size=(B, 3)) * 5, rng.random(n) < 0.9)
         for _ in range(2)
     ]
-    for params in (EXACT, DAMPED):
+    for params in (EXACT, DAMPED, LM):
         alone = prioritized_step(levels, params=params)
         more = prioritized_step(levels + extra, params=params, preserve_error=preserve)
         for lv in levels:  # every original level gets exactly what it got before
@@ -226,3 +229,11 @@ def test_damping_switches_on_only_near_a_singularity():
     assert abs(d[0, 0] - 1.0 / (1.0 + 0.01 * (1 - 1e-4))) < 1e-9  # λ² from σ_min = 1e-3
     well = [Level(np.eye(2)[None], e, np.array([True, True]))]
     np.testing.assert_allclose(prioritized_step(well, params=params), e)  # σ = 1 > ε: exact
+
+
+def test_levenberg_marquardt_damping_grows_with_the_levels_error():
+    # One level, J = I: the undamped step is e; with λ² = lm |e|² it is e / (1 + lm |e|²).
+    J = np.eye(2)[None]
+    for e in (np.array([[1.0, 1.0]]), np.array([[3.0, -4.0]])):
+        d = prioritized_step([Level(J, e, np.array([True, True]))], params=LM)
+        np.testing.assert_allclose(d, e / (1.0 + 0.5 * (e * e).sum()), rtol=1e-12)
