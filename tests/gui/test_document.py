@@ -91,13 +91,9 @@ def test_a_goal_change_affects_the_whole_run_of_active_frames_it_touches():
     # Goals of two constraints whose windows overlap make one run of active frames, 10..55: the
     # solver solves it as one unit (continuation), so a change of the first goal alone reaches
     # the frames only the second goal covers.
-    before = ConstraintSet(
-        constraints=(
-            Constraint("a", "j1", 1, goals=(goal(0.10, 0.15, 0.30, 0.35),)),
-            Constraint("b", "j2", 2, goals=(goal(0.30, 0.35, 0.50, 0.55),)),
-            Constraint("c", "j3", 2, goals=(goal(0.80, 0.82, 0.85, 0.90),)),
-        )
-    )
+    windows = [(0.10, 0.15, 0.30, 0.35), (0.30, 0.35, 0.50, 0.55), (0.80, 0.82, 0.85, 0.90)]
+    made = [Constraint(f"c{k}", f"j{k}", 1 + k, goals=(goal(*w),)) for k, w in enumerate(windows)]
+    before = ConstraintSet(constraints=tuple(made))
     after = cmd.goal_field_edit(before, 0, 0, value=(1.0, 2.0, 3.0))
     hit = affected_frames(before, after, TIMES)
     assert hit[10:56].all()  # the whole run, constraint b's part included
