@@ -22,8 +22,7 @@ from benchmarks.bench_solver import SHARED_BVH, feet_held_set, reference_set
 from defmove_resources import resource_path
 from solver.clip import Clip
 from solver.files.bvh import read_bvh
-from solver.files.units import AXES, clip_units
-from solver.ik.problem import skeleton_size
+from solver.files.units import AXES, clip_units, skeleton_size
 from solver.sets.binding import bind_constraint_set
 from solver.sets.io import constraint_set_from_dict, load_constraint_set
 from solver.sets.model import BoundSet

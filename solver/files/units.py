@@ -93,6 +93,14 @@ def rest_points(skeleton: Skeleton) -> np.ndarray:
     return np.vstack([p, *sites]) if sites else p
 
 
+def skeleton_size(skeleton: Skeleton) -> float:
+    """Largest extent of the rest pose (offsets only, End Sites included), clip units: the
+    length that tolerances and clamps are relative to (a standing figure's height)."""
+    pts = rest_points(skeleton)
+    extent = float((pts.max(axis=0) - pts.min(axis=0)).max())
+    return extent if extent > 0 else 1.0
+
+
 def detect_up_axis(skeleton: Skeleton) -> str:
     """ "x", "y" or "z": the up axis of the rest pose (offsets only).
 

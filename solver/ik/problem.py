@@ -23,7 +23,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from solver.clip import Clip
-from solver.files.units import rest_points
+from solver.files.units import skeleton_size
 from solver.kinematics import Pose, forward_kinematics
 from solver.rotations import AXIS_INDEX, euler_to_matrix, matrix_to_euler
 from solver.sets.goals import WORLD, activity, goal_tracks
@@ -31,14 +31,6 @@ from solver.sets.model import BoundConstraint, BoundSet
 from solver.skeleton import Skeleton
 
 from . import kernels as kn
-
-
-def skeleton_size(skeleton: Skeleton) -> float:
-    """Largest extent of the rest pose (offsets only, End Sites included), clip units: the
-    length that tolerances and clamps are relative to (a standing figure's height)."""
-    pts = rest_points(skeleton)
-    extent = float((pts.max(axis=0) - pts.min(axis=0)).max())
-    return extent if extent > 0 else 1.0
 
 
 @dataclass(frozen=True)

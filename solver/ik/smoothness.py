@@ -10,7 +10,7 @@ the middle frame, t + 1.
 
 Translation. For every joint with position channels (the root; on some rigs a hips joint too),
 ``|Δ²(p_edited − p_original)|`` per frame², the second difference of the added local
-translation, as a fraction of the figure's size: `solver.ik.problem.skeleton_size`, the largest
+translation, as a fraction of the figure's size: `solver.files.units.skeleton_size`, the largest
 rest-pose extent. That is the length the solver's own tolerances are relative to, depends on the
 skeleton only (no up-axis detection that a user could override) and is the standing height of
 a rest pose that stands; on rigs whose rest pose does not stand (Bandai-Namco) it is larger than
@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from solver.clip import Clip
-from solver.ik.problem import skeleton_size
+from solver.files.units import skeleton_size
 from solver.kinematics import local_translations
 from solver.rotations import euler_to_matrix
 

@@ -19,8 +19,8 @@ from hypothesis.extra import numpy as hnp
 from benchmarks.smoothness_cases import ALL_CASES, SmoothnessCase
 from solver.cli.report import dump_report, edit_report
 from solver.clip import Clip
+from solver.files.units import skeleton_size
 from solver.ik.edit import edit_clip
-from solver.ik.problem import skeleton_size
 from solver.ik.smoothness import Smoothness, edit_smoothness, log_map, rate_scale
 from solver.kinematics import local_rotations
 from solver.rotations import euler_to_matrix, matrix_to_euler
