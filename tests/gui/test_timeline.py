@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from itertools import pairwise
+
 import numpy as np
 import pytest
 from PySide6.QtCore import QPointF
@@ -100,19 +102,26 @@ def test_transport(window, qtbot):
     w.menus.first_action.trigger()
     w.menus.play_action.trigger()
     assert w.timeline.transport.playing
-    qtbot.waitUntil(lambda: doc.frame == doc.n_frames - 1, timeout=5000)
+    # Frames follow the wall clock: playing the clip to its end takes its duration.
+    play_ms = 1000 * doc.n_frames * doc.clip.frame_time
+    qtbot.waitUntil(lambda: doc.frame == doc.n_frames - 1, timeout=int(play_ms) + 3000)
     qtbot.waitUntil(lambda: not w.timeline.transport.playing, timeout=2000)  # stops at the end
     w.timeline.transport.loop_box.setChecked(True)
     w.timeline.transport.speed_box.setCurrentIndex(w.timeline.transport.speed_box.findData(2.0))
     w.menus.play_action.trigger()
-    seen: set[int] = set()
+    seen: list[int] = []
 
     def on_doc(event: str) -> None:  # every frame shown, not only those a poll happens to see
         if event == "frame":
-            seen.add(doc.frame)
+            seen.append(doc.frame)
+
+    def wrapped() -> bool:
+        # Started on the last frame: looping comes round to the start. Frames follow the wall
+        # clock, so a late tick under load may skip frame 0 itself; a drop is the wrap.
+        return len(seen) > 5 and any(b < a for a, b in pairwise([doc.n_frames - 1, *seen]))
 
     doc.subscribe(on_doc)
-    qtbot.waitUntil(lambda: 0 in seen and len(seen) > 5, timeout=5000)
+    qtbot.waitUntil(wrapped, timeout=5000)
     doc.unsubscribe(on_doc)
     w.menus.play_action.trigger()
     assert not w.timeline.transport.playing
