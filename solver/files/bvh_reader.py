@@ -8,19 +8,31 @@ joint in any order, and a ``Frames:`` count that disagrees with the rows (the ro
 warning). Anything it cannot make sense of raises `BVHError` naming the file, the 1-based line
 and what is wrong.
 
-The MOTION block is parsed with numpy in one go: a character check over the whole block, a
-vectorised count of values per row, then one ``np.array(tokens, float)``.
+Hostile and huge input is refused before the work it would cost (`solver.limits`,
+docs/limits.md): the file's size, the hierarchy's size, joints, End Sites, depth, channels per
+joint, name length, frames, frames × channels, frames × joints, the length of a number or a row
+and the range of every value. Numbers are ASCII (``[+-]?digits[.digits][e[+-]digits]``; Python's
+``int``/``float`` would take other scripts' digits) and integers are bounded before conversion.
+
+The file is read as bytes. The hierarchy (small) is decoded as UTF-8, falling back to latin-1,
+and tokenized lazily; the MOTION rows (ASCII) are parsed in chunks of a few MB straight from the
+bytes: a character check, a vectorised count of values per row, then numpy's C number parser,
+into one preallocated (F, C) array. Time and memory stay linear in the file's size: the peak is
+about the file plus twice the channel array.
 """
 
 from __future__ import annotations
 
+import io
 import logging
 import os
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from solver import limits
 from solver.clip import Clip
 from solver.errors import BVHError
 from solver.skeleton import CHANNEL_NAMES, Joint, Skeleton
@@ -28,14 +40,24 @@ from solver.skeleton import CHANNEL_NAMES, Joint, Skeleton
 log = logging.getLogger(__name__)
 
 _CHANNEL_BY_LOWER = {c.lower(): c for c in CHANNEL_NAMES}
-_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
-_INTEGER = re.compile(r"[+-]?\d+")
-_MOTION_LINE = re.compile(r"^[ \t]*MOTION[ \t]*$", re.IGNORECASE | re.MULTILINE)
-_FRAMES = re.compile(r"^frames\s*:\s*(.*)$", re.IGNORECASE)
-_FRAME_TIME = re.compile(r"^frame\s*time\s*:\s*(.*)$", re.IGNORECASE)
-# Only these characters may appear in motion rows; anything else (letters of nan/inf, '_', ',')
-# is refused before numpy converts, because numpy's float parsing is more lenient than BVH.
-_MOTION_BAD_CHAR = re.compile(r"[^0-9eE+\-. \t\n]")
+# ASCII digits only: `\d` (and Python's int/float) also take Arabic-Indic and other digits.
+_NUMBER_PATTERN = r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+_NUMBER = re.compile(_NUMBER_PATTERN)
+_NUMBER_BYTES = re.compile(_NUMBER_PATTERN.encode("ascii"))
+_INTEGER = re.compile(r"[+-]?[0-9]+")
+_INTEGER_BYTES = re.compile(rb"[+-]?[0-9]+")
+_MOTION_LINE = re.compile(rb"^[ \t]*MOTION[ \t]*$", re.IGNORECASE | re.MULTILINE)
+_FRAMES = re.compile(rb"^frames\s*:\s*(.*)$", re.IGNORECASE)
+_FRAME_TIME = re.compile(rb"^frame\s*time\s*:\s*(.*)$", re.IGNORECASE)
+_NON_SPACE = re.compile(rb"\S")
+_HIERARCHY_TOKEN = re.compile(r"[{}]|[^\s{}]+")
+# Only these bytes may appear in motion rows; anything else (letters of nan/inf, '_', ',', any
+# non-ASCII byte) is refused before numpy converts, because numpy's parsing is more lenient.
+_MOTION_CHARS = b"0123456789eE+-. \t\n"
+_MOTION_BAD_CHAR = re.compile(rb"[^0-9eE+\-. \t\n]")
+_CHUNK_BYTES = 4 * 1024 * 1024
+_MAX_LINE_TOKENS = 64  # words after OFFSET, CHANNELS or End on their line
+_BOM = b"\xef\xbb\xbf"
 
 
 # --------------------------------------------------------------------------- intermediate form
@@ -54,80 +76,144 @@ class JointDecl:
 
 @dataclass
 class MotionDecl:
-    """The MOTION header and the raw text of its rows (line endings already '\\n')."""
+    """The MOTION header; the rows are parsed later, straight from the file's bytes."""
 
     frames_declared: int
+    frames_line: int
     frame_time_text: str
-    rows_text: str
+    rows_start: int
     first_row_line: int
 
 
 # --------------------------------------------------------------------------- entry points
 def read_bvh(path: str | os.PathLike[str]) -> Clip:
-    """Read a BVH file (bytes decoded as UTF-8, falling back to latin-1). Never writes to it."""
+    """Read a BVH file (hierarchy decoded as UTF-8, falling back to latin-1). Never writes to it."""
     name = os.fspath(path)
     try:
         with open(name, "rb") as f:
-            data = f.read()
+            size = os.fstat(f.fileno()).st_size
+            if size > limits.MAX_BVH_BYTES:
+                raise _too_big(size, name)
+            data = f.read(limits.MAX_BVH_BYTES + 1)
     except OSError as e:
         raise BVHError(f"cannot read file: {e.strerror or e}", name) from None
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError:
-        text = data.decode("latin-1")
-    return parse_bvh(text, name)
+    if len(data) > limits.MAX_BVH_BYTES:  # a pipe or a file that grew while read
+        raise _too_big(len(data), name)
+    holder = [data]
+    del data  # the parser drops the bytes once the rows are read
+    return _parse(holder, name)
 
 
 def parse_bvh(text: str, path: str | None = None) -> Clip:
     """Parse BVH `text` into a Clip; `path` is only used in messages and as `Clip.source`."""
-    text = text.removeprefix("\ufeff").replace("\r\n", "\n").replace("\r", "\n")
-    if not text.strip():
+    if len(text) > limits.MAX_BVH_BYTES:
+        raise _too_big(len(text), path)
+    return _parse([text.encode("utf-8", "surrogatepass")], path)
+
+
+def _too_big(size: int, path: str | None) -> BVHError:
+    return BVHError(
+        f"file too large: {size:,} bytes; the limit is {limits.MAX_BVH_BYTES:,} bytes (512 MiB)",
+        path,
+    )
+
+
+def _parse(holder: list[bytes], path: str | None) -> Clip:
+    data = holder.pop()
+    start = len(_BOM) if data.startswith(_BOM) else 0
+    if b"\r" in data:
+        data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+    if _NON_SPACE.search(data, start) is None:
         raise BVHError("empty file (expected 'HIERARCHY')", path, 1)
-    nul = text.find("\x00")
+    nul = data.find(b"\x00", start)
     if nul >= 0:
-        raise BVHError("binary data (NUL byte): not a BVH text file", path, _line_of(text, nul))
-    m = _MOTION_LINE.search(text)
-    hierarchy_text = text if m is None else text[: m.start()]
-    joints = _parse_hierarchy(hierarchy_text, path)
+        raise BVHError("binary data (NUL byte): not a BVH text file", path, _line_of(data, nul))
+    m = _MOTION_LINE.search(data, start)
+    hierarchy_end = len(data) if m is None else m.start()
+    if hierarchy_end - start > limits.MAX_HIERARCHY_BYTES:
+        raise BVHError(
+            f"the hierarchy (the text before MOTION) is over the limit of "
+            f"{limits.MAX_HIERARCHY_BYTES:,} bytes (16 MiB)",
+            path,
+            _line_of(data, start + limits.MAX_HIERARCHY_BYTES),
+        )
+    joints = _parse_hierarchy(_decode(data[start:hierarchy_end]), path)
     if m is None:
-        raise BVHError("no MOTION section after the hierarchy", path, _line_of(text, len(text)))
-    motion = _parse_motion_header(text, m.end(), _line_of(text, m.start()), path)
-    return _build(joints, motion, path)
+        raise BVHError("no MOTION section after the hierarchy", path, _line_of(data, len(data)))
+    motion = _parse_motion_header(data, m.end(), _line_of(data, m.start()), path)
+    skeleton = _skeleton(joints, path)
+    channels, decimals = _parse_rows(data, motion, skeleton, path)
+    del data  # before the Clip copies the channels: the peak stays file + 2 channel arrays
+    return _build(joints, skeleton, motion, channels, decimals, path)
 
 
-def _line_of(text: str, index: int) -> int:
-    return text.count("\n", 0, index) + 1
+def _decode(data: bytes) -> str:
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
+
+
+def _line_of(data: bytes | str, index: int) -> int:
+    newline = b"\n" if isinstance(data, bytes) else "\n"
+    return data.count(newline, 0, index) + 1  # type: ignore[arg-type]
+
+
+def _show_bytes(value: bytes, limit: int = 40) -> str:
+    text = value.decode("utf-8", "replace")
+    return repr(text if len(text) <= limit else text[:limit] + "...")
 
 
 # --------------------------------------------------------------------------- hierarchy
-def _tokenize(text: str) -> list[tuple[str, int]]:
-    """(token, line) pairs. ``ROOT name`` / ``JOINT name`` become one token 'ROOT\\0name' since
-    names may hold spaces; braces are tokens of their own even when glued to a word."""
-    tokens: list[tuple[str, int]] = []
-    for n, line in enumerate(text.split("\n"), start=1):
+def _lines(text: str) -> Iterator[tuple[int, str]]:
+    """(1-based line number, line) without building a list of every line."""
+    pos, n = 0, 1
+    while pos <= len(text):
+        end = text.find("\n", pos)
+        end = len(text) if end < 0 else end
+        yield n, text[pos:end]
+        pos, n = end + 1, n + 1
+
+
+def _tokenize(text: str) -> Iterator[tuple[str, int]]:
+    """(token, line) pairs, lazily. ``ROOT name`` / ``JOINT name`` become one token
+    'ROOT\\0name' since names may hold spaces; braces are tokens of their own even when glued to
+    a word."""
+    for n, line in _lines(text):
         stripped = line.strip()
         if not stripped:
             continue
         head, _, rest = stripped.replace("\t", " ").partition(" ")
         if head.upper() in ("ROOT", "JOINT"):
             name = rest.strip().removesuffix("{").strip()  # "JOINT name {" is seen too
-            tokens.append((f"{head.upper()}\0{name}", n))
+            yield f"{head.upper()}\0{name}", n
             if rest.rstrip().endswith("{"):
-                tokens.append(("{", n))
+                yield "{", n
             continue
-        tokens.extend((t, n) for t in re.findall(r"[{}]|[^\s{}]+", stripped))
-    return tokens
+        for t in _HIERARCHY_TOKEN.finditer(stripped):
+            yield t.group(), n
 
 
 class _Tokens:
-    def __init__(self, tokens: list[tuple[str, int]], path: str | None, end_line: int):
-        self.tokens = tokens
-        self.i = 0
+    def __init__(self, text: str, path: str | None, end_line: int):
+        self._source = _tokenize(text)
+        self._ahead: list[tuple[str, int]] = []  # peeked or pushed-back tokens, next one last
         self.path = path
         self.end_line = end_line
 
     def peek(self) -> tuple[str, int] | None:
-        return self.tokens[self.i] if self.i < len(self.tokens) else None
+        if not self._ahead:
+            tok = next(self._source, None)
+            if tok is None:
+                return None
+            self._ahead.append(tok)
+        return self._ahead[-1]
+
+    def advance(self) -> None:
+        self._ahead.pop()
+
+    def push_back(self, tok: tuple[str, int]) -> None:
+        self._ahead.append(tok)
 
     def next(self, what: str) -> tuple[str, int]:
         tok = self.peek()
@@ -135,7 +221,7 @@ class _Tokens:
             # Running out inside a block means a '{' was never closed.
             kind = "unbalanced braces" if what.startswith("'}'") else "unexpected end of hierarchy"
             raise BVHError(f"{kind}: expected {what}", self.path, self.end_line)
-        self.i += 1
+        self.advance()
         return tok
 
     def expect(self, value: str, context: str) -> int:
@@ -145,79 +231,92 @@ class _Tokens:
         return line
 
     def same_line(self, line: int) -> list[str]:
-        """The remaining tokens on `line` (consumed)."""
+        """The remaining tokens on `line` (consumed); more than _MAX_LINE_TOKENS is an error."""
         out = []
         while (tok := self.peek()) is not None and tok[1] == line and tok[0] not in ("{", "}"):
+            if len(out) == _MAX_LINE_TOKENS:
+                raise self.error(f"more than {_MAX_LINE_TOKENS} words on one line", line)
             out.append(tok[0])
-            self.i += 1
+            self.advance()
         return out
 
     def error(self, message: str, line: int) -> BVHError:
         return BVHError(message, self.path, line)
 
 
-def _show(token: str) -> str:
+def _show(token: str, limit: int = 40) -> str:
     kind, sep, name = token.partition("\0")
-    return f"'{kind} {name}'" if sep else repr(token)
+    text = f"{kind} {name}" if sep else token
+    if len(text) > limit:
+        text = text[:limit] + "..."
+    return f"'{text}'" if sep else repr(text)
 
 
 def _parse_hierarchy(text: str, path: str | None) -> list[JointDecl]:
     end_line = _line_of(text, len(text))
-    ts = _Tokens(_tokenize(text), path, end_line)
+    ts = _Tokens(text, path, end_line)
     tok = ts.peek()
     if tok is None or tok[0].upper() != "HIERARCHY":
         found = "nothing" if tok is None else _show(tok[0])
         raise BVHError(
             f"expected 'HIERARCHY' at the start, found {found}", path, tok[1] if tok else 1
         )
-    ts.i += 1
+    ts.advance()
     joints: list[JointDecl] = []
     seen: dict[str, int] = {}
+    sites = [0]
     while (tok := ts.peek()) is not None:
         word, line = tok
         if word == "}":
             raise ts.error("unbalanced braces: '}' with no open block", line)
         if not word.startswith("ROOT\0"):
             raise ts.error(f"expected 'ROOT' or 'MOTION', found {_show(word)}", line)
-        _parse_joint(ts, joints, seen, parent=-1)
+        _parse_joint(ts, joints, seen, sites, parent=-1)
     if not joints:
         raise BVHError("the hierarchy declares no ROOT", path, end_line)
     return joints
 
 
-def _parse_joint(ts: _Tokens, joints: list[JointDecl], seen: dict[str, int], parent: int) -> None:
+def _parse_joint(
+    ts: _Tokens, joints: list[JointDecl], seen: dict[str, int], sites: list[int], parent: int
+) -> None:
     """One ROOT block with everything under it. An explicit stack of open joints (not
-    recursion) so that no chain is too deep to read."""
+    recursion), its depth bounded by `limits.MAX_DEPTH`."""
     stack = [_open_joint(ts, joints, seen, parent)]
     while stack:
         decl = joints[stack[-1]]
-        word, wline = ts.next(f"'}}' closing {decl.name!r} (opened at line {decl.line})")
+        word, wline = ts.next(f"'}}' closing {_show(decl.name)} (opened at line {decl.line})")
         upper = word.upper()
         if word == "}":
             stack.pop()
         elif upper == "OFFSET":
             if decl.offset is not None:
-                raise ts.error(f"second OFFSET in joint {decl.name!r}", wline)
+                raise ts.error(f"second OFFSET in joint {_show(decl.name)}", wline)
             decl.offset = _offset(ts, wline)
         elif upper == "CHANNELS":
             if decl.channels_line:
-                raise ts.error(f"second CHANNELS in joint {decl.name!r}", wline)
+                raise ts.error(f"second CHANNELS in joint {_show(decl.name)}", wline)
             decl.channels = _channels(ts, wline, decl.name)
             decl.channels_line = wline
         elif word.startswith("JOINT\0"):
-            ts.i -= 1
+            if len(stack) >= limits.MAX_DEPTH:
+                raise ts.error(
+                    f"joints nested deeper than the limit of {limits.MAX_DEPTH:,} levels", wline
+                )
+            ts.push_back((word, wline))
             stack.append(_open_joint(ts, joints, seen, stack[-1]))
         elif upper == "END":
             site = ts.same_line(wline)
             if [w.upper() for w in site] != ["SITE"]:
-                raise ts.error(f"expected 'End Site', found {' '.join(['End', *site])!r}", wline)
-            decl.end_sites.append(_end_site(ts, wline))
+                found = " ".join(["End", *site])
+                raise ts.error(f"expected 'End Site', found {_show(found)}", wline)
+            decl.end_sites.append(_end_site(ts, wline, sites))
         elif upper == "ENDSITE":
-            decl.end_sites.append(_end_site(ts, wline))
+            decl.end_sites.append(_end_site(ts, wline, sites))
         elif word.startswith("ROOT\0"):
-            raise ts.error(f"ROOT inside joint {decl.name!r} (missing '}}' before it?)", wline)
+            raise ts.error(f"ROOT inside joint {_show(decl.name)} (missing '}}' before it?)", wline)
         else:
-            raise ts.error(f"unexpected {_show(word)} in joint {decl.name!r}", wline)
+            raise ts.error(f"unexpected {_show(word)} in joint {_show(decl.name)}", wline)
 
 
 def _open_joint(ts: _Tokens, joints: list[JointDecl], seen: dict[str, int], parent: int) -> int:
@@ -226,15 +325,26 @@ def _open_joint(ts: _Tokens, joints: list[JointDecl], seen: dict[str, int], pare
     kind, _, name = word.partition("\0")
     if not name:
         raise ts.error(f"{kind} without a name", line)
+    if len(name) > limits.MAX_NAME_CHARS:
+        raise ts.error(
+            f"joint name of {len(name):,} characters: the limit is {limits.MAX_NAME_CHARS:,}", line
+        )
     if name in seen:
-        raise ts.error(f"duplicate joint name {name!r} (first declared at line {seen[name]})", line)
+        raise ts.error(
+            f"duplicate joint name {_show(name)} (first declared at line {seen[name]})", line
+        )
+    if len(joints) >= limits.MAX_JOINTS:
+        raise ts.error(f"more joints than the limit of {limits.MAX_JOINTS:,}", line)
     seen[name] = line
     joints.append(JointDecl(name=name, parent=parent, line=line))
-    ts.expect("{", f"after {kind} {name}")
+    ts.expect("{", f"after {kind} {name[:40]}")
     return len(joints) - 1
 
 
-def _end_site(ts: _Tokens, line: int) -> tuple[float, float, float]:
+def _end_site(ts: _Tokens, line: int, sites: list[int]) -> tuple[float, float, float]:
+    if sites[0] >= limits.MAX_END_SITES:
+        raise ts.error(f"more End Sites than the limit of {limits.MAX_END_SITES:,}", line)
+    sites[0] += 1
     ts.expect("{", "after End Site")
     offset = None
     while True:
@@ -259,20 +369,31 @@ def _offset(ts: _Tokens, line: int) -> tuple[float, float, float]:
 
 
 def _number(ts: _Tokens, text: str, line: int) -> float:
-    if not _NUMBER.fullmatch(text):
-        raise ts.error(f"not a number: {text!r}", line)
+    if len(text) > limits.MAX_NUMBER_CHARS or not _NUMBER.fullmatch(text):
+        what = "number too long" if _NUMBER.fullmatch(text) else "not a number"
+        raise ts.error(f"{what}: {_show(text)}", line)
     value = float(text)
-    if not np.isfinite(value):
-        raise ts.error(f"number out of range: {text!r}", line)
+    if not abs(value) <= limits.MAX_ABS_BVH_NUMBER:
+        raise ts.error(
+            f"number out of range: {text!r} (the limit is ±{limits.MAX_ABS_BVH_NUMBER:g})", line
+        )
     return value
 
 
 def _channels(ts: _Tokens, line: int, joint: str) -> tuple[str, ...]:
     words = ts.same_line(line)
     if not words or not _INTEGER.fullmatch(words[0]):
-        found = repr(words[0]) if words else "nothing"
+        found = _show(words[0]) if words else "nothing"
         raise ts.error(f"CHANNELS needs a count, found {found}", line)
-    count, names = int(words[0]), words[1:]
+    names = words[1:]
+    digits = words[0].lstrip("+-").lstrip("0")
+    count = int(words[0]) if len(digits) <= 3 else None  # bounded before conversion
+    if count is None or not 0 <= count <= limits.MAX_CHANNELS_PER_JOINT:
+        raise ts.error(
+            f"CHANNELS count {_show(words[0])}: a joint has 0 to "
+            f"{limits.MAX_CHANNELS_PER_JOINT} channels",
+            line,
+        )
     if count != len(names):
         raise ts.error(f"CHANNELS says {count} but lists {len(names)} channel names", line)
     out = []
@@ -280,113 +401,250 @@ def _channels(ts: _Tokens, line: int, joint: str) -> tuple[str, ...]:
         canonical = _CHANNEL_BY_LOWER.get(n.lower())
         if canonical is None:
             raise ts.error(
-                f"unknown channel {n!r} (expected one of {', '.join(CHANNEL_NAMES)})", line
+                f"unknown channel {_show(n)} (expected one of {', '.join(CHANNEL_NAMES)})", line
             )
         if canonical in out:
-            raise ts.error(f"channel {canonical} listed twice for joint {joint!r}", line)
+            raise ts.error(f"channel {canonical} listed twice for joint {_show(joint)}", line)
         out.append(canonical)
     return tuple(out)
 
 
 # --------------------------------------------------------------------------- motion
-def _parse_motion_header(text: str, start: int, motion_line: int, path: str | None) -> MotionDecl:
+def _parse_motion_header(data: bytes, start: int, motion_line: int, path: str | None) -> MotionDecl:
     """Read ``Frames:`` and ``Frame Time:`` (either order) after the MOTION line at `start`."""
     frames: int | None = None
+    frames_line = 0
     frame_time_text: str | None = None
     line_no = motion_line
-    pos = start + 1 if text.startswith("\n", start) else start
+    pos = start + 1 if data.startswith(b"\n", start) else start
     while frames is None or frame_time_text is None:
-        if pos >= len(text):
-            missing = "Frames:" if frames is None else "Frame Time:"
+        missing = "Frames:" if frames is None else "Frame Time:"
+        if pos >= len(data):
             raise BVHError(f"missing '{missing}' after MOTION", path, line_no)
-        end = text.find("\n", pos)
-        end = len(text) if end < 0 else end
-        line = text[pos:end].strip()
+        end = data.find(b"\n", pos)
+        end = len(data) if end < 0 else end
         line_no += 1
+        if end - pos > limits.MAX_HEADER_LINE_BYTES:
+            raise BVHError(
+                f"missing '{missing}' after MOTION (found a line of {end - pos:,} bytes, over the "
+                f"limit of {limits.MAX_HEADER_LINE_BYTES:,} for a header line)",
+                path,
+                line_no,
+            )
+        line = data[pos:end].strip()
         pos = end + 1
         if not line:
             continue
         if (m := _FRAMES.match(line)) and frames is None:
-            value = m.group(1).strip()
-            if not _INTEGER.fullmatch(value):
-                raise BVHError(f"'Frames:' needs a whole number, found {value!r}", path, line_no)
-            frames = int(value)
-            if frames < 0:
-                raise BVHError(f"negative frame count {frames}", path, line_no)
+            frames = _frames_value(m.group(1).strip(), path, line_no)
+            frames_line = line_no
         elif (m := _FRAME_TIME.match(line)) and frame_time_text is None:
-            value = m.group(1).strip()
-            if not _NUMBER.fullmatch(value):
-                raise BVHError(f"'Frame Time:' needs a number, found {value!r}", path, line_no)
-            if not 0 < float(value) < np.inf:
-                raise BVHError(f"frame time must be positive, found {value}", path, line_no)
-            frame_time_text = value
+            frame_time_text = _frame_time_value(m.group(1).strip(), path, line_no)
         else:
-            missing = "Frames:" if frames is None else "Frame Time:"
-            raise BVHError(f"missing '{missing}' after MOTION (found {line[:40]!r})", path, line_no)
-    return MotionDecl(frames, frame_time_text, text[pos:], line_no + 1)
+            raise BVHError(
+                f"missing '{missing}' after MOTION (found {_show_bytes(line)})", path, line_no
+            )
+    return MotionDecl(frames, frames_line, frame_time_text, pos, line_no + 1)
+
+
+def _frames_value(value: bytes, path: str | None, line: int) -> int:
+    if not _INTEGER_BYTES.fullmatch(value):
+        raise BVHError(f"'Frames:' needs a whole number, found {_show_bytes(value)}", path, line)
+    if value.startswith(b"-") and value.strip(b"-0"):
+        text = value.decode("ascii")
+        raise BVHError(f"negative frame count {text[:40]}", path, line)
+    digits = value.lstrip(b"+-").lstrip(b"0")
+    if len(digits) > len(str(limits.MAX_FRAMES)) or int(digits or b"0") > limits.MAX_FRAMES:
+        raise BVHError(
+            f"'Frames:' {_show_bytes(value)} is over the limit of {limits.MAX_FRAMES:,} frames",
+            path,
+            line,
+        )
+    return int(digits or b"0")
+
+
+def _frame_time_value(value: bytes, path: str | None, line: int) -> str:
+    if len(value) > limits.MAX_NUMBER_CHARS or not _NUMBER_BYTES.fullmatch(value):
+        raise BVHError(f"'Frame Time:' needs a number, found {_show_bytes(value)}", path, line)
+    text = value.decode("ascii")
+    seconds = float(text)
+    if not seconds > 0:
+        raise BVHError(f"frame time must be positive, found {text}", path, line)
+    if not limits.MIN_FRAME_TIME <= seconds <= limits.MAX_FRAME_TIME:
+        raise BVHError(
+            f"frame time {text} s is outside the limits [{limits.MIN_FRAME_TIME:g}, "
+            f"{limits.MAX_FRAME_TIME:g}] s",
+            path,
+            line,
+        )
+    return text
+
+
+def _row_limits(skeleton: Skeleton) -> tuple[int, str]:
+    """The most rows a clip of this skeleton may have, and the limit that says so."""
+    C, J = skeleton.n_channels, skeleton.n_joints
+    candidates = [(limits.MAX_FRAMES, f"the limit of {limits.MAX_FRAMES:,} frames")]
+    if C:
+        candidates.append(
+            (
+                limits.MAX_VALUES // C,
+                f"the limit of {limits.MAX_VALUES:,} frames × channels ({C} channels)",
+            )
+        )
+    candidates.append(
+        (
+            limits.MAX_JOINT_FRAMES // J,
+            f"the limit of {limits.MAX_JOINT_FRAMES:,} frames × joints ({J} joints)",
+        )
+    )
+    return min(candidates)
 
 
 def _parse_rows(
-    motion: MotionDecl, n_channels: int, path: str | None
+    data: bytes, motion: MotionDecl, skeleton: Skeleton, path: str | None
 ) -> tuple[np.ndarray, int | None]:
-    """Motion rows -> (F, C) float array and the printed precision (None: exponent notation)."""
-    body = motion.rows_text
-    bad = _MOTION_BAD_CHAR.search(body)
-    if bad is not None:
-        line = motion.first_row_line + body.count("\n", 0, bad.start())
-        token = _token_at(body, bad.start())
+    """Motion rows -> (F, C) float array and the printed precision (None: exponent notation).
+
+    Chunks of a few MB (whole lines) are checked and converted one at a time into one array, so
+    the work and the memory stay linear in the file's size."""
+    C = skeleton.n_channels
+    max_rows, limit_text = _row_limits(skeleton)
+    row_limit = limits.MAX_ROW_BYTES_PER_VALUE * C + limits.ROW_SLACK_BYTES
+    chunk_bytes = max(_CHUNK_BYTES, 2 * row_limit)
+    end = len(data)
+    pos, line_no = motion.rows_start, motion.first_row_line
+    capacity = min(max_rows, data.count(b"\n", pos) + 1) if C else 0
+    out = np.empty((capacity, C)) if C else None
+    rows = 0
+    decimals: int | None = 0
+    while pos < end:
+        stop = min(pos + chunk_bytes, end)
+        if stop < end:
+            last = data.rfind(b"\n", pos, stop)
+            if last < 0:  # one line longer than a chunk: far longer than any row may be
+                nl = data.find(b"\n", stop)
+                length = (end if nl < 0 else nl) - pos
+                raise _row_too_long(length, row_limit, C, path, line_no)
+            stop = last + 1
+        chunk = data[pos:stop]
+        n_rows, chunk_decimals = _check_chunk(chunk, C, row_limit, line_no, path)
+        if n_rows:
+            if rows + n_rows > max_rows:
+                raise BVHError(
+                    f"more motion rows than {limit_text}",
+                    path,
+                    _nth_row_line(chunk, max_rows - rows, line_no),
+                )
+            try:
+                values = np.loadtxt(io.BytesIO(chunk), dtype=float, comments=None, ndmin=2)
+            except ValueError:
+                raise _bad_token(chunk, line_no, path) from None
+            _check_values(values, chunk, line_no, path)
+            out[rows : rows + n_rows] = values  # type: ignore[index]
+            rows += n_rows
+            decimals = (
+                None
+                if decimals is None or chunk_decimals is None
+                else max(decimals, chunk_decimals)
+            )
+        line_no += chunk.count(b"\n")
+        pos = stop
+    if C == 0:
+        frames = motion.frames_declared
+        if frames > max_rows:
+            raise BVHError(f"'Frames:' {frames:,} is over {limit_text}", path, motion.frames_line)
+        return np.zeros((frames, 0)), None
+    if rows == 0:
+        return np.zeros((0, C)), None
+    return out[:rows], decimals  # type: ignore[index]
+
+
+def _row_too_long(length: int, row_limit: int, C: int, path: str | None, line: int) -> BVHError:
+    return BVHError(
+        f"motion row of {length:,} bytes: the limit for {C} channels is {row_limit:,} bytes",
+        path,
+        line,
+    )
+
+
+def _nth_row_line(chunk: bytes, n: int, first_line: int) -> int:
+    """Line of the n-th (0-based) non-blank line of `chunk`."""
+    k = 0
+    for i, line in enumerate(chunk.split(b"\n")):
+        if line.strip():
+            if k == n:
+                return first_line + i
+            k += 1
+    return first_line  # pragma: no cover
+
+
+def _check_chunk(
+    chunk: bytes, C: int, row_limit: int, first_line: int, path: str | None
+) -> tuple[int, int | None]:
+    """Characters, row lengths and values per row of whole lines; (rows, decimals)."""
+    if chunk.translate(None, _MOTION_CHARS):
+        bad = _MOTION_BAD_CHAR.search(chunk)
+        assert bad is not None
+        line = first_line + chunk.count(b"\n", 0, bad.start())
+        token = _token_at(chunk, bad.start())
         if token.lower().lstrip("+-") in ("nan", "inf", "infinity"):
             raise BVHError(f"non-finite motion value {token!r}", path, line)
-        raise BVHError(f"non-numeric motion value {token!r}", path, line)
-    if n_channels == 0 and not body.split():
-        # No channels, so no values to count rows by: the header's frame count is all there is.
-        return np.zeros((motion.frames_declared, 0)), None
-    b = np.frombuffer(body.encode("ascii"), dtype=np.uint8)
-    if b.size == 0:
-        return np.zeros((0, n_channels)), None
+        raise BVHError(f"non-numeric motion value {_show(token)}", path, line)
+    b = np.frombuffer(chunk, dtype=np.uint8)
     newline = b == 10
+    newlines = np.flatnonzero(newline)
+    line_starts = np.concatenate(([0], newlines + 1))
+    line_ends = np.append(newlines, b.size)
+    long_lines = np.flatnonzero(line_ends - line_starts > row_limit)
+    if long_lines.size:
+        k = int(long_lines[0])
+        length = int(line_ends[k] - line_starts[k])
+        raise _row_too_long(length, row_limit, C, path, first_line + k)
     is_ws = newline | (b == 32) | (b == 9)
     starts = np.flatnonzero(~is_ws & np.concatenate(([True], is_ws[:-1])))  # value starts
-    newlines = np.flatnonzero(newline)
-    # 0-based line (within the body) of each value = how many newlines precede it.
+    # 0-based line (within the chunk) of each value = how many newlines precede it.
     counts = np.bincount(np.searchsorted(newlines, starts), minlength=newlines.size + 1)
     used = np.flatnonzero(counts)  # blank lines (trailing ones, mostly) are skipped
-    wrong = used[counts[used] != n_channels]
+    wrong = used[counts[used] != C]
     if wrong.size:
         k = int(wrong[0])
         got = int(counts[k])
-        what = "short" if got < n_channels else "long"
-        raise BVHError(
-            f"{what} motion row: {got} values, expected {n_channels}",
-            path,
-            motion.first_row_line + k,
-        )
-    tokens = body.split()
-    try:
-        values = np.array(tokens, dtype=float)
-    except ValueError:
-        values = None
-    if values is None or not np.isfinite(values).all():
-        _raise_bad_value(body, motion.first_row_line, path)
-    data = values.reshape(used.size, n_channels)
-    return data, _decimals(b, is_ws)
+        what = "short" if got < C else "long"
+        raise BVHError(f"{what} motion row: {got} values, expected {C}", path, first_line + k)
+    return int(used.size), _decimals(b, is_ws) if used.size else 0
 
 
-def _token_at(body: str, index: int) -> str:
-    start = max(body.rfind(" ", 0, index), body.rfind("\t", 0, index), body.rfind("\n", 0, index))
-    ends = [e for e in (body.find(c, index) for c in " \t\n") if e >= 0]
-    return body[start + 1 : min(ends) if ends else len(body)]
+def _check_values(values: np.ndarray, chunk: bytes, first_line: int, path: str | None) -> None:
+    """Every value finite and within the limit; the first that is not names its line."""
+    bad = ~(np.abs(values) <= limits.MAX_ABS_BVH_NUMBER)  # NaN compares False too
+    if not bad.any():
+        return
+    k, col = (int(i) for i in np.argwhere(bad)[0])
+    rows = [(i, line) for i, line in enumerate(chunk.split(b"\n")) if line.strip()]
+    i, line = rows[k]
+    token = line.split()[col].decode("ascii")
+    raise BVHError(
+        f"motion value out of range {token!r} (the limit is ±{limits.MAX_ABS_BVH_NUMBER:g})",
+        path,
+        first_line + i,
+    )
 
 
-def _raise_bad_value(body: str, first_line: int, path: str | None) -> None:
-    """Slow path, errors only: find the first value that is not a finite number."""
-    for k, line in enumerate(body.split("\n")):
+def _bad_token(chunk: bytes, first_line: int, path: str | None) -> BVHError:
+    """Slow path, errors only: the first value of `chunk` that is not a number."""
+    for k, line in enumerate(chunk.split(b"\n")):
         for token in line.split():
-            if not _NUMBER.fullmatch(token):
-                raise BVHError(f"non-numeric motion value {token!r}", path, first_line + k)
-            if not np.isfinite(float(token)):
-                raise BVHError(f"motion value out of range {token!r}", path, first_line + k)
-    raise BVHError("unreadable motion values", path, first_line)  # pragma: no cover
+            if not _NUMBER_BYTES.fullmatch(token):
+                shown = _show(token.decode("ascii"))
+                return BVHError(f"non-numeric motion value {shown}", path, first_line + k)
+    return BVHError("unreadable motion values", path, first_line)  # pragma: no cover
+
+
+def _token_at(body: bytes, index: int) -> str:
+    start = max(body.rfind(c, 0, index) for c in (b" ", b"\t", b"\n"))
+    ends = [e for e in (body.find(c, index) for c in (b" ", b"\t", b"\n")) if e >= 0]
+    token = body[start + 1 : min(ends) if ends else len(body)]
+    return token[:80].decode("utf-8", "replace")
 
 
 def _decimals(b: np.ndarray, is_ws: np.ndarray) -> int | None:
@@ -402,7 +660,7 @@ def _decimals(b: np.ndarray, is_ws: np.ndarray) -> int | None:
 
 
 # --------------------------------------------------------------------------- build
-def _build(decls: list[JointDecl], motion: MotionDecl, path: str | None) -> Clip:
+def _skeleton(decls: list[JointDecl], path: str | None) -> Skeleton:
     joints = [
         Joint(
             name=d.name,
@@ -414,14 +672,24 @@ def _build(decls: list[JointDecl], motion: MotionDecl, path: str | None) -> Clip
         for d in decls
     ]
     try:
-        skeleton = Skeleton(joints)
+        return Skeleton(joints)
     except ValueError as e:  # the parser checks all of these; this is a safety net
         raise BVHError(f"invalid hierarchy: {e}", path) from None
-    channels, decimals = _parse_rows(motion, skeleton.n_channels, path)
+
+
+def _build(
+    decls: list[JointDecl],
+    skeleton: Skeleton,
+    motion: MotionDecl,
+    channels: np.ndarray,
+    decimals: int | None,
+    path: str | None,
+) -> Clip:
     warnings: list[str] = []
     missing = [d.name for d in decls if d.offset is None]
     if missing:
-        warnings.append(f"no OFFSET for joint(s) {', '.join(map(repr, missing))}: using 0 0 0")
+        shown = ", ".join(_show(n) for n in missing[:10]) + (", ..." if len(missing) > 10 else "")
+        warnings.append(f"no OFFSET for joint(s) {shown}: using 0 0 0")
     if channels.shape[0] != motion.frames_declared:
         warnings.append(
             f"Frames: says {motion.frames_declared} but {channels.shape[0]} rows were read"

@@ -152,7 +152,8 @@ _names = (
     .map(str.strip)
     .filter(bool)
 )
-_floats = st.floats(allow_nan=False, allow_infinity=False, width=64)
+# Any double the reader accepts (docs/limits.md: every BVH number within ±1e9).
+_floats = st.floats(-1e9, 1e9, allow_nan=False, allow_infinity=False, width=64)
 
 
 @st.composite
