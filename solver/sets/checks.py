@@ -11,6 +11,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from solver import limits
 from solver.errors import ConstraintSetError
 from solver.sets.model import Constraint, ConstraintSet, Goal
 from solver.sets.strict_json import JsonPath, json_path, short
@@ -42,6 +43,42 @@ def _finite(values: Sequence[float], path: str | None, parts: JsonPath) -> None:
         raise _error(f"must be finite numbers, got {short(list(values))}", path, parts)
 
 
+def _in_range(values: Sequence[float], unit: str, path: str | None, parts: JsonPath) -> None:
+    """Finite numbers within ±MAX_ABS_SET_NUMBER (seconds, degrees, the set's length unit)."""
+    _finite(values, path, parts)
+    bound = limits.MAX_ABS_SET_NUMBER
+    for k, x in enumerate(values):
+        if not -bound <= x <= bound:
+            raise _error(f"{x:g} is out of range: {unit} lie within ±{bound:g}", path, [*parts, k])
+
+
+def _check_integer(value: Any, least: int, what: str, path: str | None, parts: JsonPath) -> None:
+    """A JSON integer (not 2.0 nor 1e300, which the schema calls integers) in [least, 2^53]."""
+    if isinstance(value, float) and math.isfinite(value) and value == int(value):
+        raise _error(
+            f"{what} must be a JSON integer (no fraction or exponent), got {short(value)}",
+            path,
+            parts,
+        )
+    if isinstance(value, bool) or not isinstance(value, int) or value < least:
+        raise _error(f"must be an integer >= {least}, got {short(value)}", path, parts)
+    if value > limits.MAX_INTEGER_FIELD:
+        raise _error(
+            f"{what} {value:.3g} is out of range: at most 2^53 = {limits.MAX_INTEGER_FIELD:,}",
+            path,
+            parts,
+        )
+
+
+def _check_joint_name(name: Any, path: str | None, parts: JsonPath) -> None:
+    if isinstance(name, str) and len(name) > limits.MAX_NAME_CHARS:
+        raise _error(
+            f"a joint name of {len(name):,} characters: the limit is {limits.MAX_NAME_CHARS:,}",
+            path,
+            parts,
+        )
+
+
 def _vector_norm(v: Sequence[float]) -> float:
     # Scaled so that tiny but non-zero vectors (1e-200) do not underflow to a zero norm.
     scale = max(abs(x) for x in v)
@@ -58,6 +95,7 @@ def _check_extra(
 
 def _check_joint_limits(cset: ConstraintSet, path: str | None) -> None:
     for joint, channels in cset.joint_limits.items():
+        _check_joint_name(joint, path, ["joint_limits", joint])
         for channel, limit in channels.items():
             parts = ["joint_limits", joint, channel]
             if channel not in ROTATION_CHANNELS:
@@ -67,18 +105,27 @@ def _check_joint_limits(cset: ConstraintSet, path: str | None) -> None:
                     path,
                     parts,
                 )
-            _finite(limit, path, parts)
+            _in_range(limit, "joint limits (degrees)", path, parts)
             lo, hi = limit
             if lo > hi:
                 raise _error(f"min {lo:g} is greater than max {hi:g}", path, parts)
 
 
 def _check_recruit(recruit: Any, path: str | None, parts: JsonPath) -> None:
-    if not isinstance(recruit, str | tuple) and (
-        isinstance(recruit, bool) or not isinstance(recruit, int) or recruit < 0
-    ):
-        raise _error(f"a number of ancestors must be an integer >= 0, got {recruit!r}", path, parts)
-    if isinstance(recruit, str) and recruit != "root":
+    if isinstance(recruit, tuple):
+        if len(recruit) > limits.MAX_RECRUIT_NAMES:
+            raise _error(
+                f"a recruit list of {len(recruit):,} joint names: the limit is "
+                f"{limits.MAX_RECRUIT_NAMES:,}",
+                path,
+                parts,
+            )
+        for k, name in enumerate(recruit):
+            _check_joint_name(name, path, [*parts, k])
+        return
+    if not isinstance(recruit, str):
+        _check_integer(recruit, 0, "a number of ancestors", path, parts)
+    elif recruit != "root":
         raise _error(
             f'must be "root", a number of ancestors or a list of joint names, got {recruit!r}',
             path,
@@ -111,8 +158,11 @@ def _check_goal(g: Goal, path: str | None, base: JsonPath) -> None:
         raise _error(
             f"unknown goal kind {g.kind!r}: must be 'position' or 'offset'", path, [*base, "kind"]
         )
-    _finite(g.value, path, [*base, "target" if g.kind == "position" else "offset"])
-    _finite(g.timing, path, [*base, "timing"])
+    length_unit = "lengths (the set's unit)"
+    _in_range(g.value, length_unit, path, [*base, "target" if g.kind == "position" else "offset"])
+    _in_range(g.timing, "times (seconds)", path, [*base, "timing"])
+    if g.frame != "world":
+        _check_joint_name(g.frame, path, [*base, "frame"])
     t = g.timing
     if len(t) != 4 or not t[0] <= t[1] <= t[2] <= t[3]:
         raise _error(
@@ -124,10 +174,10 @@ def _check_goal(g: Goal, path: str | None, base: JsonPath) -> None:
 
 
 def _check_constraint(c: Constraint, path: str | None, base: JsonPath) -> None:
-    if isinstance(c.priority, bool) or not isinstance(c.priority, int) or c.priority < 1:
-        raise _error(f"must be an integer >= 1, got {c.priority!r}", path, [*base, "priority"])
+    _check_joint_name(c.effector, path, [*base, "effector"])
+    _check_integer(c.priority, 1, "priority", path, [*base, "priority"])
     _check_recruit(c.recruit, path, [*base, "recruit"])
-    _finite(c.offset, path, [*base, "offset"])
+    _in_range(c.offset, "lengths (the set's unit)", path, [*base, "offset"])
     _check_constrain(c, path, base)
     _check_extra(c.extra, CONSTRAINT_FIELDS, path, base)
     for j, g in enumerate(c.goals):
@@ -137,9 +187,11 @@ def _check_constraint(c: Constraint, path: str | None, base: JsonPath) -> None:
 def check_constraint_set(cset: ConstraintSet, path: str | None = None) -> None:
     """The rules a JSON Schema cannot express, on a built set (also one made in code).
 
-    Timing order t0 <= t1 <= t2 <= t3, unique constraint names, priority an integer >= 1,
-    recruit N >= 0, non-zero plane normals / line directions, min <= max in joint limits, finite
-    numbers. Raises `ConstraintSetError` at the JSON path of the first problem.
+    Timing order t0 <= t1 <= t2 <= t3, unique constraint names, priority a JSON integer >= 1,
+    recruit N a JSON integer >= 0 (both at most 2^53), non-zero plane normals / line directions,
+    min <= max in joint limits, finite numbers, times, degrees and lengths within ±1e9, joint
+    names and recruit lists within their limits (docs/limits.md). Raises `ConstraintSetError` at
+    the JSON path of the first problem.
     """
     path = path if path is not None else cset.source
     if cset.units not in UNITS:

@@ -8,7 +8,10 @@ Validation runs in two passes, both before anything is solved:
 2. what a schema cannot say (`check_constraint_set`, `solver.sets.checks`): timing order, unique
    constraint names, min <= max in joint limits, non-zero normals and directions, finite numbers.
 
-The text itself is parsed strictly by `solver.sets.strict_json` (no NaN, no repeated keys).
+The text itself is parsed strictly by `solver.sets.strict_json` (no NaN, no repeated keys, no
+lone surrogates, numbers bounded before conversion) within the limits of `solver.limits` (file
+size, nesting depth, array and object sizes, string length; docs/limits.md), all checked in
+time linear in the file's size before the schema pass.
 Joint names are checked against a clip later, by `solver.sets.binding`. Every refusal is one
 `ConstraintSetError` naming the file, the JSON path (``constraints[2].goals[0].timing``) and the
 first problem found in document order.
@@ -26,9 +29,9 @@ import copy
 import json
 import os
 from collections.abc import Iterable, Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
+from solver import limits
 from solver.errors import ConstraintSetError
 from solver.files.atomic import atomic_write_text
 from solver.sets.checks import (
@@ -41,7 +44,7 @@ from solver.sets.checks import (
 )
 from solver.sets.model import Constraint, ConstraintSet, Goal
 from solver.sets.schema import FORMAT, SCHEMA_RESOURCE, VERSION, schema, schema_check
-from solver.sets.strict_json import TOO_DEEP, JsonPath, json_path, parse_json, refuse_huge_integers
+from solver.sets.strict_json import TOO_DEEP, JsonPath, check_tree, json_path, loads, parse_json
 
 __all__ = [
     "FORMAT",
@@ -69,7 +72,7 @@ __all__ = [
 def parse_constraint_set(text: str, path: str | None = None) -> ConstraintSet:
     """Parse and validate the JSON text of a v1 constraint set (`path` names it in errors)."""
     try:
-        return constraint_set_from_dict(parse_json(text, path), path)
+        return constraint_set_from_dict(loads(text, path), path)
     except RecursionError:  # the checks walk the document recursively
         raise ConstraintSetError(TOO_DEEP, path) from None
 
@@ -78,9 +81,17 @@ def load_constraint_set(path: str | os.PathLike[str]) -> ConstraintSet:
     """Read, validate and return the constraint set in file `path` (UTF-8, BOM tolerated)."""
     name = str(path)
     try:
-        data = Path(path).read_bytes()
+        with open(path, "rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            data = f.read(limits.MAX_JSON_BYTES + 1) if size <= limits.MAX_JSON_BYTES else b""
     except OSError as exc:
         raise ConstraintSetError(f"cannot read the file: {exc.strerror or exc}", name) from None
+    if size > limits.MAX_JSON_BYTES or len(data) > limits.MAX_JSON_BYTES:
+        raise ConstraintSetError(
+            f"file too large: {max(size, len(data)):,} bytes; the limit is "
+            f"{limits.MAX_JSON_BYTES:,} bytes (16 MiB)",
+            name,
+        )
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -101,8 +112,8 @@ def validate_document(doc: Any, path: str | None = None) -> None:
 
 def constraint_set_from_dict(doc: Any, path: str | None = None) -> ConstraintSet:
     """A validated `ConstraintSet` from a parsed JSON document (`path` names it in errors)."""
+    check_tree(doc, path)
     schema_check(doc, path)
-    refuse_huge_integers(doc, path)
     cset = _build(doc, path)
     check_constraint_set(cset, path)
     return cset
@@ -132,8 +143,7 @@ def _constraint_from_dict(d: Mapping[str, Any]) -> Constraint:
     recruit = d.get("recruit", "root")
     if isinstance(recruit, list):
         recruit = tuple(recruit)
-    elif recruit != "root":
-        recruit = int(recruit)  # the schema accepts 2.0 as an integer
+    # An integer stays as written: the checks refuse 2.0 (the schema calls it an integer).
     constrain = d.get("constrain", "point")
     direction = None
     if isinstance(constrain, dict):
@@ -142,7 +152,7 @@ def _constraint_from_dict(d: Mapping[str, Any]) -> Constraint:
     return Constraint(
         name=d["name"],
         effector=d["effector"],
-        priority=int(d["priority"]),
+        priority=d["priority"],
         offset=_vec(d.get("offset", (0.0, 0.0, 0.0))),  # type: ignore[arg-type]
         recruit=recruit,
         constrain=constrain,

@@ -4,6 +4,14 @@ The header (`format`, `version`) is checked first so that a foreign or newer fil
 with that reason; then the published schema `resources/constraint-set-v1.schema.json` (types,
 required fields, enums, array lengths). Of all schema errors the one earliest in the document
 is reported, translated from jsonschema's wording and path to a `ConstraintSetError`.
+
+Linear in the document's size: jsonschema costs some 10 µs a value and would take tens of
+seconds over a 10 MB set, so the document is checked in pieces (the top level without its
+lists, each joint_limits entry, each constraint without its goals, each goal). A fast check
+written for each piece accepts what it is sure the schema accepts; only a piece it does not
+accept goes through jsonschema (which then gives the message), and the first failing piece of
+a list ends that list. Errors are ordered by their place in the document through one index of
+each object's keys, so even many errors cost linear time.
 """
 
 from __future__ import annotations
@@ -17,6 +25,7 @@ from jsonschema import Draft202012Validator
 from jsonschema.exceptions import ValidationError
 
 from defmove_resources import resource_path
+from solver import limits
 from solver.errors import ConstraintSetError
 from solver.sets.strict_json import json_path, short
 
@@ -59,12 +68,32 @@ def _check_header(doc: Any, path: str | None) -> None:
             f"required field is missing (this program reads version {VERSION})", path, "version"
         )
     version = doc["version"]
-    if isinstance(version, bool) or version != VERSION:
+    if isinstance(version, float) and version == VERSION:
+        raise ConstraintSetError(
+            f"must be the JSON integer {VERSION} (no fraction or exponent), got {short(version)}",
+            path,
+            "version",
+        )
+    if type(version) is not int or version != VERSION:
         raise ConstraintSetError(
             f"unsupported version {short(version)}: this program reads version {VERSION}",
             path,
             "version",
         )
+
+
+_KEY_INDEX: dict[int, tuple[Any, dict[str, int]]] = {}
+
+
+def _key_index(node: dict[str, Any]) -> dict[str, int]:
+    """Position of each key in `node` (cached by identity while the node lives in the cache)."""
+    hit = _KEY_INDEX.get(id(node))
+    if hit is None or hit[0] is not node:
+        if len(_KEY_INDEX) > 256:
+            _KEY_INDEX.clear()
+        hit = (node, {k: i for i, k in enumerate(node)})
+        _KEY_INDEX[id(node)] = hit
+    return hit[1]
 
 
 def _document_order(doc: Any, parts: Iterable[str | int]) -> tuple[int, ...]:
@@ -73,7 +102,7 @@ def _document_order(doc: Any, parts: Iterable[str | int]) -> tuple[int, ...]:
     node = doc
     for part in parts:
         if isinstance(node, dict) and part in node:
-            key.append(list(node).index(part))
+            key.append(_key_index(node)[part])  # type: ignore[index]
             node = node[part]
         elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
             key.append(part)
@@ -156,11 +185,17 @@ def _translate(doc: Any, error: ValidationError) -> tuple[list[str | int], str]:
     if v == "minLength":
         return parts, "must not be empty"
     if v == "uniqueItems":
-        seen: list[Any] = []
+        hashable: set[Any] = set()
+        others: list[Any] = []
         for i, item in enumerate(inst):
-            if item in seen:
-                return [*parts, i], f"{short(item)} is listed twice"
-            seen.append(item)
+            try:
+                if item in hashable:
+                    return [*parts, i], f"{short(item)} is listed twice"
+                hashable.add(item)
+            except TypeError:  # a list or an object: few of them (the list is bounded)
+                if item in others:
+                    return [*parts, i], f"{short(item)} is listed twice"
+                others.append(item)
     if v == "additionalProperties":
         allowed = list(error.schema.get("properties", {}))
         extra = next(k for k in inst if k not in allowed)
@@ -176,10 +211,173 @@ def _translate(doc: Any, error: ValidationError) -> tuple[list[str | int], str]:
     return parts, error.message
 
 
+# ----------------------------------------------------------------------------- pieces
+@functools.cache
+def _piece_validator(kind: str) -> Draft202012Validator:
+    """A validator of one piece of the document against its part of the published schema."""
+    full = schema()
+    sub = {
+        "constraint": {"$ref": "#/$defs/constraint"},
+        "goal": {"$ref": "#/$defs/goal"},
+        "limits": full["properties"]["joint_limits"]["additionalProperties"],
+    }[kind]
+    return Draft202012Validator({"$defs": full["$defs"], **sub})
+
+
+def _is_number(x: Any) -> bool:
+    return type(x) is int or type(x) is float
+
+
+def _is_vec(v: Any, n: int) -> bool:
+    return type(v) is list and len(v) == n and all(type(x) is int or type(x) is float for x in v)
+
+
+def _is_joint_name(x: Any) -> bool:
+    return type(x) is str and x != ""
+
+
+def _limits_ok(entry: Any) -> bool:
+    return type(entry) is dict and all(
+        k in _ROTATION_CHANNELS and _is_vec(v, 2) for k, v in entry.items()
+    )
+
+
+_ROTATION_CHANNELS = frozenset(("Xrotation", "Yrotation", "Zrotation"))
+
+
+def _recruit_ok(r: Any) -> bool:
+    if type(r) is str:
+        return r == "root"
+    if type(r) is int:
+        return r >= 0
+    return type(r) is list and all(_is_joint_name(x) for x in r) and len(set(r)) == len(r)
+
+
+def _constrain_ok(c: Any) -> bool:
+    if type(c) is str:
+        return c == "point"
+    if type(c) is not dict or len(c) != 1:
+        return False
+    ((kind, direction),) = c.items()
+    return kind in ("plane", "line") and _is_vec(direction, 3)
+
+
+def _constraint_ok(c: Any) -> bool:
+    """True only if the schema accepts constraint `c` (its goals aside)."""
+    if type(c) is not dict or not ("name" in c and "effector" in c and "priority" in c):
+        return False
+    p = c["priority"]
+    return (
+        type(c["name"]) is str
+        and _is_joint_name(c["effector"])
+        and type(p) is int
+        and p >= 1
+        and ("offset" not in c or _is_vec(c["offset"], 3))
+        and ("recruit" not in c or _recruit_ok(c["recruit"]))
+        and ("constrain" not in c or _constrain_ok(c["constrain"]))
+        and ("hold_when_inactive" not in c or type(c["hold_when_inactive"]) is bool)
+        and ("goals" not in c or type(c["goals"]) is list)
+    )
+
+
+def _goal_ok(g: Any) -> bool:
+    """True only if the schema accepts goal `g`."""
+    if type(g) is not dict or "kind" not in g or "timing" not in g or not _is_vec(g["timing"], 4):
+        return False
+    kind = g["kind"]
+    if kind == "position" and type(kind) is str:
+        value, other = "target", "offset"
+    elif kind == "offset" and type(kind) is str:
+        value, other = "offset", "target"
+    else:
+        return False
+    return (
+        value in g
+        and other not in g
+        and _is_vec(g[value], 3)
+        and ("frame" not in g or _is_joint_name(g["frame"]))
+    )
+
+
+Problem = tuple[tuple[int, ...], list[str | int], str]
+
+
+def _schema_problems(
+    validator: Draft202012Validator, piece: Any, doc: Any, prefix: list[str | int]
+) -> list[Problem]:
+    """jsonschema's errors on `piece` (found at `prefix` in `doc`), in our words."""
+    out = []
+    for error in validator.iter_errors(piece):
+        parts, message = _translate(piece, error)
+        order = _document_order(doc, [*prefix, *error.absolute_path])
+        out.append((order, [*prefix, *parts], message))
+    return out
+
+
+def _constraint_problems(c: Any, doc: Any, prefix: list[str | int]) -> list[Problem]:
+    """The problems of constraint `c` (at `prefix`): of the constraint itself, goals aside,
+    and of its first goal that has any."""
+    problems: list[Problem] = []
+    piece = c
+    if isinstance(c, dict):
+        goals, recruit = c.get("goals"), c.get("recruit")
+        replace: dict[str, Any] = {}
+        if isinstance(goals, list):
+            replace["goals"] = []
+        if isinstance(recruit, list) and len(recruit) > limits.MAX_RECRUIT_NAMES:
+            replace["recruit"] = "root"  # keep jsonschema's uniqueness test short
+            parts = [*prefix, "recruit"]
+            message = (
+                f"a recruit list of {len(recruit):,} joint names: the limit is "
+                f'{limits.MAX_RECRUIT_NAMES:,} ("root" or a number recruits whole chains)'
+            )
+            problems.append((_document_order(doc, parts), parts, message))
+        if replace:
+            piece = {k: replace.get(k, v) for k, v in c.items()}
+        if not (not replace.keys() - {"goals"} and _constraint_ok(piece)):
+            problems += _schema_problems(_piece_validator("constraint"), piece, doc, prefix)
+        if isinstance(goals, list):
+            for j, g in enumerate(goals):
+                if not _goal_ok(g):
+                    found = _schema_problems(
+                        _piece_validator("goal"), g, doc, [*prefix, "goals", j]
+                    )
+                    if found:
+                        problems.append(min(found, key=lambda p: p[0]))
+                        break
+    else:
+        problems += _schema_problems(_piece_validator("constraint"), piece, doc, prefix)
+    return problems
+
+
 def schema_check(doc: Any, path: str | None) -> None:
     """Refuse `doc` at the first schema error in document order (header errors first)."""
     _check_header(doc, path)
-    errors = list(_validator().iter_errors(doc))
-    if errors:
-        parts, message = _translate(doc, _first(doc, errors))
+    constraints, joint_limits = doc.get("constraints"), doc.get("joint_limits")
+    replace: dict[str, Any] = {}
+    if isinstance(constraints, list):
+        replace["constraints"] = []
+    if isinstance(joint_limits, dict):
+        replace["joint_limits"] = {}
+    top = {k: replace.get(k, v) for k, v in doc.items()} if replace else doc
+    problems = _schema_problems(_validator(), top, doc, [])
+    if isinstance(joint_limits, dict):
+        for joint, entry in joint_limits.items():
+            if not _limits_ok(entry):
+                prefix: list[str | int] = ["joint_limits", joint]
+                found = _schema_problems(_piece_validator("limits"), entry, doc, prefix)
+                if found:
+                    problems.append(min(found, key=lambda p: p[0]))
+                    break
+    if isinstance(constraints, list):
+        for i, c in enumerate(constraints):
+            if isinstance(c, dict) and _constraint_ok(c) and all(map(_goal_ok, c.get("goals", ()))):
+                continue
+            found = _constraint_problems(c, doc, ["constraints", i])
+            if found:
+                problems.append(min(found, key=lambda p: p[0]))
+                break
+    _KEY_INDEX.clear()
+    if problems:
+        _order, parts, message = min(problems, key=lambda p: p[0])
         raise ConstraintSetError(message, path, json_path(parts))

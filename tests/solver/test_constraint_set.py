@@ -38,7 +38,7 @@ SCHEMA = json.loads(resource_path("constraint-set-v1.schema.json").read_text(enc
 INVALID = {
     "invalid_json_syntax.json": ("", "line 5, column 21"),
     "invalid_duplicate_key.json": ("constraints[0].priority", "twice"),
-    "invalid_nan.json": ("", "NaN"),
+    "invalid_nan.json": ("constraints[0].offset[1]", "NaN"),
     "invalid_format.json": ("format", "not a DefMove constraint set"),
     "invalid_version.json": ("version", "unsupported version 2"),
     "invalid_missing_constraints.json": ("constraints", "required field is missing"),
@@ -166,11 +166,13 @@ def test_defaults_are_written_explicitly():
     assert c["goals"][0]["frame"] == "world"
 
 
-def test_integral_float_priority_is_an_integer():
+def test_integral_float_priority_is_refused():
+    # A priority is a JSON integer (issue 9): 2.0, which JSON Schema calls an integer, is not.
     doc = _doc(SETS / "valid_minimal.json")
     doc["constraints"][0]["priority"] = 2.0
-    cset = constraint_set_from_dict(doc)
-    assert cset.constraints[0].priority == 2 and isinstance(cset.constraints[0].priority, int)
+    with pytest.raises(ConstraintSetError, match="JSON integer") as info:
+        constraint_set_from_dict(doc)
+    assert info.value.json_path == "constraints[0].priority"
 
 
 def test_empty_set_round_trips():
