@@ -101,6 +101,20 @@ def skeleton_size(skeleton: Skeleton) -> float:
     return extent if extent > 0 else 1.0
 
 
+def figure_reach(clip: Clip) -> float:
+    """How far the clip's figure reaches, clip units: `skeleton_size` plus the largest |root
+    offset| and the largest |position channel value| over the clip. A constraint set's lengths
+    are bounded relative to it (docs/limits.md)."""
+    skel = clip.skeleton
+    reach = skeleton_size(skel)
+    roots = list(skel.roots)
+    reach += float(np.abs(skel.offsets[roots]).max(initial=0.0))
+    columns = skel.position_columns[skel.position_columns >= 0]
+    if columns.size and clip.n_frames:
+        reach += float(np.abs(clip.channels[:, np.sort(columns)]).max())
+    return reach
+
+
 def detect_up_axis(skeleton: Skeleton) -> str:
     """ "x", "y" or "z": the up axis of the rest pose (offsets only).
 

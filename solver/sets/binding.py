@@ -5,6 +5,11 @@ H-Anim names, resolved by `solver.names.hanim.resolve_joint`; an unknown one is 
 path with the closest valid names. Lengths (offsets, targets, goal offsets) are multiplied by
 `set_to_clip = UNIT_METRES[set units] / UNIT_METRES[clip units]` (1 for a set in "clip" units).
 
+Lengths are bounded relative to the clip: every component of an offset, a target or a goal
+offset, converted to clip units, lies within `limits.MAX_FIGURE_REACHES` (1,000) times the clip's
+reach (`solver.files.units.figure_reach`: the figure size plus the largest root offset and
+position channel value); a target a million figure sizes away is refused, not solved.
+
 Recruiting (`BoundConstraint.recruit_joints`, ascending joint indices):
 - ``"root"``: every ancestor of the effector up to its root, the root included (its translation
   takes part in solving) also when the effector is the root itself;
@@ -25,11 +30,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from solver import limits
 from solver.clip import Clip
 from solver.errors import ConstraintSetError
-from solver.files.units import UNIT_METRES
+from solver.files.units import UNIT_METRES, figure_reach
 from solver.files.units import clip_units as detect_clip_units
-from solver.names.hanim import resolve_joint
+from solver.names.hanim import canonical_hanim, hanim_names, normalize_name, resolve_joint
 from solver.sets.io import check_constraint_set, json_path
 from solver.sets.model import (
     BoundConstraint,
@@ -58,6 +64,54 @@ def _resolve(skel: Skeleton, name: str, path: str | None, parts: Parts) -> int:
             json_path(parts),
             getattr(exc, "suggestions", ()),
         ) from None
+
+
+class _Resolver:
+    """`resolve_joint` for many names of one skeleton: the same rules, in the same order (own
+    name, H-Anim name, the one own name equal up to prefixes, case and separators), through
+    dictionaries built once, so a set naming many joints binds in linear time. An unknown name
+    goes to `resolve_joint` itself for its error and suggestions."""
+
+    def __init__(self, skel: Skeleton):
+        self.skel = skel
+        self.own = {name: i for i, name in reversed(list(enumerate(skel.names)))}
+        self._hanim: dict[str, int] | None = None
+        self._loose: dict[str, list[int]] = {}
+
+    def __call__(self, name: str, path: str | None, parts: Parts) -> int:
+        i = self.own.get(name)
+        if i is not None:
+            return i
+        if self._hanim is None:
+            self._hanim = {}
+            for j, h in enumerate(hanim_names(self.skel.names)):
+                if h is not None:
+                    self._hanim.setdefault(h, j)
+            for j, own in enumerate(self.skel.names):
+                self._loose.setdefault(normalize_name(own), []).append(j)
+        hanim = canonical_hanim(name)
+        if hanim is not None and hanim in self._hanim:
+            return self._hanim[hanim]
+        key = normalize_name(name)
+        loose = self._loose.get(key, ())
+        if key and len(loose) == 1:
+            return loose[0]
+        return _resolve(self.skel, name, path, parts)
+
+
+def _check_length(
+    values: Sequence[float], factor: float, bound: float, units: str, path: str | None, parts: Parts
+) -> None:
+    """Every component of a length, converted to clip units, within ±bound."""
+    for k, x in enumerate(values):
+        if not abs(x * factor) <= bound:
+            raise ConstraintSetError(
+                f"{x:g} is out of range for this clip: lengths lie within "
+                f"{limits.MAX_FIGURE_REACHES:g} times the clip's reach, ±{bound / factor:.6g} "
+                f"{'clip units' if units == 'clip' else units}",
+                path,
+                json_path([*parts, k]),
+            )
 
 
 def set_to_clip_factor(cset: ConstraintSet, clip: Clip, clip_units: str | None = None) -> float:
@@ -115,14 +169,22 @@ def recruited_joints(
 
 
 def _bind_constraint(
-    c: Constraint, i: int, skel: Skeleton, factor: float, path: str | None
+    c: Constraint,
+    i: int,
+    resolve: _Resolver,
+    factor: float,
+    bound: float,
+    units: str,
+    path: str | None,
 ) -> BoundConstraint:
+    skel = resolve.skel
     base: list[str | int] = ["constraints", i]
-    effector = _resolve(skel, c.effector, path, [*base, "effector"])
+    effector = resolve(c.effector, path, [*base, "effector"])
+    _check_length(c.offset, factor, bound, units, path, [*base, "offset"])
     if isinstance(c.recruit, tuple):
         seen: dict[int, int] = {}
         for k, name in enumerate(c.recruit):
-            j = _resolve(skel, name, path, [*base, "recruit", k])
+            j = resolve(name, path, [*base, "recruit", k])
             if j in seen:
                 raise ConstraintSetError(
                     f"{name!r} is the same joint as {c.recruit[seen[j]]!r} "
@@ -138,7 +200,9 @@ def _bind_constraint(
     for k, g in enumerate(c.goals):
         frame = -1
         if g.frame != "world":
-            frame = _resolve(skel, g.frame, path, [*base, "goals", k, "frame"])
+            frame = resolve(g.frame, path, [*base, "goals", k, "frame"])
+        field = "target" if g.kind == "position" else "offset"
+        _check_length(g.value, factor, bound, units, path, [*base, "goals", k, field])
         value = _readonly(np.asarray(g.value, dtype=float) * factor)
         goals.append(BoundGoal(g.kind, value, tuple(float(t) for t in g.timing), frame))
     return BoundConstraint(
@@ -153,11 +217,12 @@ def _bind_constraint(
     )
 
 
-def _bind_limits(cset: ConstraintSet, skel: Skeleton, path: str | None) -> dict[int, tuple]:
-    limits: dict[int, tuple[float, float]] = {}
+def _bind_limits(cset: ConstraintSet, resolve: _Resolver, path: str | None) -> dict[int, tuple]:
+    skel = resolve.skel
+    columns: dict[int, tuple[float, float]] = {}
     origin: dict[int, list[str | int]] = {}
     for key, channels in cset.joint_limits.items():
-        j = _resolve(skel, key, path, ["joint_limits", key])
+        j = resolve(key, path, ["joint_limits", key])
         own = skel.joints[j].channels
         for channel, (lo, hi) in channels.items():
             parts: list[str | int] = ["joint_limits", key, channel]
@@ -174,15 +239,15 @@ def _bind_limits(cset: ConstraintSet, skel: Skeleton, path: str | None) -> dict[
                     f"min {lo:g} is greater than max {hi:g}", path, json_path(parts)
                 )
             column = int(skel.channel_start[j]) + own.index(channel)
-            if column in limits:
+            if column in columns:
                 raise ConstraintSetError(
                     f"limits {skel.names[j]}.{channel} again (also {json_path(origin[column])})",
                     path,
                     json_path(parts),
                 )
-            limits[column] = (float(lo), float(hi))
+            columns[column] = (float(lo), float(hi))
             origin[column] = parts
-    return limits
+    return columns
 
 
 def bind_constraint_set(
@@ -204,13 +269,19 @@ def bind_constraint_set(
     factor = set_to_clip_factor(cset, clip, clip_units)
     if not (math.isfinite(factor) and factor > 0):
         raise ConstraintSetError(f"unusable unit factor {factor!r}", where, "units")
-    limits = _bind_limits(cset, skel, where)
+    resolve = _Resolver(skel)
+    joint_limits = _bind_limits(cset, resolve, where)
+    reach = figure_reach(clip)
+    if not math.isfinite(reach):  # pragma: no cover - BVH values are bounded by the reader
+        raise ConstraintSetError(f"the clip's reach {reach!r} is not finite", where)
+    bound = limits.MAX_FIGURE_REACHES * reach
     constraints = tuple(
-        _bind_constraint(c, i, skel, factor, where) for i, c in enumerate(cset.constraints)
+        _bind_constraint(c, i, resolve, factor, bound, cset.units, where)
+        for i, c in enumerate(cset.constraints)
     )
     return BoundSet(
         constraints=constraints,
         preserve_joint_angles=cset.preserve_joint_angles,
-        limits=limits,
+        limits=joint_limits,
         set_to_clip=factor,
     )
