@@ -67,6 +67,13 @@ class ConstraintSetError(InputError):
         super().__init__(message, path, json_path or None)
 
 
+class NonFiniteOutputError(InputError):
+    """The solve would write a value that is not finite (NaN or an infinity) into the clip or the
+    report: the command writes nothing. `where` names the frame and channel, or the report's
+    JSON path; `path` the clip (or the report). An input within the limits (docs/limits.md)
+    should never get here: the message says so, to be reported."""
+
+
 class UnitsError(InputError):
     """An unknown unit name, or units that cannot be detected."""
 

@@ -1,13 +1,25 @@
-"""The `--report` JSON of `defmove apply` (see ../shared/specs/cli.md and docs/cli.md)."""
+"""The `--report` JSON of `defmove apply` (see ../shared/specs/cli.md and docs/cli.md).
+
+Outputs are always finite: `check_finite_result` refuses a solve whose clip or errors hold a
+NaN or an infinity before anything is written, and `dump_report` writes strict JSON only
+(`allow_nan=False`), refusing a non-finite value at its JSON path.
+"""
 
 from __future__ import annotations
 
 import json
+import math
 from typing import Any
 
+import numpy as np
+
 from solver.clip import Clip
+from solver.errors import NonFiniteOutputError
 from solver.ik.smoothness import edit_smoothness
 from solver.sets.model import BoundSet
+from solver.sets.strict_json import json_path
+
+_TO_REPORT = "nothing was written; an input within docs/limits.md should not do this: report it"
 
 
 def edit_report(
@@ -60,5 +72,70 @@ def smoothness_fields(original: Clip, edited: Clip) -> dict[str, Any]:
     }
 
 
-def dump_report(report: dict[str, Any]) -> str:
-    return json.dumps(report, indent=1) + "\n"
+def check_finite_result(result: Any, clip_path: Any = None, set_path: Any = None) -> None:
+    """Refuse (`NonFiniteOutputError`, nothing written) an edit whose clip or per-frame errors
+    hold a NaN or an infinity: names the clip file, the frame and the channel or constraint.
+
+    `result` is a `solver.ik.edit.EditResult` (its `clip` and `errors` (F, K) are read)."""
+    check_finite_clip(result.clip, clip_path, set_path)
+    errors = np.asarray(result.errors, dtype=float)
+    if errors.size and not np.isfinite(errors).all():
+        f, k = (int(i) for i in np.argwhere(~np.isfinite(errors))[0])
+        with_set = f" with {set_path}" if set_path else ""
+        raise NonFiniteOutputError(
+            f"the solve{with_set} gives constraint {k} the non-finite error {errors[f, k]}; "
+            f"{_TO_REPORT}",
+            None if clip_path is None else str(clip_path),
+            f"frame {f}",
+        )
+
+
+def check_finite_clip(clip: Clip, clip_path: Any = None, set_path: Any = None) -> None:
+    """Refuse a clip to be written whose channels are not all finite (the first one named)."""
+    channels = clip.channels
+    if np.isfinite(channels).all():
+        return
+    f, c = (int(i) for i in np.argwhere(~np.isfinite(channels))[0])
+    skel = clip.skeleton
+    j = int(skel.channel_joint[c])
+    channel = skel.joints[j].channels[c - int(skel.channel_start[j])]
+    with_set = f" with {set_path}" if set_path else ""
+    raise NonFiniteOutputError(
+        f"the solve{with_set} gives {skel.names[j]}.{channel} the non-finite value "
+        f"{channels[f, c]}; {_TO_REPORT}",
+        None if clip_path is None else str(clip_path),
+        f"frame {f}",
+    )
+
+
+def _first_non_finite(doc: Any) -> list[str | int] | None:
+    """JSON path parts of the first number of `doc` that is not finite (iterative walk)."""
+    stack: list[tuple[Any, list[str | int]]] = [(doc, [])]
+    while stack:
+        node, parts = stack.pop()
+        if isinstance(node, float) and not math.isfinite(node):
+            return parts
+        if isinstance(node, dict):
+            stack.extend((v, [*parts, k]) for k, v in reversed(list(node.items())))
+        elif isinstance(node, list | tuple):
+            if all(type(x) is float for x in node):  # the long per-frame error lists
+                bad = [i for i, x in enumerate(node) if not math.isfinite(x)]
+                if bad:
+                    return [*parts, bad[0]]
+                continue
+            stack.extend((v, [*parts, i]) for i, v in reversed(list(enumerate(node))))
+    return None
+
+
+def dump_report(report: dict[str, Any], path: Any = None) -> str:
+    """The report's text: strict JSON (no NaN or Infinity, which are not JSON), one space indent.
+
+    Raises `NonFiniteOutputError` at the JSON path of a non-finite number (`path` the report)."""
+    where = _first_non_finite(report)
+    if where is not None:
+        raise NonFiniteOutputError(
+            f"the report would hold a non-finite number, which JSON cannot; {_TO_REPORT}",
+            None if path is None else str(path),
+            json_path(where),
+        )
+    return json.dumps(report, indent=1, allow_nan=False) + "\n"
