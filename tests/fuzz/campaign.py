@@ -1,0 +1,266 @@
+"""The open-ended fuzz campaign behind `scripts/fuzz`: the CI tests' mutators and oracle, run
+in process for as long as asked, with every finding minimized and written under fuzz-findings/.
+
+    scripts/fuzz [--minutes N] [--engine auto|atheris|hypothesis] [--out DIR] [--targets ...]
+
+Engines: `atheris` (coverage-guided: libFuzzer mutates the choices the mutators make, guided by
+the coverage of solver/files and solver/sets; `pip install -e .[fuzz]`) when it is installed,
+else `hypothesis` (random choices, a large budget). Both use the same mutators
+(tests/fuzz/mutators.py) at campaign sizes (`big=True`: deep chains, long lines, huge numbers
+and arrays beyond every limit) over every shared clip and every demo set, and the same oracle
+(tests/fuzz/oracle.py). A crash (an exception that is not the project's refusal), a hang (a case
+over the time budget, stopped by an alarm) or a non-finite output is minimized (delta debugging
+over lines, then chunks, while the signature stays the same) and written as
+fuzz-findings/<kind>-<target>-<hash>.{bvh,json} with a .txt beside it; the run goes on. Memory
+is capped (RLIMIT_AS) so that a case that would exhaust it is a MemoryError finding, not a
+machine in trouble. Exit status 1 when anything was found, 0 otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib
+import logging
+import os
+import random
+import resource
+import signal
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+TARGETS = ("bvh", "set", "apply")
+MEMORY_CAP_BYTES = 12 * 1024**3
+HANG_SECONDS = 20.0
+
+
+class _HangError(Exception):
+    pass
+
+
+def _alarm(signum, frame):
+    raise _HangError
+
+
+@contextlib.contextmanager
+def _time_limit(seconds: float):
+    old = signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+
+
+class Campaign:
+    def __init__(self, out: Path, targets: tuple[str, ...], deadline: float):
+        from tests.fuzz import oracle
+
+        self.oracle = oracle
+        self.out = out
+        self.targets = targets
+        self.deadline = deadline
+        self.cases = dict.fromkeys(TARGETS, 0)
+        self.signatures: dict[str, Path] = {}
+        self.started = time.monotonic()
+
+    # -------------------------------------------------------------------- one case
+    def run(self, target: str, data: bytes) -> object | None:
+        """The oracle's finding for `data` (a hang included), None if it behaves."""
+        o = self.oracle
+        try:
+            with _time_limit(HANG_SECONDS if target != "apply" else 6 * HANG_SECONDS):
+                if target == "bvh":
+                    return o.check_bvh(data)
+                text = o.from_bytes(data)
+                return o.check_set(text) if target == "set" else o.check_apply(text)
+        except _HangError:
+            return o.Finding("hang", f"hang ({target})", f"over {HANG_SECONDS} s")
+        except (UnicodeDecodeError, RecursionError) as exc:  # a cut inside a character
+            if isinstance(exc, UnicodeDecodeError):
+                return None
+            return o._crash(exc)
+        except MemoryError as exc:
+            return o._crash(exc)
+
+    def case(self, target: str, data: bytes) -> None:
+        self.cases[target] += 1
+        finding = self.run(target, data)
+        if finding is None:
+            return
+        if finding.signature in self.signatures:
+            return
+        print(f"fuzz: {finding.kind}: {finding.signature}; minimizing", flush=True)
+        small = self.minimize(target, data, finding.signature)
+        again = self.run(target, small) or finding
+        path = self.oracle.write_reproducer(self.out, target, small, again)
+        self.signatures[finding.signature] = path
+        print(f"fuzz: wrote {path} ({len(small)} of {len(data)} bytes)", flush=True)
+
+    # -------------------------------------------------------------------- minimizing
+    def minimize(self, target: str, data: bytes, signature: str, budget_s: float = 120.0) -> bytes:
+        """Delta debugging: drop lines, then chunks of bytes, while the signature stays."""
+        stop = time.monotonic() + budget_s
+
+        def fails(candidate: bytes) -> bool:
+            if time.monotonic() > stop:
+                return False
+            found = self.run(target, candidate)
+            return found is not None and found.signature == signature
+
+        for split, join in ((b"\n", b"\n"), (None, b"")):
+            parts = (
+                data.split(split) if split else [data[i : i + 64] for i in range(0, len(data), 64)]
+            )
+            parts = _ddmin(parts, lambda ps, j=join: fails(j.join(ps)))
+            data = join.join(parts)
+        return data
+
+    # -------------------------------------------------------------------- reporting
+    def summary(self) -> str:
+        minutes = (time.monotonic() - self.started) / 60
+        counts = ", ".join(f"{k} {v}" for k, v in self.cases.items() if k in self.targets)
+        found = len(self.signatures)
+        return f"fuzz: {minutes:.1f} min, cases: {counts}; {found} finding(s)" + "".join(
+            f"\n  {sig}: {path}" for sig, path in self.signatures.items()
+        )
+
+
+def _ddmin(parts: list, fails: Callable[[list], bool]) -> list:
+    n = 2
+    while len(parts) >= 2:
+        chunk = max(1, len(parts) // n)
+        reduced = False
+        for start in range(0, len(parts), chunk):
+            candidate = parts[:start] + parts[start + chunk :]
+            if candidate and fails(candidate):
+                parts, n, reduced = candidate, max(n - 1, 2), True
+                break
+        if not reduced:
+            if chunk == 1:
+                break
+            n = min(len(parts), n * 2)
+    return parts
+
+
+# ----------------------------------------------------------------------------- engines
+def _make(target: str, ch) -> bytes:
+    from tests.fuzz import mutators
+
+    if target == "bvh":
+        return mutators.mutate_bvh(ch, big=True, all_clips=True)
+    return mutators.mutate_set(ch, big=True).encode("utf-8", "surrogatepass")
+
+
+def run_hypothesis(campaign: Campaign) -> None:
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    from tests.fuzz.mutators import HypothesisChooser
+
+    @settings(
+        max_examples=200,
+        deadline=None,
+        database=None,
+        derandomize=False,
+        suppress_health_check=list(HealthCheck),
+        phases=("generate",),
+    )
+    @given(st.data())
+    def one(data):
+        if time.monotonic() > campaign.deadline:
+            return
+        target = data.draw(st.sampled_from(campaign.targets))
+        campaign.case(target, _make(target, HypothesisChooser(data)))
+
+    while time.monotonic() < campaign.deadline:
+        one()
+
+
+def run_atheris(campaign: Campaign, seconds: int) -> None:
+    import atheris
+
+    from tests.fuzz.mutators import AtherisChooser
+
+    def one(data: bytes) -> None:
+        if time.monotonic() > campaign.deadline:
+            print(campaign.summary(), flush=True)
+            os._exit(1 if campaign.signatures else 0)
+        fdp = atheris.FuzzedDataProvider(data)
+        ch = AtherisChooser(fdp)
+        target = campaign.targets[ch.integer(0, len(campaign.targets) - 1)]
+        campaign.case(target, _make(target, ch))
+
+    args = [
+        sys.argv[0],
+        f"-max_total_time={seconds}",
+        "-timeout=0",
+        "-rss_limit_mb=0",
+        "-max_len=4096",
+        "-len_control=0",
+        f"-artifact_prefix={campaign.out}/libfuzzer-",
+        "-print_final_stats=1",
+    ]
+    atheris.Setup(args, one)
+    atheris.Fuzz()
+
+
+def _instrumented_imports() -> bool:
+    """Import the parsers under atheris' coverage instrumentation; False without atheris."""
+    try:
+        import atheris
+    except ImportError:
+        return False
+    importlib.import_module("solver.ik.edit")  # the Numba kernels: never instrumented
+    with atheris.instrument_imports(include=["solver.files", "solver.sets", "solver.cli"]):
+        for name in ("solver.cli.report", "solver.files.bvh_reader", "solver.sets.binding"):
+            importlib.import_module(name)
+    return True
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="scripts/fuzz", description=__doc__.splitlines()[0])
+    ap.add_argument("--minutes", type=float, default=30.0, help="how long to run (default 30)")
+    ap.add_argument("--engine", choices=("auto", "atheris", "hypothesis"), default="auto")
+    ap.add_argument("--out", type=Path, default=REPO / "fuzz-findings")
+    ap.add_argument("--targets", default=",".join(TARGETS), help="bvh,set,apply")
+    ap.add_argument("--seed", type=int, default=None, help="random seed (hypothesis engine)")
+    args = ap.parse_args(argv)
+    targets = tuple(t for t in args.targets.split(",") if t)
+    if not targets or any(t not in TARGETS for t in targets):
+        ap.error(f"--targets takes some of {','.join(TARGETS)}")
+    resource.setrlimit(resource.RLIMIT_AS, (MEMORY_CAP_BYTES, MEMORY_CAP_BYTES))
+    logging.disable(logging.WARNING)  # the reader's warnings (a Frames: count that disagrees)
+    sys.setrecursionlimit(10_000)
+    engine = args.engine
+    have_atheris = engine != "hypothesis" and _instrumented_imports()
+    if engine == "atheris" and not have_atheris:
+        print("fuzz: atheris is not installed (pip install -e '.[fuzz]')", file=sys.stderr)
+        return 2
+    engine = "atheris" if have_atheris else "hypothesis"
+    if "apply" in targets:
+        from solver.ik import kernels
+
+        kernels.warm_up()
+    seconds = max(1, int(args.minutes * 60))
+    args.out.mkdir(parents=True, exist_ok=True)
+    campaign = Campaign(args.out, targets, time.monotonic() + seconds)
+    random.seed(args.seed)
+    print(f"fuzz: {engine} engine, {args.minutes:g} min, targets {','.join(targets)}", flush=True)
+    try:
+        if engine == "atheris":
+            run_atheris(campaign, seconds + 60)
+        else:
+            run_hypothesis(campaign)
+    except KeyboardInterrupt:
+        print("fuzz: interrupted", flush=True)
+    print(campaign.summary(), flush=True)
+    return 1 if campaign.signatures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
