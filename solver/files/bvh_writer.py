@@ -20,6 +20,10 @@ from solver.skeleton import Skeleton
 
 # Decimals at least of an edited frame's values (1e-6 of a unit: a micrometre in metres).
 EDIT_DECIMALS = 6
+# Lines are indented one tab per level down to this depth, no further: real rigs are at most a
+# dozen levels deep and are written exactly as before, while a deep chain (10,000 joints) is
+# written in a size linear in its joints instead of quadratic (251 MB for 0.5 MB read).
+MAX_INDENT = 32
 
 
 def write_bvh(clip: Clip, path: str | os.PathLike[str]) -> None:
@@ -60,32 +64,34 @@ def _frame_time_text(clip: Clip) -> str:
 def _hierarchy(skeleton: Skeleton, out: list[str]) -> list[int]:
     """Append the ROOT blocks and return the joints in written (depth-first) order.
 
-    An explicit stack, not recursion, so that any depth can be written.
+    An explicit stack, not recursion, so that any depth can be written; indentation stops
+    growing at MAX_INDENT levels, so that the text's size stays linear in the joints.
     """
     order: list[int] = []
     children: list[list[int]] = [[] for _ in range(skeleton.n_joints)]
     for j, p in enumerate(skeleton.parents):
         if p >= 0:
             children[p].append(j)
+    tabs = ["\t" * level for level in range(MAX_INDENT + 1)]
     stack = [(root, 0, False) for root in reversed(skeleton.roots)]
     while stack:
         j, depth, closing = stack.pop()
         spec = skeleton.joints[j]
-        tab = "\t" * depth
+        tab, inner, site_inner = (tabs[min(depth + k, MAX_INDENT)] for k in range(3))
         if closing:
             for site in spec.end_sites:
-                out.append(f"{tab}\tEnd Site")
-                out.append(f"{tab}\t{{")
-                out.append(f"{tab}\t\tOFFSET {_vector(site)}")
-                out.append(f"{tab}\t}}")
+                out.append(f"{inner}End Site")
+                out.append(f"{inner}{{")
+                out.append(f"{site_inner}OFFSET {_vector(site)}")
+                out.append(f"{inner}}}")
             out.append(f"{tab}}}")
             continue
         if not spec.name or spec.name != spec.name.strip() or "\n" in spec.name:
             raise ValueError(f"joint name {spec.name!r} cannot be written to BVH")
         out.append(f"{tab}{'ROOT' if spec.parent < 0 else 'JOINT'} {spec.name}")
         out.append(f"{tab}{{")
-        out.append(f"{tab}\tOFFSET {_vector(spec.offset)}")
-        out.append(f"{tab}\tCHANNELS {' '.join([str(len(spec.channels)), *spec.channels])}")
+        out.append(f"{inner}OFFSET {_vector(spec.offset)}")
+        out.append(f"{inner}CHANNELS {' '.join([str(len(spec.channels)), *spec.channels])}")
         order.append(j)
         stack.append((j, depth, True))
         stack.extend((c, depth + 1, False) for c in reversed(children[j]))
