@@ -1,4 +1,5 @@
-"""`python -m solver.cli`: the `defmove` command."""
+"""`python -m solver.cli`: the `defmove` command (importing solver.cli.main installs its signal
+handling first)."""
 
 import sys
 

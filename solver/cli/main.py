@@ -1,21 +1,124 @@
 """The `defmove` command line: info, apply, validate, batch (contract: ../shared/specs/cli.md).
 
-Exit status 0 on success, 2 on bad input, 1 on an internal failure. Messages name the file and the
+Exit status 0 on success, 2 on bad input, 1 on an internal failure, 128 + the signal's number when
+interrupted (130 for Ctrl-C, 143 for SIGTERM, 129 for SIGHUP). Messages name the file and the
 place in it; no traceback unless DEFMOVE_DEBUG is set. Never imports Qt.
+
+Signals are handled from this module's first lines on, before the heavy imports, in three phases:
+
+- start-up (imports, argument parsing): nothing has been written, so the process says
+  "interrupted" and exits at once;
+- the command: the first signal unwinds it as a KeyboardInterrupt (an atomic write in progress
+  drops its unnamed file, `batch` stops its workers and says which clips were written); a second
+  one exits at once;
+- once the command has its exit status (flushing, interpreter shutdown): signals are ignored, so
+  that the status and the output the command reported stand.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import logging
+# Only what the interpreter has loaded already before the handlers are in place: `_signal` is
+# the C module under `signal` (whose import, with its enums, takes a few milliseconds).
 import os
-import signal
 import sys
-import traceback
-from collections.abc import Sequence
 
-from solver.errors import InputError
+try:
+    import _signal
+except ImportError:  # an interpreter without CPython's module: the wrapper has the same calls
+    import signal as _signal
+
+_SIGNALS = tuple(
+    getattr(_signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(_signal, n)
+)
+
+
+class _State:
+    def __init__(self) -> None:
+        self.phase = "start"  # "start" | "command" | "done"
+        self.pid: int | None = None  # the process that installed the handlers (not a worker)
+        self.received: int | None = None  # the signal that interrupted the command
+        self.previous: dict[int, object] = {}  # the handlers replaced, to restore
+
+
+_state = _State()
+
+
+def _say(text: str) -> None:
+    # os.write, not print: the handler may have interrupted a print to stderr.
+    try:  # noqa: SIM105 - contextlib is not loaded yet at start-up
+        os.write(2, f"defmove: {text}\n".encode())
+    except OSError:  # stderr closed (a terminal that hung up)
+        pass
+
+
+def _on_signal(signum: int, frame) -> None:
+    if os.getpid() != _state.pid:  # a forked batch worker before its initializer ran
+        os._exit(128 + signum)
+    if _state.phase == "done":
+        return
+    if _state.phase == "command" and _state.received is None:
+        _state.received = signum
+        raise KeyboardInterrupt
+    _say("interrupted again: stopped at once" if _state.received else "interrupted")
+    os._exit(128 + (_state.received or signum))
+
+
+def install_signal_handlers() -> bool:
+    """SIGINT, SIGTERM and SIGHUP handled as the module docstring says; True if installed now.
+
+    A signal the caller ignores (`nohup`, a background job) stays ignored, and a handler someone
+    else installed is kept. Only the main thread can install handlers: elsewhere, nothing.
+    """
+    if _state.pid == os.getpid():
+        return False
+    previous = {}
+    try:
+        for signum in _SIGNALS:
+            current = _signal.getsignal(signum)
+            if current == _signal.SIG_DFL or current is _signal.default_int_handler:
+                previous[signum] = current
+                _signal.signal(signum, _on_signal)
+    except ValueError:  # not the main thread
+        for signum, handler in previous.items():
+            _signal.signal(signum, handler)
+        return False
+    _state.pid, _state.previous = os.getpid(), previous
+    _state.phase, _state.received = "start", None
+    return True
+
+
+def restore_signal_handlers() -> None:
+    for signum, handler in _state.previous.items():
+        _signal.signal(signum, handler)
+    _state.pid, _state.previous = None, {}
+
+
+def interrupted_status() -> int:
+    """The exit status of a command interrupted by a signal: 128 + its number (130: Ctrl-C)."""
+    return 128 + (_state.received or _signal.SIGINT)
+
+
+def _launched_as_program() -> bool:
+    """The process is the command: `defmove` (the console script) or `python -m solver.cli`."""
+    main_module = sys.modules.get("__main__")
+    spec = getattr(main_module, "__spec__", None)
+    if spec is not None and spec.name in ("solver.cli.__main__", "solver.cli.main"):
+        return True
+    path = getattr(main_module, "__file__", None) or (sys.argv[0] if sys.argv else "")
+    return os.path.basename(path or "").split(".")[0] in ("defmove", "defmove-script")
+
+
+if __name__ != "__main__" and _launched_as_program():
+    install_signal_handlers()
+
+import argparse  # noqa: E402 - after the handlers: a signal during these imports is handled
+import contextlib  # noqa: E402
+import json  # noqa: E402
+import logging  # noqa: E402
+import traceback  # noqa: E402
+from collections.abc import Sequence  # noqa: E402
+
+from solver.errors import InputError  # noqa: E402
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT = 0, 1, 2
 CLIP_UNIT_CHOICES = ("auto", "m", "cm", "mm", "in", "cmu")
@@ -58,36 +161,55 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _terminated(signum, frame) -> None:
-    # SIGTERM (a scheduler, `timeout`, a closing terminal) unwinds like Ctrl-C, so that an
-    # atomic write in progress removes its temporary file instead of leaving it behind.
-    raise KeyboardInterrupt
-
-
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command; returns its exit status (argparse's own errors exit 2 by SystemExit).
+
+    Called by the program, the signal handlers stay installed until the process ends; called
+    from other code, the handlers it had are restored on return.
+    """
+    installed_here = install_signal_handlers()
+    try:
+        try:
+            status = _run(argv)
+            _state.phase = "done"
+        except KeyboardInterrupt:  # Ctrl-C or SIGTERM: an atomic write in progress left nothing
+            print("defmove: interrupted", file=sys.stderr)
+            status = interrupted_status()
+    finally:
+        _state.phase = "done"
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(OSError, ValueError):  # a closed pipe: nothing more to say
+                stream.flush()
+        if installed_here and not _launched_as_program():
+            restore_signal_handlers()
+        elif _state.pid == os.getpid():
+            # The process ends now: ignore these signals through the interpreter's shutdown
+            # (which resets Python-level handlers to the default action, but not SIG_IGN).
+            for signum in _state.previous:
+                _signal.signal(signum, _signal.SIG_IGN)
+    return status
+
+
+def _run(argv: Sequence[str] | None) -> int:
     args = _parser().parse_args(argv)
-    if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
-        signal.signal(signal.SIGTERM, _terminated)
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,
         format="defmove: %(message)s",
     )
-    from solver.cli import commands
-
-    command = {
-        "info": commands.run_info,
-        "apply": commands.run_apply,
-        "batch": commands.run_batch,
-        "validate": commands.run_validate,
-    }[args.command]
+    _state.phase = "command"
     try:
+        from solver.cli import commands
+
+        command = {
+            "info": commands.run_info,
+            "apply": commands.run_apply,
+            "batch": commands.run_batch,
+            "validate": commands.run_validate,
+        }[args.command]
         return command(args)
     except InputError as exc:
         print(f"defmove: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("defmove: interrupted", file=sys.stderr)
-        return EXIT_INTERNAL
     except Exception as exc:  # an internal failure: say so without a bare traceback
         print(f"defmove: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         if os.environ.get("DEFMOVE_DEBUG"):
@@ -103,5 +225,7 @@ def print_json(obj) -> None:
     sys.stdout.write("\n")
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # python -m solver.cli.main: run the module the commands import
+    from solver.cli.main import main as _main
+
+    sys.exit(_main())

@@ -445,7 +445,7 @@ def test_sigterm_mid_write_leaves_no_temp_file_and_the_old_output(tmp_path: Path
         text=True,
         check=False,
     )
-    assert out.returncode == 1, (out.returncode, out.stderr)
+    assert out.returncode == 143, (out.returncode, out.stderr)
     assert "Traceback" not in out.stderr and "interrupted" in out.stderr
     assert out_bvh.read_text() == "previous output\n"
     assert listing(tmp_path) == ["out.bvh", "s.json"]
@@ -472,7 +472,7 @@ def test_sigterm_during_batch_leaves_only_complete_outputs(tmp_path: Path):
             pytest.fail("a batch worker outlived its terminated parent")
         code = proc.returncode
     assert "Traceback" not in first + rest
-    assert code in (0, 1), (code, first, rest)  # 0 only if every clip was already done
+    assert code in (0, 143), (code, first, rest)  # 0 only if every clip was already done
     written = listing(out_dir)
     assert all(name.endswith(".bvh") and not name.startswith(".") for name in written), written
     for name in written:
