@@ -4,8 +4,11 @@ exits."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
+import signal
 import sys
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -116,6 +119,94 @@ def _batch_job(clip: str, set_path: str, output: str, report: str | None, units:
         return "internal", f"{clip}: internal error: {type(exc).__name__}: {exc}"
 
 
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+_STOP_SIGNALS = tuple(
+    getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n)
+)
+
+
+def _worker_start(parent: int) -> None:
+    """The first thing every batch worker runs (the pool's initializer).
+
+    Ctrl-C is the parent's to handle (a terminal sends it to the whole process group): ignored.
+    SIGTERM and SIGHUP take their default action and end the worker at once wherever it is,
+    except inside an output's final rename (`solver.files.atomic.signals_deferred`), which they
+    wait for: a worker stopped or orphaned at any moment leaves no partial output and no
+    temporary file. The worker dies with its parent: on Linux the kernel sends it SIGTERM when
+    the parent dies (prctl PR_SET_PDEATHSIG); everywhere a thread checks five times a second
+    that the parent is still there.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for signum in _STOP_SIGNALS:
+        if signum != signal.SIGINT:
+            signal.signal(signum, signal.SIG_DFL)
+    if hasattr(signal, "pthread_sigmask"):  # blocked by the parent while it started the pool
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+    _set_parent_death_signal(signal.SIGTERM)
+    if os.getppid() != parent:  # the parent died before prctl took effect: nobody would say
+        os._exit(EXIT_INTERNAL)
+    _watch_parent(parent)
+
+
+def _set_parent_death_signal(signum: int) -> bool:
+    """Linux: have the kernel send `signum` to this process when its parent dies."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+        prctl.argtypes = [ctypes.c_int, *[ctypes.c_ulong] * 4]
+        prctl.restype = ctypes.c_int
+        return prctl(_PR_SET_PDEATHSIG, signum, 0, 0, 0) == 0
+    except (OSError, AttributeError):  # no libc prctl: the watch thread does it alone
+        return False
+
+
+def _watch_parent(parent: int) -> None:
+    """A daemon thread that ends this process once `parent` is no longer its parent."""
+    from solver.files import atomic
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.2)
+        with atomic.PUBLISH_LOCK:  # never between an output's temporary name and its rename
+            os._exit(EXIT_INTERNAL)
+
+    thread = threading.Thread(target=watch, name="defmove-parent-watch", daemon=True)
+    # Started with the stop signals blocked, which it inherits: they stay the main thread's,
+    # whose mask signals_deferred controls.
+    with atomic.signals_blocked():
+        thread.start()
+
+
+def _pool_context():
+    """Workers that are this process's own children (what they watch): fork on Linux (Python's
+    default there before 3.14), spawn elsewhere; never forkserver, whose children are not ours."""
+    import multiprocessing
+
+    return multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """SIGTERM to every worker: they end at once (see `_worker_start`)."""
+    try:
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+    except RuntimeError:  # changed size while read: the pool is tearing itself down
+        processes = []
+    for process in processes:
+        with contextlib.suppress(Exception):  # already gone
+            process.terminate()
+
+
+def _file_state(path: str | None) -> tuple[int, int, int, int] | None:
+    try:
+        st = os.stat(path) if path else None
+    except OSError:
+        return None
+    return None if st is None else (st.st_dev, st.st_ino, st.st_mtime_ns, st.st_size)
+
+
 class ProgressBar:
     """A one-line progress bar on stderr (plain lines when stderr is not a terminal)."""
 
@@ -137,54 +228,111 @@ class ProgressBar:
             self.stream.write(line + "\n")
         self.stream.flush()
 
+    def close(self) -> None:
+        """End the bar's line when it stops before the end (an interrupt)."""
+        if self.tty and 0 < self.done < self.total:
+            self.stream.write("\n")
+            self.stream.flush()
+
 
 def run_batch(args: argparse.Namespace) -> int:
+    from solver.cli.main import interrupted_status
+    from solver.cli.pipeline import batch_outputs
+
+    clips = [os.fspath(c) for c in args.clips]
+    # Every output-path mistake is refused before anything is read or started.
+    outputs = batch_outputs(args.set, clips, args.output_dir, args.reports)
+    # What each output was before: after an interrupt, an output that a worker replaced before
+    # it could report is still counted as written.
+    before = [(_file_state(out), _file_state(report)) for out, report in outputs]
+    bar = ProgressBar(len(clips))
+    results: dict[int, tuple[str, str]] = {}  # clip index -> ("ok" | "bad" | "internal", text)
+    try:
+        _prepare_and_run(args, clips, outputs, bar, results)
+    except KeyboardInterrupt:  # Ctrl-C, SIGTERM or SIGHUP: the workers are stopped already
+        bar.close()
+        print("defmove: interrupted", file=sys.stderr)
+        _interrupted_summary(clips, outputs, before, results, Path(args.output_dir))
+        return interrupted_status()
+    ok = sum(1 for status, _ in results.values() if status == "ok")
+    print(f"{ok} of {len(clips)} clips written to {Path(args.output_dir)}", file=sys.stderr)
+    _print_failures(results)
+    if any(status == "internal" for status, _ in results.values()):
+        return EXIT_INTERNAL
+    return EXIT_BAD_INPUT if ok < len(clips) else EXIT_OK
+
+
+def _prepare_and_run(args, clips, outputs, bar, results) -> None:
     from solver.sets.io import load_constraint_set
 
     load_constraint_set(args.set)  # a bad set is refused before any clip is touched
-    names = [Path(c).name for c in args.clips]
-    dup = sorted({n for n in names if names.count(n) > 1})
-    if dup:
-        raise InputError(f"several input clips share the output name(s) {dup}", args.output_dir)
     out_dir = Path(args.output_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputError(
-            "is not a folder: -o names the folder the clips are written to", str(out_dir)
-        )
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"cannot create the folder: {exc.strerror or exc}", str(out_dir)) from None
-    jobs = args.jobs or os.cpu_count() or 1
-    jobs = max(1, min(jobs, len(args.clips)))
-    bar = ProgressBar(len(args.clips))
-    failures: list[tuple[str, str, str]] = []
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    jobs = max(1, min(args.jobs or os.cpu_count() or 1, len(clips)))
+    _run_jobs(args, clips, outputs, jobs, bar, results)
+
+
+def _interrupted_summary(clips, outputs, before, results, out_dir: Path) -> None:
+    """The clips written (reported by their worker, or whose output a worker replaced before it
+    was stopped), those not written, and the failures so far."""
+    names = [Path(c).name for c in clips]
+    written, stopped = [], []
+    for i, (out, report) in enumerate(outputs):
+        if i in results:
+            if results[i][0] == "ok":
+                written.append(names[i])
+        elif _file_state(out) not in (None, before[i][0]):
+            new_report = report is None or _file_state(report) not in (None, before[i][1])
+            written.append(names[i] if new_report else f"{names[i]} (without its report)")
+        else:
+            stopped.append(names[i])
+    listed = f": {', '.join(written)}" if written else ""
+    print(f"{len(written)} of {len(clips)} clips written to {out_dir}{listed}", file=sys.stderr)
+    if stopped:
+        print(f"not written (interrupted): {', '.join(stopped)}", file=sys.stderr)
+    _print_failures(results)
+
+
+def _print_failures(results: dict[int, tuple[str, str]]) -> None:
+    for i in sorted(results):
+        status, message = results[i]
+        if status != "ok":
+            print(f"defmove: failed: {message}", file=sys.stderr)
+
+
+def _run_jobs(args, clips, outputs, jobs, bar, results) -> None:
+    """Solve every clip in `jobs` worker processes, filling `results` as they finish. On any
+    exception (an interrupt) the workers are stopped before it propagates."""
+    from solver.files.atomic import signals_blocked
+
+    pool = ProcessPoolExecutor(
+        max_workers=jobs,
+        mp_context=_pool_context(),
+        initializer=_worker_start,
+        initargs=(os.getpid(),),
+    )
+    try:
         futures = {}
-        for clip in args.clips:
-            out = out_dir / Path(clip).name
-            report = str(out.with_suffix(".report.json")) if args.reports else None
-            fut = pool.submit(_batch_job, clip, args.set, str(out), report, args.clip_units)
-            futures[fut] = clip
-        try:
-            for fut in as_completed(futures):
-                clip = futures[fut]
-                try:
-                    status, payload = fut.result()
-                except Exception as exc:  # the worker process itself died
-                    status, payload = "internal", f"{clip}: worker failed: {exc}"
-                if status == "ok":
-                    bar.step(f"{Path(clip).name} ok")
-                else:
-                    failures.append((clip, status, payload))
-                    bar.step(f"{Path(clip).name} FAILED")
-        except KeyboardInterrupt:  # Ctrl-C or SIGTERM: start no further clip
-            pool.shutdown(wait=True, cancel_futures=True)
-            raise
-    ok = len(args.clips) - len(failures)
-    print(f"{ok} of {len(args.clips)} clips written to {out_dir}", file=sys.stderr)
-    for _clip, _status, message in failures:
-        print(f"defmove: failed: {message}", file=sys.stderr)
-    if any(s == "internal" for _, s, _ in failures):
-        return EXIT_INTERNAL
-    return EXIT_BAD_INPUT if failures else EXIT_OK
+        # The pool's threads (and the workers, which unblock them) start with the stop signals
+        # blocked: a signal then always reaches the main thread, whose wait it interrupts at
+        # once (taken by another thread, it would wait for the next clip to finish).
+        with signals_blocked():
+            for i, (clip, (out, report)) in enumerate(zip(clips, outputs, strict=True)):
+                fut = pool.submit(_batch_job, clip, args.set, out, report, args.clip_units)
+                futures[fut] = i
+        for fut in as_completed(futures):
+            i = futures[fut]
+            try:
+                status, payload = fut.result()
+            except Exception as exc:  # the worker process itself died
+                status, payload = "internal", f"{clips[i]}: worker failed: {exc}"
+            results[i] = (status, payload if status != "ok" else "")
+            bar.step(f"{Path(clips[i]).name} {'ok' if status == 'ok' else 'FAILED'}")
+    except BaseException:
+        _stop_workers(pool)
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)

@@ -10,16 +10,15 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from solver.cli.report import dump_report, edit_report
 from solver.errors import InputError
-from solver.files.atomic import atomic_write_text
-from solver.files.bvh import format_bvh, read_bvh
-from solver.ik import kernels
-from solver.ik.edit import EditResult, edit_clip
-from solver.sets.binding import bind_constraint_set
-from solver.sets.io import load_constraint_set
-from solver.sets.model import ConstraintSet
+
+if TYPE_CHECKING:
+    from solver.sets.model import ConstraintSet
+
+# The solver's modules (numpy, Numba) are imported by the functions that solve, not here: the
+# output checks below run in `batch`'s parent, which solves nothing.
 
 
 @dataclass(frozen=True)
@@ -37,18 +36,33 @@ def units_override(clip_units: str | None) -> str | None:
     return None if clip_units in (None, "auto") else clip_units
 
 
+def _file_id(path: str) -> tuple[int, int] | None:
+    """(device, inode) of the file `path` names (through symlinks), None if there is none."""
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return None
+    return st.st_dev, st.st_ino
+
+
 def check_output_paths(
     inputs: Sequence[str | Path | None], outputs: Sequence[str | Path | None]
 ) -> None:
     """Refuse, before any work, outputs that cannot be written or would replace an input.
 
     An output must name a file (not a folder) in an existing folder, differ from every input
-    (inputs are never modified) and from the other outputs. Raises `InputError` naming it.
+    (inputs are never modified) and from the other outputs: not the same path, not a symlink to
+    one, not a hard link to one (the same device and inode). Raises `InputError` naming it.
     """
     taken: dict[str, str] = {}
+    taken_ids: dict[tuple[int, int], str] = {}
     for given in inputs:
         if given is not None and os.fspath(given):
-            taken[os.path.realpath(given)] = f"the input {os.fspath(given)}"
+            what = f"the input {os.fspath(given)}"
+            taken[os.path.realpath(given)] = what
+            file_id = _file_id(os.fspath(given))
+            if file_id is not None:
+                taken_ids.setdefault(file_id, what)
     for given in outputs:
         if given is None:
             continue
@@ -65,10 +79,68 @@ def check_output_paths(
         real = os.path.realpath(target)
         if real in taken:
             raise InputError(f"the output would overwrite {taken[real]}", name)
+        file_id = _file_id(name)
+        if file_id is not None and file_id in taken_ids:
+            raise InputError(
+                f"the output is a hard link to {taken_ids[file_id]} (the same file under "
+                "another name)",
+                name,
+            )
         taken[real] = f"the output {name}"
+        if file_id is not None:
+            taken_ids[file_id] = f"the output {name}"
+
+
+def batch_outputs(
+    set_path: str, clips: Sequence[str], out_dir: str, reports: bool
+) -> list[tuple[str, str | None]]:
+    """The (clip, report) outputs of `batch` in `out_dir`, checked before any work: refused
+    (`InputError`) when two clips share a name, `out_dir` is a file or the folder of an input
+    clip (once, naming the folder and the clips), or an output would replace an input or be a
+    hard link to one."""
+    names = [Path(c).name for c in clips]
+    counts: dict[str, int] = {}
+    for n in names:
+        counts[n] = counts.get(n, 0) + 1
+    dup = sorted(n for n, k in counts.items() if k > 1)
+    if dup:
+        raise InputError(f"several input clips share the output name(s) {dup}", out_dir)
+    folder = Path(out_dir)
+    if folder.exists() and not folder.is_dir():
+        raise InputError("is not a folder: -o names the folder the clips are written to", out_dir)
+    outputs = [
+        (
+            os.fspath(folder / n),
+            os.fspath((folder / n).with_suffix(".report.json")) if reports else None,
+        )
+        for n in names
+    ]
+    if not folder.is_dir():
+        return outputs  # created later: nothing in it can be an input
+    own = [c for c in clips if _same_folder(Path(c).parent, folder)]
+    if own:
+        shown = ", ".join(map(os.fspath, own[:3])) + (
+            f" and {len(own) - 3} more" if len(own) > 3 else ""
+        )
+        raise InputError(
+            f"is the folder of the input clip{'s' if len(own) > 1 else ''} {shown}: the outputs "
+            "would replace the inputs; -o must name another folder",
+            out_dir,
+        )
+    check_output_paths([set_path, *clips], [p for pair in outputs for p in pair])
+    return outputs
+
+
+def _same_folder(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except (OSError, ValueError):
+        return False
 
 
 def _write(path: str | Path, text: str) -> None:
+    from solver.files.atomic import atomic_write_text
+
     try:
         atomic_write_text(path, text)
     except OSError as exc:  # e.g. a read-only folder: the user named a place we cannot write
@@ -84,12 +156,18 @@ def apply_set(
     set_path: str | None = None,
 ) -> ApplySummary:
     """Read `clip_path`, apply `cset`, write the edited clip (and the report) atomically."""
+    from solver.cli.report import dump_report, edit_report
+    from solver.files.bvh import format_bvh, read_bvh
+    from solver.ik import kernels
+    from solver.ik.edit import edit_clip
+    from solver.sets.binding import bind_constraint_set
+
     check_output_paths([clip_path, set_path or cset.source], [output, report])
     clip = read_bvh(clip_path)
     bound = bind_constraint_set(cset, clip, clip_units=units_override(clip_units), path=set_path)
     # Load (or on a fresh install, compile) the kernels first: solve_seconds is the solve.
     kernels.warm_up()
-    result: EditResult = edit_clip(clip, bound)
+    result = edit_clip(clip, bound)
     text = format_bvh(result.clip)
     report_text = None
     if report is not None:
@@ -119,5 +197,8 @@ def apply_files(
     report: str | Path | None = None,
     clip_units: str | None = None,
 ) -> ApplySummary:
+    from solver.sets.io import load_constraint_set
+
+    check_output_paths([clip_path, set_path], [output, report])  # before anything is read
     cset = load_constraint_set(set_path)
     return apply_set(clip_path, cset, output, report, clip_units, set_path=str(set_path))

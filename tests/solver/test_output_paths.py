@@ -1,0 +1,167 @@
+"""Output paths that would replace an input are refused before any work (issue 13).
+
+A hard link is the input's file under another name: writing the output there would not touch
+the input's own name, but it is the input the user named (same device and inode, as for a
+symlink). `batch -o` set to the clips' own folder is refused once, up front, naming the folder
+and the clips, not clip by clip after the workers have started.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from solver.cli.pipeline import batch_outputs, check_output_paths
+from solver.errors import InputError
+from tests.conftest import SHARED_BVH
+
+DEFMOVE = Path(sys.executable).parent / "defmove"
+SHORT = SHARED_BVH / "bandai_run_normal_001.bvh"
+SET_TEXT = (
+    '{"format": "defmove.constraints", "version": 1, "constraints": '
+    '[{"name": "hold", "effector": "r_wrist", "priority": 1}]}'
+)
+
+
+def defmove(*args: object) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [str(DEFMOVE), *map(str, args)], capture_output=True, text=True, check=False
+    )
+
+
+def assert_refused_up_front(out: subprocess.CompletedProcess, *needles: object) -> None:
+    """Exit 2, one error message naming every needle, no traceback, and no sign of work."""
+    assert out.returncode == 2, (out.returncode, out.stderr)
+    assert "Traceback" not in out.stderr, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("defmove: error: "), out.stderr
+    for needle in needles:
+        assert str(needle) in lines[0], (needle, out.stderr)
+
+
+def snapshot(folder: Path) -> dict[str, tuple[int, int, bytes]]:
+    """Every file below `folder` with its inode, link count and bytes."""
+    out = {}
+    for path in sorted(folder.rglob("*")):
+        if path.is_file():
+            st = path.stat()
+            out[os.fspath(path.relative_to(folder))] = (st.st_ino, st.st_nlink, path.read_bytes())
+    return out
+
+
+@pytest.fixture
+def inputs(tmp_path: Path) -> tuple[Path, Path]:
+    clip = tmp_path / "clip.bvh"
+    clip.write_bytes(SHORT.read_bytes())
+    cset = tmp_path / "set.json"
+    cset.write_text(SET_TEXT)
+    return clip, cset
+
+
+# ------------------------------------------------------------------------------ apply
+def test_apply_refuses_an_output_hard_linked_to_the_clip(tmp_path: Path, inputs):
+    clip, cset = inputs
+    link = tmp_path / "out.bvh"
+    os.link(clip, link)
+    before = snapshot(tmp_path)
+    out = defmove("apply", clip, cset, "-o", link)
+    assert_refused_up_front(out, link, "hard link", clip)
+    assert snapshot(tmp_path) == before
+
+
+def test_apply_refuses_a_report_hard_linked_to_the_set(tmp_path: Path, inputs):
+    clip, cset = inputs
+    link = tmp_path / "report.json"
+    os.link(cset, link)
+    before = snapshot(tmp_path)
+    out = defmove("apply", clip, cset, "-o", tmp_path / "out.bvh", "--report", link)
+    assert_refused_up_front(out, link, "hard link", cset)
+    assert snapshot(tmp_path) == before
+
+
+def test_apply_refuses_two_outputs_that_are_one_file(tmp_path: Path, inputs):
+    clip, cset = inputs
+    out_bvh, report = tmp_path / "out.bvh", tmp_path / "report.json"
+    out_bvh.write_text("old\n")
+    os.link(out_bvh, report)
+    before = snapshot(tmp_path)
+    out = defmove("apply", clip, cset, "-o", out_bvh, "--report", report)
+    assert_refused_up_front(out, report, "hard link", out_bvh)
+    assert snapshot(tmp_path) == before
+
+
+def test_the_check_compares_device_and_inode(tmp_path: Path):
+    a = tmp_path / "a.bvh"
+    a.write_text("x")
+    os.link(a, tmp_path / "b.bvh")
+    with pytest.raises(InputError, match="hard link to the input"):
+        check_output_paths([a], [tmp_path / "b.bvh"])
+    (tmp_path / "c.bvh").write_text("x")  # the same bytes, another file: fine
+    check_output_paths([a], [tmp_path / "c.bvh"])
+
+
+# ------------------------------------------------------------------------------ batch
+@pytest.mark.parametrize("spelling", ["plain", "dot", "symlink"])
+def test_batch_into_the_clips_own_folder_is_refused_once(tmp_path: Path, spelling: str):
+    clips_dir = tmp_path / "clips"
+    clips_dir.mkdir()
+    clips = []
+    for i in range(5):
+        clips.append(clips_dir / f"c{i}.bvh")
+        clips[-1].write_bytes(SHORT.read_bytes())
+    cset = tmp_path / "set.json"
+    cset.write_text(SET_TEXT)
+    out_dir = {"plain": clips_dir, "dot": clips_dir / ".", "symlink": tmp_path / "alias"}[spelling]
+    if spelling == "symlink":
+        out_dir.symlink_to(clips_dir)
+    before = snapshot(tmp_path)
+    out = defmove("batch", cset, *clips, "-o", out_dir)
+    assert_refused_up_front(out, out_dir, "folder of the input clips", clips[0], "2 more")
+    assert "written" not in out.stderr and " ok" not in out.stderr  # no clip was started
+    assert snapshot(tmp_path) == before
+
+
+def test_batch_refuses_an_existing_output_hard_linked_to_another_input(tmp_path: Path, inputs):
+    clip, cset = inputs
+    other = tmp_path / "src" / "walk.bvh"
+    other.parent.mkdir()
+    other.write_bytes(SHORT.read_bytes())
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    os.link(clip, out_dir / "walk.bvh")  # the output of `other` is the first clip's file
+    before = snapshot(tmp_path)
+    out = defmove("batch", cset, other, clip, "-o", out_dir)
+    assert_refused_up_front(out, out_dir / "walk.bvh", "hard link", clip)
+    assert snapshot(tmp_path) == before
+
+
+def test_batch_refuses_a_report_hard_linked_to_the_set(tmp_path: Path, inputs):
+    clip, cset = inputs
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    os.link(cset, out_dir / "clip.report.json")
+    before = snapshot(tmp_path)
+    out = defmove("batch", cset, clip, "-o", out_dir, "--reports")
+    assert_refused_up_front(out, out_dir / "clip.report.json", "hard link", cset)
+    assert snapshot(tmp_path) == before
+
+
+def test_batch_output_checks_come_before_reading_the_set(tmp_path: Path, inputs):
+    clip, _ = inputs
+    broken = tmp_path / "broken.json"
+    broken.write_text("{ not json")
+    out = defmove("batch", broken, clip, "-o", tmp_path)
+    assert_refused_up_front(out, tmp_path, "folder of the input clip", clip)
+
+
+def test_batch_outputs_in_a_new_folder_need_no_checks(tmp_path: Path, inputs):
+    clip, cset = inputs
+    outputs = batch_outputs(os.fspath(cset), [os.fspath(clip)], os.fspath(tmp_path / "new"), True)
+    assert outputs == [
+        (os.fspath(tmp_path / "new" / "clip.bvh"), os.fspath(tmp_path / "new" / "clip.report.json"))
+    ]
+    assert not (tmp_path / "new").exists()
