@@ -217,6 +217,40 @@ def test_kill_9_of_batch_leaves_no_worker_and_only_complete_outputs(
         proc.stderr.close()
 
 
+# `defmove batch` whose workers cannot ask the kernel for a parent-death signal (as on systems
+# without prctl): the watch thread alone must end them.
+WITHOUT_PRCTL = """
+import sys
+import solver.cli.commands, solver.cli.main
+solver.cli.commands._set_parent_death_signal = lambda signum: False
+sys.exit(solver.cli.main.main(sys.argv[1:]))
+"""
+
+
+def test_workers_die_with_their_parent_without_prctl_too(tmp_path: Path):
+    clips = demo_clips(tmp_path / "clips", 4)
+    out_dir = tmp_path / "out"
+    args = ["batch", DEMO_SET, *clips, "-o", out_dir, "--jobs", "2"]
+    proc = subprocess.Popen(
+        [sys.executable, "-c", WITHOUT_PRCTL, *map(str, args)],
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
+    end = time.monotonic() + 30
+    while len(group_members(proc.pid)) < 3 and time.monotonic() < end:  # both workers started
+        time.sleep(0.01)
+    time.sleep(rng("no-prctl").uniform(0, 0.8))
+    proc.kill()
+    proc.wait()
+    left = wait_group_gone(proc.pid, 5.0)
+    if left:
+        kill_group(proc.pid)
+    assert not left, f"workers alive 5 s after their parent's kill -9: {left}"
+    proc.stderr.close()
+    for name in listing(out_dir):  # no temporary file, nothing partial
+        assert read_bvh(out_dir / name).n_frames == read_bvh(DEMO_CLIP).n_frames
+
+
 def test_kill_9_of_a_batch_worker_is_reported_and_leaves_nothing(
     tmp_path: Path, expected_edit: bytes
 ):
