@@ -189,7 +189,8 @@ def _pool_context():
 
 
 def _stop_workers(pool: ProcessPoolExecutor) -> None:
-    """SIGTERM to every worker: they end at once (see `_worker_start`)."""
+    """SIGTERM to every worker: they end at once (see `_worker_start`). The executor has no
+    public list of its processes: `_processes` (pid -> Process) in every Python since 3.2."""
     try:
         processes = list((getattr(pool, "_processes", None) or {}).values())
     except RuntimeError:  # changed size while read: the pool is tearing itself down
