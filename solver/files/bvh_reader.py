@@ -29,6 +29,7 @@ import os
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import BinaryIO
 
 import numpy as np
 
@@ -91,17 +92,31 @@ def read_bvh(path: str | os.PathLike[str]) -> Clip:
     name = os.fspath(path)
     try:
         with open(name, "rb") as f:
-            size = os.fstat(f.fileno()).st_size
-            if size > limits.MAX_BVH_BYTES:
-                raise _too_big(size, name)
-            data = f.read(limits.MAX_BVH_BYTES + 1)
+            data = read_limited(f, limits.MAX_BVH_BYTES)
     except OSError as e:
         raise BVHError(f"cannot read file: {e.strerror or e}", name) from None
-    if len(data) > limits.MAX_BVH_BYTES:  # a pipe or a file that grew while read
-        raise _too_big(len(data), name)
+    if data is None:
+        raise _too_big(os.stat(name).st_size, name)
     holder = [data]
     del data  # the parser drops the bytes once the rows are read
     return _parse(holder, name)
+
+
+def read_limited(f: BinaryIO, limit: int) -> bytes | None:
+    """The whole of binary file `f`, or None as soon as it is known to exceed `limit` bytes
+    (its size first; a pipe, or a file that grows while read, in chunks of 1 MiB)."""
+    size = os.fstat(f.fileno()).st_size
+    if size > limit:
+        return None
+    chunks = [f.read(size + 1)] if size else []
+    total = sum(map(len, chunks))
+    while total <= limit:
+        more = f.read(1 << 20)
+        if not more:
+            return chunks[0] if len(chunks) == 1 else b"".join(chunks)
+        chunks.append(more)
+        total += len(more)
+    return None
 
 
 def parse_bvh(text: str, path: str | None = None) -> Clip:
@@ -424,22 +439,32 @@ def _parse_motion_header(data: bytes, start: int, motion_line: int, path: str | 
         end = data.find(b"\n", pos)
         end = len(data) if end < 0 else end
         line_no += 1
-        if end - pos > limits.MAX_HEADER_LINE_BYTES:
-            raise BVHError(
-                f"missing '{missing}' after MOTION (found a line of {end - pos:,} bytes, over the "
-                f"limit of {limits.MAX_HEADER_LINE_BYTES:,} for a header line)",
-                path,
-                line_no,
-            )
-        line = data[pos:end].strip()
+        # A header line longer than the limit is judged by its beginning (never copied whole).
+        long = end - pos > limits.MAX_HEADER_LINE_BYTES
+        line = data[pos : min(end, pos + limits.MAX_HEADER_LINE_BYTES)].strip()
         pos = end + 1
         if not line:
             continue
         if (m := _FRAMES.match(line)) and frames is None:
-            frames = _frames_value(m.group(1).strip(), path, line_no)
+            value = m.group(1).strip()
+            if long and _INTEGER_BYTES.fullmatch(value):
+                raise BVHError(
+                    f"'Frames:' {_show_bytes(value)} is over the limit of "
+                    f"{limits.MAX_FRAMES:,} frames",
+                    path,
+                    line_no,
+                )
+            frames = _frames_value(value + (b"..." if long else b""), path, line_no)
             frames_line = line_no
         elif (m := _FRAME_TIME.match(line)) and frame_time_text is None:
-            frame_time_text = _frame_time_value(m.group(1).strip(), path, line_no)
+            value = m.group(1).strip()
+            frame_time_text = _frame_time_value(value + (b"..." if long else b""), path, line_no)
+        elif long:
+            raise BVHError(
+                f"missing '{missing}' after MOTION (found a line of {end - pos + 1:,} bytes)",
+                path,
+                line_no,
+            )
         else:
             raise BVHError(
                 f"missing '{missing}' after MOTION (found {_show_bytes(line)})", path, line_no

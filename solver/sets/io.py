@@ -34,6 +34,7 @@ from typing import Any
 from solver import limits
 from solver.errors import ConstraintSetError
 from solver.files.atomic import atomic_write_text
+from solver.files.bvh_reader import read_limited
 from solver.sets.checks import (
     CONSTRAINT_FIELDS,
     GOAL_FIELDS,
@@ -82,15 +83,12 @@ def load_constraint_set(path: str | os.PathLike[str]) -> ConstraintSet:
     name = str(path)
     try:
         with open(path, "rb") as f:
-            size = os.fstat(f.fileno()).st_size
-            data = f.read(limits.MAX_JSON_BYTES + 1) if size <= limits.MAX_JSON_BYTES else b""
+            data = read_limited(f, limits.MAX_JSON_BYTES)
     except OSError as exc:
         raise ConstraintSetError(f"cannot read the file: {exc.strerror or exc}", name) from None
-    if size > limits.MAX_JSON_BYTES or len(data) > limits.MAX_JSON_BYTES:
+    if data is None:
         raise ConstraintSetError(
-            f"file too large: {max(size, len(data)):,} bytes; the limit is "
-            f"{limits.MAX_JSON_BYTES:,} bytes (16 MiB)",
-            name,
+            f"file too large: over the limit of {limits.MAX_JSON_BYTES:,} bytes (16 MiB)", name
         )
     try:
         text = data.decode("utf-8-sig")
