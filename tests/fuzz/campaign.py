@@ -34,7 +34,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 TARGETS = ("bvh", "set", "apply")
 MEMORY_CAP_BYTES = 12 * 1024**3
-HANG_SECONDS = 20.0
+HANG_SECONDS = 20.0  # per 10 MB of input (coverage instrumentation slows the parsers)
 
 
 class _HangError(Exception):
@@ -72,14 +72,15 @@ class Campaign:
     def run(self, target: str, data: bytes) -> object | None:
         """The oracle's finding for `data` (a hang included), None if it behaves."""
         o = self.oracle
+        seconds = HANG_SECONDS * max(1.0, len(data) / 10e6) * (6 if target == "apply" else 1)
         try:
-            with _time_limit(HANG_SECONDS if target != "apply" else 6 * HANG_SECONDS):
+            with _time_limit(seconds):
                 if target == "bvh":
                     return o.check_bvh(data)
                 text = o.from_bytes(data)
                 return o.check_set(text) if target == "set" else o.check_apply(text)
         except _HangError:
-            return o.Finding("hang", f"hang ({target})", f"over {HANG_SECONDS} s")
+            return o.Finding("hang", f"hang ({target})", f"over {seconds:.0f} s")
         except (UnicodeDecodeError, RecursionError) as exc:  # a cut inside a character
             if isinstance(exc, UnicodeDecodeError):
                 return None
@@ -102,7 +103,7 @@ class Campaign:
         print(f"fuzz: wrote {path} ({len(small)} of {len(data)} bytes)", flush=True)
 
     # -------------------------------------------------------------------- minimizing
-    def minimize(self, target: str, data: bytes, signature: str, budget_s: float = 120.0) -> bytes:
+    def minimize(self, target: str, data: bytes, signature: str, budget_s: float = 90.0) -> bytes:
         """Delta debugging: drop lines, then chunks of bytes, while the signature stays."""
         stop = time.monotonic() + budget_s
 
@@ -116,7 +117,7 @@ class Campaign:
             parts = (
                 data.split(split) if split else [data[i : i + 64] for i in range(0, len(data), 64)]
             )
-            parts = _ddmin(parts, lambda ps, j=join: fails(j.join(ps)))
+            parts = _ddmin(parts, lambda ps, j=join: fails(j.join(ps)), stop)
             data = join.join(parts)
         return data
 
@@ -130,12 +131,15 @@ class Campaign:
         )
 
 
-def _ddmin(parts: list, fails: Callable[[list], bool]) -> list:
+def _ddmin(parts: list, fails: Callable[[list], bool], stop: float) -> list:
+    """The classic delta debugging reduction of `parts` while `fails`, until time `stop`."""
     n = 2
-    while len(parts) >= 2:
+    while len(parts) >= 2 and time.monotonic() < stop:
         chunk = max(1, len(parts) // n)
         reduced = False
         for start in range(0, len(parts), chunk):
+            if time.monotonic() > stop:
+                break
             candidate = parts[:start] + parts[start + chunk :]
             if candidate and fails(candidate):
                 parts, n, reduced = candidate, max(n - 1, 2), True

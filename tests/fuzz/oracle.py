@@ -25,8 +25,8 @@ import numpy as np
 from solver import limits
 from solver.errors import BVHError, ConstraintSetError, InputError, NonFiniteOutputError
 
-# An input of the sizes the mutators make is refused or handled well within this (a 10 MB input
-# within a few seconds, issue 9); beyond it the case is a hang.
+# An input up to 10 MB is refused or read well within this (issue 9: a few seconds); a larger
+# one gets as many times this as it has 10 MB (the work is linear). Beyond it the case hangs.
 TIME_BUDGET_S = 10.0
 MAX_MESSAGE_CHARS = 2_000
 
@@ -63,6 +63,11 @@ def _timed(fn, *args) -> tuple[Any, float]:
     return out, time.perf_counter() - t0
 
 
+def budget(size: int) -> float:
+    """Seconds an input of `size` bytes may take: linear beyond 10 MB."""
+    return TIME_BUDGET_S * max(1.0, size / 10e6)
+
+
 def _hang(seconds: float, what: str) -> Finding:
     return Finding("hang", f"hang ({what})", f"{what} took {seconds:.1f} s")
 
@@ -85,7 +90,7 @@ def check_bvh(data: bytes) -> Finding | None:
         clip = read_bvh(path)
     except BVHError as exc:
         seconds = time.perf_counter() - t0
-        if seconds > TIME_BUDGET_S:
+        if seconds > budget(len(data)):
             return _hang(seconds, "refusing a BVH")
         found = _bad_message(exc, str(path), "BVH")
         if found is None and exc.line is not None:
@@ -96,7 +101,7 @@ def check_bvh(data: bytes) -> Finding | None:
     except Exception as exc:  # anything else is a finding
         return _crash(exc)
     seconds = time.perf_counter() - t0
-    if seconds > TIME_BUDGET_S:
+    if seconds > budget(len(data)):
         return _hang(seconds, "reading a BVH")
     ch = clip.channels
     if not np.isfinite(ch).all() or not math.isfinite(clip.frame_time):
@@ -142,13 +147,13 @@ def check_set(text: str, bind: bool = True) -> Finding | None:
         cset = parse_constraint_set(text, name)
     except ConstraintSetError as exc:
         seconds = time.perf_counter() - t0
-        if seconds > TIME_BUDGET_S:
+        if seconds > budget(len(text)):
             return _hang(seconds, "refusing a set")
         return _bad_message(exc, name, "set")
     except Exception as exc:
         return _crash(exc)
     seconds = time.perf_counter() - t0
-    if seconds > TIME_BUDGET_S:
+    if seconds > budget(len(text)):
         return _hang(seconds, "reading a set")
     try:
         again = parse_constraint_set(dump_constraint_set(cset), name)
@@ -166,7 +171,7 @@ def check_set(text: str, bind: bool = True) -> Finding | None:
     except Exception as exc:
         return _crash(exc)
     seconds = time.perf_counter() - t0
-    if seconds > TIME_BUDGET_S:
+    if seconds > budget(len(text)):
         return _hang(seconds, "binding a set")
     return None
 
