@@ -156,7 +156,7 @@ def apply_set(
     set_path: str | None = None,
 ) -> ApplySummary:
     """Read `clip_path`, apply `cset`, write the edited clip (and the report) atomically."""
-    from solver.cli.report import dump_report, edit_report
+    from solver.cli.report import check_finite_result, dump_report, edit_report
     from solver.files.bvh import format_bvh, read_bvh
     from solver.ik import kernels
     from solver.ik.edit import edit_clip
@@ -168,11 +168,12 @@ def apply_set(
     # Load (or on a fresh install, compile) the kernels first: solve_seconds is the solve.
     kernels.warm_up()
     result = edit_clip(clip, bound)
+    check_finite_result(result, clip_path, set_path or cset.source)  # nothing written if not
     text = format_bvh(result.clip)
     report_text = None
     if report is not None:
         report_text = dump_report(
-            edit_report(clip, result.clip, bound, result.errors, result.solve_seconds)
+            edit_report(clip, result.clip, bound, result.errors, result.solve_seconds), report
         )
     _write(output, text)
     if report_text is not None:
