@@ -389,9 +389,8 @@ def _number(ts: _Tokens, text: str, line: int) -> float:
         raise ts.error(f"{what}: {_show(text)}", line)
     value = float(text)
     if not abs(value) <= limits.MAX_ABS_BVH_NUMBER:
-        raise ts.error(
-            f"number out of range: {text!r} (the limit is ±{limits.MAX_ABS_BVH_NUMBER:g})", line
-        )
+        bound = limits.MAX_ABS_BVH_NUMBER
+        raise ts.error(f"number out of range: {_show(text)} (the limit is ±{bound:g})", line)
     return value
 
 
@@ -647,9 +646,9 @@ def _check_values(values: np.ndarray, chunk: bytes, first_line: int, path: str |
     k, col = (int(i) for i in np.argwhere(bad)[0])
     rows = [(i, line) for i, line in enumerate(chunk.split(b"\n")) if line.strip()]
     i, line = rows[k]
-    token = line.split()[col].decode("ascii")
+    token = _show(line.split()[col].decode("ascii"))
     raise BVHError(
-        f"motion value out of range {token!r} (the limit is ±{limits.MAX_ABS_BVH_NUMBER:g})",
+        f"motion value out of range {token} (the limit is ±{limits.MAX_ABS_BVH_NUMBER:g})",
         path,
         first_line + i,
     )

@@ -165,6 +165,12 @@ def test_motion_values_beyond_the_range_are_refused(value, words):
     refused(bvh(row=f"0 0 0 0 {value} 0"), words, line=15)
 
 
+def test_a_long_value_is_shown_cut_in_the_message():
+    # Found by scripts/fuzz: a 2,000-digit motion value was printed whole.
+    err = refused(bvh(row="0 0 0 0 0 " + "9" * 2000), "out of range '99999", line=15)
+    assert len(str(err)) < 200
+
+
 def test_values_at_the_range_are_read():
     clip = parse_bvh(bvh(row="1e9 -1e9 999999999.5 5e-324 0 1e-400"))
     assert np.abs(clip.channels).max() == 1e9
