@@ -237,7 +237,7 @@ class ProgressBar:
 
 
 def run_batch(args: argparse.Namespace) -> int:
-    from solver.cli.main import interrupted_status
+    from solver.cli.main import interrupted_status, was_interrupted
     from solver.cli.pipeline import batch_outputs
 
     clips = [os.fspath(c) for c in args.clips]
@@ -250,7 +250,11 @@ def run_batch(args: argparse.Namespace) -> int:
     results: dict[int, tuple[str, str]] = {}  # clip index -> ("ok" | "bad" | "internal", text)
     try:
         _prepare_and_run(args, clips, outputs, bar, results)
-    except KeyboardInterrupt:  # Ctrl-C, SIGTERM or SIGHUP: the workers are stopped already
+    except (KeyboardInterrupt, Exception) as exc:  # the workers are stopped already
+        # Ctrl-C, SIGTERM or SIGHUP, also when a library turned its KeyboardInterrupt into
+        # another error; any other error is the command's failure.
+        if not (isinstance(exc, KeyboardInterrupt) or was_interrupted()):
+            raise
         bar.close()
         print("defmove: interrupted", file=sys.stderr)
         _interrupted_summary(clips, outputs, before, results, Path(args.output_dir))

@@ -93,6 +93,11 @@ def restore_signal_handlers() -> None:
     _state.pid, _state.previous = None, {}
 
 
+def was_interrupted() -> bool:
+    """A signal has interrupted the command (whatever exception it became)."""
+    return _state.received is not None
+
+
 def interrupted_status() -> int:
     """The exit status of a command interrupted by a signal: 128 + its number (130: Ctrl-C)."""
     return 128 + (_state.received or _signal.SIGINT)
@@ -207,16 +212,23 @@ def _run(argv: Sequence[str] | None) -> int:
             "validate": commands.run_validate,
         }[args.command]
         return command(args)
-    except InputError as exc:
+    except Exception as exc:
+        if was_interrupted():  # the signal's KeyboardInterrupt, turned into another error by a
+            raise KeyboardInterrupt from None  # library (numpy's import makes it ImportError)
+        return _failed(exc)
+
+
+def _failed(exc: Exception) -> int:
+    """Say what went wrong, without a bare traceback; the exit status."""
+    if isinstance(exc, InputError):
         print(f"defmove: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except Exception as exc:  # an internal failure: say so without a bare traceback
-        print(f"defmove: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
-        if os.environ.get("DEFMOVE_DEBUG"):
-            traceback.print_exc()
-        else:
-            print("defmove: set DEFMOVE_DEBUG=1 to see the traceback", file=sys.stderr)
-        return EXIT_INTERNAL
+    print(f"defmove: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+    if os.environ.get("DEFMOVE_DEBUG"):
+        traceback.print_exception(exc)
+    else:
+        print("defmove: set DEFMOVE_DEBUG=1 to see the traceback", file=sys.stderr)
+    return EXIT_INTERNAL
 
 
 def print_json(obj) -> None:
