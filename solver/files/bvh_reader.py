@@ -52,6 +52,7 @@ _FRAMES = re.compile(rb"^frames\s*:\s*(.*)$", re.IGNORECASE)
 _FRAME_TIME = re.compile(rb"^frame\s*time\s*:\s*(.*)$", re.IGNORECASE)
 _NON_SPACE = re.compile(rb"\S")
 _HIERARCHY_TOKEN = re.compile(r"[{}]|[^\s{}]+")
+_NON_BLANK_LINE = re.compile(r"^[^\S\n]*(\S[^\n]*)", re.MULTILINE)
 # Only these bytes may appear in motion rows; anything else (letters of nan/inf, '_', ',', any
 # non-ASCII byte) is refused before numpy converts, because numpy's parsing is more lenient.
 _MOTION_CHARS = b"0123456789eE+-. \t\n"
@@ -181,23 +182,21 @@ def _show_bytes(value: bytes, limit: int = 40) -> str:
 
 # --------------------------------------------------------------------------- hierarchy
 def _lines(text: str) -> Iterator[tuple[int, str]]:
-    """(1-based line number, line) without building a list of every line."""
-    pos, n = 0, 1
-    while pos <= len(text):
-        end = text.find("\n", pos)
-        end = len(text) if end < 0 else end
-        yield n, text[pos:end]
-        pos, n = end + 1, n + 1
+    """(1-based line number, stripped line) of the lines that are not blank, lazily: blank
+    lines are skipped by the regex engine, and counted by str.count (16 MB of them took 8 s
+    one by one)."""
+    n, counted = 1, 0
+    for m in _NON_BLANK_LINE.finditer(text):
+        n += text.count("\n", counted, m.start())
+        counted = m.start()
+        yield n, m.group(1).rstrip()
 
 
 def _tokenize(text: str) -> Iterator[tuple[str, int]]:
     """(token, line) pairs, lazily. ``ROOT name`` / ``JOINT name`` become one token
     'ROOT\\0name' since names may hold spaces; braces are tokens of their own even when glued to
     a word."""
-    for n, line in _lines(text):
-        stripped = line.strip()
-        if not stripped:
-            continue
+    for n, stripped in _lines(text):
         head, _, rest = stripped.replace("\t", " ").partition(" ")
         if head.upper() in ("ROOT", "JOINT"):
             name = rest.strip().removesuffix("{").strip()  # "JOINT name {" is seen too

@@ -249,6 +249,9 @@ def test_a_file_over_the_size_limit_is_refused_before_reading(tmp_path, monkeypa
         lambda: bvh() + "0 0 0 0 0 0 0\n" * 700_000,  # a long row after 10 MB
         lambda: bvh() + "\n" * 10_000_000,  # 10 MB of blank lines: read
         lambda: "HIERARCHY\n" + "OFFSET 1 2 3\n" * 800_000,
+        # Blank hierarchy lines were read one by one (15 MB of them: 7.8 s); then a valid clip.
+        lambda: "HIERARCHY\n" + "\n" * 12_000_000 + bvh().removeprefix("HIERARCHY\n"),
+        lambda: "HIERARCHY\n" + " \t \r\n" * 2_500_000 + bvh().removeprefix("HIERARCHY\n"),
     ],
 )
 def test_ten_megabytes_of_bad_bvh_are_refused_within_seconds(make):
