@@ -67,6 +67,8 @@ class Campaign:
         self.cases = dict.fromkeys(TARGETS, 0)
         self.signatures: dict[str, Path] = {}
         self.started = time.monotonic()
+        self.instrumented = False
+        self.slow_instrumented = 0
 
     # -------------------------------------------------------------------- one case
     def run(self, target: str, data: bytes) -> object | None:
@@ -94,6 +96,11 @@ class Campaign:
         if finding is None:
             return
         if finding.signature in self.signatures:
+            return
+        if finding.kind == "hang" and self.instrumented and not _slow_uninstrumented(target, data):
+            # Coverage instrumentation slows Python loops some 15 times: a case is a hang only
+            # if it is also over its budget in a plain interpreter.
+            self.slow_instrumented += 1
             return
         print(f"fuzz: {finding.kind}: {finding.signature}; minimizing", flush=True)
         small = self.minimize(target, data, finding.signature)
@@ -126,9 +133,49 @@ class Campaign:
         minutes = (time.monotonic() - self.started) / 60
         counts = ", ".join(f"{k} {v}" for k, v in self.cases.items() if k in self.targets)
         found = len(self.signatures)
-        return f"fuzz: {minutes:.1f} min, cases: {counts}; {found} finding(s)" + "".join(
+        slow = f", {self.slow_instrumented} slow only under instrumentation"
+        return f"fuzz: {minutes:.1f} min, cases: {counts}{slow}; {found} finding(s)" + "".join(
             f"\n  {sig}: {path}" for sig, path in self.signatures.items()
         )
+
+
+def _slow_uninstrumented(target: str, data: bytes) -> bool:
+    """True if `data` is also a hang (or worse) in a fresh, uninstrumented interpreter."""
+    import subprocess
+    import tempfile
+
+    from tests.fuzz.oracle import budget
+
+    with tempfile.NamedTemporaryFile(suffix=".case", delete=False) as f:
+        f.write(data)
+    limit = 3 * budget(len(data)) + 60  # imports and the Numba cache load included
+    try:
+        run = subprocess.run(
+            [sys.executable, "-m", "tests.fuzz.campaign", "--replay", target, f.name],
+            cwd=REPO,
+            capture_output=True,
+            timeout=limit,
+        )
+        return run.returncode != 0
+    except subprocess.TimeoutExpired:
+        return True
+    finally:
+        os.unlink(f.name)
+
+
+def replay(target: str, path: Path) -> int:
+    """Run the oracle once on the input in `path`; print a finding and exit 1, else exit 0."""
+    from tests.fuzz.oracle import check_apply, check_bvh, check_set, from_bytes
+
+    logging.disable(logging.WARNING)
+    data = path.read_bytes()
+    if target == "bvh":
+        finding = check_bvh(data)
+    else:
+        text = from_bytes(data)
+        finding = check_set(text) if target == "set" else check_apply(text)
+    print(finding or "ok")
+    return 1 if finding else 0
 
 
 def _ddmin(parts: list, fails: Callable[[list], bool], stop: float) -> list:
@@ -208,6 +255,7 @@ def run_atheris(campaign: Campaign, seconds: int) -> None:
         "-len_control=0",
         f"-artifact_prefix={campaign.out}/libfuzzer-",
         "-print_final_stats=1",
+        "-report_slow_units=1000000",
     ]
     atheris.Setup(args, one)
     atheris.Fuzz()
@@ -233,7 +281,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=REPO / "fuzz-findings")
     ap.add_argument("--targets", default=",".join(TARGETS), help="bvh,set,apply")
     ap.add_argument("--seed", type=int, default=None, help="random seed (hypothesis engine)")
+    ap.add_argument("--replay", nargs=2, metavar=("TARGET", "FILE"), help="run one input")
     args = ap.parse_args(argv)
+    if args.replay:
+        return replay(args.replay[0], Path(args.replay[1]))
     targets = tuple(t for t in args.targets.split(",") if t)
     if not targets or any(t not in TARGETS for t in targets):
         ap.error(f"--targets takes some of {','.join(TARGETS)}")
@@ -253,6 +304,7 @@ def main(argv: list[str] | None = None) -> int:
     seconds = max(1, int(args.minutes * 60))
     args.out.mkdir(parents=True, exist_ok=True)
     campaign = Campaign(args.out, targets, time.monotonic() + seconds)
+    campaign.instrumented = engine == "atheris"
     random.seed(args.seed)
     print(f"fuzz: {engine} engine, {args.minutes:g} min, targets {','.join(targets)}", flush=True)
     try:
