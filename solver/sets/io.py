@@ -265,10 +265,25 @@ def _format(value: Any, indent: int) -> str:
 
 
 def dump_constraint_set(cset: ConstraintSet) -> str:
-    """The file text of `cset` (validated first): pretty JSON, 2-space indent, final newline."""
+    """The file text of `cset` (validated first): pretty JSON, 2-space indent, final newline.
+
+    Never a text that reading would refuse: a set whose pretty text would exceed the file-size
+    limit (`limits.MAX_JSON_BYTES`; pretty printing can double a compact file) is written
+    compactly, one line; if even that is over the limit, `ConstraintSetError`."""
     doc = constraint_set_to_dict(cset)
     constraint_set_from_dict(doc, cset.source)  # never write a file we would refuse to read
-    return _format(doc, 0) + "\n"
+    text = _format(doc, 0) + "\n"
+    if len(text.encode("utf-8")) <= limits.MAX_JSON_BYTES:
+        return text
+    text = json.dumps(doc, ensure_ascii=False, allow_nan=False, separators=(",", ":")) + "\n"
+    size = len(text.encode("utf-8"))
+    if size > limits.MAX_JSON_BYTES:
+        raise ConstraintSetError(
+            f"too large to write: {size:,} bytes even as compact JSON, over the limit of "
+            f"{limits.MAX_JSON_BYTES:,} bytes (16 MiB) that reading takes",
+            cset.source,
+        )
+    return text
 
 
 def save_constraint_set(cset: ConstraintSet, path: str | os.PathLike[str]) -> None:

@@ -37,8 +37,8 @@ MEMORY_CAP_BYTES = 12 * 1024**3
 HANG_SECONDS = 20.0  # per 10 MB of input (coverage instrumentation slows the parsers)
 
 
-class _HangError(Exception):
-    pass
+class _HangError(BaseException):
+    """Raised by the alarm: a BaseException, so the oracle's `except Exception` lets it by."""
 
 
 def _alarm(signum, frame):

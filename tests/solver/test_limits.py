@@ -391,6 +391,24 @@ def test_a_10_megabyte_set_is_handled_within_seconds(bad):
         assert err.json_path == f"constraints[0].goals[{where}].timing[2]"
 
 
+def test_a_large_set_is_saved_as_a_file_that_reads_back(tmp_path):
+    # Found by scripts/fuzz: an 8.8 MB set was pretty-printed to 20 MB, over the read limit.
+    from solver.sets.io import dump_constraint_set, save_constraint_set
+
+    goal = {"kind": "position", "target": [1.5, 2.5, 3.5], "frame": "world", "timing": [0, 0, 1, 1]}
+    doc = goal_set()
+    doc["constraints"] = [
+        dict(doc["constraints"][0], name=f"c{i}", goals=[goal] * 1000) for i in range(120)
+    ]
+    cset = parse_constraint_set(json.dumps(doc, separators=(",", ":")), "set.json")
+    text = dump_constraint_set(cset)
+    assert len(text.encode()) <= limits.MAX_JSON_BYTES and text.count("\n") == 1
+    save_constraint_set(cset, tmp_path / "big.json")
+    assert load_constraint_set(tmp_path / "big.json") == cset
+    small = parse_constraint_set(json.dumps(goal_set()), "set.json")
+    assert dump_constraint_set(small).count("\n") > 10  # small sets stay pretty
+
+
 # ----------------------------------------------------------------------------- sets: ranges
 def test_numbers_near_the_double_limit_are_refused_at_their_path():
     # A set with targets near 1e308 was solved and its report held Infinity.
