@@ -35,6 +35,11 @@ import numpy as np
 from numba import njit
 
 _JIT = {"cache": True, "nogil": True, "fastmath": False}
+# Small helpers called in the inner loops are inlined into their callers (Numba IR inlining):
+# a call with array arguments otherwise costs atomic reference-count updates on each array
+# (NRT_incref / NRT_decref), which were a quarter of the solve time, and more when two threads
+# touch the same arrays.
+_INLINE = {**_JIT, "inline": "always"}
 
 # Settings vector indices (see `settings_vector`).
 S_MAX_IT, S_POLISH, S_TOL, S_VTOL, S_PTOL, S_CLAMP = 0, 1, 2, 3, 4, 5
@@ -47,7 +52,7 @@ N_SETTINGS = 17
 _GRAM_FLOOR = 1e-8
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _elementary(axis: int, angle: float, E: np.ndarray) -> None:
     """E (3, 3) = rotation by `angle` radians about coordinate axis `axis`."""
     c, s = np.cos(angle), np.sin(angle)
@@ -63,14 +68,22 @@ def _elementary(axis: int, angle: float, E: np.ndarray) -> None:
     E[k, j] = s
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
+def _copy3(A: np.ndarray, out: np.ndarray) -> None:
+    """out (3, 3) = A (3, 3), element by element (an array assignment costs reference counts)."""
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = A[a, b]
+
+
+@njit(**_INLINE)
 def _matmul3(A: np.ndarray, B: np.ndarray, out: np.ndarray) -> None:
     for a in range(3):
         for b in range(3):
             out[a, b] = A[a, 0] * B[0, b] + A[a, 1] * B[1, b] + A[a, 2] * B[2, b]
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def exp_so3(w, out) -> None:
     """out (3, 3) = exp([w]x), the rotation by |w| radians about w (3,) (Rodrigues)."""
     th2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
@@ -131,7 +144,7 @@ def channel_rotation(values, rot_col, rot_axis, out) -> None:
     for sl in range(3):
         _elementary(rot_axis[sl], values[rot_col[sl]], E)
         _matmul3(out, E, T)
-        out[:, :] = T
+        _copy3(T, out)
 
 
 @njit(**_JIT)
@@ -147,9 +160,12 @@ def forward(values, fk, free_rot, R_free, R, p, R_par, ax_local) -> None:
     Q = np.empty((3, 3))
     T = np.empty((3, 3))
     t = np.empty(3)
+    # Element loops, no row views: a view of an array updates its reference count atomically.
     for r in range(M):
         if free_rot[r]:
-            Q[:, :] = R_free[r]
+            for a in range(3):
+                for b in range(3):
+                    Q[a, b] = R_free[r, a, b]
         else:
             for a in range(3):
                 for b in range(3):
@@ -160,7 +176,7 @@ def forward(values, fk, free_rot, R_free, R, p, R_par, ax_local) -> None:
                     ax_local[r, sl, a] = Q[a, ax]  # column `ax` of the slots so far
                 _elementary(ax, values[fk_rot_col[r, sl]], E)
                 _matmul3(Q, E, T)
-                Q[:, :] = T
+                _copy3(T, Q)
         for a in range(3):
             c = fk_pos_col[r, a]
             t[a] = fk_offset[r, a] if c < 0 else values[c]
@@ -172,9 +188,14 @@ def forward(values, fk, free_rot, R_free, R, p, R_par, ax_local) -> None:
                     R[r, a, b] = Q[a, b]
                 p[r, a] = t[a]
         else:
-            R_par[r] = R[par]
-            _matmul3(R[par], Q, T)
-            R[r] = T
+            for a in range(3):
+                for b in range(3):
+                    R_par[r, a, b] = R[par, a, b]
+            for a in range(3):
+                for b in range(3):
+                    R[r, a, b] = (
+                        R[par, a, 0] * Q[0, b] + R[par, a, 1] * Q[1, b] + R[par, a, 2] * Q[2, b]
+                    )
             for a in range(3):
                 p[r, a] = (
                     p[par, a] + R[par, a, 0] * t[0] + R[par, a, 1] * t[1] + R[par, a, 2] * t[2]
@@ -202,13 +223,14 @@ def unknown_axes(dof_row, dof_slot, R, p, R_par, ax_local, axis, pivot) -> None:
             pivot[i, a] = p[r, a]
 
 
-@njit(**_JIT)
-def _point(R, p, r, local, out) -> None:
+@njit(**_INLINE)
+def _point(R, p, r, lx, ly, lz, out) -> None:
+    """out (3,) = the world position of the point (lx, ly, lz) fixed in row r."""
     for a in range(3):
-        out[a] = p[r, a] + R[r, a, 0] * local[0] + R[r, a, 1] * local[1] + R[r, a, 2] * local[2]
+        out[a] = p[r, a] + R[r, a, 0] * lx + R[r, a, 1] * ly + R[r, a, 2] * lz
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _add_point_jacobian(moves, dof_slot, axis, pivot, r, x, w, J3) -> None:
     """J3 (3, n) += w * d x / d theta for the world point x (3,) fixed in row r."""
     for i in range(dof_slot.shape[0]):
@@ -250,19 +272,23 @@ def task_rows(f, R, p, axis, pivot, moves, dof_slot, tasks, e, J) -> None:
         if not constrained[f, k]:
             for q in range(m):
                 e[r0 + q] = 0.0
-                J[r0 + q, :] = 0.0
+                for i in range(n):
+                    J[r0 + q, i] = 0.0
             continue
-        _point(R, p, task_row[k], task_offset[k], x)
-        J3[:, :] = 0.0
+        _point(R, p, task_row[k], task_offset[k, 0], task_offset[k, 1], task_offset[k, 2], x)
+        for a in range(3):
+            g[a] = 0.0
+            for i in range(n):
+                J3[a, i] = 0.0
         _add_point_jacobian(moves, dof_slot, axis, pivot, task_row[k], x, 1.0, J3)
-        g[:] = 0.0
         for t in range(term_start[k], term_start[k + 1]):
             w = term_weight[f, t]
             if term_row[t] < 0:
                 for a in range(3):
                     g[a] += w * term_point[f, t, a]
             else:
-                _point(R, p, term_row[t], term_point[f, t], y)
+                tp = term_point
+                _point(R, p, term_row[t], tp[f, t, 0], tp[f, t, 1], tp[f, t, 2], y)
                 for a in range(3):
                     g[a] += w * y[a]
                 if w != 0.0:
@@ -336,7 +362,7 @@ def _cholesky_factor(S) -> float:
     return 1.0 / inv2
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _cholesky_apply(L, r, y) -> None:
     """y = (L Lᵀ)⁻¹ r for the factor L of `_cholesky_factor`."""
     m = L.shape[0]
@@ -410,10 +436,18 @@ def _null_part_gram(Af, v, floor_rel, atol) -> bool:
     return True
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _project_out(N, count, v) -> None:
-    """v (n,) minus its part in the span of N[:count] (orthonormal), applied twice (refinement)."""
+    """v (n,) minus its part in the span of N[:count] (orthonormal). Classical Gram-Schmidt,
+    repeated once where the first pass cancelled most of v (|v| fell below 1/√2 of what it
+    was: Daniel-Gragg-Kaufman-Stewart), the case where rounding leaves a part in the span;
+    twice is enough."""
+    if count == 0:
+        return
     n = v.shape[0]
+    before = 0.0
+    for i in range(n):
+        before += v[i] * v[i]
     for _ in range(2):
         for b in range(count):
             d = 0.0
@@ -421,31 +455,71 @@ def _project_out(N, count, v) -> None:
                 d += N[b, i] * v[i]
             for i in range(n):
                 v[i] -= d * N[b, i]
+        after = 0.0
+        for i in range(n):
+            after += v[i] * v[i]
+        if after >= 0.5 * before:
+            return
+        before = after
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
+def _project_out_row(N, count, V, q) -> None:
+    """`_project_out` on row q of V (·, n), without a row view."""
+    if count == 0:
+        return
+    n = V.shape[1]
+    before = 0.0
+    for i in range(n):
+        before += V[q, i] * V[q, i]
+    for _ in range(2):
+        for b in range(count):
+            d = 0.0
+            for i in range(n):
+                d += N[b, i] * V[q, i]
+            for i in range(n):
+                V[q, i] -= d * N[b, i]
+        after = 0.0
+        for i in range(n):
+            after += V[q, i] * V[q, i]
+        if after >= 0.5 * before:
+            return
+        before = after
+
+
+@njit(**_INLINE)
 def _limit_step(u, max_step, step_scale) -> None:
     """Scale u (n,) down (direction kept) so that no |u_i| / step_scale_i exceeds max_step."""
     big = 0.0
     for i in range(u.shape[0]):
         big = max(big, abs(u[i]) / step_scale[i])
     if big > max_step:
-        u *= max_step / big
+        f = max_step / big
+        for i in range(u.shape[0]):
+            u[i] *= f
 
 
-@njit(**_JIT)
-def _gather_columns(A, mask, cols, Ac) -> int:
-    """The columns of A (m, n) where `mask` (n,): their indices into cols[:k] and the columns
-    into Ac[:, :k]; returns k."""
+@njit(**_INLINE)
+def _gather_columns(A, mask, cols) -> np.ndarray:
+    """The columns of A (m, n) where `mask` (n,), as a new contiguous array (m, k), their
+    indices in cols[:k]."""
     k = 0
     for i in range(mask.shape[0]):
         if mask[i]:
             cols[k] = i
             k += 1
+    Ac = np.empty((A.shape[0], k))
     for q in range(A.shape[0]):
         for j in range(k):
             Ac[q, j] = A[q, cols[j]]
-    return k
+    return Ac
+
+
+@njit(**_INLINE)
+def _add_scattered(u, cols, out) -> None:
+    """out[cols[j]] += u[j] for the k = u.shape[0] entries of u."""
+    for j in range(u.shape[0]):
+        out[cols[j]] += u[j]
 
 
 @njit(**_JIT)
@@ -469,13 +543,14 @@ def priority_step(
     L = level_start.shape[0] - 1
     rtol, atol = st[S_RTOL], st[S_ATOL]
     eps, lam_max = st[S_EPS], st[S_LAM]
-    out[:] = start
+    for i in range(n):
+        out[i] = start[i]
     # Each level works on its own columns only (a limb's rows are zero elsewhere): A's
-    # columns `cols[:nk]` copied to Ac, the basis N[:count] in those coordinates.
+    # columns `cols[:nk]` copied to Acn, the basis N[:count] in those coordinates. Element
+    # loops throughout, no array expressions or row views (each costs atomic reference counts).
     cols = np.empty(n, dtype=np.int64)
     basis_mask = np.zeros(n, dtype=np.bool_)
-    Ac = np.empty((m_total, n))
-    u = np.empty(n)
+    Acn = np.empty((m_total, 0))
     count = 0
     nk = 0
     basis_rows = -1  # rows of A the basis N[:count] spans (with basis_mask); -1: none yet
@@ -491,9 +566,9 @@ def priority_step(
         if not same:
             for i in range(n):
                 basis_mask[i] = level_recruit[k, i] and free[i]
-            nk = _gather_columns(A, basis_mask, cols, Ac)
+            Acn = _gather_columns(A, basis_mask, cols)
+            nk = Acn.shape[1]
             count, basis_rows = 0, 0
-        Acn = Ac[:, :nk]
         count = _basis(Acn, basis_rows, c, N, rtol, atol, count)
         basis_rows = c
         if nk == 0:  # every column of the level is clamped or not recruited
@@ -512,15 +587,21 @@ def priority_step(
                 scale2 += Jh[q, j] * Jh[q, j]
             r[q] = e[c + q] - acc
             e2 += e[c + q] * e[c + q]
-            _project_out(N, count, Jh[q])
+            _project_out_row(N, count, Jh, q)
         scale = max(np.sqrt(scale2), atol)
         lam2_lm = lm[k] * e2
         # Fast path: y = (Ĵ Ĵᵀ + λ²)⁻¹ r by Cholesky where its factor certifies σ_min² above
         # the damping threshold ε², the rank threshold and the floor below which Ĵ Ĵᵀ (a Gram
         # matrix: it squares the condition number) cannot be trusted; elsewhere the SVD of Ĵ.
-        S = Jh @ Jh.T
-        for q in range(mk):
-            S[q, q] += lam2_lm
+        S = np.empty((mk, mk))
+        for a in range(mk):
+            for b in range(a + 1):
+                acc = 0.0
+                for j in range(nk):
+                    acc += Jh[a, j] * Jh[b, j]
+                S[a, b] = acc
+                S[b, a] = acc
+            S[a, a] += lam2_lm
         y = np.empty(mk)
         uc = np.zeros(nk)
         floor = max(max(eps * eps, (rtol * scale) ** 2), _GRAM_FLOOR * scale * scale)
@@ -533,31 +614,104 @@ def priority_step(
         else:
             _damped_svd_step(Jh, r, rtol * scale, atol, eps, lam_max, lam2_lm, uc)
         _project_out(N, count, uc)
-        u[:] = 0.0
-        for j in range(nk):
-            u[cols[j]] = uc[j]
+        u = np.zeros(n)
+        _add_scattered(uc, cols, u)
         _limit_step(u, st[S_MAX_STEP], step_scale)
-        out += u
+        for i in range(n):
+            out[i] += u[i]
     if not preserve:
         return 0.0
     # Preservation in the null space of every row, on the free columns.
-    nf = _gather_columns(A, free, cols, Ac)
-    Af = Ac[:, :nf]
+    Af = _gather_columns(A, free, cols)
+    nf = Af.shape[1]
     uc = np.empty(nf)
     for j in range(nf):
         uc[j] = st[S_ALPHA] * pe[cols[j]]
     if not _null_part_gram(Af, uc, _GRAM_FLOOR, atol):
         count = _basis(Af, 0, m_total, N, rtol, atol, 0)
         _project_out(N, count, uc)
-    u[:] = 0.0
-    for j in range(nf):
-        u[cols[j]] = uc[j]
+    u = np.zeros(n)
+    _add_scattered(uc, cols, u)
     _limit_step(u, st[S_MAX_PSTEP], step_scale)
     size = 0.0
     for i in range(n):
         size = max(size, abs(u[i]) / step_scale[i])
-    out += u
+        out[i] += u[i]
     return size
+
+
+@njit(**_JIT)
+def _householder_lq(A, Hv, beta) -> None:
+    """A (m, n), m <= n, reduced in place to [L 0] = A H_0 ... H_{m-1} with L (m, m) lower
+    triangular in A[:, :m]; reflector j is I - beta[j] v vᵀ on coordinates j.., v =
+    Hv[j, j:] (Hv (m, n) scratch). Backward stable: L's singular values are A's."""
+    m, n = A.shape
+    for j in range(m):
+        norm2 = 0.0
+        for i in range(j, n):
+            norm2 += A[j, i] * A[j, i]
+        if norm2 == 0.0:
+            beta[j] = 0.0
+            continue
+        alpha = -np.sqrt(norm2) if A[j, j] >= 0.0 else np.sqrt(norm2)
+        vv = 0.0
+        for i in range(j, n):
+            Hv[j, i] = A[j, i]
+        Hv[j, j] -= alpha
+        for i in range(j, n):
+            vv += Hv[j, i] * Hv[j, i]
+        beta[j] = 2.0 / vv
+        for q in range(j, m):  # rows j.. of A times the reflector
+            d = 0.0
+            for i in range(j, n):
+                d += A[q, i] * Hv[j, i]
+            d *= beta[j]
+            for i in range(j, n):
+                A[q, i] -= d * Hv[j, i]
+
+
+@njit(**_JIT)
+def _jacobi_svd(B, W, sig) -> None:
+    """One-sided (Hestenes) Jacobi SVD of a small square B (m, m), in place: plane rotations
+    W (m, m) orthogonalise B's columns, so B W = U diag(sig) with U's columns B[:, q] / sig[q]
+    and the input B = U diag(sig) Wᵀ. Accurate for small singular values (relative to |B|),
+    unlike an eigen-decomposition of B Bᵀ, which squares the condition number."""
+    m = B.shape[0]
+    for a in range(m):
+        for b in range(m):
+            W[a, b] = 1.0 if a == b else 0.0
+    for _ in range(60):
+        rotated = False
+        for p in range(m - 1):
+            for q in range(p + 1, m):
+                al, be, ga = 0.0, 0.0, 0.0
+                for i in range(m):
+                    al += B[i, p] * B[i, p]
+                    be += B[i, q] * B[i, q]
+                    ga += B[i, p] * B[i, q]
+                if ga == 0.0 or abs(ga) <= 1e-15 * np.sqrt(al * be):
+                    continue
+                rotated = True
+                zeta = (be - al) / (2.0 * ga)
+                t = 1.0 / (abs(zeta) + np.sqrt(1.0 + zeta * zeta))
+                if zeta < 0.0:
+                    t = -t
+                c = 1.0 / np.sqrt(1.0 + t * t)
+                s = c * t
+                for i in range(m):
+                    bp, bq = B[i, p], B[i, q]
+                    B[i, p] = c * bp - s * bq
+                    B[i, q] = s * bp + c * bq
+                    wp, wq = W[i, p], W[i, q]
+                    W[i, p] = c * wp - s * wq
+                    W[i, q] = s * wp + c * wq
+        if not rotated:
+            break
+    for q in range(m):
+        acc = 0.0
+        for i in range(m):
+            acc += B[i, q] * B[i, q]
+        sig[q] = np.sqrt(acc)
 
 
 @njit(**_JIT)
@@ -565,17 +719,78 @@ def _damped_svd_step(Jh, r, sig_floor, atol, eps, lam_max, lam2_lm, u) -> None:
     """u (n,) = Ĵ^{+λ} r from the SVD of Ĵ (mk, n) itself (not of Ĵ Ĵᵀ, which squares the
     condition number and blurs the rank decision): singular values at or below `sig_floor`
     (or atol) count as zero; λ² is Maciejewski-Klein's from the smallest kept one (0 above
-    ε, rising to λ_max² as it falls to 0), or the Levenberg-Marquardt term if larger."""
+    ε, rising to λ_max² as it falls to 0), or the Levenberg-Marquardt term if larger.
+
+    Ĵ = [L 0] Hᵀ by Householder (`_householder_lq`), L = U Σ Wᵀ by Jacobi (`_jacobi_svd`), so
+    Ĵ = U Σ (H [W; 0])ᵀ: a few microseconds for the level sizes here, where LAPACK's SVD
+    costs 7-17 µs in call overhead. A level with more rows than columns (rare) uses LAPACK."""
+    mk, n = Jh.shape
+    if mk > n:
+        _lapack_damped_svd_step(Jh, r, sig_floor, atol, eps, lam_max, lam2_lm, u)
+        return
+    A = Jh.copy()
+    Hv = np.empty((mk, n))
+    beta = np.empty(mk)
+    _householder_lq(A, Hv, beta)
+    B = np.empty((mk, mk))
+    for a in range(mk):
+        for b in range(mk):
+            B[a, b] = A[a, b] if b <= a else 0.0
+    W = np.empty((mk, mk))
+    sig = np.empty(mk)
+    _jacobi_svd(B, W, sig)
+    smin = np.inf
+    for q in range(mk):
+        if sig[q] > sig_floor and sig[q] > atol:
+            smin = min(smin, sig[q])
+    lam2 = _mk_damping(smin, eps, lam_max, lam2_lm)
+    # y = W z with z_q = σ_q / (σ_q² + λ²) (U_q · r) = (B_q · r) / (σ_q² + λ²) (B_q = σ_q U_q)
+    y = np.zeros(mk)
+    for q in range(mk):
+        if not (sig[q] > sig_floor and sig[q] > atol):
+            continue
+        z = 0.0
+        for a in range(mk):
+            z += B[a, q] * r[a]
+        z /= sig[q] * sig[q] + lam2
+        for a in range(mk):
+            y[a] += W[a, q] * z
+    # u = H_0 ... H_{mk-1} [y; 0]
+    for i in range(n):
+        u[i] = 0.0
+    for a in range(mk):
+        u[a] = y[a]
+    for j in range(mk - 1, -1, -1):
+        if beta[j] == 0.0:
+            continue
+        d = 0.0
+        for i in range(j, n):
+            d += Hv[j, i] * u[i]
+        d *= beta[j]
+        for i in range(j, n):
+            u[i] -= d * Hv[j, i]
+
+
+@njit(**_INLINE)
+def _mk_damping(smin, eps, lam_max, lam2_lm) -> float:
+    """λ²: Maciejewski-Klein's from the smallest kept singular value `smin` (inf: none), or
+    the Levenberg-Marquardt term `lam2_lm` if larger."""
+    lam2 = 0.0
+    if eps > 0.0 and lam_max > 0.0 and smin < eps:
+        ratio = smin / eps if np.isfinite(smin) else 0.0
+        lam2 = lam_max * lam_max * (1.0 - ratio * ratio)
+    return max(lam2, lam2_lm)
+
+
+@njit(**_JIT)
+def _lapack_damped_svd_step(Jh, r, sig_floor, atol, eps, lam_max, lam2_lm, u) -> None:
+    """`_damped_svd_step` through LAPACK's SVD, for a level with more rows than columns."""
     U, sig, Vt = np.linalg.svd(Jh, full_matrices=False)
     smin = np.inf
     for q in range(sig.shape[0]):
         if sig[q] > sig_floor and sig[q] > atol:
             smin = min(smin, sig[q])
-    lam2 = 0.0
-    if eps > 0.0 and lam_max > 0.0 and smin < eps:
-        ratio = smin / eps if np.isfinite(smin) else 0.0
-        lam2 = lam_max * lam_max * (1.0 - ratio * ratio)
-    lam2 = max(lam2, lam2_lm)
+    lam2 = _mk_damping(smin, eps, lam_max, lam2_lm)
     n = u.shape[0]
     u[:] = 0.0
     for q in range(sig.shape[0]):
@@ -644,7 +859,7 @@ def _clamped_step(
     return size
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _offset_rotation(R0, theta, idx, out, X, w) -> None:
     """out (3, 3) = exp([ω]x) R0 with ω = theta[idx] (idx (3,)), the offset in the parent's
     frame; exactly R0 where ω is 0."""
@@ -656,7 +871,7 @@ def _offset_rotation(R0, theta, idx, out, X, w) -> None:
     _matmul3(X, R0, out)
 
 
-@njit(**_JIT)
+@njit(**_INLINE)
 def _rotation_between(Ra, Rb, in_parent, idx, out, X, w) -> None:
     """out[idx] (idx (3,)) = the rotation vector that turns Ra onto Rb: log(Rb Raᵀ), an offset
     in the parent's frame, if `in_parent`, else log(Raᵀ Rb), an increment about Ra's own axes;
@@ -677,7 +892,39 @@ def _rotation_between(Ra, Rb, in_parent, idx, out, X, w) -> None:
 
 
 @njit(**_JIT)
-def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, err) -> int:
+def workspace(M, n, m_total, K, L):
+    """The scratch arrays of `solve_frame` (allocated once per span, not per frame): FK R,
+    p, R_par, ax_local; unknown axes and pivots; the stacked error e, Jacobian J and basis N;
+    the preservation error pe and step d; per task the previous error and its steadiness; per
+    level the error norm and its previous value; the free rows' R0, R_free, R_goal; 3x3 and
+    3-vector temporaries."""
+    return (
+        np.empty((M, 3, 3)),
+        np.empty((M, 3)),
+        np.empty((M, 3, 3)),
+        np.empty((M, 3, 3)),
+        np.empty((n, 3)),
+        np.empty((n, 3)),
+        np.empty(m_total),
+        np.empty((m_total, n)),
+        np.empty((m_total, n)),
+        np.zeros(n),
+        np.empty(n),
+        np.full(K, np.inf),
+        np.empty(K, dtype=np.bool_),
+        np.empty(L),
+        np.full(L, np.inf),
+        np.empty((M, 3, 3)),
+        np.empty((M, 3, 3)),
+        np.empty((M, 3, 3)),
+        np.empty((3, 3)),
+        np.empty((3, 3)),
+        np.empty(3),
+    )
+
+
+@njit(**_JIT)
+def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, err, ws, probe) -> int:
     """Iterate frame f from theta (n,) (updated in place) to the solution; err (K,) the final
     errors (clip units). `bounds`, `plan` and `tasks` are the tuples of arrays described in the
     module docstring (`Problem.kernel_args`). `values` (V,) the frame's solver values (scratch:
@@ -715,31 +962,15 @@ def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, err) -> i
     max_it, n_polish = int(st[S_MAX_IT]), int(st[S_POLISH])
     last = max_it + n_polish
     preserve = st[S_PRESERVE] > 0.0
-    R = np.empty((M, 3, 3))
-    p = np.empty((M, 3))
-    R_par = np.empty((M, 3, 3))
-    ax_local = np.empty((M, 3, 3))
-    axis = np.empty((n, 3))
-    pivot = np.empty((n, 3))
-    e = np.empty(m_total)
-    J = np.empty((m_total, n))
-    N = np.empty((m_total, n))
-    pe = np.zeros(n)
-    d = np.empty(n)
-    prev = np.full(K, np.inf)
-    steady = np.empty(K, dtype=np.bool_)
-    level_norm = np.empty(L)
-    prev_level = np.full(L, np.inf)
+    R, p, R_par, ax_local, axis, pivot, e, J, N, pe, d = ws[:11]
+    prev, steady, level_norm, prev_level, R0, R_free, R_goal, T, X, w = ws[11:]
+    pe[:] = 0.0
+    prev[:] = np.inf
+    prev_level[:] = np.inf
     pres_size = 0.0
     polish = False
     polish_left = n_polish
     # Free rows: original rotation R0, current R_free = exp(ω) R0, preservation target R_goal.
-    R0 = np.empty((M, 3, 3))
-    R_free = np.empty((M, 3, 3))
-    R_goal = np.empty((M, 3, 3))
-    T = np.empty((3, 3))
-    X = np.empty((3, 3))
-    w = np.empty(3)
     for r in range(M):
         if free_rot[r]:
             channel_rotation(values, fk_rot_col[r], fk_rot_axis[r], R0[r])
@@ -764,6 +995,12 @@ def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, err) -> i
             steady[k] = abs(err[k] - prev[k]) <= vtol
             stalled = stalled and steady[k]
             prev[k] = err[k]
+        if it == 0 and probe > 0.0:
+            worst = 0.0
+            for k in range(K):
+                worst = max(worst, err[k])
+            if worst > probe:
+                return -1
         stop = stalled or it >= max_it
         if polish:
             polish_left -= 1
@@ -828,8 +1065,16 @@ def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, err) -> i
                 if d[i0] != 0.0 or d[i1] != 0.0 or d[i2] != 0.0:
                     w[0], w[1], w[2] = d[i0], d[i1], d[i2]
                     exp_so3(w, X)
-                    _matmul3(R_free[r], X, T)
-                    R_free[r] = T
+                    for a in range(3):
+                        for b in range(3):
+                            T[a, b] = (
+                                R_free[r, a, 0] * X[0, b]
+                                + R_free[r, a, 1] * X[1, b]
+                                + R_free[r, a, 2] * X[2, b]
+                            )
+                    for a in range(3):
+                        for b in range(3):
+                            R_free[r, a, b] = T[a, b]
         it += 1
 
 
@@ -863,6 +1108,8 @@ def solve_span(
     theta = np.empty(n)
     values = np.empty(base_values.shape[1])
     err = np.empty(K)
+    M = plan[0].shape[0]
+    ws = workspace(M, n, level_start[L], K, L)
     # Start evaluations: the errors of a pose, no iteration.
     st_eval = st.copy()
     st_eval[S_MAX_IT] = 0.0
@@ -879,40 +1126,53 @@ def solve_span(
         warm = False
         for i in range(n):
             warm = warm or carry[i] != 0.0
-        # Continuation, unless the edit carried from the frame before fits this frame far worse
-        # than the original pose does (a cut in the clip, or frames far apart): then the frame
-        # starts from its original pose, as a run's first frame does.
-        # mode 0: evaluate the warm start, 1: evaluate the cold start, 2: solve.
-        for mode in range(0 if warm else 2, 3):
-            if mode == 1 and warm_err.max() <= margin:
-                continue  # the original pose cannot do better by the margin: no need to look
-            if mode == 2 and warm and warm_err.max() > margin:
-                cold = False
-                above_ok = True
-                for lv in range(L):
-                    if above_ok and cold_err[lv] < warm_err[lv] - margin:
-                        cold = True
-                    above_ok = above_ok and cold_err[lv] <= warm_err[lv] + tol
-                if cold:
-                    carry[:] = 0.0
-            use = carry if mode != 1 else zero_target
-            for i in range(n):
-                theta[i] = min(max(theta0[f, i] + use[i], lower[i]), upper[i])
+        # Continuation: the frame starts from the edit carried from the frame before, unless
+        # that start misses some task by more than the margin (the probe) and the original
+        # pose fits this frame far better (a cut in the clip, or frames far apart): then the
+        # frame starts from its original pose, as a run's first frame does.
+        _start(theta, theta0[f], carry, lower, upper)
+        values[:] = base_values[f]
+        probe = margin if warm else 0.0
+        it = solve_frame(f, theta, values, target[j], bounds, plan, tasks, st, lm, err, ws, probe)
+        if it < 0:  # the warm start misses by the margin: compare the original pose's fit
+            _level_max(err, task_level, warm_err)
+            _start(theta, theta0[f], zero_target, lower, upper)
             values[:] = base_values[f]
-            st_used = st if mode == 2 else st_eval
-            tgt = target[j] if mode == 2 else zero_target
-            lm_used = lm if mode == 2 else lm_eval
-            it = solve_frame(f, theta, values, tgt, bounds, plan, tasks, st_used, lm_used, err)
-            if mode < 2:
-                acc = warm_err if mode == 0 else cold_err
-                acc[:] = 0.0
-                for k in range(K):
-                    acc[task_level[k]] = max(acc[task_level[k]], err[k])
+            solve_frame(
+                f, theta, values, zero_target, bounds, plan, tasks, st_eval, lm_eval, err, ws, 0.0
+            )
+            _level_max(err, task_level, cold_err)
+            cold = False
+            above_ok = True
+            for lv in range(L):
+                if above_ok and cold_err[lv] < warm_err[lv] - margin:
+                    cold = True
+                above_ok = above_ok and cold_err[lv] <= warm_err[lv] + tol
+            if cold:
+                carry[:] = 0.0
+            _start(theta, theta0[f], carry, lower, upper)
+            values[:] = base_values[f]
+            it = solve_frame(f, theta, values, target[j], bounds, plan, tasks, st, lm, err, ws, 0.0)
         for i in range(n):
             out_theta[j, i] = theta[i]
             carry[i] = theta[i] - theta0[f, i]
         out_err[j] = err
         out_iter[j] = it
+
+
+@njit(**_INLINE)
+def _start(theta, theta0, carry, lower, upper) -> None:
+    """theta (n,) = theta0 + carry clipped into [lower, upper]."""
+    for i in range(theta.shape[0]):
+        theta[i] = min(max(theta0[i] + carry[i], lower[i]), upper[i])
+
+
+@njit(**_INLINE)
+def _level_max(err, task_level, out) -> None:
+    """out (L,) = the largest error err (K,) of each level."""
+    out[:] = 0.0
+    for k in range(err.shape[0]):
+        out[task_level[k]] = max(out[task_level[k]], err[k])
 
 
 def warm_up(in_subprocess: bool = False) -> None:
