@@ -115,17 +115,23 @@ class PreparedEdit:
         return self.problem.bound
 
     def _span(
-        self, frames: np.ndarray, carry: np.ndarray, lm: np.ndarray, target: np.ndarray
+        self,
+        frames: np.ndarray,
+        carry: np.ndarray,
+        lm: np.ndarray,
+        target: np.ndarray,
+        first_pass: bool = False,
     ) -> tuple[np.ndarray, ...]:
         """Solve `frames` (consecutive, in order) by continuation from `carry` (n,) and the
         damping state `lm` (L,), both updated, with preservation pulling towards `target`
-        (k, n)."""
+        (k, n); with the first pass's looser settings if `first_pass`."""
         pb = self.problem
         k, K = frames.size, len(pb.bound.constraints)
         theta = np.empty((k, pb.n))
         err = np.empty((k, K))
         its = np.empty(k, dtype=np.int64)
-        kernels.solve_span(frames, carry, lm, target, *pb.kernel_args(), theta, err, its)
+        args = pb.kernel_args(first_pass)
+        kernels.solve_span(frames, carry, lm, target, *args, theta, err, its)
         return theta, err, its
 
     @property
@@ -214,7 +220,7 @@ class PreparedEdit:
                 if stop.is_set():
                     return
                 fr = np.arange(a, min(e, a + chunk))
-                first[a - s : a - s + fr.size] = self._span(fr, carry, lm, pb.theta0[fr])[0]
+                first[a - s : a - s + fr.size] = self._span(fr, carry, lm, pb.theta0[fr], True)[0]
                 with ready:
                     done1[0] = a - s + fr.size
                     ready.notify_all()

@@ -93,6 +93,26 @@ def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarr
     return v
 
 
+# The first of the two passes (solver.ik.edit) only feeds the low-pass filter whose output the
+# final pass preserves: its tolerances can be far looser than the final pass's, whose result is
+# the clip. A Gaussian of σ = 50 ms averages over a hundred-fold looser halting point without
+# a trace, and the final pass meets every tolerance; the first pass then takes about half the
+# iterations (no polish; issue 7's benchmarks in benchmarks/RESULTS.md).
+FIRST_PASS_TOLERANCE_FACTOR = 100.0
+FIRST_PASS_PRESERVATION_FACTOR = 3.0
+
+
+def first_pass_settings(v: np.ndarray) -> np.ndarray:
+    """The first pass's settings vector from the final pass's `v` (kernels.N_SETTINGS,): the
+    tolerance and the variation tolerance ×100, the preservation tolerance ×3, no polish."""
+    v = v.copy()
+    v[kn.S_TOL] *= FIRST_PASS_TOLERANCE_FACTOR
+    v[kn.S_VTOL] *= FIRST_PASS_TOLERANCE_FACTOR
+    v[kn.S_PTOL] *= FIRST_PASS_PRESERVATION_FACTOR
+    v[kn.S_POLISH] = 0.0
+    return v
+
+
 def recruited_columns(skeleton: Skeleton, constraint: BoundConstraint) -> np.ndarray:
     """Clip columns a constraint may move: its recruited joints' rotation channels, plus the
     position channels of a recruited root."""
@@ -262,12 +282,14 @@ class Problem:
     def n_levels(self) -> int:
         return int(self.task_args[6].size - 1)
 
-    def kernel_args(self) -> tuple:
+    def kernel_args(self, first_pass: bool = False) -> tuple:
         """The arguments of kernels.solve_span after (frames, carry, lm, target): the original
-        frames, their unknowns, and the bounds, plan and tasks tuples (solver.ik.kernels)."""
+        frames, their unknowns, and the bounds, plan and tasks tuples (solver.ik.kernels), and
+        the settings vector: the first pass's (`first_pass_settings`) if `first_pass`."""
         p = self.plan
         plan = (*p.fk_args(), p.free_rot, p.free_idx, p.dof_col, p.dof_row, p.dof_slot, p.moves)
-        return (self.base_values, self.theta0, self.bounds, plan, self.task_args, self.st)
+        st = first_pass_settings(self.st) if first_pass else self.st
+        return (self.base_values, self.theta0, self.bounds, plan, self.task_args, st)
 
     def unknowns(self, frame: int, channels: np.ndarray) -> np.ndarray:
         """theta (n,) of a pose of `frame` given as clip channels (C,): the inverse of
