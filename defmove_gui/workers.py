@@ -28,6 +28,8 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -45,6 +47,24 @@ from solver.sets.model import BoundSet
 log = logging.getLogger(__name__)
 
 PROGRESS_INTERVAL = 0.25  # s between progress reports within a solve call: each redraws the window
+# The background re-solve runs below the UI's priority (Linux nice values are per thread and
+# the solver's pool threads inherit it): on a machine with few cores its threads would otherwise
+# take the cores the window needs to draw (software OpenGL renders on the CPU too), and the
+# event loop would be late by a redraw or more. The drag preview keeps the normal priority.
+BACKGROUND_NICE = 10
+
+
+def lower_this_threads_priority(nice: int = BACKGROUND_NICE) -> bool:
+    """Raise the calling thread's nice value by `nice` (Linux only: there a thread has its own
+    nice value, and the threads it starts inherit it); True if it was lowered."""
+    if not sys.platform.startswith("linux"):
+        return False
+    tid = threading.get_native_id()
+    try:
+        os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + nice))
+    except OSError:
+        return False
+    return True
 
 
 def warm_up_kernels() -> None:
@@ -344,6 +364,7 @@ class SolveController(QObject):
             self._preview_ready.emit(result)
 
     def _run(self, job: SolveJob) -> None:
+        lower_this_threads_priority()
         done = 0
         total = job.total
         try:

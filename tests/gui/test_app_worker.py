@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import os
+import sys
 import threading
 
 import numpy as np
+import pytest
 
 from defmove_gui import workers
 from solver.ik.edit import edit_clip
@@ -109,3 +112,47 @@ def test_a_solver_failure_is_told_not_swallowed(window, qtbot, solver_spy):
     title, message = window.errors_shown[0]
     assert title == "The solver failed" and "singular matrix in level 2" in message
     assert not window.solver.busy
+
+
+def _nice_of_this_thread() -> int:
+    return os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="per-thread nice is Linux's")
+def test_lowering_a_threads_priority_leaves_the_caller_and_other_threads_alone():
+    seen = {}
+
+    def worker():
+        seen["before"] = _nice_of_this_thread()
+        seen["lowered"] = workers.lower_this_threads_priority(5)
+        seen["after"] = _nice_of_this_thread()
+        child = threading.Thread(target=lambda: seen.setdefault("child", _nice_of_this_thread()))
+        child.start()
+        child.join()
+
+    main = _nice_of_this_thread()
+    t = threading.Thread(target=worker)
+    t.start()
+    t.join()
+    assert seen["lowered"]
+    assert seen["after"] == min(19, seen["before"] + 5)
+    assert seen["child"] == seen["after"]  # the solver's pool threads inherit it
+    assert _nice_of_this_thread() == main
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="per-thread nice is Linux's")
+def test_the_background_solve_runs_below_the_ui_and_the_preview_does_not(window, qtbot, solver_spy):
+    """The UI thread and the drag preview keep their priority; the whole-range re-solve (and
+    the threads it starts) runs `BACKGROUND_NICE` lower, so it never takes the cores the
+    window draws with."""
+    w = window
+    nice = {}
+    solver_spy.hooks["solve"] = lambda n: nice.setdefault("solve", _nice_of_this_thread())
+    solver_spy.hooks["frame"] = lambda n: nice.setdefault("frame", _nice_of_this_thread())
+    ui = _nice_of_this_thread()
+    w.doc.set_frame(w.doc.n_frames // 2)
+    w.actions.set_priority(1, 1)
+    wait_solved(qtbot, w)
+    assert nice["frame"] == ui
+    assert nice["solve"] == min(19, ui + workers.BACKGROUND_NICE)
+    assert _nice_of_this_thread() == ui
