@@ -34,7 +34,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-_JIT = {"cache": True, "nogil": True, "fastmath": False}
+# Reassociation and contraction (fused multiply-add) let LLVM vectorise the dot products the
+# priority step is made of (latency-bound one FMA after the other otherwise): about 20 % of the
+# solve. No finite-math flags: inf and NaN keep their meaning. Results stay deterministic on a
+# machine (the same compiled code), and may differ in the last bits between CPUs.
+_JIT = {"cache": True, "nogil": True, "fastmath": {"reassoc", "contract"}}
 # Small helpers called in the inner loops are inlined into their callers (Numba IR inlining):
 # a call with array arguments otherwise costs atomic reference-count updates on each array
 # (NRT_incref / NRT_decref), which were a quarter of the solve time, and more when two threads

@@ -94,17 +94,19 @@ def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarr
 
 
 # The first of the two passes (solver.ik.edit) only feeds the low-pass filter whose output the
-# final pass preserves: its tolerances can be far looser than the final pass's, whose result is
-# the clip. A Gaussian of σ = 50 ms averages over a hundred-fold looser halting point without
-# a trace, and the final pass meets every tolerance; the first pass then takes about half the
-# iterations (no polish; issue 7's benchmarks in benchmarks/RESULTS.md).
+# final pass preserves: its task tolerances can be far looser than the final pass's, whose
+# result is the clip, and it needs no polish (a Gaussian of σ = 50 ms averages a hundred-fold
+# looser halting point away; the final pass meets every tolerance). The preservation tolerance
+# stays: a first pass halted early on preservation moved the final pass's start enough, on the
+# fair1 reach near full arm extension, to leave one frame's level-2 goal unmet.
 FIRST_PASS_TOLERANCE_FACTOR = 100.0
-FIRST_PASS_PRESERVATION_FACTOR = 3.0
+FIRST_PASS_PRESERVATION_FACTOR = 1.0
 
 
 def first_pass_settings(v: np.ndarray) -> np.ndarray:
     """The first pass's settings vector from the final pass's `v` (kernels.N_SETTINGS,): the
-    tolerance and the variation tolerance ×100, the preservation tolerance ×3, no polish."""
+    tolerance and the variation tolerance x `FIRST_PASS_TOLERANCE_FACTOR`, the preservation
+    tolerance x `FIRST_PASS_PRESERVATION_FACTOR`, no polish."""
     v = v.copy()
     v[kn.S_TOL] *= FIRST_PASS_TOLERANCE_FACTOR
     v[kn.S_VTOL] *= FIRST_PASS_TOLERANCE_FACTOR
