@@ -103,7 +103,7 @@ class PreparedCache:
         with self._lock:
             if self._prep is not None and self._revision == revision:
                 return self._prep
-            prep = prepare_edit(clip, bound)
+            prep = prepare_edit(clip, bound, reuse=self._prep)  # a drag: retargeted
             self.built += 1
             if revision > self._revision:  # a late request never evicts a newer revision
                 self._revision, self._prep = revision, prep

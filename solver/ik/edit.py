@@ -90,13 +90,23 @@ def _frame_indices(frames: range | slice | np.ndarray | None, n_frames: int) -> 
 
 
 def prepare_edit(
-    clip: Clip, bound: BoundSet, settings: SolverSettings | None = None
+    clip: Clip,
+    bound: BoundSet,
+    settings: SolverSettings | None = None,
+    reuse: PreparedEdit | None = None,
 ) -> PreparedEdit:
     """The problem of applying `bound` to `clip`, built once (goal tracks on its active frames,
     the unknowns, the tasks as kernel arrays) and solved many times: `PreparedEdit.solve` for
     frames or the whole clip (what `edit_clip` does), `PreparedEdit.solve_frame` for one frame
-    (the editor's drag)."""
-    return PreparedEdit(build_problem(clip, bound, settings))
+    (the editor's drag). With `reuse`, a preparation for the same clip and settings whose set
+    differs from `bound` in goal values only (a drag) is retargeted instead of built anew: the
+    same result, for the cost of the changed goals' tracks (Problem.retarget)."""
+    st = settings or SolverSettings()
+    if reuse is not None and reuse.clip is clip and reuse.problem.settings == st:
+        problem = reuse.problem.retarget(bound)
+        if problem is not None:
+            return PreparedEdit(problem)
+    return PreparedEdit(build_problem(clip, bound, st))
 
 
 class PreparedEdit:

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import threading
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -26,7 +26,7 @@ from solver.clip import Clip
 from solver.files.units import skeleton_size
 from solver.kinematics import Pose, forward_kinematics
 from solver.rotations import AXIS_INDEX, euler_to_matrix, matrix_to_euler
-from solver.sets.goals import WORLD, activity, goal_tracks
+from solver.sets.goals import WORLD, activity, goal_track, goal_tracks
 from solver.sets.model import BoundConstraint, BoundSet
 from solver.skeleton import Skeleton
 
@@ -252,8 +252,9 @@ class Problem:
 
     `active` (F,) bool: frames where some goal is active (the frames to solve); `base_values`
     (F, V) the original frames as solver values with every limited channel clamped into its
-    range; `theta0` (F, n) their unknowns (the start and the preservation target); the rest is
-    described in solver.ik.kernels.
+    range; `theta0` (F, n) their unknowns (the start and the preservation target);
+    `active_pose` the FK of the original on the active frames (what the goal tracks are made
+    from, kept for `retarget`); the rest is described in solver.ik.kernels.
     """
 
     clip: Clip
@@ -267,6 +268,7 @@ class Problem:
     bounds: tuple
     task_args: tuple
     st: np.ndarray
+    active_pose: Pose
 
     @property
     def lower(self) -> np.ndarray:
@@ -292,6 +294,37 @@ class Problem:
         plan = (*p.fk_args(), p.free_rot, p.free_idx, p.dof_col, p.dof_row, p.dof_slot, p.moves)
         st = first_pass_settings(self.st) if first_pass else self.st
         return (self.base_values, self.theta0, self.bounds, plan, self.task_args, st)
+
+    def retarget(self, bound: BoundSet) -> Problem | None:
+        """This problem with the goal values of `bound`, or None where `bound` differs from
+        this problem's set in more than goal values (`goal_values_only`): what a drag changes.
+        Only the changed constraints' goal tracks are recomputed, by the same code as
+        `build_problem` from the same inputs, so the result is identical to building anew."""
+        old = self.bound
+        if not goal_values_only(old, bound):
+            return None
+        changed = [
+            k
+            for k, (a, b) in enumerate(zip(old.constraints, bound.constraints, strict=True))
+            if any(
+                not np.array_equal(ga.value, gb.value)
+                for ga, gb in zip(a.goals, b.goals, strict=True)
+            )
+        ]
+        if not changed:
+            return replace(self, bound=bound)
+        idx = np.flatnonzero(self.active)
+        pose = self.active_pose
+        term_start, term_point = self.task_args[8], self.task_args[11].copy()
+        for k in changed:
+            track = goal_track(bound.constraints[k], self.clip.times[idx], pose)
+            t0 = int(term_start[k])
+            if len(track.terms) != int(term_start[k + 1]) - t0:
+                return None  # the terms' layout changed after all: build anew
+            for t, term in enumerate(track.terms):
+                term_point[idx, t0 + t] = term.local_point
+        task_args = (*self.task_args[:11], term_point, self.task_args[12])
+        return replace(self, bound=bound, task_args=task_args)
 
     def unknowns(self, frame: int, channels: np.ndarray) -> np.ndarray:
         """theta (n,) of a pose of `frame` given as clip channels (C,): the inverse of
@@ -360,6 +393,37 @@ _POSES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _POSES_LOCK = threading.Lock()
 
 
+def goal_values_only(a: BoundSet, b: BoundSet) -> bool:
+    """True where `b` differs from `a` at most in its goals' values (targets and offsets): the
+    same constraints, effectors, offsets, priorities, rows, recruited joints, goal kinds, frames
+    and timings, limits and preservation. Then the problem's layout, its active frames and its
+    goal weights are the same, and only goal points change (`Problem.retarget`)."""
+    if a is b:
+        return True
+    if (
+        a.preserve_joint_angles != b.preserve_joint_angles
+        or a.set_to_clip != b.set_to_clip
+        or dict(a.limits) != dict(b.limits)
+        or len(a.constraints) != len(b.constraints)
+    ):
+        return False
+    for ca, cb in zip(a.constraints, b.constraints, strict=True):
+        if (
+            ca.priority != cb.priority
+            or ca.effector != cb.effector
+            or not np.array_equal(ca.offset, cb.offset)
+            or tuple(ca.recruit_joints) != tuple(cb.recruit_joints)
+            or not np.array_equal(ca.rows, cb.rows)
+            or ca.hold_when_inactive != cb.hold_when_inactive
+            or len(ca.goals) != len(cb.goals)
+        ):
+            return False
+        for ga, gb in zip(ca.goals, cb.goals, strict=True):
+            if ga.kind != gb.kind or ga.frame != gb.frame or tuple(ga.timing) != tuple(gb.timing):
+                return False
+    return True
+
+
 def original_pose(clip: Clip, frames: np.ndarray | None = None) -> Pose:
     """FK of every frame of `clip` (or of `frames` (k,) only), the whole clip's computed once
     per clip (clips are immutable): the editor prepares a new problem on every move of a drag,
@@ -398,7 +462,8 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
     # frames are never solved, and a short edit of a long clip costs what the edit covers.
     active = active_frames(bound, clip.times)
     idx = np.flatnonzero(active)
-    tracks = goal_tracks(bound, clip.times[idx], original_pose(clip, idx)) if K else ()
+    active_pose = original_pose(clip, idx)
+    tracks = goal_tracks(bound, clip.times[idx], active_pose) if K else ()
     recruited = [recruited_columns(sk, c) for c in bound.constraints]
     columns = np.unique(np.concatenate(recruited)) if K else np.zeros(0, dtype=np.int64)
     needed = {c.effector for c in bound.constraints}
@@ -475,7 +540,18 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
     bounds = (lower, upper, np.isfinite(lower) | np.isfinite(upper), vs, step_scale)
     st_vector = settings_vector(st, size, bound.preserve_joint_angles)
     return Problem(
-        clip, bound, st, size, plan, active, base_values, theta0, bounds, task_args, st_vector
+        clip,
+        bound,
+        st,
+        size,
+        plan,
+        active,
+        base_values,
+        theta0,
+        bounds,
+        task_args,
+        st_vector,
+        active_pose,
     )  # in field order
 
 
