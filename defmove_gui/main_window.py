@@ -29,6 +29,7 @@ from defmove_gui.actions import EditActions
 from defmove_gui.commands import SetEdit
 from defmove_gui.document import Document
 from defmove_gui.edit_slots import SelectionEdits
+from defmove_gui.field_keys import FieldKeys
 from defmove_gui.file_actions import FileActions, dropped_paths
 from defmove_gui.help import ABOUT_TEXT, QUICK_START_HTML
 from defmove_gui.menus import WindowActions, build_menus
@@ -77,6 +78,7 @@ class MainWindow(QMainWindow):
         self.menus = WindowActions(self)
         self.files.recent_menu = build_menus(self, self.menus)
         self.files.rebuild_recent_menu()
+        self.field_keys = FieldKeys(self, self.view)  # menu shortcuts work from every field
         self._connect()
         self._restore_layout()
         self.update_title()
