@@ -114,14 +114,17 @@ def _check_length(
             )
 
 
-def set_to_clip_factor(cset: ConstraintSet, clip: Clip, clip_units: str | None = None) -> float:
+def set_to_clip_factor(
+    cset: ConstraintSet, clip: Clip, clip_units: str | None = None, clip_up: str | None = None
+) -> float:
     """Factor from the set's length unit to the clip's (1.0 for a set in "clip" units).
 
-    `clip_units` overrides the detected clip unit ("auto" or None: detect).
+    `clip_units` overrides the detected clip unit, `clip_up` the up axis its height is measured
+    along ("auto" or None: detect).
     """
     if cset.units == "clip":
         return 1.0
-    clip_unit = detect_clip_units(clip, override_units=clip_units).name
+    clip_unit = detect_clip_units(clip, override_units=clip_units, override_up=clip_up).name
     return UNIT_METRES[cset.units] / UNIT_METRES[clip_unit]
 
 
@@ -255,18 +258,20 @@ def bind_constraint_set(
     clip: Clip,
     clip_units: str | None = None,
     path: str | os.PathLike[str] | None = None,
+    clip_up: str | None = None,
 ) -> BoundSet:
     """`cset` bound to `clip`: joint indices, clip units, world rows, limit columns.
 
-    `clip_units` overrides the clip's detected length unit (only consulted when the set is not
-    in "clip" units); `path` names the set in errors (default: the file it was loaded from).
+    `clip_units` overrides the clip's detected length unit and `clip_up` its up axis (only
+    consulted when the set is not in "clip" units); `path` names the set in errors (default: the
+    file it was loaded from).
     Raises `ConstraintSetError` (unknown joint name with suggestions, a limited channel the
     joint lacks, a duplicated joint...) before anything is solved.
     """
     where = str(path) if path is not None else cset.source
     check_constraint_set(cset, where)
     skel = clip.skeleton
-    factor = set_to_clip_factor(cset, clip, clip_units)
+    factor = set_to_clip_factor(cset, clip, clip_units, clip_up)
     if not (math.isfinite(factor) and factor > 0):
         raise ConstraintSetError(f"unusable unit factor {factor!r}", where, "units")
     resolve = _Resolver(skel)
