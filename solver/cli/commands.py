@@ -50,7 +50,7 @@ def clip_summary(path: str, units: str = "auto", up: str = "auto") -> dict:
 
 
 def run_info(args: argparse.Namespace) -> int:
-    summary = clip_summary(args.clip, args.units, args.up)
+    summary = clip_summary(args.clip, args.clip_units, args.up)
     if args.json:
         print_json(summary)
         return EXIT_OK
@@ -73,7 +73,9 @@ def run_info(args: argparse.Namespace) -> int:
 def run_apply(args: argparse.Namespace) -> int:
     from solver.cli.pipeline import apply_files
 
-    summary = apply_files(args.clip, args.set, args.output, args.report, args.clip_units)
+    summary = apply_files(
+        args.clip, args.set, args.output, args.report, args.clip_units, up=args.up
+    )
     print(
         f"wrote {summary.output}: {summary.solved_frames} of {summary.frames} frames solved "
         f"in {summary.solve_seconds:.2f} s",
@@ -103,14 +105,16 @@ def run_validate(args: argparse.Namespace) -> int:
 
 
 # ------------------------------------------------------------------------------------- batch
-def _batch_job(clip: str, set_path: str, output: str, report: str | None, units: str):
+def _batch_job(
+    clip: str, set_path: str, output: str, report: str | None, units: str, up: str = "auto"
+):
     """Runs in a worker process: returns ("ok", summary) or ("bad"/"internal", message)."""
     from solver.cli.pipeline import apply_set
     from solver.sets.io import load_constraint_set
 
     try:
         cset = load_constraint_set(set_path)
-        return "ok", apply_set(clip, cset, output, report, units, set_path=set_path)
+        return "ok", apply_set(clip, cset, output, report, units, set_path=set_path, up=up)
     except InputError as exc:
         # Name the clip when the message names another file (the set, the output).
         same = exc.path is not None and os.fspath(exc.path) == os.fspath(clip)
@@ -326,7 +330,7 @@ def _run_jobs(args, clips, outputs, jobs, bar, results) -> None:
         # once (taken by another thread, it would wait for the next clip to finish).
         with signals_blocked():
             for i, (clip, (out, report)) in enumerate(zip(clips, outputs, strict=True)):
-                fut = pool.submit(_batch_job, clip, args.set, out, report, args.clip_units)
+                fut = pool.submit(_batch_job, clip, args.set, out, report, args.clip_units, args.up)
                 futures[fut] = i
         for fut in as_completed(futures):
             i = futures[fut]

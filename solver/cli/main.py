@@ -127,6 +127,18 @@ from solver.errors import InputError  # noqa: E402
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT = 0, 1, 2
 CLIP_UNIT_CHOICES = ("auto", "m", "cm", "mm", "in", "cmu")
+UP_CHOICES = ("auto", "x", "y", "z", "-x", "-y", "-z")
+_UP_HELP = "the clip's up axis when detection guesses wrong (default: detected from the motion)"
+_UNITS_HELP = "the clip's length unit when detection guesses wrong (default: detected)"
+
+
+def _clip_options(p: argparse.ArgumentParser, *unit_flags: str) -> None:
+    """--clip-units (and its older spellings) and --up, as the contract shares them."""
+    p.add_argument(
+        *unit_flags, dest="clip_units", choices=CLIP_UNIT_CHOICES, default="auto", help=_UNITS_HELP
+    )
+    p.add_argument("--up", choices=UP_CHOICES, default="auto", help=_UP_HELP)
+
 
 log = logging.getLogger("defmove")
 
@@ -142,22 +154,21 @@ def _parser() -> argparse.ArgumentParser:
     info = sub.add_parser("info", help="skeleton and clip summary")
     info.add_argument("clip", metavar="CLIP.bvh")
     info.add_argument("--json", action="store_true", help="print one JSON object")
-    info.add_argument("--units", choices=CLIP_UNIT_CHOICES, default="auto", help="override units")
-    info.add_argument("--up", choices=("auto", "x", "y", "z"), default="auto", help="override up")
+    _clip_options(info, "--clip-units", "--units")
 
     apply = sub.add_parser("apply", help="apply a constraint set to a clip")
     apply.add_argument("clip", metavar="CLIP.bvh")
     apply.add_argument("set", metavar="SET.json")
     apply.add_argument("-o", "--output", required=True, metavar="OUT.bvh")
     apply.add_argument("--report", metavar="REPORT.json", help="write per-frame errors as JSON")
-    apply.add_argument("--clip-units", choices=CLIP_UNIT_CHOICES, default="auto")
+    _clip_options(apply, "--clip-units")
 
     batch = sub.add_parser("batch", help="apply a constraint set to many clips in parallel")
     batch.add_argument("set", metavar="SET.json")
     batch.add_argument("clips", nargs="+", metavar="CLIP.bvh")
     batch.add_argument("-o", "--output-dir", required=True, metavar="OUTDIR")
     batch.add_argument("--jobs", "-j", type=int, default=None, help="parallel processes")
-    batch.add_argument("--clip-units", choices=CLIP_UNIT_CHOICES, default="auto")
+    _clip_options(batch, "--clip-units")
     batch.add_argument("--reports", action="store_true", help="also write OUTDIR/NAME.report.json")
 
     validate = sub.add_parser("validate", help="check a constraint set (against a clip)")
@@ -212,10 +223,24 @@ def _run(argv: Sequence[str] | None) -> int:
             "validate": commands.run_validate,
         }[args.command]
         return command(args)
+    except BrokenPipeError:  # `defmove info ... | head`: the reader has all it wanted
+        _quiet_stdout()
+        return EXIT_OK
     except Exception as exc:
         if was_interrupted():  # the signal's KeyboardInterrupt, turned into another error by a
             raise KeyboardInterrupt from None  # library (numpy's import makes it ImportError)
         return _failed(exc)
+
+
+def _quiet_stdout() -> None:
+    """stdout's reader went away: point stdout at /dev/null so that nothing more written (the
+    interpreter's last flush included) raises BrokenPipeError again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # no real stdout: nothing to quiet
+        pass
 
 
 def _failed(exc: Exception) -> int:

@@ -32,7 +32,7 @@ class ApplySummary:
 
 
 def units_override(clip_units: str | None) -> str | None:
-    """`--clip-units auto` means detect: no override."""
+    """`--clip-units auto` (or `--up auto`) means detect: no override."""
     return None if clip_units in (None, "auto") else clip_units
 
 
@@ -154,8 +154,12 @@ def apply_set(
     report: str | Path | None = None,
     clip_units: str | None = None,
     set_path: str | None = None,
+    up: str | None = None,
 ) -> ApplySummary:
-    """Read `clip_path`, apply `cset`, write the edited clip (and the report) atomically."""
+    """Read `clip_path`, apply `cset`, write the edited clip (and the report) atomically.
+
+    `clip_units` and `up` override the clip's detected unit and up axis ("auto" or None:
+    detect); the up axis decides the height the unit is judged by."""
     from solver.cli.report import check_finite_result, dump_report, edit_report
     from solver.files.bvh import format_bvh, read_bvh
     from solver.ik import kernels
@@ -164,7 +168,13 @@ def apply_set(
 
     check_output_paths([clip_path, set_path or cset.source], [output, report])
     clip = read_bvh(clip_path)
-    bound = bind_constraint_set(cset, clip, clip_units=units_override(clip_units), path=set_path)
+    bound = bind_constraint_set(
+        cset,
+        clip,
+        clip_units=units_override(clip_units),
+        path=set_path,
+        clip_up=units_override(up),
+    )
     # Load (or on a fresh install, compile) the kernels first: solve_seconds is the solve.
     kernels.warm_up()
     result = edit_clip(clip, bound)
@@ -197,9 +207,10 @@ def apply_files(
     output: str | Path,
     report: str | Path | None = None,
     clip_units: str | None = None,
+    up: str | None = None,
 ) -> ApplySummary:
     from solver.sets.io import load_constraint_set
 
     check_output_paths([clip_path, set_path], [output, report])  # before anything is read
     cset = load_constraint_set(set_path)
-    return apply_set(clip_path, cset, output, report, clip_units, set_path=str(set_path))
+    return apply_set(clip_path, cset, output, report, clip_units, set_path=str(set_path), up=up)
