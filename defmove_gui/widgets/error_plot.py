@@ -2,20 +2,58 @@
 
 A met constraint lies on zero; a low-priority constraint that gives way to a higher one rises
 where it does. The x axis is linked to the timeline's, so both scroll and zoom together.
+
+The plot tells the truth at a glance rather than autoscaling to noise: an error below the
+solver's tolerance (`SolverSettings.tolerance`, a fraction of the figure's size) is drawn as 0,
+the y range never shrinks below `FLOOR_FRACTION` of the figure's size (so residuals of 4e-5 on a
+met constraint are a flat line at the bottom, not 0-40 spikes, and a zero curve does not get a
++-400 axis), the axis has no SI multiplier, its unit is in words ("cm", "CMU units (~ 5.6 cm)"),
+and hovering shows each constraint's exact error at that frame.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import Qt, QTimer
+from PySide6.QtCore import QPointF, Qt, QTimer
 from PySide6.QtGui import QColor
 from PySide6.QtWidgets import QVBoxLayout, QWidget
 
 from defmove_gui.colors import priority_color
 from defmove_gui.document import Document
+from solver.files.units import CMU_UNIT_METRES, skeleton_size
+from solver.ik.problem import SolverSettings
 
 AXIS_WIDTH = 190  # the same as the timeline's, so both time axes line up
+FLOOR_FRACTION = 0.01  # the y range covers at least 1 % of the figure's size
+HEADROOM = 1.12  # above the highest curve
+
+UNIT_WORDS = {
+    "m": "m",
+    "cm": "cm",
+    "mm": "mm",
+    "in": "inches",
+    "cmu": f"CMU units (≈ {CMU_UNIT_METRES * 100:.1f} cm)",
+    "clip": "clip units",
+}
+
+
+def unit_words(unit: str) -> str:
+    """A length unit as the axis says it: "cm", "inches", "CMU units (≈ 5.6 cm)"."""
+    return UNIT_WORDS.get(unit, unit)
+
+
+def shown_errors(errors: np.ndarray, tolerance: float) -> np.ndarray:
+    """Errors as drawn: below `tolerance` (met, to the solver) exactly 0."""
+    e = np.asarray(errors, dtype=np.float64)
+    return np.where(np.abs(e) < tolerance, 0.0, e)
+
+
+def y_range(shown: np.ndarray, floor: float) -> tuple[float, float]:
+    """0 to the highest shown error with some headroom, never less than `floor`."""
+    finite = shown[np.isfinite(shown)] if shown.size else shown
+    top = float(finite.max()) if finite.size else 0.0
+    return 0.0, max(floor, top * HEADROOM)
 
 
 def level_index(priorities: list[int]) -> dict[int, int]:
@@ -42,12 +80,27 @@ class ErrorPlot(QWidget):
         pi.hideButtons()
         pi.setMenuEnabled(False)
         pi.getViewBox().setMouseEnabled(x=False, y=False)
-        # x follows the timeline (linked), only y fits the curves.
-        pi.getViewBox().enableAutoRange(x=False, y=True)
+        # x follows the timeline (linked); y is set from the curves with a floor (refresh_data)
+        pi.getViewBox().enableAutoRange(x=False, y=False)
+        pi.getViewBox().setDefaultPadding(0.0)
         pi.getAxis("left").setWidth(AXIS_WIDTH)
+        pi.getAxis("left").enableAutoSIPrefix(False)  # no "x1e-06" to be cut off
         pi.showGrid(x=False, y=True, alpha=0.15)
         pi.getAxis("left").setLabel("error")
         self._unit = ""
+        self.tolerance = 0.0  # set units: below it an error is drawn as 0
+        self.floor = 1.0  # set units: the least y range
+        self.hover_text = ""
+        self.hover = pg.TextItem(
+            "", color=(230, 232, 236), anchor=(0.0, 0.0), fill=(30, 31, 34, 220)
+        )
+        self.hover.setZValue(50)
+        self.hover.setVisible(False)
+        self.plot.addItem(self.hover, ignoreBounds=True)
+        self.hover_line = pg.InfiniteLine(angle=90, pen=pg.mkPen(QColor(200, 200, 210, 90)))
+        self.hover_line.setVisible(False)
+        self.plot.addItem(self.hover_line, ignoreBounds=True)
+        self.plot.scene().sigMouseMoved.connect(self._mouse_moved)
         self.legend = pi.addLegend(offset=(-10, 2), labelTextSize="8pt", brush=(30, 31, 34, 200))
         self.cursor = pg.InfiniteLine(angle=90, pen=pg.mkPen(QColor(255, 210, 80, 160)))
         self.plot.addItem(self.cursor)
@@ -71,10 +124,21 @@ class ErrorPlot(QWidget):
             self.cursor.setValue(self.doc.time)
 
     def set_unit(self, unit: str) -> None:
-        """The length unit the errors are in (the set's), shown on the axis."""
+        """The length unit the errors are in (the set's: a key of UNIT_METRES), shown in words
+        on the axis."""
         if unit != self._unit:
             self._unit = unit
-            self.plot.getPlotItem().getAxis("left").setLabel(f"error ({unit})" if unit else "error")
+            label = f"error ({unit_words(unit)})" if unit else "error"
+            self.plot.getPlotItem().getAxis("left").setLabel(label)
+
+    def _scale(self) -> None:
+        """Tolerance and floor in the set's units, from the figure's size."""
+        doc = self.doc
+        size = skeleton_size(doc.clip.skeleton) / doc.set_to_clip  # type: ignore[union-attr]
+        if not np.isfinite(size) or size <= 0.0:
+            size = 1.0
+        self.tolerance = SolverSettings().tolerance * size
+        self.floor = FLOOR_FRACTION * size
 
     def _key(self) -> tuple:
         """What the curves depend on: names and priorities (a goal edit keeps them)."""
@@ -101,9 +165,60 @@ class ErrorPlot(QWidget):
         doc = self.doc
         if doc.clip is None:
             return
+        self._scale()
         times = doc.clip.times
-        errors = doc.errors
+        shown = shown_errors(doc.errors, self.tolerance)
         for k, curve in enumerate(self.curves):
-            if k < errors.shape[1]:
-                curve.setData(times, np.asarray(errors[:, k]))
+            if k < shown.shape[1]:
+                curve.setData(times, shown[:, k])
+        lo, hi = y_range(shown, self.floor)
+        self.plot.getPlotItem().getViewBox().setYRange(lo, hi, padding=0.0)
         self.cursor.setValue(doc.time)
+
+    def y_view_range(self) -> tuple[float, float]:
+        """The y range shown (set units)."""
+        lo, hi = self.plot.getPlotItem().getViewBox().viewRange()[1]
+        return float(lo), float(hi)
+
+    # ------------------------------------------------------------------ hover
+    def _mouse_moved(self, scene_pos: QPointF) -> None:
+        vb = self.plot.getPlotItem().getViewBox()
+        if self.doc.clip is None or not vb.sceneBoundingRect().contains(scene_pos):
+            self.hover.setVisible(False)
+            self.hover_line.setVisible(False)
+            return
+        p = vb.mapSceneToView(scene_pos)
+        self.show_hover(p.x())
+        (x0, x1), (_y0, y1) = vb.viewRange()
+        # the box on the side of the cursor with room, at the top
+        self.hover.setAnchor((1.0, 0.0) if p.x() > 0.5 * (x0 + x1) else (0.0, 0.0))
+        self.hover.setPos(p.x(), y1)
+
+    def show_hover(self, t: float) -> str:
+        """The exact errors at the frame nearest time `t` (also shown by the mouse)."""
+        doc = self.doc
+        if doc.clip is None or not self.curves:
+            self.hover_text = ""
+            return ""
+        f = int(np.clip(round(t / doc.frame_time), 0, doc.n_frames - 1))
+        unit = unit_words(self._unit) if self._unit else ""
+        lines = [f"frame {f}  ({f * doc.frame_time:.3f} s)"]
+        for k, c in enumerate(doc.cset.constraints):
+            if k >= doc.errors.shape[1]:
+                break
+            e = float(doc.errors[f, k])
+            met = "  met" if abs(e) < self.tolerance else ""
+            lines.append(f"{c.name} · P{c.priority}: {e:.4g} {unit}{met}")
+        if doc.pending[f]:
+            lines.append("(solving…)")
+        self.hover_text = "\n".join(lines)
+        self.hover.setText(self.hover_text)
+        self.hover.setVisible(True)
+        self.hover_line.setValue(f * doc.frame_time)
+        self.hover_line.setVisible(True)
+        return self.hover_text
+
+    def leaveEvent(self, ev) -> None:  # noqa: N802 - Qt API
+        self.hover.setVisible(False)
+        self.hover_line.setVisible(False)
+        super().leaveEvent(ev)

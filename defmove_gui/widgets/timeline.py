@@ -8,13 +8,18 @@ their order); dragging the bar shifts all four, kept inside the clip. Either dra
 started / moved / finished so the window can show it live and push one undo command at the
 end, or cancelled (`cancel_drag`). The frame cursor moves `Document.frame` directly: moving the
 cursor is not an edit.
+
+Once a solve is complete, the frames where the edit adds a jump (the smoothness measure's
+`excess_jumps`: a joint's rotation changing by more than the bound beyond the original's own
+jerk, `solver.ik.smoothness`) are marked on the ruler by red triangles; hovering one says which
+joints jump and by how much. Hovering a goal row says its activity at that frame.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import QRectF, Qt, Signal
+from PySide6.QtCore import QRectF, Qt, QTimer, Signal
 from PySide6.QtGui import QBrush, QColor, QPen
 from PySide6.QtWidgets import (
     QGraphicsRectItem,
@@ -27,10 +32,13 @@ from defmove_gui.commands import ordered_timing
 from defmove_gui.document import Document
 from defmove_gui.widgets.timeline_items import FrameAxis, GoalBar, ScrubViewBox, TimingHandle
 from defmove_gui.widgets.transport import Transport
+from solver.ik.smoothness import edit_smoothness
 from solver.sets.goals import activity
 
 AXIS_WIDTH = 190  # room for "name · P1 · kind" row labels; the error plot uses the same
 RULER = 0.7  # height of the ruler band above the first row, in rows
+JUMP_COLOR = QColor(255, 70, 90)
+SMOOTHNESS_DELAY_MS = 200  # after the last solved chunk
 
 
 class Timeline(QWidget):
@@ -57,6 +65,11 @@ class Timeline(QWidget):
         self._shown_duration = -1.0
         self._drag_timing: tuple[float, float, float, float] | None = None
         self._bar_drag: tuple[int, float] | None = None  # (row, time pressed)
+        self.jumps: dict[int, list[tuple[str, float]]] = {}  # frame -> [(joint, degrees)]
+        self._smooth_timer = QTimer(self)
+        self._smooth_timer.setSingleShot(True)
+        self._smooth_timer.setInterval(SMOOTHNESS_DELAY_MS)
+        self._smooth_timer.timeout.connect(self.refresh_jumps)
         self._build()
         doc.subscribe(self._on_doc)
         self.refresh_all()
@@ -111,14 +124,28 @@ class Timeline(QWidget):
         self.cursor.setZValue(30)
         self.cursor.sigDragged.connect(lambda line: self.scrub_to(line.value()))
         self.plot.addItem(self.cursor)
+        self.jump_marks = pg.ScatterPlotItem(
+            symbol="t",  # a triangle pointing down, into the rows
+            size=11,
+            pen=pg.mkPen(QColor(20, 20, 24), width=1),
+            brush=pg.mkBrush(JUMP_COLOR),
+            hoverable=True,
+            tip=lambda x, y, data: data,
+        )
+        self.jump_marks.setZValue(25)
+        self.plot.addItem(self.jump_marks)
         layout.addWidget(self.plot, 1)
 
     # ------------------------------------------------------------------ model -> view
     def _on_doc(self, event: str) -> None:
         if event == "clip":
             self.refresh_all()
+            self.set_jumps({})
         elif event == "set":
             self.refresh_rows()
+        elif event == "solution":
+            if not self.doc.pending.any():
+                self._smooth_timer.start()
         elif event == "frame":
             self.refresh_cursor()
         elif event == "selection":
@@ -203,6 +230,46 @@ class Timeline(QWidget):
             f"{self.doc.cset.constraints[k].name}: {goal.kind} goal in {goal.frame}, "
             f"timing [{t}] s. Green: off, red: fully on. Double-click to select."
         )
+
+    # ------------------------------------------------------------------ jumps
+    def refresh_jumps(self) -> None:
+        """Measure the solved edit's smoothness and mark its jumps (nothing while frames are
+        still being solved: a half-solved clip jumps where old and new solutions meet)."""
+        doc = self.doc
+        if doc.clip is None or doc.pending.any():
+            return
+        jumps: dict[int, list[tuple[str, float]]] = {}
+        if doc.cset.constraints:
+            for j in edit_smoothness(doc.clip, doc.edited_clip()).excess_jumps():
+                jumps.setdefault(j.frame, []).append((j.joint, j.value))
+        self.set_jumps(jumps)
+
+    def set_jumps(self, jumps: dict[int, list[tuple[str, float]]]) -> None:
+        """Mark `jumps` (frame -> [(joint, degrees)]) on the ruler."""
+        self.jumps = jumps
+        dt = self.doc.frame_time
+        frames = sorted(jumps)
+        tips = []
+        for f in frames:
+            worst = sorted(jumps[f], key=lambda jv: -jv[1])
+            named = ", ".join(f"{name} {deg:.1f}°" for name, deg in worst[:4])
+            more = f" and {len(worst) - 4} more" if len(worst) > 4 else ""
+            tips.append(f"Jump at frame {f}: {named}{more} in one frame (beyond the original's)")
+        self.jump_marks.setData(x=[f * dt for f in frames], y=[-RULER / 2] * len(frames), data=tips)
+
+    def row_activity_at(self, row: int, t: float) -> tuple[int, float]:
+        """(frame, activity) of row's goal at the frame nearest time `t`."""
+        k, g = self.rows[row]
+        doc = self.doc
+        f = int(np.clip(round(t / doc.frame_time), 0, max(doc.n_frames - 1, 0)))
+        timing = doc.cset.constraints[k].goals[g].timing
+        return f, float(activity(np.array([f * doc.frame_time]), tuple(timing))[0])
+
+    def row_hover_tip(self, row: int, t: float) -> str:
+        """What a goal row's tooltip says with the mouse at time `t`: the activity there."""
+        f, a = self.row_activity_at(row, t)
+        k, g = self.rows[row]
+        return f"activity {a:.2f} at frame {f} ({100 * a:.0f} % on)\n" + self._row_tip(k, g)
 
     def refresh_cursor(self) -> None:
         doc = self.doc

@@ -139,6 +139,14 @@ class GoalBar(pg.ImageItem):
         self.timeline, self.row = timeline, row
         self._dragging = False
 
+    def hoverEvent(self, ev):  # noqa: N802 - pyqtgraph API
+        """The tooltip follows the mouse: the goal's activity at the frame under it."""
+        vb = self.getViewBox()
+        if ev.isExit() or vb is None or not 0 <= self.row < len(self.timeline.rows):
+            return
+        t = vb.mapSceneToView(ev.scenePos()).x()
+        self.setToolTip(self.timeline.row_hover_tip(self.row, t))
+
     def mouseDragEvent(self, ev):  # noqa: N802 - pyqtgraph API
         if ev.button() != Qt.MouseButton.LeftButton:
             ev.ignore()

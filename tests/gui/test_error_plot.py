@@ -1,0 +1,142 @@
+"""The error plot tells the truth at a glance (issue 8, item 6); the timeline marks the edit's
+jumps and says a row's activity on hover (items 6 and 8)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from PySide6.QtCore import Qt
+from PySide6.QtWidgets import QApplication
+
+from defmove_gui.widgets.error_plot import FLOOR_FRACTION, shown_errors, unit_words, y_range
+from solver.files.units import skeleton_size
+from solver.ik.problem import SolverSettings
+from solver.ik.smoothness import edit_smoothness
+from tests.gui.conftest import mouse, wait_solved
+
+
+def figure_size(w) -> float:
+    return skeleton_size(w.doc.clip.skeleton) / w.doc.set_to_clip
+
+
+def curve_y(curve) -> np.ndarray:
+    return np.asarray(curve.getData()[1])
+
+
+def test_a_zero_curve_gets_the_floor_not_an_axis_blown_up_from_nothing(window):
+    w, ep = window, window.error_plot
+    w.doc.errors[:] = 0.0
+    ep.refresh_data()
+    QApplication.processEvents()
+    lo, hi = ep.y_view_range()
+    assert lo == pytest.approx(0.0, abs=1e-12)
+    assert hi == pytest.approx(FLOOR_FRACTION * figure_size(w), rel=1e-6)
+    assert all((curve_y(c) == 0.0).all() for c in ep.curves)
+
+
+def test_noise_below_the_tolerance_is_drawn_as_zero_and_the_floor_holds(window):
+    w, ep = window, window.error_plot
+    size = figure_size(w)
+    tol = SolverSettings().tolerance * size
+    rng = np.random.default_rng(3)
+    noise = rng.uniform(0.0, 0.9 * tol, w.doc.errors.shape)
+    noise[::7, 0] = 4e-5 * size / 170  # residuals of 4e-5 on a 170 cm figure, above tolerance
+    w.doc.errors[:] = noise
+    ep.refresh_data()
+    QApplication.processEvents()
+    y0 = curve_y(ep.curves[0])
+    assert (y0[1::7] == 0.0).all()  # below tolerance: exactly 0
+    _lo, hi = ep.y_view_range()
+    assert hi == pytest.approx(0.01 * size, rel=1e-6)  # the floor, not 0-40 spikes of noise
+    assert noise.max() < 0.01 * hi
+    # no SI multiplier ("x1e-06") on the axis
+    assert ep.plot.getPlotItem().getAxis("left").autoSIPrefixScale == 1.0
+
+
+def test_a_real_error_sets_the_range_above_the_floor(window):
+    w, ep = window, window.error_plot
+    big = 0.2 * figure_size(w)
+    w.doc.errors[:] = 0.0
+    w.doc.errors[10, 1] = big
+    ep.refresh_data()
+    QApplication.processEvents()
+    _lo, hi = ep.y_view_range()
+    assert big < hi < 1.3 * big
+
+
+def test_pure_helpers():
+    assert (shown_errors(np.array([1e-7, 2e-6, -1e-9]), 1e-6) == [0.0, 2e-6, 0.0]).all()
+    assert y_range(np.zeros((5, 2)), 0.3) == (0.0, 0.3)
+    assert y_range(np.zeros((0, 0)), 0.3) == (0.0, 0.3)
+    assert y_range(np.array([[1.0, 2.0]]), 0.3)[1] == pytest.approx(2.24)
+    assert unit_words("cmu") == "CMU units (≈ 5.6 cm)"
+    assert unit_words("cm") == "cm" and unit_words("in") == "inches"
+
+
+def test_the_axis_says_its_unit_in_words(window):
+    ep = window.error_plot
+    label = ep.plot.getPlotItem().getAxis("left").labelText
+    unit = window.view_link.units.name
+    assert label == f"error ({unit_words(unit)})"
+    ep.set_unit("cmu")
+    assert ep.plot.getPlotItem().getAxis("left").labelText == "error (CMU units (≈ 5.6 cm))"
+
+
+def test_hover_shows_the_exact_error_at_the_frame(window, qtbot):
+    w, ep = window, window.error_plot
+    f = w.doc.n_frames // 2
+    w.doc.errors[f, 1] = 1.23456
+    text = ep.show_hover(f * w.doc.frame_time)
+    assert f"frame {f}" in text and "right wrist · P2: 1.235" in text
+    # and under a real mouse over the plot
+    vb = ep.plot.getPlotItem().getViewBox()
+    from PySide6.QtCore import QPointF
+
+    scene = vb.mapViewToScene(QPointF(f * w.doc.frame_time, 0.5 * sum(ep.y_view_range())))
+    xy = ep.plot.mapFromScene(scene)
+    ep.hover_text = ""
+    mouse(ep.plot.viewport(), "move", (xy.x(), xy.y()), buttons=Qt.MouseButton.NoButton)
+    qtbot.waitUntil(lambda: ep.hover.isVisible(), timeout=2000)
+    assert (
+        f"frame {f}" in ep.hover_text
+        or f"frame {f - 1}" in ep.hover_text
+        or (f"frame {f + 1}" in ep.hover_text)
+    )
+
+
+def test_jumps_of_the_edit_are_marked_on_the_timeline(window, qtbot):
+    w, tl = window, window.timeline
+    doc = w.doc
+    # an abrupt goal: fully on from one frame to the next, far from the wrist -> pops
+    t = doc.clip.duration
+    mid = round(0.5 * t / doc.frame_time) * doc.frame_time
+    w.actions.set_goal_timing(1, 0, (mid, mid, t, t))
+    wait_solved(qtbot, w)
+    qtbot.waitUntil(lambda: bool(tl.jumps), timeout=5000)
+    expected = sorted(
+        {j.frame for j in edit_smoothness(doc.clip, doc.edited_clip()).excess_jumps()}
+    )
+    assert sorted(tl.jumps) == expected
+    xs = np.asarray(tl.jump_marks.getData()[0])
+    np.testing.assert_allclose(np.sort(xs), np.array(expected) * doc.frame_time)
+    f_mid = round(mid / doc.frame_time)
+    assert any(abs(f - f_mid) <= 2 for f in expected)
+    tips = [p.data() for p in tl.jump_marks.points()]
+    assert all(tip.startswith("Jump at frame") and "°" in tip for tip in tips)
+
+
+def test_a_goal_row_says_its_activity_under_the_mouse(window, qtbot):
+    w, tl = window, window.timeline
+    from tests.gui.test_timeline import to_pixels
+
+    goal = w.doc.cset.constraints[1].goals[0]
+    r = tl.rows.index((1, 0))
+    t_on = 0.5 * (goal.timing[1] + goal.timing[2])
+    xy = to_pixels(tl, t_on, r + 0.5)
+    mouse(tl.plot.viewport(), "move", xy, buttons=Qt.MouseButton.NoButton)
+    qtbot.waitUntil(lambda: tl._row_items[r].toolTip().startswith("activity"), timeout=2000)
+    assert tl._row_items[r].toolTip().startswith("activity 1.00 at frame")
+    t_ramp = 0.5 * (goal.timing[0] + goal.timing[1])
+    f, a = tl.row_activity_at(r, t_ramp)
+    assert 0.0 < a < 1.0
+    assert tl.row_hover_tip(r, t_ramp).startswith(f"activity {a:.2f} at frame {f}")
