@@ -192,6 +192,15 @@ def _floats(values: Iterable[float]) -> list[float]:
     return [float(x) for x in values]
 
 
+# Timings are written rounded to the microsecond: a time computed from frames and drags
+# (2.8534840000000004) is saved as 2.853484. Rounding keeps their order (it never decreases).
+TIMING_DECIMALS = 6
+
+
+def _seconds(values: Iterable[float]) -> list[float]:
+    return [round(float(x), TIMING_DECIMALS) + 0.0 for x in values]  # + 0.0: no "-0.0"
+
+
 def _with_extra(known: dict[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
     """`known` followed by a deep copy of the unknown fields kept from the input."""
     known.update(copy.deepcopy(dict(extra)))
@@ -202,7 +211,7 @@ def _goal_to_dict(g: Goal) -> dict[str, Any]:
     d: dict[str, Any] = {"kind": g.kind}
     d["target" if g.kind == "position" else "offset"] = _floats(g.value)
     d["frame"] = g.frame
-    d["timing"] = _floats(g.timing)
+    d["timing"] = _seconds(g.timing)
     return _with_extra(d, g.extra)
 
 

@@ -384,7 +384,10 @@ _name = st.text(min_size=1, max_size=12)
 
 @st.composite
 def _timing(draw):
-    return tuple(sorted(draw(st.lists(_num, min_size=4, max_size=4))))
+    # Timings are saved to the microsecond (solver.sets.io.TIMING_DECIMALS): a set that
+    # round-trips exactly has them on that grid (test_timing_rounding covers the rest).
+    values = draw(st.lists(_num, min_size=4, max_size=4))
+    return tuple(sorted(round(x, 6) + 0.0 for x in values))
 
 
 _goal = st.builds(
