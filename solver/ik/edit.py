@@ -247,6 +247,8 @@ class PreparedEdit:
                         while done1[0] < need and not stop.is_set():
                             ready.wait(0.05)
                     target = self._smoothed_target(s, e, a, fr[-1] + 1, first)
+                    if a == s:  # the run's first frame starts from the first pass's solution
+                        carry = first[0] - pb.theta0[s]
                 else:
                     target = pb.theta0[fr]
                 if stop.is_set():

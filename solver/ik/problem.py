@@ -216,10 +216,14 @@ class FKPlan:
                 for a, c in enumerate(cols):
                     free_idx[r, a] = position[c]
                     dof_slot[position[c]] = 6 + a
-        moves = np.zeros((M, columns.size), dtype=bool)
-        for i, a in enumerate(dof_joint):
-            below = [a, *skeleton.descendants(int(a))]
-            moves[row[below][row[below] >= 0], i] = True
+        # moves[r, i]: unknown i's joint is row r's joint or one of its ancestors. in_chain
+        # (J, J) [j, a]: a is j or an ancestor of j, row by row in topological order.
+        in_chain = np.zeros((skeleton.n_joints, skeleton.n_joints), dtype=bool)
+        for j, par in enumerate(skeleton.parents):
+            if par >= 0:
+                in_chain[j] = in_chain[par]
+            in_chain[j, j] = True
+        moves = np.ascontiguousarray(in_chain[np.ix_(joints, dof_joint)])
         return FKPlan(
             columns=columns,
             joints=joints,
@@ -252,7 +256,8 @@ class Problem:
 
     `active` (F,) bool: frames where some goal is active (the frames to solve); `base_values`
     (F, V) the original frames as solver values with every limited channel clamped into its
-    range; `theta0` (F, n) their unknowns (the start and the preservation target);
+    range; `theta0` (F, n) their unknowns (the start and the preservation target); both are
+    filled on the active frames only (zero elsewhere: never solved nor read);
     `active_pose` the FK of the original on the active frames (what the goal tracks are made
     from, kept for `retarget`); the rest is described in solver.ik.kernels.
     """
@@ -471,8 +476,12 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
     plan = FKPlan.build(sk, columns, needed, frozenset(int(c) for c in bound.limits))
     size = skeleton_size(sk)
     lower, upper = _limit_arrays(sk, plan.columns, bound.limits)
-    base_values = solver_values(sk, clamp_limits(clip.channels, bound.limits))
-    theta0 = np.ascontiguousarray(np.clip(base_values[:, plan.columns], lower, upper))
+    # The original frames as solver values and unknowns, filled on the active frames only (the
+    # only ones solved or read; zero elsewhere): a short edit of a long clip costs what it covers.
+    base_values = np.zeros((F, sk.n_channels + 1))
+    base_values[idx] = solver_values(sk, clamp_limits(clip.channels[idx], bound.limits))
+    theta0 = np.zeros((F, plan.columns.size))
+    theta0[idx] = np.clip(base_values[idx][:, plan.columns], lower, upper)
     theta0[:, plan.dof_slot >= 6] = 0.0  # a free row's unknowns: its rotation increment
     rot = sk.channel_is_rotation[plan.columns]
     vs = np.where(rot, 1.0, st.translation_scale * size)
