@@ -208,25 +208,28 @@ def _make(target: str, ch) -> bytes:
 
 
 def run_hypothesis(campaign: Campaign) -> None:
+    """Hypothesis draws a seed per case (a large budget, batch after batch until the deadline);
+    the seed drives the mutators, so a case is the same whenever it is replayed."""
     from hypothesis import HealthCheck, given, settings
     from hypothesis import strategies as st
 
-    from tests.fuzz.mutators import HypothesisChooser
+    from tests.fuzz.mutators import RandomChooser
 
     @settings(
-        max_examples=200,
+        max_examples=500,
         deadline=None,
         database=None,
         derandomize=False,
         suppress_health_check=list(HealthCheck),
         phases=("generate",),
     )
-    @given(st.data())
-    def one(data):
+    @given(st.integers(0, 2**63 - 1))
+    def one(seed: int) -> None:
         if time.monotonic() > campaign.deadline:
             return
-        target = data.draw(st.sampled_from(campaign.targets))
-        campaign.case(target, _make(target, HypothesisChooser(data)))
+        ch = RandomChooser(random.Random(seed))
+        target = campaign.targets[ch.integer(0, len(campaign.targets) - 1)]
+        campaign.case(target, _make(target, ch))
 
     while time.monotonic() < campaign.deadline:
         one()
