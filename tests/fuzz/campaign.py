@@ -34,7 +34,10 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 TARGETS = ("bvh", "set", "apply")
 MEMORY_CAP_BYTES = 12 * 1024**3
-HANG_SECONDS = 20.0  # per 10 MB of input (coverage instrumentation slows the parsers)
+HANG_SECONDS = 20.0  # per 10 MB of input
+# Coverage instrumentation slows Python loops: a case is a candidate hang only past this many
+# times its budget, and a hang only if a plain interpreter also takes longer than the budget.
+INSTRUMENTED_SLOWDOWN = 10.0
 
 
 class _HangError(BaseException):
@@ -75,6 +78,7 @@ class Campaign:
         """The oracle's finding for `data` (a hang included), None if it behaves."""
         o = self.oracle
         seconds = HANG_SECONDS * max(1.0, len(data) / 10e6) * (6 if target == "apply" else 1)
+        seconds *= o.SLOWDOWN
         try:
             with _time_limit(seconds):
                 if target == "bvh":
@@ -308,6 +312,10 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     campaign = Campaign(args.out, targets, time.monotonic() + seconds)
     campaign.instrumented = engine == "atheris"
+    if campaign.instrumented:
+        from tests.fuzz import oracle
+
+        oracle.SLOWDOWN = INSTRUMENTED_SLOWDOWN
     random.seed(args.seed)
     print(f"fuzz: {engine} engine, {args.minutes:g} min, targets {','.join(targets)}", flush=True)
     try:

@@ -29,6 +29,9 @@ from solver.errors import BVHError, ConstraintSetError, InputError, NonFiniteOut
 # one gets as many times this as it has 10 MB (the work is linear). Beyond it the case hangs.
 TIME_BUDGET_S = 10.0
 MAX_MESSAGE_CHARS = 2_000
+# How much slower the code runs here than in a plain interpreter (scripts/fuzz sets it under
+# atheris' coverage instrumentation, and replays a candidate hang in a plain interpreter).
+SLOWDOWN = 1.0
 
 
 @dataclass(frozen=True)
@@ -65,7 +68,7 @@ def _timed(fn, *args) -> tuple[Any, float]:
 
 def budget(size: int) -> float:
     """Seconds an input of `size` bytes may take: linear beyond 10 MB."""
-    return TIME_BUDGET_S * max(1.0, size / 10e6)
+    return SLOWDOWN * TIME_BUDGET_S * max(1.0, size / 10e6)
 
 
 def _hang(seconds: float, what: str) -> Finding:
