@@ -137,16 +137,26 @@ def unique_name(cset: ConstraintSet, base: str) -> str:
 
 
 def add_constraint_edit(
-    cset: ConstraintSet, effector: str, priority: int | None = None
+    cset: ConstraintSet,
+    effector: str,
+    priority: int | None = None,
+    recruit: Recruit = "root",
+    name: str | None = None,
 ) -> tuple[ConstraintSet, int]:
     """Append a point constraint on `effector`; returns the new set and the new index.
 
     Its priority defaults to one level below the lowest existing one, so a new constraint never
-    disturbs what is already there.
+    disturbs what is already there; `recruit` (default "root") says which joints it may move
+    (`solver.names.limbs.limb_recruit` gives the editor's default: the effector's limb).
     """
     if priority is None:
         priority = max((c.priority for c in cset.constraints), default=0) + 1
-    c = Constraint(name=unique_name(cset, effector), effector=effector, priority=priority)
+    c = Constraint(
+        name=unique_name(cset, name or effector),
+        effector=effector,
+        priority=priority,
+        recruit=recruit,
+    )
     return replace(cset, constraints=(*cset.constraints, c)), len(cset.constraints)
 
 

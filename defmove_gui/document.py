@@ -24,6 +24,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from solver.clip import Clip
+from solver.files.units import ClipUnits, clip_units
 from solver.ik.edit import runs
 from solver.ik.problem import original_pose
 from solver.kinematics import Pose, forward_kinematics
@@ -53,7 +54,11 @@ class Document:
         self._listeners: list[Listener] = []
         self.clip: Clip | None = None
         self.clip_path: str | None = None
+        # The clip's length unit and up axis: given for every clip (the command line's
+        # --clip-units), or chosen for this clip (the status bar's menu, remembered per file).
         self.clip_units_override: str | None = None
+        self.clip_units_choice: str | None = None
+        self.clip_up_choice: str | None = None
         self.cset: ConstraintSet = ConstraintSet()
         self.set_path: str | None = None
         self.bound: BoundSet | None = None
@@ -133,12 +138,32 @@ class Document:
             return c.goals[self.selection.goal]
         return None
 
+    @property
+    def units_override(self) -> str | None:
+        """The clip unit in force instead of the detected one (None: detect)."""
+        return self.clip_units_choice or self.clip_units_override
+
+    @property
+    def up_override(self) -> str | None:
+        """The up axis in force instead of the detected one (None: detect)."""
+        return self.clip_up_choice
+
+    def units(self) -> ClipUnits:
+        """The open clip's unit and up axis, detected or overridden."""
+        if self.clip is None:
+            raise RuntimeError("no clip is open")
+        return clip_units(self.clip, self.units_override, self.up_override)
+
     def bind(self, cset: ConstraintSet) -> BoundSet:
         """Bind `cset` to the open clip (raises ConstraintSetError when it does not fit)."""
         if self.clip is None:
             raise RuntimeError("no clip is open")
         return bind_constraint_set(
-            cset, self.clip, clip_units=self.clip_units_override, path=self.set_path
+            cset,
+            self.clip,
+            clip_units=self.units_override,
+            path=self.set_path,
+            clip_up=self.up_override,
         )
 
     # ------------------------------------------------------------------ changes

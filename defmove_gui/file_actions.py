@@ -9,17 +9,19 @@ them without a modal dialog.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from PySide6.QtCore import QObject, QTimer, QUrl
+from PySide6.QtCore import QObject, QStandardPaths, QTimer, QUrl
 from PySide6.QtWidgets import QFileDialog, QMenu, QMessageBox
 
 from defmove_gui import autosave
 from defmove_gui.commands import SetEdit
+from defmove_gui.settings import Orientation
 from solver.clip import Clip
 from solver.errors import InputError
 from solver.files.bvh import read_bvh, write_bvh
@@ -62,17 +64,18 @@ class FileActions(QObject):
         clip = self._read_clip(clip_path)
         if clip is None:
             return False
+        choice = self.settings.clip_orientation(str(clip_path))
         try:
             cset = load_constraint_set(set_path) if set_path is not None else ConstraintSet()
         except (InputError, OSError, UnicodeDecodeError) as exc:
             self.w.show_error("Cannot open file", describe(exc))
             return False
         try:
-            bound = self._bind(cset, clip, set_path)
+            bound = self._bind(cset, clip, set_path, choice)
         except InputError as exc:
             self.w.show_error("The constraint set does not fit this clip", describe(exc))
             return False
-        self._replace_clip(clip, cset, clip_path, set_path, bound)
+        self._replace_clip(clip, cset, clip_path, set_path, bound, choice)
         if set_path is not None:
             self._remember(str(set_path))
         self._offer_autosave()
@@ -85,14 +88,16 @@ class FileActions(QObject):
         clip = self._read_clip(path)
         if clip is None:
             return False
+        choice = self.settings.clip_orientation(str(path))
         cset, set_path = self.doc.cset, self.doc.set_path
         if cset.constraints:
             try:
-                bound = self._bind(cset, clip, set_path)
+                bound = self._bind(cset, clip, set_path, choice)
             except InputError as exc:
                 if not self.maybe_save("opening another clip"):
                     return False
-                self._replace_clip(clip, ConstraintSet(), path, None, self._bind_empty(clip))
+                empty = self._bind_empty(clip, choice)
+                self._replace_clip(clip, ConstraintSet(), path, None, empty, choice)
                 self.w.status.tell(
                     f"Started an empty constraint set: the last one does not fit "
                     f"{Path(path).name} ({_short(exc)})",
@@ -101,7 +106,7 @@ class FileActions(QObject):
                 self._offer_autosave()
                 return True
             unsaved = self.w.dirty
-            self._replace_clip(clip, cset, path, set_path, bound)
+            self._replace_clip(clip, cset, path, set_path, bound, choice)
             self.w.set_carried_unsaved(unsaved)
             self.w.status.tell(
                 f"Kept the constraint set: every joint it names is on {Path(path).name}", 8000
@@ -110,7 +115,8 @@ class FileActions(QObject):
             return True
         if not self.maybe_save("opening another clip"):
             return False
-        self._replace_clip(clip, ConstraintSet(), path, None, self._bind_empty(clip))
+        empty = self._bind_empty(clip, choice)
+        self._replace_clip(clip, ConstraintSet(), path, None, empty, choice)
         self._offer_autosave()
         return True
 
@@ -119,13 +125,13 @@ class FileActions(QObject):
         if self.doc.clip is None:
             self.w.show_error("No clip", "Open a clip before loading a constraint set onto it.")
             return False
-        if not self.maybe_save("loading another constraint set"):
-            return False
-        try:
+        try:  # read and checked before asking about unsaved edits: a bad set changes nothing
             cset = load_constraint_set(path)
             bound = self._bind(cset, self.doc.clip, path)
         except (InputError, OSError, UnicodeDecodeError) as exc:
             self.w.show_error("Cannot open constraint set", describe(exc))
+            return False
+        if not self.maybe_save("loading another constraint set"):
             return False
         self.doc.replace_set(cset, set_path=str(path), bound=bound)
         self.doc.select(constraint=0 if cset.constraints else -1)
@@ -157,13 +163,23 @@ class FileActions(QObject):
         return None
 
     def _bind(
-        self, cset: ConstraintSet, clip: Clip, set_path: str | os.PathLike[str] | None
+        self,
+        cset: ConstraintSet,
+        clip: Clip,
+        set_path: str | os.PathLike[str] | None,
+        choice: Orientation | None = None,
     ) -> BoundSet:
+        """`cset` bound to `clip` under the unit and up axis chosen for it (`choice`: the
+        clip's remembered ones; None: the open clip's)."""
         path = None if set_path is None else str(set_path)
-        return bind_constraint_set(cset, clip, clip_units=self.doc.clip_units_override, path=path)
+        doc = self.doc
+        units, up = (doc.clip_units_choice, doc.clip_up_choice) if choice is None else choice
+        return bind_constraint_set(
+            cset, clip, clip_units=units or doc.clip_units_override, path=path, clip_up=up
+        )
 
-    def _bind_empty(self, clip: Clip) -> BoundSet:
-        return self._bind(ConstraintSet(), clip, None)
+    def _bind_empty(self, clip: Clip, choice: Orientation | None = None) -> BoundSet:
+        return self._bind(ConstraintSet(), clip, None, choice)
 
     def _replace_clip(
         self,
@@ -172,8 +188,10 @@ class FileActions(QObject):
         clip_path: str | os.PathLike[str],
         set_path: str | os.PathLike[str] | None,
         bound: BoundSet,
+        choice: Orientation = (None, None),
     ) -> None:
         self.w.timeline.transport.stop()
+        self.doc.clip_units_choice, self.doc.clip_up_choice = choice
         self.doc.load(
             clip,
             cset,
@@ -197,6 +215,7 @@ class FileActions(QObject):
             self.w.show_error("Cannot save the constraint set", describe(exc))
             return False
         self.doc.set_paths(set_path=str(path))
+        self.settings.set_last_folder("set", str(Path(path).parent))
         self.w.mark_saved()
         autosave.remove_autosave(self.settings.autosave_dir(), self.doc.clip_path)
         self._remember(str(path))
@@ -204,9 +223,24 @@ class FileActions(QObject):
         return True
 
     def save_set_as(self) -> bool:
-        start = self.doc.set_path or sibling(self.doc.clip_path, ".json")
-        path, _ = QFileDialog.getSaveFileName(self.w, "Save constraint set", start, SET_FILTER)
+        path, _ = QFileDialog.getSaveFileName(
+            self.w, "Save constraint set", self.save_start(".json"), SET_FILTER
+        )
         return bool(path) and self.save_set_to(path)
+
+    def save_start(self, suffix: str) -> str:
+        """Where a Save (`suffix` ".json") or Export ("_edited.bvh") dialog starts: the set's
+        own file when saving a set that has one in a folder we can write to; else the clip's
+        name in the folder last saved or exported to, else in the documents folder. Never a
+        folder we cannot write to (a read-only clip folder)."""
+        kind = "set" if suffix == ".json" else "export"
+        if kind == "set" and self.doc.set_path and writable_folder(Path(self.doc.set_path).parent):
+            return self.doc.set_path
+        base = Path(self.doc.clip_path or "untitled.bvh").stem
+        other = "export" if kind == "set" else "set"
+        last = [f for f in (self.settings.last_folder(kind), self.settings.last_folder(other)) if f]
+        where = next((f for f in last if writable_folder(f)), None) or documents_folder()
+        return str(Path(where) / f"{base}{suffix}")
 
     def export_clip(self, path: str | os.PathLike[str]) -> None:
         """Write the edited clip to `path` (atomically), once every changed frame is solved."""
@@ -233,13 +267,14 @@ class FileActions(QObject):
         except (InputError, OSError) as exc:
             self.w.show_error("Cannot export the clip", describe(exc))
             return
+        self.settings.set_last_folder("export", str(Path(path).parent))
         self.w.status.tell(f"Exported {self.doc.n_frames} frames to {path}", 8000)
 
     # ------------------------------------------------------------------ dialogs
     def export_clip_dialog(self) -> None:
         if self.doc.clip is None:
             return
-        start = sibling(self.doc.clip_path, "_edited.bvh")
+        start = self.save_start("_edited.bvh")
         path, _ = QFileDialog.getSaveFileName(self.w, "Export edited clip", start, BVH_FILTER)
         if path:
             self.export_clip(path)
@@ -375,12 +410,21 @@ def dropped_paths(urls: list[QUrl]) -> list[str]:
     return out
 
 
+def writable_folder(path: str | os.PathLike[str]) -> bool:
+    """`path` is an existing folder this process may create files in."""
+    return os.path.isdir(path) and os.access(path, os.W_OK | os.X_OK)
+
+
+def documents_folder() -> str:
+    """The user's documents folder (created if missing), else the home folder."""
+    docs = QStandardPaths.writableLocation(QStandardPaths.StandardLocation.DocumentsLocation)
+    if docs:
+        with contextlib.suppress(OSError):
+            os.makedirs(docs, exist_ok=True)
+        if writable_folder(docs):
+            return docs
+    return str(Path.home())
+
+
 def folder(path: str | None) -> str:
     return str(Path(path).parent) if path else str(Path.home())
-
-
-def sibling(path: str | None, suffix: str) -> str:
-    if not path:
-        return str(Path.home() / f"untitled{suffix}")
-    p = Path(path)
-    return str(p.with_name(p.stem + suffix))

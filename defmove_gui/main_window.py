@@ -21,18 +21,20 @@ from PySide6.QtWidgets import (
     QMainWindow,
     QMessageBox,
     QSplitter,
-    QTextBrowser,
     QWidget,
 )
 
-from defmove_gui.actions import EditActions
+from defmove_gui.clip_orientation import ClipOrientation
 from defmove_gui.commands import SetEdit
 from defmove_gui.document import Document
 from defmove_gui.edit_slots import SelectionEdits
 from defmove_gui.field_keys import FieldKeys
 from defmove_gui.file_actions import FileActions, dropped_paths
-from defmove_gui.help import ABOUT_TEXT, QUICK_START_HTML
+from defmove_gui.first_edit import FirstEditActions
+from defmove_gui.help import ABOUT_TEXT, show_quick_start
 from defmove_gui.menus import WindowActions, build_menus
+from defmove_gui.messages import MessageBox
+from defmove_gui.notices import WindowNotices
 from defmove_gui.settings import Settings
 from defmove_gui.status import SolveStatus
 from defmove_gui.undo_bridge import QtCommand
@@ -63,7 +65,8 @@ class MainWindow(QMainWindow):
         self._clean = True
         self._carried_unsaved = False  # a kept set's unsaved edits, from before the last clip
         self.errors_shown: list[tuple[str, str]] = []
-        self.actions = EditActions(self.doc, self.push)
+        self.messages = MessageBox(self)
+        self.actions = FirstEditActions(self.doc, self.push)  # limb recruits, hold both feet
         self.solver = SolveController(self.doc, parent=self)
         self.status = SolveStatus(self.statusBar())
         self.edits = SelectionEdits(self.doc, self.actions, lambda m: self.status.tell(m, 4000))
@@ -80,6 +83,7 @@ class MainWindow(QMainWindow):
         self.files.rebuild_recent_menu()
         self.field_keys = FieldKeys(self, self.view)  # menu shortcuts work from every field
         self._connect()
+        self.orientation, self.notices = ClipOrientation(self), WindowNotices(self)
         self._restore_layout()
         self.update_title()
 
@@ -215,22 +219,10 @@ class MainWindow(QMainWindow):
         """Tell the animator something went wrong (non-modal; recorded in `errors_shown`)."""
         self.errors_shown.append((title, message))
         log.warning("%s: %s", title, message)
-        box = QMessageBox(
-            QMessageBox.Icon.Warning, title, message, QMessageBox.StandardButton.Ok, self
-        )
-        box.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
-        box.setModal(False)
-        box.show()
-        self._last_box = box
+        self._last_box = self.messages.show(title, message)  # one box, the newest on top
 
     def show_quick_start(self) -> None:
-        box = QTextBrowser()
-        box.setWindowTitle("DefMove — Quick start")
-        box.setHtml(QUICK_START_HTML)
-        box.resize(620, 520)
-        box.setAttribute(Qt.WidgetAttribute.WA_DeleteOnClose)
-        box.show()
-        self.quick_start_page = box
+        self.quick_start_page = show_quick_start(self)  # a dialog: Close, Escape
 
     def show_about(self) -> None:
         QMessageBox.about(self, "About DefMove", ABOUT_TEXT)

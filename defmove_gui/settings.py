@@ -1,12 +1,17 @@
-"""What the editor remembers between runs: recent files, window geometry and dock layout."""
+"""What the editor remembers between runs: recent files, window geometry and dock layout, the
+folders last saved and exported to, and the unit and up axis chosen for each clip file."""
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 
 from PySide6.QtCore import QByteArray, QSettings
 
 MAX_RECENT = 8
+# (units, up) chosen for a clip file; None for either: detected.
+Orientation = tuple[str | None, str | None]
 ORGANISATION = "DefMove"
 APPLICATION = "defmove-gui"
 
@@ -42,6 +47,44 @@ class Settings:
 
     def clear_recent_files(self) -> None:
         self.q.setValue("recent_files", [])
+
+    # ------------------------------------------------------------------ folders
+    def last_folder(self, kind: str) -> str | None:
+        """The folder last saved to (`kind` "set") or exported to ("export"), if any."""
+        v = self.q.value(f"folders/{kind}")
+        return str(v) if v else None
+
+    def set_last_folder(self, kind: str, folder: str) -> None:
+        self.q.setValue(f"folders/{kind}", os.path.abspath(folder))
+
+    # ------------------------------------------------------------------ per clip
+    @staticmethod
+    def _clip_key(path: str) -> str:
+        digest = hashlib.sha1(os.path.abspath(path).encode("utf-8", "surrogatepass"))
+        return f"clips/{digest.hexdigest()}"
+
+    def clip_orientation(self, path: str | None) -> Orientation:
+        """The (units, up) chosen for the clip file at `path`; (None, None) if none."""
+        if not path:
+            return None, None
+        raw = self.q.value(self._clip_key(path))
+        try:
+            doc = json.loads(str(raw)) if raw else {}
+        except ValueError:
+            return None, None
+        if not isinstance(doc, dict) or doc.get("path") != os.path.abspath(path):
+            return None, None
+        units, up = doc.get("units"), doc.get("up")
+        return (units if isinstance(units, str) else None, up if isinstance(up, str) else None)
+
+    def set_clip_orientation(self, path: str, units: str | None, up: str | None) -> None:
+        """Remember (units, up) for the clip file at `path` (both None: forget it)."""
+        key = self._clip_key(path)
+        if units is None and up is None:
+            self.q.remove(key)
+            return
+        doc = {"path": os.path.abspath(path), "units": units, "up": up}
+        self.q.setValue(key, json.dumps(doc))
 
     def autosave_dir(self) -> str:
         """Folder of the autosaved constraint edits (beside the settings file)."""

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from PySide6.QtWidgets import QLabel, QProgressBar, QStatusBar
+from PySide6.QtWidgets import QLabel, QProgressBar, QStatusBar, QToolButton
 
 from defmove_gui.widgets.error_plot import level_index
 from solver.sets.model import ConstraintSet
@@ -30,9 +30,13 @@ class SolveStatus:
         self.solve_bar.setVisible(False)
         self.set_label = QLabel("", bar)
         self.set_label.setToolTip("Constraints in the set and the number of priority levels")
-        self.units_label = QLabel("", bar)
+        # A button: its menu (ClipOrientation's) sets the clip's up axis and units.
+        self.units_label = QToolButton(bar)
+        self.units_label.setObjectName("units_button")
+        self.units_label.setAutoRaise(True)
+        self.units_label.setPopupMode(QToolButton.ToolButtonPopupMode.InstantPopup)
         self.units_label.setToolTip(
-            "The clip's length unit and up axis (detected from the skeleton)"
+            "The clip's length unit and up axis (detected from its motion): click to change them"
         )
         bar.addWidget(self.solve_label)
         bar.addWidget(self.solve_bar)
@@ -71,8 +75,11 @@ class SolveStatus:
         self.solve_bar.setVisible(False)
         self.solve_label.setText("solved")
 
-    def show_units(self, name: str, up: str) -> None:
+    def show_units(self, name: str, up: str, how: str = "") -> None:
+        """'cm · y-up' ('-y-up' for a clip upside down); `how` says how they were decided."""
         self.units_label.setText(f"{name} · {up}-up")
+        tip = "The clip's length unit and up axis: click to change them"
+        self.units_label.setToolTip(f"{tip}\n{how}" if how else tip)
 
     def show_set(self, cset: ConstraintSet) -> None:
         self.set_label.setText(set_summary(cset))

@@ -20,10 +20,11 @@ from PySide6.QtCore import QObject, QTimer, Signal
 
 from defmove_gui import scene
 from defmove_gui.actions import EditActions
+from defmove_gui.clip_orientation import show_skeleton
 from defmove_gui.document import Document
 from defmove_gui.viewport.skeleton_view import GoalMarker, SkeletonView
 from defmove_gui.workers import NewestOnlyThread
-from solver.files.units import ClipUnits, clip_units
+from solver.files.units import ClipUnits
 from solver.kinematics import Pose, forward_kinematics, point_in_joint
 from solver.skeleton import Skeleton
 
@@ -94,8 +95,8 @@ class ViewLink(QObject):
 
     def _on_new_clip(self) -> None:
         clip = self.doc.clip
-        self.units = clip_units(clip, self.doc.clip_units_override)
-        self.view.set_skeleton(clip.skeleton, self.units.up, self.units.height)
+        self.units = self.doc.units()  # detected, or chosen for this clip (clip_orientation)
+        show_skeleton(self.view, clip.skeleton, self.units)  # a signed up axis
 
     def refresh_view(self) -> None:
         """Push the current frame's pose, effectors and goals to the 3D view."""

@@ -10,6 +10,7 @@ from PySide6.QtWidgets import (
     QFormLayout,
     QGroupBox,
     QHBoxLayout,
+    QLabel,
     QLineEdit,
     QSpinBox,
     QVBoxLayout,
@@ -18,8 +19,10 @@ from PySide6.QtWidgets import (
 
 from defmove_gui.actions import EditActions
 from defmove_gui.document import Document
+from defmove_gui.first_edit import goals_framed_in_own_chain
 from defmove_gui.widgets.inspector_parts import hint
 from defmove_gui.widgets.vector_field import VectorField
+from solver.names.limbs import limb_recruit
 from solver.sets.model import Constraint
 
 CONSTRAIN_MODES = ("point", "line", "plane")
@@ -86,6 +89,23 @@ class ConstraintInspector(QGroupBox):
         recruit_row.addWidget(self.recruit_combo, 1)
         recruit_row.addWidget(self.recruit_spin)
         form.addRow("recruit", recruit_row)
+        self.recruit_note = hint("", self)
+        self.recruit_note.setToolTip(
+            "The joints this constraint may move. A new constraint moves its own limb: an arm "
+            "up to the clavicle, a leg up to the hip, the spine and the head from the root"
+        )
+        form.addRow("", self.recruit_note)
+        self.frame_warning = QLabel("", self)
+        self.frame_warning.setObjectName("frame_warning")
+        self.frame_warning.setWordWrap(True)
+        self.frame_warning.setStyleSheet("color: #f0b94a;")
+        self.frame_warning.setToolTip(
+            "A goal measured in a joint that this constraint itself moves chases its own tail: "
+            "the body spins to reach it (a known cause of pops). Give it the world frame or a "
+            "joint outside the recruited chain"
+        )
+        self.frame_warning.setVisible(False)
+        form.addRow("", self.frame_warning)
         self.constrain_combo = QComboBox(self)
         self.constrain_combo.addItems(list(CONSTRAIN_MODES))
         self.constrain_combo.setToolTip(
@@ -140,12 +160,34 @@ class ConstraintInspector(QGroupBox):
             else:
                 self.recruit_combo.setCurrentIndex(2)
             self.recruit_spin.setEnabled(self.recruit_combo.currentIndex() == 1)
+        self._show_recruited(bc)
         with QSignalBlocker(self.constrain_combo):
             self.constrain_combo.setCurrentIndex(CONSTRAIN_MODES.index(c.constrain))
         self.direction_field.setEnabled(c.constrain != "point")
         self.direction_field.set_value(c.direction or (0.0, 1.0, 0.0))
         with QSignalBlocker(self.hold_check):
             self.hold_check.setChecked(c.hold_when_inactive)
+
+    def _show_recruited(self, bc) -> None:
+        """Which joints move (and which limb a default recruit means); goals framed in them."""
+        skel = self.doc.clip.skeleton  # type: ignore[union-attr]
+        names = [skel.names[j] for j in sorted(bc.recruit_joints, reverse=True)]
+        shown = ", ".join(names[:6]) + (f" and {len(names) - 6} more" if len(names) > 6 else "")
+        limb = limb_recruit(skel, bc.effector)
+        c = self.doc.constraint()
+        default = c is not None and c.recruit == limb.recruit
+        note = f"moves {shown}" if names else "moves no joint"
+        self.recruit_note.setText(note + (f" — {limb.description}" if default else ""))
+        framed = goals_framed_in_own_chain(self.doc, self.doc.selection.constraint)
+        self.frame_warning.setVisible(bool(framed))
+        self.frame_warning.setText(
+            "⚠ "
+            + "; ".join(f"goal {g + 1} is measured in {j}" for g, j in framed)
+            + ", a joint this constraint moves: the body can spin to chase it (pops). Use the "
+            "world frame or a joint outside the chain."
+            if framed
+            else ""
+        )
 
     # ------------------------------------------------------------------ edits
     def _with_constraint(self, fn) -> None:

@@ -16,6 +16,7 @@ plausible for a human: the smallest log-distance to 1.7 m.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from dataclasses import dataclass
@@ -231,10 +232,18 @@ def _sampled_frames(clip: Clip) -> np.ndarray:
 
 
 def _sampled_points(clip: Clip) -> np.ndarray:
-    """(F', J + E, 3) world positions of joints then End Sites on the sampled frames."""
+    """(F', J + E, 3) world positions of joints then End Sites on the sampled frames (the last
+    few clips' kept: the editor detects on every bind)."""
+    return _sampled_points_cached(clip)
+
+
+@functools.lru_cache(maxsize=4)  # Clip hashes by identity (eq=False); its arrays are frozen
+def _sampled_points_cached(clip: Clip) -> np.ndarray:
     pose = forward_kinematics(clip.skeleton, clip.channels[_sampled_frames(clip)])
     sites, _ = end_site_positions(clip.skeleton, pose)
-    return np.concatenate([pose.p_world, sites], axis=1)
+    points = np.concatenate([pose.p_world, sites], axis=1)
+    points.setflags(write=False)
+    return points
 
 
 # H-Anim names of the head (the first one the skeleton has) and of the two ankles.
