@@ -74,7 +74,13 @@ def run_apply(args: argparse.Namespace) -> int:
     from solver.cli.pipeline import apply_files
 
     summary = apply_files(
-        args.clip, args.set, args.output, args.report, args.clip_units, up=args.up
+        args.clip,
+        args.set,
+        args.output,
+        args.report,
+        args.clip_units,
+        up=args.up,
+        plant_feet=args.plant_feet,
     )
     print(
         f"wrote {summary.output}: {summary.solved_frames} of {summary.frames} frames solved "
@@ -104,9 +110,22 @@ def run_validate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# ------------------------------------------------------------------------------------- contacts
+def run_contacts(args: argparse.Namespace) -> int:
+    from solver.contacts.cli import run_contacts as run
+
+    return run(args)
+
+
 # ------------------------------------------------------------------------------------- batch
 def _batch_job(
-    clip: str, set_path: str, output: str, report: str | None, units: str, up: str = "auto"
+    clip: str,
+    set_path: str,
+    output: str,
+    report: str | None,
+    units: str,
+    up: str = "auto",
+    plant_feet: bool = False,
 ):
     """Runs in a worker process: returns ("ok", summary) or ("bad"/"internal", message)."""
     from solver.cli.pipeline import apply_set
@@ -114,7 +133,9 @@ def _batch_job(
 
     try:
         cset = load_constraint_set(set_path)
-        return "ok", apply_set(clip, cset, output, report, units, set_path=set_path, up=up)
+        return "ok", apply_set(
+            clip, cset, output, report, units, set_path=set_path, up=up, plant_feet=plant_feet
+        )
     except InputError as exc:
         # Name the clip when the message names another file (the set, the output).
         same = exc.path is not None and os.fspath(exc.path) == os.fspath(clip)
@@ -330,7 +351,16 @@ def _run_jobs(args, clips, outputs, jobs, bar, results) -> None:
         # once (taken by another thread, it would wait for the next clip to finish).
         with signals_blocked():
             for i, (clip, (out, report)) in enumerate(zip(clips, outputs, strict=True)):
-                fut = pool.submit(_batch_job, clip, args.set, out, report, args.clip_units, args.up)
+                fut = pool.submit(
+                    _batch_job,
+                    clip,
+                    args.set,
+                    out,
+                    report,
+                    args.clip_units,
+                    args.up,
+                    getattr(args, "plant_feet", False),
+                )
                 futures[fut] = i
         for fut in as_completed(futures):
             i = futures[fut]

@@ -1,4 +1,4 @@
-"""The `defmove` command line: info, apply, validate, batch (contract: ../shared/specs/cli.md).
+"""The `defmove` command line: info, apply, validate, batch, contacts (../shared/specs/cli.md).
 
 Exit status 0 on success, 2 on bad input, 1 on an internal failure, 128 + the signal's number when
 interrupted (130 for Ctrl-C, 143 for SIGTERM, 129 for SIGHUP). Messages name the file and the
@@ -130,6 +130,7 @@ CLIP_UNIT_CHOICES = ("auto", "m", "cm", "mm", "in", "cmu")
 UP_CHOICES = ("auto", "x", "y", "z", "-x", "-y", "-z")
 _UP_HELP = "the clip's up axis when detection guesses wrong (default: detected from the motion)"
 _UNITS_HELP = "the clip's length unit when detection guesses wrong (default: detected)"
+_PLANT_HELP = "detect the clip's foot contacts and plant them at priority 1, above the set"
 
 
 def _clip_options(p: argparse.ArgumentParser, *unit_flags: str) -> None:
@@ -162,6 +163,7 @@ def _parser() -> argparse.ArgumentParser:
     apply.add_argument("-o", "--output", required=True, metavar="OUT.bvh")
     apply.add_argument("--report", metavar="REPORT.json", help="write per-frame errors as JSON")
     _clip_options(apply, "--clip-units")
+    apply.add_argument("--plant-feet", action="store_true", help=_PLANT_HELP)
 
     batch = sub.add_parser("batch", help="apply a constraint set to many clips in parallel")
     batch.add_argument("set", metavar="SET.json")
@@ -170,10 +172,18 @@ def _parser() -> argparse.ArgumentParser:
     batch.add_argument("--jobs", "-j", type=int, default=None, help="parallel processes")
     _clip_options(batch, "--clip-units")
     batch.add_argument("--reports", action="store_true", help="also write OUTDIR/NAME.report.json")
+    batch.add_argument("--plant-feet", action="store_true", help=_PLANT_HELP)
 
     validate = sub.add_parser("validate", help="check a constraint set (against a clip)")
     validate.add_argument("set", metavar="SET.json")
     validate.add_argument("--clip", metavar="CLIP.bvh")
+
+    contacts = sub.add_parser("contacts", help="detect foot contacts, write the set planting them")
+    contacts.add_argument("clip", metavar="CLIP.bvh")
+    from solver.contacts.cli import add_arguments as contacts_arguments
+
+    contacts_arguments(contacts)
+    _clip_options(contacts, "--clip-units")
     return p
 
 
@@ -221,6 +231,7 @@ def _run(argv: Sequence[str] | None) -> int:
             "apply": commands.run_apply,
             "batch": commands.run_batch,
             "validate": commands.run_validate,
+            "contacts": commands.run_contacts,
         }[args.command]
         return command(args)
     except BrokenPipeError:  # `defmove info ... | head`: the reader has all it wanted

@@ -155,11 +155,14 @@ def apply_set(
     clip_units: str | None = None,
     set_path: str | None = None,
     up: str | None = None,
+    plant_feet: bool = False,
 ) -> ApplySummary:
     """Read `clip_path`, apply `cset`, write the edited clip (and the report) atomically.
 
     `clip_units` and `up` override the clip's detected unit and up axis ("auto" or None:
-    detect); the up axis decides the height the unit is judged by."""
+    detect); the up axis decides the height the unit is judged by. `plant_feet`: the clip's
+    foot contacts are detected and planted at priority 1 above the set (`solver.contacts`);
+    the report then gains `"foot_drift"`."""
     from solver.cli.report import check_finite_result, dump_report, edit_report
     from solver.files.bvh import format_bvh, read_bvh
     from solver.ik import kernels
@@ -168,6 +171,11 @@ def apply_set(
 
     check_output_paths([clip_path, set_path or cset.source], [output, report])
     clip = read_bvh(clip_path)
+    detection = None
+    if plant_feet:
+        from solver.contacts.cli import planted_set
+
+        cset, detection = planted_set(cset, clip, units_override(clip_units), units_override(up))
     bound = bind_constraint_set(
         cset,
         clip,
@@ -182,9 +190,12 @@ def apply_set(
     text = format_bvh(result.clip)
     report_text = None
     if report is not None:
-        report_text = dump_report(
-            edit_report(clip, result.clip, bound, result.errors, result.solve_seconds), report
-        )
+        doc = edit_report(clip, result.clip, bound, result.errors, result.solve_seconds)
+        if detection is not None:
+            from solver.contacts.plant import drift_report
+
+            doc["foot_drift"] = drift_report(detection, clip, result.clip)
+        report_text = dump_report(doc, report)
     _write(output, text)
     if report_text is not None:
         _write(report, report_text)
@@ -208,9 +219,19 @@ def apply_files(
     report: str | Path | None = None,
     clip_units: str | None = None,
     up: str | None = None,
+    plant_feet: bool = False,
 ) -> ApplySummary:
     from solver.sets.io import load_constraint_set
 
     check_output_paths([clip_path, set_path], [output, report])  # before anything is read
     cset = load_constraint_set(set_path)
-    return apply_set(clip_path, cset, output, report, clip_units, set_path=str(set_path), up=up)
+    return apply_set(
+        clip_path,
+        cset,
+        output,
+        report,
+        clip_units,
+        set_path=str(set_path),
+        up=up,
+        plant_feet=plant_feet,
+    )

@@ -1,24 +1,7 @@
-"""Foot contacts: detect them and plant the feet (../shared/specs/foot-contacts.md)."""
+"""Foot contacts: detect them and plant the feet (../shared/specs/foot-contacts.md).
 
-from solver.contacts.detect import (
-    Contact,
-    Detection,
-    FootPoint,
-    NoFootError,
-    detect_contacts,
-    foot_points,
-)
-from solver.contacts.plant import drift, drift_report, plant_set, with_plant
-
-__all__ = [
-    "Contact",
-    "Detection",
-    "FootPoint",
-    "NoFootError",
-    "detect_contacts",
-    "drift",
-    "drift_report",
-    "foot_points",
-    "plant_set",
-    "with_plant",
-]
+`solver.contacts.detect` finds the foot points and their contacts, `solver.contacts.plant`
+writes the plant set and measures the drift, `solver.contacts.cli` is the command-line work.
+Nothing is imported here: the command line's parser imports `solver.contacts.cli` for its
+options without loading numpy.
+"""

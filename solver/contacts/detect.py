@@ -115,8 +115,8 @@ class Detection:
                 {
                     "point": self.points[c.point].name,
                     "joint": self.points[c.point].joint_name,
-                    "start": float(c.start),
-                    "end": float(c.end),
+                    "start": round(float(c.start), 6),
+                    "end": round(float(c.end), 6),
                     "frames": [int(c.first), int(c.last)],
                 }
                 for c in self.contacts
@@ -168,8 +168,8 @@ def foot_points(
             points.append(FootPoint(f"{side} toe", j, skel.names[j], offset, side))  # type: ignore[arg-type]
     if not points:
         raise NoFootError(
-            f"no foot found: looked for the H-Anim joints {LOOKED_FOR} among the clip's "
-            f"{skel.n_joints} joints; name the foot joints with --feet J,...",
+            f"no foot point found among the clip's {skel.n_joints} joints: looked for the "
+            f"H-Anim joints {LOOKED_FOR}; name the foot joints with --feet J,...",
             source,
         )
     return tuple(points)
