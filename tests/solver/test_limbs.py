@@ -1,0 +1,89 @@
+"""Default recruits through H-Anim names (issue 8, item 3) on several naming families."""
+
+from __future__ import annotations
+
+import pytest
+
+from solver.files.bvh import read_bvh
+from solver.names.limbs import ankles, limb_recruit
+from solver.sets.binding import recruited_joints
+from tests.conftest import SHARED_BVH
+
+# clip: {effector: (limb, highest recruited joint or None for the root)}
+FAMILIES = {
+    "cmu_01_01_jump.bvh": {  # CMU / cgspeed: LeftShoulder is the clavicle, LHipJoint unnamed
+        "LeftForeArm": ("arm", "LeftShoulder"),
+        "RightHand": ("arm", "RightShoulder"),
+        "LThumb": ("arm", "LeftShoulder"),
+        "LeftFoot": ("leg", "LeftUpLeg"),
+        "RightToeBase": ("leg", "RightUpLeg"),
+        "Head": ("body", None),
+        "Spine1": ("body", None),
+        "Hips": ("body", None),
+    },
+    "mixamo_style_fingers_freebvh.bvh": {  # Mixamo: namespaced names, fingers
+        "mixamorig:LeftForeArm": ("arm", "mixamorig:LeftShoulder"),
+        "mixamorig:RightHandIndex2": ("arm", "mixamorig:RightShoulder"),
+        "mixamorig:LeftLeg": ("leg", "mixamorig:LeftUpLeg"),
+        "mixamorig:Neck": ("body", None),
+    },
+    "bandai_walk_normal_001.bvh": {  # Bandai-Namco: Side suffixes, a trajectory root
+        "LowerArm_L": ("arm", "Shoulder_L"),
+        "Hand_R": ("arm", "Shoulder_R"),
+        "Foot_R": ("leg", "UpperLeg_R"),
+        "Toes_L": ("leg", "UpperLeg_L"),
+        "Head": ("body", None),
+        "joint_Root": ("body", None),
+    },
+    "cmu_05_11_dance_pirouette.bvh": {  # Poser: rCollar is the clavicle
+        "rForeArm": ("arm", "rCollar"),
+        "lHand": ("arm", "lCollar"),
+        "rFoot": ("leg", "rThigh"),
+        "neck": ("body", None),
+    },
+    "mocapbank_19joints_crlf.bvh": {  # Biovision: LeftCollar the clavicle, LeftShoulder not
+        "LeftElbow": ("arm", "LeftCollar"),
+        "LeftWrist": ("arm", "LeftCollar"),
+        "RightAnkle": ("leg", "RightHip"),
+    },
+}
+
+
+@pytest.mark.parametrize(
+    ("clip", "joint"), [(c, j) for c, joints in FAMILIES.items() for j in joints], ids=str
+)
+def test_a_new_constraint_recruits_its_limb(clip: str, joint: str):
+    skel = read_bvh(SHARED_BVH / clip).skeleton
+    limb, top = FAMILIES[clip][joint]
+    j = skel.names.index(joint)
+    got = limb_recruit(skel, j)
+    assert got.limb == limb
+    if top is None:
+        assert got.recruit == "root" and got.top == -1
+        return
+    assert isinstance(got.recruit, int) and skel.names[got.top] == top
+    recruited = {skel.names[i] for i in recruited_joints(skel, j, (0, 0, 0), got.recruit)}
+    chain = [skel.names[i] for i in skel.ancestors(j)]
+    # exactly the ancestors up to the limb's top joint: nothing of the spine, hips or root
+    assert recruited == set(chain[: chain.index(top) + 1])
+    assert top in got.description and limb in got.description
+
+
+def test_an_unnamed_rig_recruits_up_to_the_root():
+    skel = read_bvh(SHARED_BVH / "sinusoidal_4joints_60fps.bvh").skeleton
+    assert limb_recruit(skel, skel.n_joints - 1).recruit == "root"
+
+
+@pytest.mark.parametrize(
+    ("clip", "left", "right"),
+    [
+        ("cmu_01_01_jump.bvh", "LeftFoot", "RightFoot"),
+        ("bandai_walk_normal_001.bvh", "Foot_L", "Foot_R"),
+        ("mixamo_style_fingers_freebvh.bvh", "mixamorig:LeftFoot", "mixamorig:RightFoot"),
+        ("mocapbank_19joints_crlf.bvh", "LeftAnkle", "RightAnkle"),
+    ],
+)
+def test_ankles_by_hanim_name(clip, left, right):
+    skel = read_bvh(SHARED_BVH / clip).skeleton
+    assert ankles(skel) == (skel.names.index(left), skel.names.index(right))
+    assert ankles(read_bvh(SHARED_BVH / "simple_2joints.bvh").skeleton) is None
