@@ -87,6 +87,7 @@ class NoticeBar(QFrame):
         made = []
         for caption, slot in buttons:
             b = QPushButton(caption, row)
+            b.setToolTip(f"{caption}: {tooltip or text}")
             b.clicked.connect(lambda _c=False, slot=slot: slot())
             lay.addWidget(b)
             made.append(b)

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from PySide6.QtCore import QObject
+from PySide6.QtGui import QAction
 
 from defmove_gui.first_edit import HOLD_FEET_LABEL, FirstEditActions
 from defmove_gui.notice_bar import NoticeBar
@@ -27,7 +28,18 @@ class WindowNotices(QObject):
         super().__init__(window)
         self.w, self.doc = window, window.doc
         self.bar = NoticeBar(window.view)
-        self._offer_dismissed_for: str | None = None
+        self.hold_feet_action = QAction(f"{HOLD_FEET_LABEL}", window)
+        tip = "Both feet keep their original paths while you edit the rest (a clip with no set)"
+        self.hold_feet_action.setToolTip(tip)
+        self.hold_feet_action.setStatusTip(tip)
+        self.hold_feet_action.triggered.connect(self.hold_feet)
+        edit_menu = next(
+            (a.menu() for a in window.menuBar().actions() if a.text().replace("&", "") == "Edit"),
+            None,
+        )
+        if edit_menu is not None:
+            edit_menu.addSeparator()
+            edit_menu.addAction(self.hold_feet_action)
         window.doc.subscribe(self._on_doc)
         self._on_doc("clip")
 
@@ -62,6 +74,7 @@ class WindowNotices(QObject):
     def show_feet_offer(self) -> None:
         actions = self.w.actions
         offer = isinstance(actions, FirstEditActions) and actions.can_hold_feet()
+        self.hold_feet_action.setEnabled(offer)
         if offer and self.bar.get(FEET_KEY) is None:
             self.bar.add(FEET_KEY, FEET_TEXT, "offer", buttons=[(HOLD_FEET_LABEL, self.hold_feet)])
         elif not offer:

@@ -30,6 +30,13 @@ def test_hold_both_feet_is_offered_and_one_undo_step(make_window, qtbot, clip_pa
     assert w.doc.cset.constraints == ()
     assert w.notices.bar.get(FEET_KEY) is not None  # offered again on the empty set
     assert not w.dirty
+    # the same from the Edit menu
+    edit = next(a.menu() for a in w.menuBar().actions() if a.text() == "&Edit")
+    action = next(a for a in edit.actions() if a.text() == "Hold both feet")
+    assert action is w.notices.hold_feet_action and action.isEnabled()
+    action.trigger()
+    assert len(w.doc.cset.constraints) == 2 and w.undo_stack.count() == 1
+    assert not action.isEnabled() and w.notices.bar.get(FEET_KEY) is None
 
 
 def test_no_offer_once_a_set_has_constraints(window):
