@@ -17,7 +17,7 @@ from PySide6.QtGui import QAction, QActionGroup
 from PySide6.QtWidgets import QMenu
 
 from solver.errors import InputError
-from solver.files.units import UNIT_METRES, UP_AXES, ClipUnits
+from solver.files.units import UNIT_METRES, UP_AXES, ClipUnits, clip_units
 from solver.skeleton import Skeleton
 
 if TYPE_CHECKING:
@@ -114,13 +114,12 @@ class ClipOrientation(QObject):
         self.w.status.show_units(units.name, units.up, how)
         self.up_actions[self.doc.clip_up_choice or "auto"].setChecked(True)
         self.unit_actions[self.doc.clip_units_choice or "auto"].setChecked(True)
-        auto = self.doc.clip_units_override is None and self.doc.clip_up_choice is None
-        self.up_actions["auto"].setText(
-            f"Detected ({UP_LABELS[units.up]} up)" if auto else "Detected"
-        )
-        self.unit_actions["auto"].setText(
-            f"Detected ({units.name})" if self.doc.clip_units_choice is None else "Detected"
-        )
+        # What detection says, whatever is chosen (cached: no new pass over the motion).
+        doc = self.doc
+        up = clip_units(doc.clip, doc.units_override, None).up
+        unit = clip_units(doc.clip, doc.clip_units_override, doc.up_override).name
+        self.up_actions["auto"].setText(f"Detected ({UP_LABELS[up]} up)")
+        self.unit_actions["auto"].setText(f"Detected ({unit})")
 
     # ------------------------------------------------------------------ choosing
     def set_up(self, up: str | None) -> bool:

@@ -54,6 +54,7 @@ def test_status_bar_menu_turns_the_clip_and_is_remembered(make_window, qtbot, cl
     assert button.text() == "cm · -y-up"
     assert abs(head_above_feet(w) + upright) < 1e-6  # turned over: the same figure, head down
     assert menu_action(menu, "−Y up").isChecked()
+    assert menu_action(menu, "Detected (+Y up)").isEnabled()  # still says what was detected
     assert settings.clip_orientation(str(clip_path)) == (None, "-y")
     menu_action(menu, "inches (in)").trigger()
     assert button.text() == "in · -y-up"
