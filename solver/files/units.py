@@ -19,6 +19,7 @@ from __future__ import annotations
 import functools
 import logging
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -317,6 +318,17 @@ def clip_height(clip: Clip, up: str) -> float:
     return max(float(rest[:, a].max() - rest[:, a].min()), moving)
 
 
+_WARNED: weakref.WeakKeyDictionary[Clip, set[str]] = weakref.WeakKeyDictionary()
+
+
+def _warn_once(clip: Clip, text: str) -> None:
+    """Log a detection warning once per clip (the editor detects again on every bind)."""
+    said = _WARNED.setdefault(clip, set())
+    if text not in said:
+        said.add(text)
+        log.warning("%s: %s", clip.source or "clip", text)
+
+
 def clip_units(
     clip: Clip, override_units: str | None = None, override_up: str | None = None
 ) -> ClipUnits:
@@ -345,7 +357,7 @@ def clip_units(
         if not detected:
             warnings.append(reason)
     for w in warnings:
-        log.warning("%s: %s", clip.source or "clip", w)
+        _warn_once(clip, w)
     detected = detected and override_up is None and clip.skeleton.n_joints >= MIN_HUMAN_JOINTS
     return ClipUnits(
         name, UNIT_METRES[name], up, height, detected, "; ".join(notes), tuple(warnings)
