@@ -206,9 +206,10 @@ def _ddmin(parts: list, fails: Callable[[list], bool], stop: float) -> list:
 def _make(target: str, ch) -> bytes:
     from tests.fuzz import mutators
 
+    big = ch.integer(0, 1) == 1  # half the cases at the CI's sizes: many more cases a minute
     if target == "bvh":
-        return mutators.mutate_bvh(ch, big=True, all_clips=True)
-    return mutators.mutate_set(ch, big=True).encode("utf-8", "surrogatepass")
+        return mutators.mutate_bvh(ch, big=big, all_clips=True)
+    return mutators.mutate_set(ch, big=big).encode("utf-8", "surrogatepass")
 
 
 def run_hypothesis(campaign: Campaign) -> None:
