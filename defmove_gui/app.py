@@ -62,7 +62,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     app.setApplicationName("defmove-gui")
     app.setOrganizationName("DefMove")
     window, _ok = open_window(args)
-    window.show()
+    if window.settings.geometry() is None:
+        window.showMaximized()  # a first start: the 3D view gets the room (else as last left)
+    else:
+        window.show()
     return int(app.exec())
 
 

@@ -13,6 +13,8 @@ from PySide6.QtCore import Qt
 from PySide6.QtGui import QAction, QKeySequence
 from PySide6.QtWidgets import QMenu, QToolBar
 
+from defmove_gui.view_actions import ViewActions
+
 if TYPE_CHECKING:
     from defmove_gui.main_window import MainWindow
 
@@ -134,6 +136,7 @@ class WindowActions:
             "&Quick start", "The five steps of a first edit", w.show_quick_start, Key.HelpContents
         )
         self.about_action = A("&About DefMove", "What DefMove is", w.show_about)
+        self.view_extras = ViewActions(w)  # camera presets (numpad 1/3/7/0), palette
         for action, short in (
             (self.add_constraint_action, "+ Constraint"),
             (self.add_goal_action, "+ Goal"),
@@ -193,6 +196,7 @@ def build_menus(w: MainWindow, a: WindowActions) -> QMenu:
     )
     docks = (w.tree_dock, w.panel_dock, w.timeline_dock)
     view = menu("&View", a.ghost_action, a.follow_action, a.frame_action, None)
+    a.view_extras.fill(view)
     for dock in docks:
         view.addAction(dock.toggleViewAction())
     view.addAction(a.reset_layout_action)

@@ -97,6 +97,12 @@ class ViewLink(QObject):
         clip = self.doc.clip
         self.units = self.doc.units()  # detected, or chosen for this clip (clip_orientation)
         show_skeleton(self.view, clip.skeleton, self.units)  # a signed up axis
+        pose = self.doc.original_pose
+        if pose is not None:  # the floor at the feet: every joint on up to 200 frames
+            frames = np.unique(
+                np.linspace(0, clip.n_frames - 1, min(clip.n_frames, 200)).astype(int)
+            )
+            self.view.set_ground(pose.p_world[frames])
 
     def refresh_view(self) -> None:
         """Push the current frame's pose, effectors and goals to the 3D view."""

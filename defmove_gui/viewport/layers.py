@@ -4,9 +4,12 @@
 turned clip coordinates upright). Sizes are given in logical pixels here and multiplied by the
 device pixel ratio, since GL point sizes and line widths are device pixels.
 
-Draw order (pyqtgraph's depth value): floor grid, shadow, ghost, trajectories, bones, joints,
-then the handles (goal lines, effector rings, instantaneous goals, goal discs, selection), which
-are blended without depth test so a goal behind the torso stays visible and grabbable.
+Draw order (pyqtgraph's depth value): floor grid, shadow, the edited skeleton (one opaque,
+shaded mesh of octahedral bones and joint spheres, `bone_mesh`), then the ghost and the
+trajectories, translucent lines depth-tested against the skeleton (so they pass behind it and
+never over it), then the handles (goal lines, effector rings, instantaneous goals, goal discs,
+selection, the joint under the mouse), which are blended without depth test so a goal behind the
+torso stays visible and grabbable.
 """
 
 from __future__ import annotations
@@ -16,10 +19,11 @@ import math
 import numpy as np
 import pyqtgraph.opengl as gl
 from OpenGL import GL
+from pyqtgraph.opengl import shaders
 from pyqtgraph.Qt import QtCore, QtGui, QtWidgets
 
 from defmove_gui import colors
-from defmove_gui.viewport import camera
+from defmove_gui.viewport import bone_mesh, camera
 from defmove_gui.viewport.items import DiscItem, RingItem
 
 EMPTY = np.zeros((0, 3), dtype=np.float32)
@@ -41,10 +45,50 @@ _LINES = {"mode": "lines", "antialias": False, "glOptions": "translucent"}
 _STRIP = {"mode": "line_strip", "antialias": False, "glOptions": "translucent"}
 
 # Logical pixels.
-JOINT_PX, SELECTED_PX, GOAL_PX, INSTANT_PX = 6.0, 12.0, 16.0, 11.0
+SELECTED_PX, GOAL_PX, INSTANT_PX, HOVER_PX = 12.0, 16.0, 11.0, 16.0
 EFFECTOR_PX, EFFECTOR_SELECTED_PX = 18.0, 26.0
-WIDTHS_PX = {"bones": 2.5, "shadow": 3.0, "ghost": 2.0, "original": 1.5, "edited": 2.0}
+WIDTHS_PX = {"shadow": 3.0, "ghost": 2.0, "original": 1.5, "edited": 2.0}
 GOAL_LINE_PX = 1.5
+
+# Lit from above left and from the eye (a headlight), so every side of a bone reads and the
+# edges of the octahedra stay visible; normals are in eye space (the eye looks down -Z).
+_BODY_SHADER = shaders.ShaderProgram(
+    "defmove_body",
+    [
+        shaders.VertexShader(
+            """
+            uniform mat4 u_mvp;
+            uniform mat3 u_normal;
+            attribute vec4 a_position;
+            attribute vec3 a_normal;
+            attribute vec4 a_color;
+            varying vec4 v_color;
+            varying vec3 v_normal;
+            void main() {
+                v_normal = normalize(u_normal * a_normal);
+                v_color = a_color;
+                gl_Position = u_mvp * a_position;
+            }
+            """
+        ),
+        shaders.FragmentShader(
+            """
+            #ifdef GL_ES
+            precision mediump float;
+            #endif
+            varying vec4 v_color;
+            varying vec3 v_normal;
+            void main() {
+                vec3 n = normalize(v_normal);
+                float key = max(dot(n, normalize(vec3(-0.45, 0.7, 0.55))), 0.0);
+                float head = max(n.z, 0.0);
+                float light = 0.22 + 0.5 * key + 0.38 * head;
+                gl_FragColor = vec4(v_color.rgb * light, v_color.a);
+            }
+            """
+        ),
+    ],
+)
 
 
 def _f32(a: np.ndarray) -> np.ndarray:
@@ -66,21 +110,24 @@ class SceneLayers:
 
         self.grid = add(gl.GLLinePlotItem(width=1.0, **_LINES))
         self.shadow = add(gl.GLLinePlotItem(color=colors.SHADOW, **_LINES))
+        self.body = add(gl.GLMeshItem(shader=_BODY_SHADER, smooth=False, glOptions="opaque"))
+        self.body.setVisible(False)
         self.ghost = add(gl.GLLinePlotItem(color=colors.GHOST, **_LINES))
         self.original = add(gl.GLLinePlotItem(color=colors.TRAJECTORY_ORIGINAL, **_STRIP))
         self.edited = add(gl.GLLinePlotItem(color=colors.TRAJECTORY_EDITED, **_STRIP))
-        self.bones = add(gl.GLLinePlotItem(color=colors.BONE, **_LINES))
-        self.joints = add(gl.GLScatterPlotItem(color=colors.JOINT, glOptions="translucent"))
         self.goal_lines = add(gl.GLLinePlotItem(mode="lines", glOptions=_OVERLAY))
         self.effectors = add(RingItem(glOptions=_OVERLAY))
         self.instant = add(RingItem(color=colors.INSTANTANEOUS_GOAL, glOptions=_OVERLAY))
         self.goals = add(DiscItem(glOptions=_OVERLAY))
         self.selected = add(DiscItem(color=colors.SELECTED, glOptions=_OVERLAY))
-        for item in (self.grid, self.shadow, self.ghost, self.original, self.edited, self.bones):
+        self.hover = add(RingItem(color=colors.HOVER, glOptions=_OVERLAY))
+        for item in (self.grid, self.shadow, self.ghost, self.original, self.edited):
             item.setData(pos=EMPTY)
-        for item in (self.joints, self.goal_lines, self.effectors, self.instant, self.goals):
+        for item in (self.goal_lines, self.effectors, self.instant, self.goals, self.hover):
             item.setData(pos=EMPTY)
         self.selected.setData(pos=EMPTY)
+        self.floor_level = 0.0
+        self.mesh_triangles = 0
         self._ratio = 1.0
         self._effector_data: tuple[np.ndarray, np.ndarray, int] = (EMPTY, np.zeros(0), -1)
         self._goal_data: tuple[np.ndarray, np.ndarray, np.ndarray] = (EMPTY, np.zeros(0), EMPTY)
@@ -92,16 +139,21 @@ class SceneLayers:
         for name, px in WIDTHS_PX.items():
             getattr(self, name).setData(width=px * r)
         self.goal_lines.setData(width=GOAL_LINE_PX * r)
-        self.joints.setData(size=JOINT_PX * r)
         self.selected.setData(size=SELECTED_PX * r)
+        self.hover.setData(size=HOVER_PX * r)
         self.instant.setData(size=INSTANT_PX * r)
         self.set_effectors(*self._effector_data)
         self.set_goals(*self._goal_data)
 
-    def set_floor(self, scale: float) -> None:
-        """A floor grid on z = 0 for a character about `scale` tall, fading out at its rim."""
+    def set_floor(self, scale: float, level: float = 0.0, centre=(0.0, 0.0)) -> None:
+        """A floor grid on z = `level` for a character about `scale` tall, around `centre`
+        (x, y; snapped to the grid so the lines stay put as it moves), fading out at its rim."""
         spacing = camera.nice_step(scale / 4.0)
         ends, is_axis, fade = camera.grid_lines(spacing, max(4, math.ceil(4.0 * scale / spacing)))
+        cx, cy = (round(float(c) / spacing) * spacing for c in centre)
+        ends = ends + np.array([cx, cy, level])
+        is_axis &= abs(cx) < 1e-9 and abs(cy) < 1e-9  # the world axes only where they are
+        self.floor_level = float(level)
         col = np.empty((len(is_axis), 4), dtype=np.float32)
         col[:] = colors.GRID
         col[is_axis] = colors.GRID_AXIS
@@ -109,14 +161,29 @@ class SceneLayers:
         col[:, 3] *= fade
         self.grid.setData(pos=_f32(ends), color=col)
 
-    def set_skeleton(self, segments: np.ndarray, joints: np.ndarray) -> None:
-        """Bone segment ends (2B, 3) and joint points (J, 3); the shadow follows the bones."""
-        self.bones.setData(pos=_f32(segments))
+    def set_skeleton(
+        self, segments: np.ndarray, joints: np.ndarray, radii: np.ndarray, height: float
+    ) -> None:
+        """Bone segment ends (2B, 3) and joints (J, 3) with their sphere radii (J,), drawn as
+        one shaded mesh for a figure `height` tall; the shadow follows the bones."""
+        if len(segments) == 0 and len(joints) == 0:
+            self.body.setVisible(False)
+            self.mesh_triangles = 0
+        else:
+            verts, faces, face_colours = bone_mesh.skeleton_mesh(
+                segments, joints, radii, height, colors.BONE, colors.JOINT
+            )
+            self.body.setMeshData(vertexes=verts, faces=faces, faceColors=face_colours)
+            self.body.setVisible(True)
+            self.mesh_triangles = len(faces)
         # the bones flattened onto the floor: height and foot contact read at a glance
         shadow = _f32(segments).copy()
-        shadow[:, 2] = 0.0
+        shadow[:, 2] = self.floor_level
         self.shadow.setData(pos=shadow)
-        self.joints.setData(pos=_f32(joints))
+
+    def set_hover(self, point: np.ndarray | None) -> None:
+        """A ring round the joint under the mouse (None: none)."""
+        self.hover.setData(pos=EMPTY if point is None else _f32(np.reshape(point, (1, 3))))
 
     def set_selected(self, point: np.ndarray | None) -> None:
         self.selected.setData(pos=EMPTY if point is None else _f32(np.reshape(point, (1, 3))))

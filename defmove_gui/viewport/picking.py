@@ -83,6 +83,45 @@ def pick_nearest(
     return int(candidates[np.argmin(depth[candidates])])
 
 
+def pick_sphere(
+    centres: np.ndarray,
+    radii: np.ndarray,
+    mouse_xy: Sequence[float],
+    view: np.ndarray,
+    proj: np.ndarray,
+    viewport: Viewport,
+    slack_px: float,
+) -> int:
+    """Index of the sphere (centres (N, 3), radii (N,)) whose drawn disc is nearest the mouse,
+    or -1 when none is within `slack_px` pixels of its rim.
+
+    The score is the on-screen distance from the sphere's centre minus its projected radius, so
+    a click inside a big joint's sphere (a wrist) picks it even where a small joint (a thumb's
+    base) has its centre a few pixels nearer: larger joints are favoured in proportion to their
+    size, as they are drawn. Scores within a quarter of a pixel tie (spheres drawn one over the
+    other), broken by nearness to the camera.
+    """
+    c = _as_points(centres)
+    r = np.asarray(radii, dtype=np.float64).reshape(-1)
+    if len(c) == 0:
+        return -1
+    if len(r) != len(c):
+        raise ValueError(f"{len(c)} centres but {len(r)} radii")
+    px, depth = project(c, view, proj, viewport)
+    d = np.hypot(px[:, 0] - mouse_xy[0], px[:, 1] - mouse_xy[1])
+    # projected radius: the sphere's edge point offset along the camera's right axis
+    right = _as_matrix(view, "view")[0, :3]
+    edge, _ = project(c + r[:, None] * right[None, :], view, proj, viewport)
+    r_px = np.hypot(edge[:, 0] - px[:, 0], edge[:, 1] - px[:, 1])
+    score = np.where(np.isnan(d) | np.isnan(r_px), np.inf, d - np.nan_to_num(r_px))
+    inside = score <= slack_px
+    if not inside.any():
+        return -1
+    tied = inside & (score <= score[inside].min() + 0.25)
+    candidates = np.flatnonzero(tied)
+    return int(candidates[np.argmin(depth[candidates])])
+
+
 def unproject_ray(
     mouse_xy: Sequence[float], view: np.ndarray, proj: np.ndarray, viewport: Viewport
 ) -> tuple[np.ndarray, np.ndarray]:

@@ -9,7 +9,13 @@ Mouse (Maya conventions, plus right-drag orbit for laptop users): left selects a
 an effector or a joint and drags goals; Alt+left or right orbits; middle or Alt+middle pans;
 the wheel or Alt+right zooms. A dragged goal moves on the plane through it facing the camera;
 holding X, Y or Z (or Shift for the last axis used) keeps it on that clip-world axis.
-`F` frames the character.
+`F` frames the character (about 80 % of the view's height); `set_view_preset` turns the camera
+to the front, side, top or three-quarter "camera" view of the character (numpad 1 / 3 / 7 / 0
+in the window, as in Blender). The joint under the mouse is ringed and named; a click picks
+the joint whose drawn sphere is nearest the mouse, so the large joints (a wrist) win over the
+small ones crowded round them (the fingers).
+
+The floor grid lies at the character's feet (`set_ground`), not at up = 0.
 """
 
 from __future__ import annotations
@@ -22,15 +28,17 @@ import pyqtgraph.opengl as gl
 from pyqtgraph.Qt import QtCore, QtGui, QtWidgets
 
 from defmove_gui import colors
-from defmove_gui.viewport import camera, picking
+from defmove_gui.viewport import bone_mesh, camera, picking
 from defmove_gui.viewport.goal_drag import AxisKeys, GoalDrag
 from defmove_gui.viewport.layers import EMPTY as _EMPTY
 from defmove_gui.viewport.layers import SceneLayers, paint_axis_gizmo, rgba_qcolor
+from solver.names.hanim import hanim_names
 from solver.skeleton import Skeleton
 
 Qt = QtCore.Qt
 
-PICK_RADIUS_PX = 9.0
+PICK_RADIUS_PX = 9.0  # beyond a joint's drawn sphere: how far off a click may land
+FRAME_FILL = 0.8  # F: the character's share of the view's height
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,6 +85,7 @@ class SkeletonView(gl.GLViewWidget):
         self.setMinimumSize(200, 150)
         self.setCameraPosition(distance=400.0, elevation=12.0, azimuth=-60.0)
         self.opts["fov"] = 45.0
+        self.setMouseTracking(True)  # the joint under the mouse is named
 
         self._R = np.eye(3)  # clip -> display
         self._skeleton: Skeleton | None = None
@@ -85,6 +94,9 @@ class SkeletonView(gl.GLViewWidget):
         self._pose = _EMPTY  # (J, 3) display
         self._ends = _EMPTY  # (E, 3) display
         self._selected = -1
+        self._hover = -1
+        self._radii = np.zeros(0)  # (J,) joint sphere radii, clip units
+        self._sides = (-1, -1)  # left and right joints (hips or shoulders) for the facing
         self._effectors = _EMPTY
         self._markers: list[GoalMarker] = []
         self._marker_pos = _EMPTY  # (M, 3) display, follows a drag locally
@@ -118,6 +130,9 @@ class SkeletonView(gl.GLViewWidget):
         self._R = camera.display_rotation(up_axis)
         self._skeleton = skeleton
         self._scale = float(scale_hint) if scale_hint > 0 and math.isfinite(scale_hint) else 100.0
+        self._radii = bone_mesh.joint_radii(skeleton, self._scale)
+        self._sides = _left_right(list(skeleton.names))
+        self._hover = -1
         n_j = skeleton.n_joints
         owners = [j for j, joint in enumerate(skeleton.joints) for _ in joint.end_sites]
         end_bones = np.stack([np.array(owners), n_j + np.arange(len(owners))], axis=1)
@@ -151,6 +166,29 @@ class SkeletonView(gl.GLViewWidget):
         if self._frame_on_next_pose and len(pose):
             self._frame_on_next_pose = False
             self.frame_character(None)
+
+    def set_ground(self, points_world: np.ndarray) -> None:
+        """Put the floor under the character: `points_world` (F, N, 3) clip-world points over
+        the clip (e.g. every joint on sampled frames). The floor is at the 5th percentile of the
+        frames' lowest points (a glitch or a jump does not lift it), centred under the first
+        frame's points."""
+        p = np.asarray(points_world, dtype=np.float64)
+        if p.ndim != 3 or p.shape[0] == 0 or p.shape[1] == 0:
+            return
+        d = p @ self._R.T
+        lowest = np.nanmin(d[..., 2], axis=1)
+        lowest = lowest[np.isfinite(lowest)]
+        if not len(lowest):
+            return
+        level = float(np.percentile(lowest, 5.0))
+        centre = np.nanmean(d[0, :, :2], axis=0)
+        self._layers.set_floor(self._scale, level, centre if np.isfinite(centre).all() else (0, 0))
+        self._update_skeleton()
+
+    @property
+    def floor_level(self) -> float:
+        """The floor's height in the display frame (up = display z)."""
+        return self._layers.floor_level
 
     def set_ghost_pose(self, p_world: np.ndarray | None) -> None:
         """The original pose (J, 3) drawn as a faint ghost, or None for none."""
@@ -198,17 +236,41 @@ class SkeletonView(gl.GLViewWidget):
             *(_EMPTY if path is None else self._to_display(path) for path in (original, edited))
         )
 
-    def frame_character(self, points: np.ndarray | None = None) -> None:
-        """Aim the camera at `points` (N, 3) clip world, or the current pose, and fit them in."""
+    def frame_character(self, points: np.ndarray | None = None, fill: float = FRAME_FILL) -> None:
+        """Aim the camera at `points` (N, 3) clip world, or the current pose, and fit them in:
+        `fill` of the view's height (at most 90 % of its width), from where the camera is."""
         pts = (
             np.concatenate([self._pose, self._ends]) if points is None else self._to_display(points)
         )
         if len(pts) == 0 or not np.isfinite(pts).any():
             return
         aspect = self.width() / max(self.height(), 1)
-        centre, distance = camera.framing(pts, self.opts["fov"], aspect, 0.1 * self._scale)
+        view = np.array(self.viewMatrix().copyDataTo(), dtype=np.float64).reshape(4, 4)
+        centre, distance = camera.fit_to_view(
+            pts, view[:3, :3], self.opts["fov"], aspect, fill=fill, min_extent=0.05 * self._scale
+        )
         self.setCameraPosition(pos=QtGui.QVector3D(*centre.tolist()), distance=distance)
         self._keep_framed = points is None
+
+    def set_view_preset(self, name: str) -> None:
+        """Look at the character from its front, its right side, above, or the three-quarter
+        "camera" view (`camera.PRESETS`), and frame it."""
+        left, right = self._sides
+        pts = self._pose
+        ok = len(pts) and max(left, right) < len(pts)
+        forward = camera.facing(pts, left, right) if ok else np.array([0.0, -1.0, 0.0])
+        elevation, azimuth = camera.preset_angles(name, forward)
+        self.setCameraPosition(elevation=elevation, azimuth=azimuth)
+        self.frame_character(None)
+
+    def character_screen_extent(self) -> tuple[float, float]:
+        """The current pose's projected (width, height) as fractions of the view's (tests)."""
+        pts = np.concatenate([self._pose, self._ends]) if len(self._pose) else _EMPTY
+        if not len(pts):
+            return 0.0, 0.0
+        view, proj, vp = self.view_matrices()
+        px = picking.project(pts, view, proj, vp)[0]
+        return float(np.ptp(px[:, 0]) / vp[2]), float(np.ptp(px[:, 1]) / vp[3])
 
     def set_follow_root(self, follow: bool) -> None:
         """When on, the camera moves with the root so the character stays centred on screen."""
@@ -235,8 +297,20 @@ class SkeletonView(gl.GLViewWidget):
     def _update_skeleton(self) -> None:
         pts = np.concatenate([self._pose, self._ends]) if len(self._pose) else _EMPTY
         ok = len(pts) and len(self._bones) and self._bones.max() < len(pts)
-        self._layers.set_skeleton(pts[self._bones].reshape(-1, 3) if ok else _EMPTY, self._pose)
+        radii = self._radii if len(self._radii) == len(self._pose) else np.zeros(len(self._pose))
+        segments = pts[self._bones].reshape(-1, 3) if ok else _EMPTY
+        self._layers.set_skeleton(segments, self._pose, radii, self._scale)
         self._update_selected()
+        self._update_hover()
+
+    def _update_hover(self) -> None:
+        ok = 0 <= self._hover < len(self._pose)
+        self._layers.set_hover(self._pose[self._hover] if ok else None)
+
+    @property
+    def hovered_joint(self) -> int:
+        """The joint under the mouse (-1 for none)."""
+        return self._hover
 
     def _update_selected(self) -> None:
         ok = 0 <= self._selected < len(self._pose)
@@ -252,6 +326,10 @@ class SkeletonView(gl.GLViewWidget):
         super().paintGL()
         view = np.array(self.viewMatrix().copyDataTo(), dtype=np.float64).reshape(4, 4)
         paint_axis_gizmo(self, view[:3, :3] @ self._R)
+        if 0 <= self._hover < len(self._pose) and self._skeleton is not None:
+            xy = self.project_clip_points(self._to_clip(self._pose[self._hover]))[0]
+            if np.isfinite(xy).all():
+                paint_label(self, xy, self._skeleton.names[self._hover])
 
     # --------------------------------------------------------------- picking
     def _marker_index(self, constraint: int, goal: int) -> int:
@@ -265,6 +343,14 @@ class SkeletonView(gl.GLViewWidget):
             return -1
         view, proj, vp = self.view_matrices()
         return picking.pick_nearest(points, xy, view, proj, vp, PICK_RADIUS_PX)
+
+    def pick_joint(self, xy: tuple[float, float]) -> int:
+        """The joint whose drawn sphere is nearest the mouse at widget pixel `xy` (-1: none)."""
+        if len(self._pose) == 0:
+            return -1
+        view, proj, vp = self.view_matrices()
+        radii = self._radii if len(self._radii) == len(self._pose) else np.zeros(len(self._pose))
+        return picking.pick_sphere(self._pose, radii, xy, view, proj, vp, PICK_RADIUS_PX)
 
     def _drag_position(
         self, d: GoalDrag, xy: tuple[float, float], modifiers: QtCore.Qt.KeyboardModifier
@@ -307,7 +393,7 @@ class SkeletonView(gl.GLViewWidget):
             self.goalClicked.emit(m.constraint, m.goal)
             return
         self._drag = None
-        joint = self._pick(self._pose, xy)
+        joint = self.pick_joint(xy)
         self.jointClicked.emit(joint)
         k = self._pick(self._effectors, xy)
         if k >= 0:
@@ -329,7 +415,19 @@ class SkeletonView(gl.GLViewWidget):
             self.goalDragMoved.emit(d.constraint, d.goal, self._to_clip(d.current_display))
         elif self._nav is not None:
             self._navigate(dx, dy)
+        elif not ev.buttons():
+            self._set_hover(self.pick_joint(xy))
         ev.accept()
+
+    def _set_hover(self, joint: int) -> None:
+        if joint != self._hover:
+            self._hover = joint
+            self._update_hover()
+            self.update()
+
+    def leaveEvent(self, ev: QtCore.QEvent) -> None:  # noqa: N802
+        self._set_hover(-1)
+        super().leaveEvent(ev)
 
     def _navigate(self, dx: float, dy: float) -> None:
         self._keep_framed = False
@@ -405,3 +503,34 @@ class SkeletonView(gl.GLViewWidget):
         if ev.type() == QtCore.QEvent.Type.DevicePixelRatioChange:
             self._layers.set_pixel_ratio(self.devicePixelRatioF())
         super().changeEvent(ev)
+
+
+def paint_label(widget: QtWidgets.QWidget, xy: np.ndarray, text: str) -> None:
+    """`text` in a small dark box just above and right of widget pixel `xy`."""
+    painter = QtGui.QPainter(widget)
+    try:
+        painter.setRenderHint(QtGui.QPainter.RenderHint.Antialiasing)
+        font = painter.font()
+        font.setPointSizeF(9.0)
+        painter.setFont(font)
+        metrics = QtGui.QFontMetricsF(font)
+        w, h = metrics.horizontalAdvance(text) + 10.0, metrics.height() + 4.0
+        x = min(float(xy[0]) + 10.0, widget.width() - w - 2.0)
+        y = max(float(xy[1]) - h - 8.0, 2.0)
+        box = QtCore.QRectF(x, y, w, h)
+        painter.setPen(QtCore.Qt.PenStyle.NoPen)
+        painter.setBrush(QtGui.QColor(20, 21, 24, 215))
+        painter.drawRoundedRect(box, 3.0, 3.0)
+        painter.setPen(QtGui.QColor(240, 242, 245))
+        painter.drawText(box, QtCore.Qt.AlignmentFlag.AlignCenter, text)
+    finally:
+        painter.end()
+
+
+def _left_right(names: list[str]) -> tuple[int, int]:
+    """Indices of the left and right hips (else shoulders) by their H-Anim names, or -1s."""
+    hanim = hanim_names(names)
+    for left, right in (("l_hip", "r_hip"), ("l_shoulder", "r_shoulder")):
+        if left in hanim and right in hanim:
+            return hanim.index(left), hanim.index(right)
+    return -1, -1

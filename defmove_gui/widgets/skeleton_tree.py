@@ -1,10 +1,23 @@
-"""The skeleton as a tree: own names, H-Anim names in grey, the recruited joints ticked."""
+"""The skeleton as a tree: own names, H-Anim names in grey, the recruited joints ticked.
+
+The names are never cut off (the columns fit their contents and the tree scrolls sideways); a
+legend under the tree says what a tick means; the highlighted joint follows the document's
+selection: the selected joint, else the effector of the constraint selected in the inspector.
+"""
 
 from __future__ import annotations
 
 from PySide6.QtCore import QSignalBlocker, Qt, Signal
 from PySide6.QtGui import QBrush, QColor
-from PySide6.QtWidgets import QTreeWidget, QTreeWidgetItem, QVBoxLayout, QWidget
+from PySide6.QtWidgets import (
+    QAbstractItemView,
+    QHeaderView,
+    QLabel,
+    QTreeWidget,
+    QTreeWidgetItem,
+    QVBoxLayout,
+    QWidget,
+)
 
 from defmove_gui.document import Document
 from solver.names.hanim import hanim_names
@@ -35,10 +48,21 @@ class SkeletonTree(QWidget):
             "a constraint on it). Ticked joints are the ones the selected "
             "constraint may move; tick or untick to choose them yourself."
         )
+        header = self.tree.header()
+        header.setStretchLastSection(False)
+        header.setSectionResizeMode(0, QHeaderView.ResizeMode.ResizeToContents)
+        header.setSectionResizeMode(1, QHeaderView.ResizeMode.ResizeToContents)
+        self.tree.setTextElideMode(Qt.TextElideMode.ElideNone)
+        self.tree.setHorizontalScrollMode(QAbstractItemView.ScrollMode.ScrollPerPixel)
         self.tree.currentItemChanged.connect(self._current_changed)
         self.tree.itemChanged.connect(self._item_changed)
         layout.addWidget(self.tree)
+        self.legend = QLabel(self)
+        self.legend.setWordWrap(True)
+        self.legend.setStyleSheet("color: #9aa0aa; padding: 3px 4px;")
+        layout.addWidget(self.legend)
         self.items: list[QTreeWidgetItem] = []
+        self._shown = (-1, -1, -1)  # (constraint, joint) selected when last shown, joint shown
         doc.subscribe(self._on_doc)
         self.rebuild()
 
@@ -49,6 +73,7 @@ class SkeletonTree(QWidget):
             self.refresh()
 
     def rebuild(self) -> None:
+        self._shown = (-1, -1, -1)
         with QSignalBlocker(self.tree):
             self.tree.clear()
             self.items = []
@@ -76,24 +101,39 @@ class SkeletonTree(QWidget):
                     self.items[parent].addChild(item)
                 self.items.append(item)
             self.tree.expandAll()
-            self.tree.resizeColumnToContents(0)
-            # Room for the H-Anim column too in the default dock width; long names elide.
-            self.tree.setColumnWidth(0, min(self.tree.columnWidth(0), 175))
         self.refresh()
 
     def refresh(self) -> None:
-        """Ticks = recruited joints of the selected constraint; highlight the selected joint."""
+        """Ticks = recruited joints of the selected constraint; highlight the selected joint,
+        or the effector of a constraint the inspector has just selected."""
         doc = self.doc
         recruited: set[int] = set()
         k = doc.selection.constraint
+        effector = -1
         if doc.bound is not None and 0 <= k < len(doc.bound.constraints):
             recruited = set(doc.bound.constraints[k].recruit_joints)
+            effector = int(doc.bound.constraints[k].effector)
+            name = doc.cset.constraints[k].name
+            self.legend.setText(
+                f"✓ ticked: the {len(recruited)} joints “{name}” may move to reach its goals "
+                "(tick or untick to choose them)."
+            )
+        else:
+            self.legend.setText("✓ ticks show the joints the selected constraint may move.")
         with QSignalBlocker(self.tree):
             for j, item in enumerate(self.items):
                 state = Qt.CheckState.Checked if j in recruited else Qt.CheckState.Unchecked
                 if item.checkState(0) != state:
                     item.setCheckState(0, state)
-            j = doc.selection.joint
+            joint = doc.selection.joint
+            last_k, last_joint, last_shown = self._shown
+            if joint != last_joint or effector < 0:
+                j = joint  # a joint picked (in the view or here): show it
+            elif k != last_k:
+                j = effector  # a constraint chosen in the inspector: show its effector
+            else:
+                j = last_shown  # nothing new selected (an edit): keep what is shown
+            self._shown = (k, joint, j)
             if 0 <= j < len(self.items):
                 self.tree.setCurrentItem(self.items[j])
                 self.tree.scrollToItem(self.items[j])

@@ -27,7 +27,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from defmove_gui.colors import activity_rgba
+from defmove_gui.colors import activity_rgba, activity_words
 from defmove_gui.commands import ordered_timing
 from defmove_gui.document import Document
 from defmove_gui.widgets.timeline_items import FrameAxis, GoalBar, ScrubViewBox, TimingHandle
@@ -226,9 +226,10 @@ class Timeline(QWidget):
     def _row_tip(self, k: int, g: int) -> str:
         goal = self.doc.cset.constraints[k].goals[g]
         t = ", ".join(f"{x:.3f}" for x in goal.timing)
+        off, on = activity_words()
         return (
             f"{self.doc.cset.constraints[k].name}: {goal.kind} goal in {goal.frame}, "
-            f"timing [{t}] s. Green: off, red: fully on. Double-click to select."
+            f"timing [{t}] s. {off.capitalize()}: off, {on}: fully on. Double-click to select."
         )
 
     # ------------------------------------------------------------------ jumps

@@ -76,9 +76,13 @@ def frame_rgb(view: SkeletonView) -> np.ndarray:
 
 
 def is_bone(rgb: np.ndarray) -> np.ndarray:
-    """Pixels close to the bone colour (light grey), far from the dark background."""
-    bone = np.array(colors.BONE[:3]) * 255
-    return np.abs(rgb.astype(float) - bone).max(axis=-1) < 60
+    """Pixels of the shaded bones or joints: clearly brighter than the dark background, in the
+    bone's grey or the joints' warm tint (not a marker's saturated colour)."""
+    bg = np.array(colors.BACKGROUND[:3]) * 255
+    c = rgb.astype(float)
+    brighter = (c - bg).max(axis=-1) > 30
+    spread = c.max(axis=-1) - c.min(axis=-1)
+    return brighter & (spread < 0.45 * c.max(axis=-1) + 10)
 
 
 def near(mask: np.ndarray, xy: np.ndarray, r: int = 2) -> bool:
@@ -117,6 +121,7 @@ def test_the_whole_figure_is_framed_in_the_view(view):
 
 def test_selected_joint_and_goal_markers_are_drawn_in_their_colours(view):
     _, p, _ = stick_figure()
+    view.frame_character(None, fill=0.4)  # room around the figure for the goal
     view.set_selected_joint(4)
     goal = p[4] + (30.0, 60.0, 0.0)
     view.set_goal_markers([GoalMarker(0, 0, goal, 1.0, p[4])])
@@ -384,6 +389,7 @@ def test_follow_root_keeps_the_character_in_place_on_screen(view):
 
 def test_trajectories_are_drawn_original_dim_and_edited_bright(view):
     _, p, _ = stick_figure()
+    view.frame_character(None, fill=0.4)  # room around the figure for the paths
     t = np.linspace(0.0, 2.0 * np.pi, 60)[:, None]
     original = p[4] + 30.0 * np.c_[np.zeros_like(t), np.sin(t), np.cos(t)] + (60.0, 0.0, 0.0)
     edited = original + np.array([0.0, 70.0, 0.0])
