@@ -13,6 +13,7 @@ from PySide6.QtCore import Qt
 from PySide6.QtGui import QAction, QKeySequence
 from PySide6.QtWidgets import QMenu, QToolBar
 
+from defmove_gui.plant_feet import open_plant_feet
 from defmove_gui.view_actions import ViewActions
 
 if TYPE_CHECKING:
@@ -90,6 +91,11 @@ class WindowActions:
             "Delete the selected goal, or the selected constraint when no goal is selected (Del)",
             edits.delete_selected,
             Key.Delete,
+        )
+        self.plant_feet_action = A(
+            "Plant &feet…",
+            "Detect the foot contacts and plant them at priority 1 (thresholds, live preview)",
+            lambda: open_plant_feet(w.doc, w.actions, w, lambda m: w.status.tell(m, 6000)),
         )
         self.cancel_drag_action = A(
             "Cancel drag",
@@ -193,6 +199,8 @@ def build_menus(w: MainWindow, a: WindowActions) -> QMenu:
         a.add_goal_action,
         a.add_offset_goal_action,
         a.delete_action,
+        None,
+        a.plant_feet_action,
     )
     docks = (w.tree_dock, w.panel_dock, w.timeline_dock)
     view = menu("&View", a.ghost_action, a.follow_action, a.frame_action, None)
