@@ -33,7 +33,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 TARGETS = ("bvh", "set", "apply")
-MEMORY_CAP_BYTES = 12 * 1024**3
+MEMORY_CAP_BYTES = 10 * 1024**3
 HANG_SECONDS = 20.0  # per 10 MB of input
 # Coverage instrumentation slows Python loops: a case is a candidate hang only past this many
 # times its budget, and a hang only if a plain interpreter also takes longer than the budget.
@@ -252,7 +252,11 @@ def run_atheris(campaign: Campaign, seconds: int) -> None:
         fdp = atheris.FuzzedDataProvider(data)
         ch = AtherisChooser(fdp)
         target = campaign.targets[ch.integer(0, len(campaign.targets) - 1)]
-        campaign.case(target, _make(target, ch))
+        try:
+            case = _make(target, ch)
+        except MemoryError:  # the mutators' own product: no input to try
+            return
+        campaign.case(target, case)
 
     args = [
         sys.argv[0],

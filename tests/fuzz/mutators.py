@@ -273,10 +273,15 @@ BVH_MUTATORS: tuple[Callable[[Chooser, bytes, bool], bytes], ...] = (
 )
 
 
+# Mutations chain (rows repeated 200 times, then a line 100,000 times...): an input is cut at
+# this size, beyond the reader's limits on everything but the file size (tested on its own).
+MAX_CASE_BYTES = 160 * 1024 * 1024
+
+
 def mutate_bvh(ch: Chooser, big: bool = False, all_clips: bool = False) -> bytes:
     data = choice(ch, clip_seeds(all_clips))
     for _ in range(ch.integer(1, 3)):
-        data = choice(ch, BVH_MUTATORS)(ch, data, big)
+        data = choice(ch, BVH_MUTATORS)(ch, data, big)[:MAX_CASE_BYTES]
     return data
 
 
