@@ -29,6 +29,7 @@ import copy
 import json
 import os
 from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import replace
 from typing import Any
 
 from solver import limits
@@ -199,6 +200,20 @@ TIMING_DECIMALS = 6
 
 def _seconds(values: Iterable[float]) -> list[float]:
     return [round(float(x), TIMING_DECIMALS) + 0.0 for x in values]  # + 0.0: no "-0.0"
+
+
+def round_timings(cset: ConstraintSet) -> ConstraintSet:
+    """`cset` as saving and reading it back gives it: goal timings to the microsecond."""
+    return replace(
+        cset,
+        constraints=tuple(
+            replace(
+                c,
+                goals=tuple(replace(g, timing=tuple(_seconds(g.timing))) for g in c.goals),
+            )
+            for c in cset.constraints
+        ),
+    )
 
 
 def _with_extra(known: dict[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:

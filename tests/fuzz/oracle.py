@@ -142,7 +142,7 @@ def check_set(text: str, bind: bool = True) -> Finding | None:
     """parse_constraint_set of `text`: a ConstraintSetError naming the file, or a set that dumps
     and reads back to itself and binds to the demo clip (or is refused with a path)."""
     from solver.sets.binding import bind_constraint_set
-    from solver.sets.io import dump_constraint_set, parse_constraint_set
+    from solver.sets.io import dump_constraint_set, parse_constraint_set, round_timings
 
     name = "fuzz.json"
     t0 = time.perf_counter()
@@ -162,7 +162,9 @@ def check_set(text: str, bind: bool = True) -> Finding | None:
         again = parse_constraint_set(dump_constraint_set(cset), name)
     except Exception as exc:
         return _crash(exc)
-    if again != cset:
+    # Saving rounds goal timings to the microsecond (and changes nothing else); once saved, a
+    # set round-trips exactly.
+    if again != round_timings(cset) or parse_constraint_set(dump_constraint_set(again)) != again:
         return Finding("crash", "set round trip changed the set", "")
     if not bind:
         return None
