@@ -28,6 +28,13 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--size", default="1280x800")
     p.add_argument("--repeats", type=int, default=60)
+    p.add_argument(
+        "--same-camera",
+        action="store_true",
+        help="put the camera at a fixed place (distance 400 from the first frame's root, the "
+        "default angles) instead of the editor's own framing, to compare versions of the "
+        "drawing at equal picture sizes",
+    )
     args = p.parse_args()
     QCoreApplication.setAttribute(Qt.ApplicationAttribute.AA_ShareOpenGLContexts)
     app = QApplication.instance() or QApplication(sys.argv[:1])
@@ -57,6 +64,14 @@ def main() -> int:
         for _ in range(20):
             app.processEvents()
         view = w.view
+        if args.same_camera:
+            from PySide6.QtGui import QVector3D
+
+            root = view._to_display(doc.original_pose.p_world[0, :1])[0]
+            view.setCameraPosition(
+                pos=QVector3D(*root.tolist()), distance=400.0, elevation=12.0, azimuth=-60.0
+            )
+            view._keep_framed = False
         times, cpu = [], []
         for i in range(args.repeats + 5):
             doc.set_frame((200 + i) % doc.n_frames)

@@ -39,15 +39,17 @@ _OVERLAY = {
         GL.GL_ONE_MINUS_SRC_ALPHA,
     ),
 }
+# The skeleton mesh: opaque and closed, so its back faces are culled (half the fragments for
+# the software rasteriser to shade).
+_SOLID = {GL.GL_DEPTH_TEST: True, GL.GL_BLEND: False, GL.GL_CULL_FACE: True}
 # Lines are smoothed by the view's multisampling, not GL_LINE_SMOOTH (which leaves gaps at the
 # joins of wide line strips on Mesa).
 _LINES = {"mode": "lines", "antialias": False, "glOptions": "translucent"}
-_STRIP = {"mode": "line_strip", "antialias": False, "glOptions": "translucent"}
 
 # Logical pixels.
 SELECTED_PX, GOAL_PX, INSTANT_PX, HOVER_PX = 12.0, 16.0, 11.0, 16.0
 EFFECTOR_PX, EFFECTOR_SELECTED_PX = 18.0, 26.0
-WIDTHS_PX = {"shadow": 3.0, "ghost": 2.0, "original": 1.5, "edited": 2.0}
+WIDTHS_PX = {"shadow": 3.0, "paths": 2.0}
 GOAL_LINE_PX = 1.5
 
 # Lit from above left and from the eye (a headlight), so every side of a bone reads and the
@@ -95,6 +97,15 @@ def _f32(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.float32)
 
 
+def _set(item: gl.GLGraphicsItem, **data) -> None:
+    """`item.setData(**data)`, the item hidden while it has nothing to draw (pyqtgraph still
+    binds buffers and sets uniforms for an empty item: some 0.3 ms a frame each)."""
+    item.setData(**data)
+    pos = data.get("pos")
+    if pos is not None:
+        item.setVisible(len(pos) > 0)
+
+
 def rgba_qcolor(c: tuple[float, float, float, float]) -> QtGui.QColor:
     return QtGui.QColor.fromRgbF(*c)
 
@@ -110,22 +121,22 @@ class SceneLayers:
 
         self.grid = add(gl.GLLinePlotItem(width=1.0, **_LINES))
         self.shadow = add(gl.GLLinePlotItem(color=colors.SHADOW, **_LINES))
-        self.body = add(gl.GLMeshItem(shader=_BODY_SHADER, smooth=False, glOptions="opaque"))
+        self.body = add(gl.GLMeshItem(shader=_BODY_SHADER, smooth=False, glOptions=_SOLID))
         self.body.setVisible(False)
-        self.ghost = add(gl.GLLinePlotItem(color=colors.GHOST, **_LINES))
-        self.original = add(gl.GLLinePlotItem(color=colors.TRAJECTORY_ORIGINAL, **_STRIP))
-        self.edited = add(gl.GLLinePlotItem(color=colors.TRAJECTORY_EDITED, **_STRIP))
+        # the ghost and both trajectories: one item, coloured per vertex (one draw call)
+        self.paths = add(gl.GLLinePlotItem(**_LINES))
         self.goal_lines = add(gl.GLLinePlotItem(mode="lines", glOptions=_OVERLAY))
         self.effectors = add(RingItem(glOptions=_OVERLAY))
         self.instant = add(RingItem(color=colors.INSTANTANEOUS_GOAL, glOptions=_OVERLAY))
         self.goals = add(DiscItem(glOptions=_OVERLAY))
         self.selected = add(DiscItem(color=colors.SELECTED, glOptions=_OVERLAY))
         self.hover = add(RingItem(color=colors.HOVER, glOptions=_OVERLAY))
-        for item in (self.grid, self.shadow, self.ghost, self.original, self.edited):
-            item.setData(pos=EMPTY)
-        for item in (self.goal_lines, self.effectors, self.instant, self.goals, self.hover):
-            item.setData(pos=EMPTY)
-        self.selected.setData(pos=EMPTY)
+        for item in (self.grid, self.shadow, self.paths, self.goal_lines):
+            _set(item, pos=EMPTY)
+        for item in (self.effectors, self.instant, self.goals, self.hover, self.selected):
+            _set(item, pos=EMPTY)
+        self._ghost, self._original, self._edited = EMPTY, EMPTY, EMPTY
+        self._ghost_visible = True
         self.floor_level = 0.0
         self.mesh_triangles = 0
         self._ratio = 1.0
@@ -179,56 +190,81 @@ class SceneLayers:
         # the bones flattened onto the floor: height and foot contact read at a glance
         shadow = _f32(segments).copy()
         shadow[:, 2] = self.floor_level
-        self.shadow.setData(pos=shadow)
+        _set(self.shadow, pos=shadow)
 
     def set_hover(self, point: np.ndarray | None) -> None:
         """A ring round the joint under the mouse (None: none)."""
-        self.hover.setData(pos=EMPTY if point is None else _f32(np.reshape(point, (1, 3))))
+        _set(self.hover, pos=EMPTY if point is None else _f32(np.reshape(point, (1, 3))))
 
     def set_selected(self, point: np.ndarray | None) -> None:
-        self.selected.setData(pos=EMPTY if point is None else _f32(np.reshape(point, (1, 3))))
+        _set(self.selected, pos=EMPTY if point is None else _f32(np.reshape(point, (1, 3))))
 
     def set_ghost(self, segments: np.ndarray) -> None:
-        self.ghost.setData(pos=_f32(segments))
+        self._ghost = _f32(segments)
+        self._update_paths()
 
     def set_ghost_visible(self, visible: bool) -> None:
-        self.ghost.setVisible(bool(visible))
+        self._ghost_visible = bool(visible)
+        self._update_paths()
+
+    @property
+    def ghost_visible(self) -> bool:
+        return self._ghost_visible
+
+    def _update_paths(self) -> None:
+        """The ghost's segments and the two trajectories (polylines as segments) in one item."""
+        parts, cols = [], []
+        if self._ghost_visible and len(self._ghost):
+            parts.append(self._ghost)
+            cols.append(np.tile(np.float32(colors.GHOST), (len(self._ghost), 1)))
+        for path, colour in (
+            (self._original, colors.TRAJECTORY_ORIGINAL),
+            (self._edited, colors.TRAJECTORY_EDITED),
+        ):
+            if len(path) >= 2:
+                segs = np.stack([path[:-1], path[1:]], axis=1).reshape(-1, 3)
+                parts.append(segs)
+                cols.append(np.tile(np.float32(colour), (len(segs), 1)))
+        if not parts:
+            _set(self.paths, pos=EMPTY)
+            return
+        _set(self.paths, pos=np.concatenate(parts), color=np.concatenate(cols))
 
     def set_effectors(self, points: np.ndarray, activities: np.ndarray, selected: int) -> None:
         """Rings (K, 3) in their activity colour (K,); the `selected` one drawn larger."""
         self._effector_data = (points, activities, selected)
         if not len(points):
-            self.effectors.setData(pos=EMPTY)
+            _set(self.effectors, pos=EMPTY)
             return
         size = np.full(len(points), EFFECTOR_PX * self._ratio, dtype=np.float32)
         if 0 <= selected < len(size):
             size[selected] = EFFECTOR_SELECTED_PX * self._ratio
-        self.effectors.setData(pos=_f32(points), color=colors.activity_rgba(activities), size=size)
+        _set(self.effectors, pos=_f32(points), color=colors.activity_rgba(activities), size=size)
 
     def set_goals(self, points: np.ndarray, activities: np.ndarray, effectors: np.ndarray) -> None:
         """Goal discs (M, 3) in their activity colour (M,), a thin line to the effector (M, 3)
         of each active one."""
         self._goal_data = (points, activities, effectors)
         if not len(points):
-            self.goals.setData(pos=EMPTY)
-            self.goal_lines.setData(pos=EMPTY)
+            _set(self.goals, pos=EMPTY)
+            _set(self.goal_lines, pos=EMPTY)
             return
         size = np.full(len(points), GOAL_PX * self._ratio, dtype=np.float32)
-        self.goals.setData(pos=_f32(points), color=colors.activity_rgba(activities), size=size)
+        _set(self.goals, pos=_f32(points), color=colors.activity_rgba(activities), size=size)
         active = np.flatnonzero(np.asarray(activities) > 0.0)
         if not len(active):
-            self.goal_lines.setData(pos=EMPTY)
+            _set(self.goal_lines, pos=EMPTY)
             return
         segs = np.stack([points[active], effectors[active]], axis=1).reshape(-1, 3)
         col = np.repeat(colors.activity_rgba(np.asarray(activities)[active], alpha=0.8), 2, axis=0)
-        self.goal_lines.setData(pos=_f32(segs), color=col)
+        _set(self.goal_lines, pos=_f32(segs), color=col)
 
     def set_instantaneous(self, points: np.ndarray) -> None:
-        self.instant.setData(pos=_f32(points))
+        _set(self.instant, pos=_f32(points))
 
     def set_trajectories(self, original: np.ndarray, edited: np.ndarray) -> None:
-        self.original.setData(pos=_f32(original))
-        self.edited.setData(pos=_f32(edited))
+        self._original, self._edited = _f32(original), _f32(edited)
+        self._update_paths()
 
 
 def paint_axis_gizmo(widget: QtWidgets.QWidget, eye_from_clip: np.ndarray) -> None:
