@@ -143,6 +143,11 @@ def test_detection_warnings_show_in_a_dismissable_bar(make_window, qtbot, clip_p
     assert len(warnings) == 1 and warnings[0].startswith("short count.bvh: ")
     assert bar.geometry().top() == 0 and bar.width() == w.view.width()
     notice = next(n for n in bar.notices if "Frames" in n.text)
+    (fix,) = notice.buttons  # opens the up axis and units menu, where the fix is
+    assert fix.text() == "Up axis and units…"
+    fix.click()
+    qtbot.waitUntil(w.orientation.menu.isVisible, timeout=2000)
+    w.orientation.menu.hide()
     notice.close_button.click()
     assert not any("Frames" in t for t in bar.texts())
     # ... and a figure no unit makes human-sized: "assumed metres" in the bar
