@@ -28,7 +28,7 @@ ORIENTATION = TEST_DATA / "orientation"
 SYNTHETIC = {
     "bone_local_rest_yup.bvh": ("cm", "y", "x"),  # every bone along its local +X
     "zup_60_joints.bvh": ("cm", "z", "y"),  # rest pose Y-up, the root turns the motion Z-up
-    "root_offset_far_yup.bvh": ("cm", "y", None),  # Hips OFFSET 4 m up, overridden by channels
+    "root_offset_far_yup.bvh": ("cm", "y", "z"),  # Hips OFFSET 4 m away, overridden by channels
 }
 
 
@@ -51,9 +51,10 @@ def test_synthetic_clips_upright_at_human_size(name: str):
     assert "feet to the head" in units.reason
 
 
-@pytest.mark.parametrize("name", ["bone_local_rest_yup.bvh", "zup_60_joints.bvh"], ids=str)
+@pytest.mark.parametrize("name", list(SYNTHETIC), ids=str)
 def test_the_rest_pose_alone_is_wrong_on_them(name: str):
-    """The cases are real ones: the rest-pose reading (the fallback) gets their up axis wrong."""
+    """The cases are the issue's: the rest pose's offsets alone give their up axis wrong (as
+    the editor did: a clip on its side, a Z-up clip read Y-up, "m, up z" on a 4 m pole)."""
     clip = read_bvh(ORIENTATION / name)
     assert detect_up_axis(clip.skeleton) == SYNTHETIC[name][2]
 
@@ -61,11 +62,12 @@ def test_the_rest_pose_alone_is_wrong_on_them(name: str):
 def test_far_root_offset_replaced_by_its_position_channels():
     clip = read_bvh(ORIENTATION / "root_offset_far_yup.bvh")
     hips = clip.skeleton.names.index("Hips")
-    assert clip.skeleton.offsets[hips][1] == 400.0
-    offsets_only = rest_points(clip.skeleton)[:, 1]
-    assert offsets_only.max() - offsets_only.min() > 450  # a figure on a 4 m pole
-    with_channels = rest_points(clip.skeleton, clip.channels)[:, 1]
-    assert 150 < with_channels.max() - with_channels.min() < 200
+    assert clip.skeleton.offsets[hips][2] == 400.0
+    offsets_only = rest_points(clip.skeleton)[:, 2]
+    assert offsets_only.max() - offsets_only.min() > 400  # a figure on a 4 m pole
+    with_channels = rest_points(clip.skeleton, clip.channels)
+    extent = with_channels.max(axis=0) - with_channels.min(axis=0)
+    assert 150 < extent[1] < 200 and extent[2] < 60  # standing along y, shallow along z
 
 
 def test_upside_down_clip_reads_minus_y(tmp_path):

@@ -208,7 +208,7 @@ def main() -> None:
         HERE / "root_offset_far_yup.bvh",
         bandai_body(),
         to_world=np.eye(3),
-        far_hips=(0.0, 400.0, -3.0),
+        far_hips=(0.0, 90.0, 400.0),
     )
 
 
