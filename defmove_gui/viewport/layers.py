@@ -170,7 +170,7 @@ class SceneLayers:
         col[is_axis] = colors.GRID_AXIS
         col = np.repeat(col, 2, axis=0)
         col[:, 3] *= fade
-        self.grid.setData(pos=_f32(ends), color=col)
+        _set(self.grid, pos=_f32(ends), color=col)
 
     def set_skeleton(
         self, segments: np.ndarray, joints: np.ndarray, radii: np.ndarray, height: float

@@ -152,6 +152,13 @@ def test_the_floor_is_at_the_feet_not_at_up_zero(view):
     assert view.floor_level == pytest.approx(feet, abs=1.5)
     grid = view._layers.grid.pos
     assert np.allclose(grid[:, 2], view.floor_level)
+    # and drawn, at the feet of the figure in view
+    view.set_ground(np.stack([p, p + 1.0]))
+    assert view._layers.grid.visible()
+    with_grid = frame_rgb(view).astype(float)
+    view._layers.grid.setVisible(False)
+    without = frame_rgb(view).astype(float)
+    assert (np.abs(with_grid - without).max(axis=-1) > 4).sum() > 300
 
 
 def test_joint_radii_favour_the_wrist_over_its_fingers():
