@@ -216,8 +216,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     return status
 
 
+def _signed_up(argv: list[str]) -> list[str]:
+    """`--up -y` as `--up=-y`: argparse reads a value that starts with "-" as an option."""
+    out: list[str] = []
+    for arg in argv:
+        if out and out[-1] == "--up" and arg.lower() in ("-x", "-y", "-z"):
+            out[-1] = f"--up={arg}"
+        else:
+            out.append(arg)
+    return out
+
+
 def _run(argv: Sequence[str] | None) -> int:
-    args = _parser().parse_args(argv)
+    args = _parser().parse_args(_signed_up(sys.argv[1:] if argv is None else list(argv)))
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,
         format="defmove: %(message)s",

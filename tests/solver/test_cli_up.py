@@ -32,7 +32,8 @@ def test_info_takes_clip_units_and_units(flag: str):
 
 @pytest.mark.parametrize("up", ["x", "-y", "z", "-z"])
 def test_info_up_override_signed(up: str):
-    assert info_json(f"--up={up}")["up"] == up  # "--up -y" would read -y as an option
+    assert info_json(f"--up={up}")["up"] == up
+    assert info_json("--up", up)["up"] == up  # "--up -y" too, though -y looks like an option
     assert info_json()["up"] == "y"
 
 
