@@ -22,7 +22,7 @@ from benchmarks.bench_solver import SHARED_BVH, feet_held_set, reference_set
 from defmove_resources import resource_path
 from solver.clip import Clip
 from solver.files.bvh import read_bvh
-from solver.files.units import AXES, clip_units, skeleton_size
+from solver.files.units import axis_index, clip_units, skeleton_size
 from solver.sets.binding import bind_constraint_set
 from solver.sets.io import constraint_set_from_dict, load_constraint_set
 from solver.sets.model import BoundSet
@@ -38,7 +38,8 @@ def reach_set(clip: Clip) -> dict:
     each: on from 20% to 40% of its duration, off from 60% to 80%.
     """
     up = np.zeros(3)
-    up[AXES.index(clip_units(clip).up)] = 1.0
+    axis, sign = axis_index(clip_units(clip).up)  # a signed axis: "-z" points down z
+    up[axis] = sign
     size = skeleton_size(clip.skeleton)
     T = clip.duration
     timing = [round(f * T, 6) for f in (0.2, 0.4, 0.6, 0.8)]

@@ -283,8 +283,10 @@ class SolverSpy:
         self.hooks: dict = {}
         self._lock = threading.Lock()
 
-    def __call__(self, clip, bound, settings=None):
-        return SpiedPrep(self, self.real(clip, bound, settings), bound)
+    def __call__(self, clip, bound, settings=None, reuse=None):
+        # The cache hands back the spied preparation it holds: retarget the real one inside.
+        real_reuse = reuse.prep if isinstance(reuse, SpiedPrep) else reuse
+        return SpiedPrep(self, self.real(clip, bound, settings, reuse=real_reuse), bound)
 
     def before(self, kind: str, frames, bound) -> int:
         with self._lock:
