@@ -72,6 +72,7 @@ class Campaign:
         self.started = time.monotonic()
         self.instrumented = False
         self.slow_instrumented = 0
+        self.memory_only = 0
 
     # -------------------------------------------------------------------- one case
     def run(self, target: str, data: bytes) -> object | None:
@@ -101,13 +102,22 @@ class Campaign:
             return
         if finding.signature in self.signatures:
             return
-        if finding.kind == "hang" and self.instrumented and not _slow_uninstrumented(target, data):
+        if finding.kind == "hang" and self.instrumented and not _fails_fresh(target, data):
             # Coverage instrumentation slows Python loops some 15 times: a case is a hang only
             # if it is also over its budget in a plain interpreter.
             self.slow_instrumented += 1
             return
+        if "MemoryError" in finding.signature and not _fails_fresh(target, data):
+            # This process's memory grows with the large cases it has run (libFuzzer's tables,
+            # the allocator's fragmentation): a MemoryError counts only if a fresh interpreter,
+            # under the same cap, runs out too.
+            self.memory_only += 1
+            return
         print(f"fuzz: {finding.kind}: {finding.signature}; minimizing", flush=True)
-        small = self.minimize(target, data, finding.signature)
+        try:
+            small = self.minimize(target, data, finding.signature)
+        except MemoryError:
+            small = data
         again = self.run(target, small) or finding
         path = self.oracle.write_reproducer(self.out, target, small, again)
         self.signatures[finding.signature] = path
@@ -137,14 +147,18 @@ class Campaign:
         minutes = (time.monotonic() - self.started) / 60
         counts = ", ".join(f"{k} {v}" for k, v in self.cases.items() if k in self.targets)
         found = len(self.signatures)
-        slow = f", {self.slow_instrumented} slow only under instrumentation"
+        slow = (
+            f", {self.slow_instrumented} slow only under instrumentation, {self.memory_only} out "
+            "of memory only in this process"
+        )
         return f"fuzz: {minutes:.1f} min, cases: {counts}{slow}; {found} finding(s)" + "".join(
             f"\n  {sig}: {path}" for sig, path in self.signatures.items()
         )
 
 
-def _slow_uninstrumented(target: str, data: bytes) -> bool:
-    """True if `data` is also a hang (or worse) in a fresh, uninstrumented interpreter."""
+def _fails_fresh(target: str, data: bytes) -> bool:
+    """True if `data` also fails (a hang, a crash) in a fresh, uninstrumented interpreter under
+    the same memory cap."""
     import subprocess
     import tempfile
 
@@ -172,6 +186,7 @@ def replay(target: str, path: Path) -> int:
     from tests.fuzz.oracle import check_apply, check_bvh, check_set, from_bytes
 
     logging.disable(logging.WARNING)
+    resource.setrlimit(resource.RLIMIT_AS, (MEMORY_CAP_BYTES, MEMORY_CAP_BYTES))
     data = path.read_bytes()
     if target == "bvh":
         finding = check_bvh(data)
@@ -268,6 +283,7 @@ def run_atheris(campaign: Campaign, seconds: int) -> None:
         f"-artifact_prefix={campaign.out}/libfuzzer-",
         "-print_final_stats=1",
         "-report_slow_units=1000000",
+        "-use_cmp=0",  # no copies of compared (megabyte) strings in libFuzzer's tables
     ]
     atheris.Setup(args, one)
     atheris.Fuzz()

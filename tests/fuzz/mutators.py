@@ -275,7 +275,7 @@ BVH_MUTATORS: tuple[Callable[[Chooser, bytes, bool], bytes], ...] = (
 
 # Mutations chain (rows repeated 200 times, then a line 100,000 times...): an input is cut at
 # this size, beyond the reader's limits on everything but the file size (tested on its own).
-MAX_CASE_BYTES = 160 * 1024 * 1024
+MAX_CASE_BYTES = 64 * 1024 * 1024
 
 
 def mutate_bvh(ch: Chooser, big: bool = False, all_clips: bool = False) -> bytes:
