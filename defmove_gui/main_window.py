@@ -51,7 +51,7 @@ log = logging.getLogger(__name__)
 # Default dock sizes (pixels): side panels wide enough for their labels (the tree scrolls
 # sideways for long names), and a timeline tall enough for a few goal rows above the error
 # plot; the 3D view, in the middle, takes the rest of the (maximised) window.
-TREE_WIDTH, PANEL_WIDTH, TIMELINE_HEIGHT = 250, 380, 290
+TREE_WIDTH, PANEL_WIDTH, TIMELINE_HEIGHT = 280, 380, 330
 
 
 class MainWindow(QMainWindow):
