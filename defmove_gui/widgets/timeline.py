@@ -344,6 +344,16 @@ class Timeline(QWidget):
         timing, self._drag_timing = self._drag_timing or start, None
         self.timingDragFinished.emit(k, g, timing)
 
+    def handle_near(self, row: int, scene_pos) -> TimingHandle | None:
+        """Row's timing handle whose drawn box (in pixels) holds the scene point, if any."""
+        if not 0 <= row < len(self._handles):
+            return None
+        for h in reversed(self._handles[row]):  # t3 first: drawn last, on top
+            d = scene_pos - h.scenePos()
+            if abs(d.x()) <= TimingHandle.W / 2 + 1 and abs(d.y()) <= TimingHandle.H / 2 + 1:
+                return h
+        return None
+
     def bar_contains(self, row: int, t: float) -> bool:
         """Whether time `t` is on row's goal bar (between its t0 and t3, half a frame slack)."""
         if not 0 <= row < len(self.rows):

@@ -138,6 +138,7 @@ class GoalBar(pg.ImageItem):
         super().__init__(image)
         self.timeline, self.row = timeline, row
         self._dragging = False
+        self._handle: TimingHandle | None = None
 
     def hoverEvent(self, ev):  # noqa: N802 - pyqtgraph API
         """The tooltip follows the mouse: the goal's activity at the frame under it."""
@@ -151,9 +152,21 @@ class GoalBar(pg.ImageItem):
         if ev.button() != Qt.MouseButton.LeftButton:
             ev.ignore()
             return
+        if self._handle is not None:  # a handle's drag that Qt's hit test gave the bar
+            self._handle.mouseDragEvent(ev)
+            if ev.isFinish():
+                self._handle = None
+            return
         vb = self.getViewBox()
         x = vb.mapSceneToView(ev.scenePos()).x()
         if ev.isStart():
+            handle = self.timeline.handle_near(self.row, ev.buttonDownScenePos())
+            if handle is not None:
+                # Qt finds a transform-ignoring item only within a pixel or two of its
+                # position, not over its whole drawn box: the press is the handle's
+                self._handle = handle
+                handle.mouseDragEvent(ev)
+                return
             x0 = vb.mapSceneToView(ev.buttonDownScenePos()).x()
             if not self.timeline.bar_contains(self.row, x0):
                 ev.ignore()

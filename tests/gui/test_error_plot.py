@@ -140,3 +140,21 @@ def test_a_goal_row_says_its_activity_under_the_mouse(window, qtbot):
     f, a = tl.row_activity_at(r, t_ramp)
     assert 0.0 < a < 1.0
     assert tl.row_hover_tip(r, t_ramp).startswith(f"activity {a:.2f} at frame {f}")
+
+
+@pytest.mark.parametrize("dx, dy", [(3, 0), (-3, 5), (2, -6)])
+def test_a_handle_is_grabbed_anywhere_on_its_drawn_box(window, dx, dy):
+    """Qt's hit test finds a transform-ignoring handle only within a pixel or two of its
+    centre; a press elsewhere on its 7 x 16 px box must still retime, not shift the bar."""
+    from tests.gui.conftest import drag
+    from tests.gui.test_timeline import to_pixels
+
+    tl, doc = window.timeline, window.doc
+    t0, t1, t2, t3 = doc.cset.constraints[1].goals[0].timing
+    r = tl.rows.index((1, 0))
+    start = to_pixels(tl, t1, r + 0.5) + np.array([dx, dy], dtype=float)
+    shift = to_pixels(tl, t1 - 4 * doc.frame_time, r + 0.5) - to_pixels(tl, t1, r + 0.5)
+    drag(tl.plot.viewport(), start, start + shift)
+    timing = doc.cset.constraints[1].goals[0].timing
+    assert (timing[0], timing[2], timing[3]) == (t0, t2, t3)
+    assert timing[1] < t1
