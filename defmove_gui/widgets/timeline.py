@@ -17,6 +17,10 @@ joints jump and by how much. Hovering a goal row says its activity at that frame
 
 from __future__ import annotations
 
+import contextlib
+import itertools
+import threading
+
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import QRectF, Qt, QTimer, Signal
@@ -54,6 +58,7 @@ class Timeline(QWidget):
     timingDragStarted = Signal(int, int)  # noqa: N815 - Qt signal name
     timingDragMoved = Signal(int, int, tuple)  # noqa: N815 - Qt signal name
     timingDragFinished = Signal(int, int, tuple)  # noqa: N815 - Qt signal name
+    _jumpsMeasured = Signal(object, object)  # noqa: N815 - (the solution measured, its jumps)
 
     def __init__(self, doc: Document, parent: QWidget | None = None):
         super().__init__(parent)
@@ -70,6 +75,9 @@ class Timeline(QWidget):
         self._smooth_timer.setSingleShot(True)
         self._smooth_timer.setInterval(SMOOTHNESS_DELAY_MS)
         self._smooth_timer.timeout.connect(self.refresh_jumps)
+        self._jumpsMeasured.connect(self._on_jumps_measured)
+        self._measures = itertools.count()
+        self._measuring = (-1, -1)  # (measure number, document revision) asked for last
         self._build()
         doc.subscribe(self._on_doc)
         self.refresh_all()
@@ -235,14 +243,33 @@ class Timeline(QWidget):
     # ------------------------------------------------------------------ jumps
     def refresh_jumps(self) -> None:
         """Measure the solved edit's smoothness and mark its jumps (nothing while frames are
-        still being solved: a half-solved clip jumps where old and new solutions meet)."""
+        still being solved: a half-solved clip jumps where old and new solutions meet). The
+        measure reads every frame of the clip (tens of milliseconds on a long one), so it runs
+        on a thread of its own; its result is shown only if the solution is still the same."""
         doc = self.doc
         if doc.clip is None or doc.pending.any():
             return
-        jumps: dict[int, list[tuple[str, float]]] = {}
-        if doc.cset.constraints:
-            for j in edit_smoothness(doc.clip, doc.edited_clip()).excess_jumps():
+        if not doc.cset.constraints:
+            self.set_jumps({})
+            return
+        clip = doc.clip  # a copy of the solution: the document writes into its own in place
+        edited = clip.with_channels(np.array(doc.edited_channels))
+        key = (next(self._measures), doc.revision)
+        self._measuring = key
+
+        def measure() -> None:
+            jumps: dict[int, list[tuple[str, float]]] = {}
+            for j in edit_smoothness(clip, edited).excess_jumps():
                 jumps.setdefault(j.frame, []).append((j.joint, j.value))
+            with contextlib.suppress(RuntimeError):  # the window closed meanwhile
+                self._jumpsMeasured.emit(key, jumps)
+
+        threading.Thread(target=measure, daemon=True, name="smoothness-marks").start()
+
+    def _on_jumps_measured(self, key: object, jumps: dict) -> None:
+        doc = self.doc
+        if key != self._measuring or doc.pending.any() or doc.revision != key[1]:
+            return  # the edit changed while it was measured: a newer measure follows
         self.set_jumps(jumps)
 
     def set_jumps(self, jumps: dict[int, list[tuple[str, float]]]) -> None:
