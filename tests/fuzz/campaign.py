@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
+import importlib.util
 import logging
 import os
 import random
@@ -35,6 +36,10 @@ REPO = Path(__file__).resolve().parents[2]
 TARGETS = ("bvh", "set", "apply")
 MEMORY_CAP_BYTES = 10 * 1024**3
 HANG_SECONDS = 20.0  # per 10 MB of input
+# The atheris process's memory grows over large cases (some GB in minutes): past this resident
+# size it saves its state and exits with RESTART, and the parent starts a fresh one.
+CHILD_RSS_BYTES = int(os.environ.get("DEFMOVE_FUZZ_CHILD_RSS_MB", "3072")) * 1024**2
+RESTART = 75
 # Coverage instrumentation slows Python loops: a case is a candidate hang only past this many
 # times its budget, and a hang only if a plain interpreter also takes longer than the budget.
 INSTRUMENTED_SLOWDOWN = 10.0
@@ -73,6 +78,7 @@ class Campaign:
         self.instrumented = False
         self.slow_instrumented = 0
         self.memory_only = 0
+        self.restarts = 0
 
     # -------------------------------------------------------------------- one case
     def run(self, target: str, data: bytes) -> object | None:
@@ -142,14 +148,42 @@ class Campaign:
             data = join.join(parts)
         return data
 
+    # -------------------------------------------------------------------- state
+    def save(self, path: Path) -> None:
+        """What a restarted child process carries on from (scripts/fuzz restarts its atheris
+        process when its memory has grown, see RESTART)."""
+        import json
+
+        state = {
+            "cases": self.cases,
+            "signatures": {k: str(v) for k, v in self.signatures.items()},
+            "slow_instrumented": self.slow_instrumented,
+            "memory_only": self.memory_only,
+            "restarts": self.restarts,
+        }
+        path.write_text(json.dumps(state))
+
+    def load(self, path: Path) -> None:
+        import json
+
+        if not path.is_file():
+            return
+        state = json.loads(path.read_text())
+        self.cases.update(state["cases"])
+        self.signatures.update({k: Path(v) for k, v in state["signatures"].items()})
+        self.slow_instrumented = state["slow_instrumented"]
+        self.memory_only = state["memory_only"]
+        self.restarts = state["restarts"]
+
     # -------------------------------------------------------------------- reporting
-    def summary(self) -> str:
-        minutes = (time.monotonic() - self.started) / 60
+    def summary(self, minutes: float | None = None) -> str:
+        if minutes is None:
+            minutes = (time.monotonic() - self.started) / 60
         counts = ", ".join(f"{k} {v}" for k, v in self.cases.items() if k in self.targets)
         found = len(self.signatures)
         slow = (
             f", {self.slow_instrumented} slow only under instrumentation, {self.memory_only} out "
-            "of memory only in this process"
+            f"of memory only in a grown process, {self.restarts} restarts"
         )
         return f"fuzz: {minutes:.1f} min, cases: {counts}{slow}; {found} finding(s)" + "".join(
             f"\n  {sig}: {path}" for sig, path in self.signatures.items()
@@ -255,15 +289,27 @@ def run_hypothesis(campaign: Campaign) -> None:
         one()
 
 
-def run_atheris(campaign: Campaign, seconds: int) -> None:
+def _rss_bytes() -> int:
+    with open("/proc/self/status") as f:
+        line = next(line for line in f if line.startswith("VmRSS:"))
+    return int(line.split()[1]) * 1024
+
+
+def run_atheris(campaign: Campaign, seconds: int, state: Path) -> None:
+    """libFuzzer in this (child) process until the deadline, or until its memory has grown past
+    CHILD_RSS_BYTES (the state saved, exit RESTART: the parent starts another)."""
     import atheris
 
     from tests.fuzz.mutators import AtherisChooser
 
     def one(data: bytes) -> None:
         if time.monotonic() > campaign.deadline:
-            print(campaign.summary(), flush=True)
-            os._exit(1 if campaign.signatures else 0)
+            campaign.save(state)
+            os._exit(0)
+        if _rss_bytes() > CHILD_RSS_BYTES:
+            campaign.restarts += 1
+            campaign.save(state)
+            os._exit(RESTART)
         fdp = atheris.FuzzedDataProvider(data)
         ch = AtherisChooser(fdp)
         target = campaign.targets[ch.integer(0, len(campaign.targets) - 1)]
@@ -310,12 +356,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--targets", default=",".join(TARGETS), help="bvh,set,apply")
     ap.add_argument("--seed", type=int, default=None, help="random seed (hypothesis engine)")
     ap.add_argument("--replay", nargs=2, metavar=("TARGET", "FILE"), help="run one input")
+    ap.add_argument("--state", type=Path, default=None, help=argparse.SUPPRESS)  # a child
     args = ap.parse_args(argv)
     if args.replay:
         return replay(args.replay[0], Path(args.replay[1]))
     targets = tuple(t for t in args.targets.split(",") if t)
     if not targets or any(t not in TARGETS for t in targets):
         ap.error(f"--targets takes some of {','.join(TARGETS)}")
+    if args.state is None and args.engine != "hypothesis" and importlib.util.find_spec("atheris"):
+        return _parent(args)
     resource.setrlimit(resource.RLIMIT_AS, (MEMORY_CAP_BYTES, MEMORY_CAP_BYTES))
     logging.disable(logging.WARNING)  # the reader's warnings (a Frames: count that disagrees)
     sys.setrecursionlimit(10_000)
@@ -338,16 +387,48 @@ def main(argv: list[str] | None = None) -> int:
 
         oracle.SLOWDOWN = INSTRUMENTED_SLOWDOWN
     random.seed(args.seed)
-    print(f"fuzz: {engine} engine, {args.minutes:g} min, targets {','.join(targets)}", flush=True)
+    if args.state is None:
+        print(f"fuzz: {engine} engine, {args.minutes:g} min, targets {','.join(targets)}")
+    if engine == "atheris" and args.state is not None:
+        campaign.load(args.state)
+        run_atheris(campaign, seconds + 60, args.state)
+        return 0  # pragma: no cover - libFuzzer exits the process itself
     try:
-        if engine == "atheris":
-            run_atheris(campaign, seconds + 60)
-        else:
-            run_hypothesis(campaign)
+        run_hypothesis(campaign)
     except KeyboardInterrupt:
         print("fuzz: interrupted", flush=True)
     print(campaign.summary(), flush=True)
     return 1 if campaign.signatures else 0
+
+
+def _parent(args: argparse.Namespace) -> int:
+    """The atheris campaign: child processes one after another until the time is up (a child
+    restarts when its memory has grown), then the summary of them all."""
+    import subprocess
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    state = args.out / ".campaign-state.json"
+    state.unlink(missing_ok=True)
+    started = time.monotonic()
+    deadline = started + args.minutes * 60
+    print(f"fuzz: atheris engine, {args.minutes:g} min, targets {args.targets}", flush=True)
+    code = 0
+    try:
+        while (left := deadline - time.monotonic()) > 5:
+            child = [sys.executable, "-m", "tests.fuzz.campaign", "--minutes", f"{left / 60:.4f}"]
+            child += ["--out", str(args.out), "--targets", args.targets, "--state", str(state)]
+            code = subprocess.call(child, cwd=REPO)
+            if code != RESTART:
+                break
+    except KeyboardInterrupt:
+        print("fuzz: interrupted", flush=True)
+
+    summary = Campaign(args.out, tuple(args.targets.split(",")), deadline)
+    summary.load(state)
+    print(summary.summary((time.monotonic() - started) / 60), flush=True)
+    if code not in (0, RESTART):
+        print(f"fuzz: a campaign process ended with status {code}", flush=True)
+    return 1 if summary.signatures or code not in (0, RESTART) else 0
 
 
 if __name__ == "__main__":
