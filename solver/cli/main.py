@@ -57,10 +57,31 @@ def _on_signal(signum: int, frame) -> None:
     if _state.phase == "done":
         return
     if _state.phase == "command" and _state.received is None:
+        if _in_import_machinery(frame):
+            # Raised inside importlib's own functions, which the interpreter calls from C (a
+            # module lock taken or released), the interrupt was once printed as a bare
+            # traceback: deliver it again a moment later, outside them.
+            _deliver_later(signum)
+            return
         _state.received = signum
         raise KeyboardInterrupt
     _say("interrupted again: stopped at once" if _state.received else "interrupted")
     os._exit(128 + (_state.received or signum))
+
+
+def _in_import_machinery(frame) -> bool:
+    """The interrupted frame is one of importlib's bootstrap functions."""
+    return frame is not None and frame.f_code.co_filename.startswith("<frozen importlib")
+
+
+def _deliver_later(signum: int, seconds: float = 0.02) -> None:
+    """Send `signum` to this process again after `seconds` (a timer thread)."""
+    import threading
+
+    pid = os.getpid()
+    timer = threading.Timer(seconds, os.kill, (pid, signum))
+    timer.daemon = True
+    timer.start()
 
 
 def install_signal_handlers() -> bool:

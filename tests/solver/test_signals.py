@@ -429,3 +429,47 @@ def test_interrupted_batch_stops_at_once_and_says_what_was_written(
     assert listing(out_dir) == sorted(written), stderr  # no temporary file, nothing partial
     for name in written:
         assert (out_dir / name).read_bytes() == expected_edit, name
+
+
+# ------------------------------------------------------------------------------ the handler
+class _Frame:
+    """Stands in for the frame a signal interrupts: only its code's file name is read."""
+
+    def __init__(self, filename: str):
+        self.f_code = type("Code", (), {"co_filename": filename})()
+
+
+def test_an_interrupt_inside_importlib_is_delivered_again_later(monkeypatch):
+    """During the command the first signal raises KeyboardInterrupt where it lands, except in
+    importlib's own functions (which the interpreter calls from C, where it was once printed
+    as a bare traceback): there it is sent again a moment later."""
+    from solver.cli import main
+
+    state = main._state
+    saved = (state.phase, state.pid, state.received)
+    later: list[int] = []
+    monkeypatch.setattr(main, "_deliver_later", later.append)
+    try:
+        state.phase, state.pid, state.received = "command", os.getpid(), None
+        main._on_signal(signal.SIGINT, _Frame("<frozen importlib._bootstrap>"))
+        assert later == [signal.SIGINT] and state.received is None
+        with pytest.raises(KeyboardInterrupt):
+            main._on_signal(signal.SIGINT, _Frame(main.__file__))
+        assert state.received == signal.SIGINT
+    finally:
+        state.phase, state.pid, state.received = saved
+
+
+def test_a_signal_delivered_later_arrives():
+    from solver.cli import main
+
+    got: list[int] = []
+    previous = signal.signal(signal.SIGUSR1, lambda signum, frame: got.append(signum))
+    try:
+        main._deliver_later(signal.SIGUSR1, 0.01)
+        deadline = time.monotonic() + 5
+        while not got and time.monotonic() < deadline:
+            time.sleep(0.005)
+    finally:
+        signal.signal(signal.SIGUSR1, previous)
+    assert got == [signal.SIGUSR1]
