@@ -40,6 +40,8 @@ HANG_SECONDS = 20.0  # per 10 MB of input
 # size it saves its state and exits with RESTART, and the parent starts a fresh one.
 CHILD_RSS_BYTES = int(os.environ.get("DEFMOVE_FUZZ_CHILD_RSS_MB", "3072")) * 1024**2
 RESTART = 75
+# No case runs longer than this: past it, it is a candidate hang (replayed in a fresh process).
+MAX_ALARM_SECONDS = 300.0
 # Coverage instrumentation slows Python loops: a case is a candidate hang only past this many
 # times its budget, and a hang only if a plain interpreter also takes longer than the budget.
 INSTRUMENTED_SLOWDOWN = 10.0
@@ -85,7 +87,7 @@ class Campaign:
         """The oracle's finding for `data` (a hang included), None if it behaves."""
         o = self.oracle
         seconds = HANG_SECONDS * max(1.0, len(data) / 10e6) * (6 if target == "apply" else 1)
-        seconds *= o.SLOWDOWN
+        seconds = min(seconds * o.SLOWDOWN, MAX_ALARM_SECONDS)
         try:
             with _time_limit(seconds):
                 if target == "bvh":
