@@ -105,6 +105,10 @@ class Campaign:
 
     def case(self, target: str, data: bytes) -> None:
         self.cases[target] += 1
+        if target != "bvh":
+            # The alarm cannot stop compiled code (a solve inside a Numba kernel): if the
+            # process never comes back, the input it was on is here.
+            (self.out / f".current-{target}.json").write_bytes(data)
         finding = self.run(target, data)
         if finding is None:
             return
