@@ -75,6 +75,10 @@ MAX_JSON_ITEMS = 100_000
 MAX_JSON_STRING_CHARS = 65_536
 """Characters of one JSON string (a value or a key)."""
 
+MAX_CONSTRAINTS = 1_000
+"""Constraints of one set (real sets hold a few; the solve's cost grows faster than their
+number: 1,000 active on 40 frames take 12 s, 100 take 0.4 s)."""
+
 MAX_RECRUIT_NAMES = 1_000
 """Joint names in one constraint's `recruit` list ("root" or N recruit whole chains)."""
 

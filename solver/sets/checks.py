@@ -201,6 +201,12 @@ def check_constraint_set(cset: ConstraintSet, path: str | None = None) -> None:
             ["units"],
         )
     _check_extra(cset.extra, SET_FIELDS, path, [])
+    if len(cset.constraints) > limits.MAX_CONSTRAINTS:
+        raise _error(
+            f"{len(cset.constraints):,} constraints: the limit is {limits.MAX_CONSTRAINTS:,}",
+            path,
+            ["constraints"],
+        )
     _check_joint_limits(cset, path)
     first_with_name: dict[str, int] = {}
     for i, c in enumerate(cset.constraints):

@@ -414,8 +414,8 @@ def set_grow(ch: Chooser, doc: Any, big: bool) -> Any:
         if isinstance(c, dict) and isinstance(c.get("goals"), list) and c["goals"]:
             c["goals"] = c["goals"] * (n // len(c["goals"]) + 1)
     elif kind == 1 and isinstance(constraints, list) and constraints:
-        doc["constraints"] = [
-            dict(c, name=f"c{i}") if isinstance(c, dict) else c
+        doc["constraints"] = [  # copies keep 3 goals: grown goals times grown constraints
+            dict(c, name=f"c{i}", goals=c.get("goals", [])[:3]) if isinstance(c, dict) else c
             for i, c in enumerate(constraints * (n // len(constraints) + 1))
         ]
     elif kind == 2 and isinstance(doc, dict):

@@ -346,6 +346,17 @@ def test_a_recruit_list_over_the_limit_is_refused():
     set_refused(json.dumps(doc), "constraints[0].recruit", "1,002 joint names", "1,000")
 
 
+def test_more_constraints_than_the_limit_are_refused():
+    # Found by scripts/fuzz: 100,000 constraints (within the array limit) kept a solve in its
+    # kernel for over 10 minutes on 40 frames.
+    c = goal_set()["constraints"][0]
+    doc = goal_set()
+    doc["constraints"] = [dict(c, name=f"c{i}") for i in range(limits.MAX_CONSTRAINTS + 1)]
+    set_refused(json.dumps(doc), "constraints", "1,001 constraints", "1,000")
+    doc["constraints"] = doc["constraints"][:-1]
+    parse_constraint_set(json.dumps(doc), "set.json")
+
+
 def test_a_file_over_the_size_limit_is_refused(tmp_path):
     path = tmp_path / "big.json"
     path.write_text(set_text(x="a" * (limits.MAX_JSON_BYTES + 10)))
