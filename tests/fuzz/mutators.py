@@ -366,8 +366,9 @@ def _dumps(doc: Any) -> str:
         raise TypeError(type(o))
 
     text = json.dumps(doc, default=default, ensure_ascii=False)
-    for r in raws:
-        text = text.replace(json.dumps(r.key), r.text, 1)
+    by_key = {r.key: r.text for r in raws}  # one pass: a Raw may be repeated 100,000 times
+    if by_key:
+        text = re.sub(r'"@@raw[0-9]+@@"', lambda m: by_key[m.group()[1:-1]], text)
     return text
 
 
