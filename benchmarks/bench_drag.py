@@ -35,11 +35,11 @@ from pathlib import Path
 
 import numpy as np
 from bench_solver import DEFAULT_CLIPS, reference_set
-from PySide6.QtCore import QCoreApplication, QEvent, QPointF, Qt, QTimer
-from PySide6.QtGui import QMouseEvent
+from PySide6.QtCore import QCoreApplication, QEvent, Qt, QTimer
 from PySide6.QtWidgets import QApplication
 
 from defmove_gui import scene
+from defmove_gui.drag_capture import send_mouse, wait_until
 from defmove_gui.main_window import MainWindow
 from defmove_gui.settings import Settings
 from defmove_resources import resource_path
@@ -51,24 +51,6 @@ DRAG_FRAME = 270  # 2.25 s: inside the elbow goal's hold (2.0-2.5 s)
 RADIUS_PX = 40.0
 START_PX = 8.0  # an untimed first move, past Qt's drag threshold
 TICK_MS = 5
-
-
-def wait_until(app: QApplication, condition, timeout: float = 30.0) -> None:
-    deadline = time.perf_counter() + timeout
-    while not condition():
-        if time.perf_counter() > deadline:
-            raise TimeoutError("the editor did not get there in time")
-        app.processEvents()
-        time.sleep(0.0005)
-
-
-def send_mouse(view, kind: QEvent.Type, xy, buttons) -> None:
-    pos = QPointF(float(xy[0]), float(xy[1]))
-    button = Qt.MouseButton.NoButton if kind == QEvent.Type.MouseMove else Qt.MouseButton.LeftButton
-    ev = QMouseEvent(
-        kind, pos, view.mapToGlobal(pos), button, buttons, Qt.KeyboardModifier.NoModifier
-    )
-    QApplication.sendEvent(view, ev)
 
 
 class DrawLog:

@@ -121,6 +121,7 @@ def save_animation(frames: list[QImage], path: Path, width: int) -> None:
 
 
 def send_mouse(widget, kind: QEvent.Type, xy, buttons) -> None:
+    """A mouse event of `kind` at `xy` (widget pixels) with `buttons` held, sent to `widget`."""
     pos = QPointF(float(xy[0]), float(xy[1]))
     button = Qt.MouseButton.NoButton if kind == QEvent.Type.MouseMove else Qt.MouseButton.LeftButton
     ev = QMouseEvent(
@@ -129,13 +130,14 @@ def send_mouse(widget, kind: QEvent.Type, xy, buttons) -> None:
     QApplication.sendEvent(widget, ev)
 
 
-def wait_until(app: QApplication, condition: Callable[[], bool], timeout: float) -> None:
+def wait_until(app: QApplication, condition: Callable[[], bool], timeout: float = 30.0) -> None:
+    """Run the event loop until `condition()` holds (TimeoutError after `timeout` s)."""
     deadline = time.perf_counter() + timeout
     while not condition():
         if time.perf_counter() > deadline:
             raise TimeoutError("the editor did not get there in time")
         app.processEvents()
-        time.sleep(0.001)
+        time.sleep(0.0005)
 
 
 def settle(app: QApplication, seconds: float) -> None:
