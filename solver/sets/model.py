@@ -1,4 +1,5 @@
-"""The constraint-set v1 data model (see ../shared/specs/constraint-set-v1.md).
+"""The constraint-set data model (../shared/specs/constraint-set-v1.md, and v2's orientation, aim
+and centre-of-mass constraints: constraint-set-v2.md).
 
 Two layers:
 - `ConstraintSet` / `Constraint` / `Goal`: the file's content, by name and in the set's units,
@@ -67,9 +68,11 @@ class ConstraintSet:
 
 @dataclass(frozen=True, eq=False)
 class BoundGoal:
-    """A goal bound to a clip: `value` (3,) in clip units, `frame` a joint index or -1 (world)."""
+    """A goal bound to a clip, `frame` a joint index or -1 (world). `value`: (3,) clip units for
+    "position" and "offset" goals; (4,) a unit quaternion [x, y, z, w] (scalar last) expressed in
+    the goal's frame for "orientation" and "turn" goals (v2)."""
 
-    kind: Literal["position", "offset"]
+    kind: Literal["position", "offset", "orientation", "turn"]
     value: np.ndarray
     timing: Timing
     frame: int = -1
@@ -84,6 +87,17 @@ class BoundConstraint:
     position channels when the root is recruited); `rows` (m, 3) orthonormal world-frame
     directions of the constrained dimensions (point: identity, m=3; plane: the unit normal, m=1;
     line: two unit vectors orthogonal to the direction, m=2).
+
+    `task` (v2) says what the rows constrain:
+    - "point": the effector point (effector joint + offset), rows as above;
+    - "orientation": the effector joint's world orientation, `rows` the identity (m=3);
+    - "aim": the direction of the effector's local axis `aim_axis` (3,) (unit), taken from the
+      effector point, pointing at the goals' positions; `rows` (2, 3) zeros (m=2: the rows are
+      built per frame by the solver);
+    - "com": the centre of mass: the mass-weighted mean of `com_points` (S, 3), each fixed in
+      joint `com_joints[s]`'s frame (clip units), with weights `com_weights` (S,) summing to 1;
+      rows as for a point (point, line or plane); `effector` is the root joint and `offset`
+      zero (neither is used).
     """
 
     name: str
@@ -94,6 +108,11 @@ class BoundConstraint:
     rows: np.ndarray
     hold_when_inactive: bool
     goals: tuple[BoundGoal, ...]
+    task: Literal["point", "orientation", "aim", "com"] = "point"
+    aim_axis: np.ndarray | None = None
+    com_joints: tuple[int, ...] = ()
+    com_points: np.ndarray | None = None
+    com_weights: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
