@@ -15,7 +15,7 @@ import numpy as np
 
 from defmove_gui.document import Document
 from solver.kinematics import Pose, end_site_positions, point_in_joint, to_joint_frame
-from solver.sets.goals import activity, goal_track, instantaneous_goal
+from solver.sets.goals import activity, effector_trajectory, goal_track, instantaneous_goal
 from solver.sets.model import BoundSet
 
 
@@ -51,7 +51,7 @@ class ViewState:
 def effector_point(doc: Document, k: int, pose: Pose) -> np.ndarray:
     """(F, 3) world trajectory of constraint k's effector point in `pose`."""
     bc = doc.bound.constraints[k]  # type: ignore[union-attr]
-    return point_in_joint(pose, bc.effector, bc.offset)
+    return effector_trajectory(bc, pose)
 
 
 def goal_world(
@@ -97,7 +97,7 @@ def goal_value_for_world(
     fi = goal.frame
     original = doc.original_pose_at(frame)
     bc = bound.constraints[k]  # type: ignore[union-attr]
-    p0 = point_in_joint(original, bc.effector, bc.offset)
+    p0 = effector_trajectory(bc, original)
     if fi < 0:
         v = world[0] if goal.kind == "position" else world[0] - p0[0]
     else:
@@ -119,13 +119,17 @@ def view_state(doc: Document) -> ViewState:
     effectors, acts, markers, inst = [], [], [], []
     for k, c in enumerate(doc.cset.constraints):
         bc = bound.constraints[k]  # type: ignore[union-attr]
-        eff = point_in_joint(edited, bc.effector, bc.offset)[0]
+        eff = effector_trajectory(bc, edited)[0]
         a_goals = [float(activity(t, goal.timing)[0]) for goal in c.goals]
         effectors.append(eff)
         acts.append(min(1.0, sum(a_goals)))
+        if bc.task == "orientation":  # no position to mark (the rotate gizmo: issue 10)
+            continue
         for g, a in enumerate(a_goals):
             pos = goal_world(doc, k, g, f, edited=edited, original=original)
             markers.append(MarkerState(k, g, pos, a, eff))
+        if bc.task == "aim":
+            continue
         track = goal_track(bc, t, original)
         if track.constrained[0] and track.goal_active[0]:
             inst.append(instantaneous_goal(track, edited)[0])

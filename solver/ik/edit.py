@@ -38,7 +38,7 @@ from solver.errors import SolveCancelledError
 from solver.sets.model import BoundSet
 
 from . import kernels
-from .problem import Problem, SolverSettings, build_problem
+from .problem import Problem, SolverSettings, build_problem, directionless_aims
 
 _TRUNCATE = 4.0  # the smoothing Gaussian's reach, in σ
 
@@ -46,8 +46,10 @@ _TRUNCATE = 4.0  # the smoothing Gaussian's reach, in σ
 @dataclass(frozen=True, eq=False)
 class EditResult:
     """`clip` the edited clip (same skeleton and format hints; unsolved frames bit-identical to
-    the input); `errors` (F, K) per frame and constraint (BoundSet order), set units, 0 where
-    not constrained or not solved; `iterations` (F,) steps taken, 0 where not solved;
+    the input); `errors` (F, K) per frame and constraint (BoundSet order), set units (degrees
+    for orientation and aim constraints; NaN where an aim has no direction: its goal at the
+    effector point), 0 where not constrained or not solved; `iterations`
+    (F,) steps taken, 0 where not solved;
     `solved` (F,) bool frames that were solved; `solve_seconds` wall time of the call."""
 
     clip: Clip
@@ -268,7 +270,7 @@ class PreparedEdit:
             nonlocal done
             fr, theta, err, its = item
             out[fr] = pb.channels(fr, theta)
-            errors[fr] = err / pb.bound.set_to_clip
+            errors[fr] = err / pb.error_unit
             iterations[fr] = its
             solved[fr] = True
             done += fr.size
@@ -299,6 +301,9 @@ class PreparedEdit:
             stop.set()
             if pool is not None:
                 pool.shutdown(wait=True, cancel_futures=True)
+        # An aim with no direction on a frame (its goal at the effector point) has no error.
+        idx = np.flatnonzero(solved)
+        errors[idx] = np.where(directionless_aims(pb, idx, out[idx]), np.nan, errors[idx])
         # Frames of a run that were not asked for were solved only to solve the run.
         unwanted = solved & ~wanted
         out[unwanted] = src.channels[unwanted]
@@ -331,7 +336,9 @@ class PreparedEdit:
         fr = np.array([f])
         # Preservation holds the start's edit: the preview follows the change only.
         theta, err, _ = self._span(fr, carry, np.zeros(pb.n_levels), (pb.theta0[f] + carry)[None])
-        return pb.channels(fr, theta)[0], err[0] / pb.bound.set_to_clip
+        channels = pb.channels(fr, theta)
+        err = np.where(directionless_aims(pb, fr, channels), np.nan, err / pb.error_unit)
+        return channels[0], err[0]
 
 
 def edit_clip(

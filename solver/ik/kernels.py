@@ -26,7 +26,17 @@ The arrays travel in three tuples (`Problem.kernel_args`): `bounds` (lower, uppe
 step_scale), each (n,): the unknowns' limits and scales; `plan` (fk_parent, fk_offset,
 fk_rot_col, fk_rot_axis, fk_pos_col, free_rot, free_idx, dof_col, dof_row, dof_slot, moves);
 `tasks` (task_row, task_offset, rows, task_m, row_start, task_level, level_start,
-level_recruit, term_start, term_row, term_weight, term_point, constrained).
+level_recruit, term_start, term_row, term_weight, term_point, constrained, task_kind, task_scale,
+eff_start, eff_row, eff_point, eff_weight, rot_frame, kind_slot, rot_target, aim_d0).
+- task kinds (`task_kind` (K,), constraint-set v2): a point (its effector point: row
+  `task_row[k]`, `task_offset[k]`), an orientation (of row task_row[k]), an aim (of the axis
+  rows[k, 2] fixed in row task_row[k], from its point task_offset[k]; rows[k, :2] two axes
+  orthogonal to it) or the centre of mass. Point and centre-of-mass tasks sum weighted
+  effector points: entries eff_start[k]:eff_start[k+1] of `eff_row`, `eff_point` (E, 3),
+  `eff_weight` (E,). Angle rows are radians times `task_scale[k]` (a length; 1 for points).
+  An orientation's target on frame f is rot_target[f, kind_slot[k]] (3, 3) in the frame of
+  row rot_frame[k] (-1: the world); an aim's goal points are its terms (weights a_i /
+  max(1, Σ a)) and its original direction aim_d0[f, kind_slot[k]] (3,).
 """
 
 from __future__ import annotations
@@ -50,6 +60,10 @@ S_MAX_IT, S_POLISH, S_TOL, S_VTOL, S_PTOL, S_CLAMP = 0, 1, 2, 3, 4, 5
 S_RTOL, S_ATOL, S_EPS, S_LAM, S_ALPHA, S_MAX_STEP, S_MAX_PSTEP = 6, 7, 8, 9, 10, 11, 12
 S_LIMIT_LOOPS, S_PRESERVE, S_SIZE, S_LM = 13, 14, 15, 16
 N_SETTINGS = 17
+
+# Task kinds (`task_kind`): the effector point(s), the effector's orientation, its aim axis,
+# the centre of mass (weighted effector points, like a point).
+KIND_POINT, KIND_ORIENTATION, KIND_AIM, KIND_COM = 0, 1, 2, 3
 
 # Below this fraction of the scale² a Gram matrix's eigenvalue is rounding (its entries are
 # known to ~eps x scale²): the Cholesky fast path is not trusted there.
@@ -250,21 +264,280 @@ def _add_point_jacobian(moves, dof_slot, axis, pivot, r, x, w, J3) -> None:
                 J3[a, i] += w * axis[i, a]
 
 
+@njit(**_INLINE)
+def _cross(u, v, out) -> None:
+    """out (3,) = u × v."""
+    out[0] = u[1] * v[2] - u[2] * v[1]
+    out[1] = u[2] * v[0] - u[0] * v[2]
+    out[2] = u[0] * v[1] - u[1] * v[0]
+
+
+@njit(**_JIT)
+def left_jacobian_inverse(phi, out) -> None:
+    """out (3, 3) = J_l(φ)⁻¹ of SO(3), φ (3,) a rotation vector: the rate of φ is J_l(φ)⁻¹ ω
+    for the spatial angular velocity ω of exp([φ]x)."""
+    th2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]
+    th = np.sqrt(th2)
+    if th < 1e-4:  # series: 1/12 + θ²/720, exact in floating point here
+        c = 1.0 / 12.0 + th2 / 720.0
+    else:
+        c = 1.0 / th2 - (1.0 + np.cos(th)) / (2.0 * th * np.sin(th))
+    for a in range(3):  # I + c [φ]x² with [φ]x² = φφᵀ - θ² I
+        for b in range(3):
+            out[a, b] = c * phi[a] * phi[b]
+        out[a, a] += 1.0 - c * th2
+    # - [φ]x / 2
+    out[0, 1] += 0.5 * phi[2]
+    out[0, 2] -= 0.5 * phi[1]
+    out[1, 0] -= 0.5 * phi[2]
+    out[1, 2] += 0.5 * phi[0]
+    out[2, 0] += 0.5 * phi[1]
+    out[2, 1] -= 0.5 * phi[0]
+
+
+@njit(**_JIT)
+def _orientation_rows(re, rf, Q, R, axis, moves, dof_slot, scale, r0, e, J) -> None:
+    """Rows r0..r0+2 of an orientation task: e = scale · log(R* R_eᵀ) with R* = R_F Q (Q (3, 3)
+    the frame's target in frame row rf's coordinates, rf = -1: the world) and R_e = R[re], and
+    J the Jacobian of -e: scale · J_l(φ)⁻¹ (R_err ω_e - ω_F) per unknown (ω the spatial
+    angular velocity each rotation unknown gives the effector and the frame)."""
+    X = np.empty((3, 3))
+    Y = np.empty((3, 3))
+    phi = np.empty(3)
+    Jl = np.empty((3, 3))
+    w = np.empty(3)
+    if rf >= 0:
+        _matmul3(R[rf], Q, X)
+    else:
+        _copy3(Q, X)
+    for a in range(3):  # R_err = R* R_eᵀ
+        for b in range(3):
+            Y[a, b] = X[a, 0] * R[re, b, 0] + X[a, 1] * R[re, b, 1] + X[a, 2] * R[re, b, 2]
+    log_so3(Y, phi)
+    left_jacobian_inverse(phi, Jl)
+    for q in range(3):
+        e[r0 + q] = scale * phi[q]
+    for i in range(dof_slot.shape[0]):
+        w[0], w[1], w[2] = 0.0, 0.0, 0.0
+        if dof_slot[i] < 3 or dof_slot[i] >= 6:  # a rotation; translations turn nothing
+            if moves[re, i]:
+                for a in range(3):
+                    w[a] += Y[a, 0] * axis[i, 0] + Y[a, 1] * axis[i, 1] + Y[a, 2] * axis[i, 2]
+            if rf >= 0 and moves[rf, i]:
+                for a in range(3):
+                    w[a] -= axis[i, a]
+        for q in range(3):
+            J[r0 + q, i] = scale * (Jl[q, 0] * w[0] + Jl[q, 1] * w[1] + Jl[q, 2] * w[2])
+
+
+@njit(**_JIT)
+def aim_blend(d0, D, w, out) -> None:
+    """out (3,) = exp(Σ_t w_t u_t) d0: the blended aim direction (constraint-set-v2.md), d0 (3,)
+    the original direction (unit), D (T, 3) the goals' directions (any length), w (T,) their
+    weights a_t / max(1, Σ a), u_t the rotation vector taking d0 onto D_t on the shortest arc."""
+    W = np.zeros(3)
+    cr = np.empty(3)
+    for t in range(D.shape[0]):
+        _cross(d0, D[t], cr)
+        sc = np.sqrt(cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2])
+        dt = d0[0] * D[t, 0] + d0[1] * D[t, 1] + d0[2] * D[t, 2]
+        ang = np.arctan2(sc, dt)
+        if sc > 1e-300:
+            for a in range(3):
+                W[a] += w[t] * ang * cr[a] / sc
+        elif dt < 0.0:  # opposite: any axis perpendicular to d0 is a shortest arc
+            k = 0
+            if abs(d0[1]) < abs(d0[k]):
+                k = 1
+            if abs(d0[2]) < abs(d0[k]):
+                k = 2
+            ek = np.zeros(3)
+            ek[k] = 1.0
+            _cross(d0, ek, cr)
+            sc = np.sqrt(cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2])
+            for a in range(3):
+                W[a] += w[t] * np.pi * cr[a] / sc
+    th = np.sqrt(W[0] * W[0] + W[1] * W[1] + W[2] * W[2])
+    if th == 0.0:
+        for a in range(3):
+            out[a] = d0[a]
+        return
+    kx = np.empty(3)
+    for a in range(3):
+        kx[a] = W[a] / th
+    _cross(kx, d0, cr)
+    kd = kx[0] * d0[0] + kx[1] * d0[1] + kx[2] * d0[2]
+    c, s = np.cos(th), np.sin(th)
+    for a in range(3):
+        out[a] = d0[a] * c + cr[a] * s + kx[a] * kd * (1.0 - c)
+
+
+# An aim goal closer to the effector point than this times the task's scale has no direction:
+# 1e-6 of the figure's size with the default angle length of 0.1 size (constraint-set-v2.md).
+AIM_MIN_DISTANCE = 1e-5
+
+# Central-difference step of the blended aim direction's derivative in the goal directions:
+# a closed-form map of a few 3-vectors (aim_blend), differentiated to ~1e-10.
+_AIM_FD_STEP = 1e-6
+
+
+@njit(**_JIT)
+def _aim_rows(f, k, R, p, axis, pivot, moves, dof_slot, tasks, r0, e, J) -> bool:
+    """Rows r0, r0+1 of an aim task: the effector's axis a = R_e a_local should point along the
+    blended direction d towards the goal points (aim_blend). With b1, b2 the effector's local
+    axes orthogonal to a (rows[k]: b1, b2, a_local) turned to the world, v = (b1·d, b2·d),
+    c = a·d and φ = atan2(|v|, c) the angle between a and d, e = scale · φ v / |v| (the
+    rotation that turns a onto d, in b1, b2 coordinates; |e| = scale · φ) and J the Jacobian of
+    -e (every dependence on the unknowns: the axes turning with the effector, and d through
+    the effector point and the goal points). Returns False (zero rows) where a goal with weight
+    is closer to the effector point than AIM_MIN_DISTANCE x scale: no direction there."""
+    task_row, task_offset, rows, scale_k = tasks[0], tasks[1], tasks[2], tasks[14]
+    term_start, term_row, term_weight, term_point = tasks[8], tasks[9], tasks[10], tasks[11]
+    kind_slot, aim_d0 = tasks[20], tasks[22]
+    n = dof_slot.shape[0]
+    re = task_row[k]
+    scale = scale_k[k]
+    x = np.empty(3)
+    _point(R, p, re, task_offset[k, 0], task_offset[k, 1], task_offset[k, 2], x)
+    Jx = np.zeros((3, n))
+    _add_point_jacobian(moves, dof_slot, axis, pivot, re, x, 1.0, Jx)
+    B = np.empty((3, 3))  # world b1, b2, a
+    for q in range(3):
+        for a in range(3):
+            B[q, a] = (
+                R[re, a, 0] * rows[k, q, 0]
+                + R[re, a, 1] * rows[k, q, 1]
+                + R[re, a, 2] * rows[k, q, 2]
+            )
+    t0, t1 = term_start[k], term_start[k + 1]
+    nt = t1 - t0
+    D = np.empty((nt, 3))
+    wt = np.empty(nt)
+    dD = np.zeros((nt, 3, n))
+    y = np.empty(3)
+    Jy = np.empty((3, n))
+    total = 0.0
+    for t in range(nt):
+        wt[t] = term_weight[f, t0 + t]
+        total += wt[t]
+        tr = term_row[t0 + t]
+        tp = term_point
+        for a in range(3):
+            for i in range(n):
+                Jy[a, i] = 0.0
+        if tr < 0:
+            for a in range(3):
+                y[a] = tp[f, t0 + t, a]
+        else:
+            _point(R, p, tr, tp[f, t0 + t, 0], tp[f, t0 + t, 1], tp[f, t0 + t, 2], y)
+            _add_point_jacobian(moves, dof_slot, axis, pivot, tr, y, 1.0, Jy)
+        dist2 = 0.0
+        for a in range(3):
+            D[t, a] = y[a] - x[a]
+            dist2 += D[t, a] * D[t, a]
+        dist = np.sqrt(dist2)
+        if dist < AIM_MIN_DISTANCE * scale:
+            if wt[t] > 0.0:
+                for q in range(2):
+                    e[r0 + q] = 0.0
+                    for i in range(n):
+                        J[r0 + q, i] = 0.0
+                return False
+            D[t, 0], D[t, 1], D[t, 2] = 1.0, 0.0, 0.0  # no weight: any direction
+            continue
+        for a in range(3):
+            D[t, a] /= dist
+        for i in range(n):  # dD = (I - D Dᵀ) (dy - dx) / |y - x|
+            g0, g1, g2 = Jy[0, i] - Jx[0, i], Jy[1, i] - Jx[1, i], Jy[2, i] - Jx[2, i]
+            dg = D[t, 0] * g0 + D[t, 1] * g1 + D[t, 2] * g2
+            dD[t, 0, i] = (g0 - D[t, 0] * dg) / dist
+            dD[t, 1, i] = (g1 - D[t, 1] * dg) / dist
+            dD[t, 2, i] = (g2 - D[t, 2] * dg) / dist
+    d0 = aim_d0[f, kind_slot[k]]
+    d = np.empty(3)
+    dd = np.zeros((3, n))
+    if total == 0.0:  # held: the original direction
+        for a in range(3):
+            d[a] = d0[a]
+    elif nt == 1 and wt[0] == 1.0:  # fully active single goal: d is its direction
+        for a in range(3):
+            d[a] = D[0, a]
+            for i in range(n):
+                dd[a, i] = dD[0, a, i]
+    else:
+        aim_blend(d0, D, wt, d)
+        hi, lo = np.empty(3), np.empty(3)
+        h = _AIM_FD_STEP
+        for t in range(nt):
+            for c in range(3):
+                keep = D[t, c]
+                D[t, c] = keep + h
+                aim_blend(d0, D, wt, hi)
+                D[t, c] = keep - h
+                aim_blend(d0, D, wt, lo)
+                D[t, c] = keep
+                for a in range(3):
+                    g = (hi[a] - lo[a]) / (2.0 * h)
+                    for i in range(n):
+                        dd[a, i] += g * dD[t, c, i]
+    v1 = B[0, 0] * d[0] + B[0, 1] * d[1] + B[0, 2] * d[2]
+    v2 = B[1, 0] * d[0] + B[1, 1] * d[1] + B[1, 2] * d[2]
+    c = B[2, 0] * d[0] + B[2, 1] * d[1] + B[2, 2] * d[2]
+    sn = np.sqrt(v1 * v1 + v2 * v2)
+    phi = np.arctan2(sn, c)
+    if sn < 1e-4 and c > 0.0:  # series of φ / sin φ and (sin φ - φ cos φ) / sin³ φ
+        s = 1.0 + phi * phi / 6.0
+        gf = 1.0 / 3.0 + 2.0 * phi * phi / 15.0
+    elif sn > 0.0:
+        s = phi / sn
+        gf = (sn - phi * c) / (sn * sn * sn)
+    else:  # exactly opposite: turn about b2
+        e[r0] = scale * np.pi
+        e[r0 + 1] = 0.0
+        s, gf, v1, v2 = 0.0, 0.0, 0.0, 0.0
+    if sn > 0.0 or c > 0.0:
+        e[r0] = scale * s * v1
+        e[r0 + 1] = scale * s * v2
+    w3 = np.empty(3)
+    db = np.empty(3)
+    ax = np.empty(3)
+    for i in range(n):
+        rot = (dof_slot[i] < 3 or dof_slot[i] >= 6) and moves[re, i]
+        for a in range(3):
+            ax[a] = axis[i, a] if rot else 0.0
+        dv = np.zeros(2)
+        for q in range(2):
+            _cross(ax, B[q], db)
+            dv[q] = (db[0] * d[0] + db[1] * d[1] + db[2] * d[2]) + (
+                B[q, 0] * dd[0, i] + B[q, 1] * dd[1, i] + B[q, 2] * dd[2, i]
+            )
+        _cross(ax, B[2], w3)
+        dc = (w3[0] * d[0] + w3[1] * d[1] + w3[2] * d[2]) + (
+            B[2, 0] * dd[0, i] + B[2, 1] * dd[1, i] + B[2, 2] * dd[2, i]
+        )
+        vdv = v1 * dv[0] + v2 * dv[1]
+        common = gf * (c * vdv - sn * sn * dc)
+        J[r0, i] = -scale * (s * dv[0] + v1 * common)
+        J[r0 + 1, i] = -scale * (s * dv[1] + v2 * common)
+    return True
+
+
 @njit(**_JIT)
 def task_rows(f, R, p, axis, pivot, moves, dof_slot, tasks, e, J) -> None:
-    """Every task's error e (m_total,) = rows @ (g - x) and Jacobian J (m_total, n) of that
-    error's negative, i.e. of rows @ (x - g) (the solver steps along +J^+ e); zero rows where a
-    task is not constrained on frame f. g is re-evaluated in the current pose: a goal fixed in a
-    moving frame follows it, and its Jacobian is subtracted (the relative Jacobian)."""
-    task_row, task_offset, rows, task_m, row_start = (
-        tasks[0],
-        tasks[1],
-        tasks[2],
-        tasks[3],
-        tasks[4],
-    )
+    """Every task's error e (m_total,) and Jacobian J (m_total, n) of that error's negative
+    (the solver steps along +J^+ e); zero rows where a task is not constrained on frame f.
+
+    Point and centre-of-mass tasks: e = rows @ (g - x), x the weighted sum of the task's
+    effector points (one point for a point task; each segment's centre with its mass share for
+    the centre of mass); g is re-evaluated in the current pose: a goal fixed in a moving frame
+    follows it, and its Jacobian is subtracted (the relative Jacobian). Orientation and aim
+    tasks: `_orientation_rows`, `_aim_rows`, angles times the task's scale (a length)."""
+    task_row, rows, task_m, row_start = tasks[0], tasks[2], tasks[3], tasks[4]
     term_start, term_row, term_weight, term_point = tasks[8], tasks[9], tasks[10], tasks[11]
     constrained = tasks[12]
+    task_kind, task_scale = tasks[13], tasks[14]
+    eff_start, eff_row, eff_point, eff_weight = tasks[15], tasks[16], tasks[17], tasks[18]
+    rot_frame, kind_slot, rot_target = tasks[19], tasks[20], tasks[21]
     n = dof_slot.shape[0]
     K = task_row.shape[0]
     x = np.empty(3)
@@ -273,18 +546,34 @@ def task_rows(f, R, p, axis, pivot, moves, dof_slot, tasks, e, J) -> None:
     J3 = np.empty((3, n))
     for k in range(K):
         r0, m = row_start[k], task_m[k]
-        if not constrained[f, k]:
+        kind = task_kind[k]
+        live = constrained[f, k]
+        if live and kind == KIND_ORIENTATION:
+            Q = rot_target[f, kind_slot[k]]
+            _orientation_rows(
+                task_row[k], rot_frame[k], Q, R, axis, moves, dof_slot, task_scale[k], r0, e, J
+            )
+            continue
+        if live and kind == KIND_AIM:
+            _aim_rows(f, k, R, p, axis, pivot, moves, dof_slot, tasks, r0, e, J)
+            continue
+        if not live:
             for q in range(m):
                 e[r0 + q] = 0.0
                 for i in range(n):
                     J[r0 + q, i] = 0.0
             continue
-        _point(R, p, task_row[k], task_offset[k, 0], task_offset[k, 1], task_offset[k, 2], x)
         for a in range(3):
+            x[a] = 0.0
             g[a] = 0.0
             for i in range(n):
                 J3[a, i] = 0.0
-        _add_point_jacobian(moves, dof_slot, axis, pivot, task_row[k], x, 1.0, J3)
+        for s in range(eff_start[k], eff_start[k + 1]):
+            ws = eff_weight[s]
+            _point(R, p, eff_row[s], eff_point[s, 0], eff_point[s, 1], eff_point[s, 2], y)
+            for a in range(3):
+                x[a] += ws * y[a]
+            _add_point_jacobian(moves, dof_slot, axis, pivot, eff_row[s], y, ws, J3)
         for t in range(term_start[k], term_start[k + 1]):
             w = term_weight[f, t]
             if term_row[t] < 0:

@@ -24,9 +24,9 @@ from scipy.spatial.transform import Rotation
 
 from solver.clip import Clip
 from solver.files.units import skeleton_size
-from solver.kinematics import Pose, forward_kinematics
+from solver.kinematics import Pose, forward_kinematics, point_in_joint
 from solver.rotations import AXIS_INDEX, euler_to_matrix, matrix_to_euler
-from solver.sets.goals import WORLD, activity, goal_track, goal_tracks
+from solver.sets.goals import WORLD, AimTrack, OrientationTrack, activity, goal_track, goal_tracks
 from solver.sets.model import BoundConstraint, BoundSet
 from solver.skeleton import Skeleton
 
@@ -49,7 +49,10 @@ class SolverSettings:
     translation (fraction of the size) that weighs like one radian; `smoothing_seconds` σ of
     the low-pass of the first pass's edit that the final pass preserves (0: one pass);
     `error_damping` the Levenberg-Marquardt factor a level's damping starts at when its error
-    grows (solver.ik.kernels).
+    grows (solver.ik.kernels); `angle_length` the length (fraction of the size) that one radian
+    of an orientation or aim error weighs like: the rows of angle tasks are angles times it,
+    so that tolerances, clamping and a level's compromise between a point and an angle are in
+    one unit (0.1: a hand's length on a human figure).
     """
 
     max_iterations: int = 40
@@ -68,6 +71,7 @@ class SolverSettings:
     translation_scale: float = 0.02
     smoothing_seconds: float = 0.05
     error_damping: float = 0.5
+    angle_length: float = 0.1
 
 
 def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarray:
@@ -291,6 +295,15 @@ class Problem:
     def n_levels(self) -> int:
         return int(self.task_args[6].size - 1)
 
+    @property
+    def error_unit(self) -> np.ndarray:
+        """(K,) divisors from the kernels' errors to the reported ones: the set's length unit
+        for point and centre-of-mass constraints (`set_to_clip`), degrees for orientation and
+        aim (whose rows are radians times `task_scale`)."""
+        kind, scale = self.task_args[13], self.task_args[14]
+        angle = (kind == kn.KIND_ORIENTATION) | (kind == kn.KIND_AIM)
+        return np.where(angle, scale / np.degrees(1.0), self.bound.set_to_clip)
+
     def kernel_args(self, first_pass: bool = False) -> tuple:
         """The arguments of kernels.solve_span after (frames, carry, lm, target): the original
         frames, their unknowns, and the bounds, plan and tasks tuples (solver.ik.kernels), and
@@ -318,6 +331,8 @@ class Problem:
         ]
         if not changed:
             return replace(self, bound=bound)
+        if any(bound.constraints[k].task not in ("point", "com") for k in changed):
+            return None  # an orientation's target or an aim's terms: build anew
         idx = np.flatnonzero(self.active)
         pose = self.active_pose
         term_start, term_point = self.task_args[8], self.task_args[11].copy()
@@ -328,7 +343,7 @@ class Problem:
                 return None  # the terms' layout changed after all: build anew
             for t, term in enumerate(track.terms):
                 term_point[idx, t0 + t] = term.local_point
-        task_args = (*self.task_args[:11], term_point, self.task_args[12])
+        task_args = (*self.task_args[:11], term_point, *self.task_args[12:])
         return replace(self, bound=bound, task_args=task_args)
 
     def unknowns(self, frame: int, channels: np.ndarray) -> np.ndarray:
@@ -398,6 +413,10 @@ _POSES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _POSES_LOCK = threading.Lock()
 
 
+def _same_array(a, b) -> bool:
+    return (a is None) == (b is None) and (a is None or np.array_equal(a, b))
+
+
 def goal_values_only(a: BoundSet, b: BoundSet) -> bool:
     """True where `b` differs from `a` at most in its goals' values (targets and offsets): the
     same constraints, effectors, offsets, priorities, rows, recruited joints, goal kinds, frames
@@ -421,6 +440,11 @@ def goal_values_only(a: BoundSet, b: BoundSet) -> bool:
             or not np.array_equal(ca.rows, cb.rows)
             or ca.hold_when_inactive != cb.hold_when_inactive
             or len(ca.goals) != len(cb.goals)
+            or ca.task != cb.task
+            or not _same_array(ca.aim_axis, cb.aim_axis)
+            or tuple(ca.com_joints) != tuple(cb.com_joints)
+            or not _same_array(ca.com_points, cb.com_points)
+            or not _same_array(ca.com_weights, cb.com_weights)
         ):
             return False
         for ga, gb in zip(ca.goals, cb.goals, strict=True):
@@ -473,6 +497,8 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
     columns = np.unique(np.concatenate(recruited)) if K else np.zeros(0, dtype=np.int64)
     needed = {c.effector for c in bound.constraints}
     needed |= {term.frame for t in tracks for term in t.terms if term.frame != WORLD}
+    needed |= {t.frame for t in tracks if isinstance(t, OrientationTrack) and t.frame != WORLD}
+    needed |= {int(j) for c in bound.constraints for j in c.com_joints}
     plan = FKPlan.build(sk, columns, needed, frozenset(int(c) for c in bound.limits))
     size = skeleton_size(sk)
     lower, upper = _limit_arrays(sk, plan.columns, bound.limits)
@@ -543,6 +569,7 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
         term_weight,
         term_point,
         constrained,
+        *_kind_arrays(bound, tracks, plan, idx, F, st.angle_length * size, rows),
     )
     # The unknowns' limits (radians / clip units, ±inf: none) and scales (see the module
     # docstring): the kernels' `bounds` tuple.
@@ -562,6 +589,102 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
         st_vector,
         active_pose,
     )  # in field order
+
+
+_KIND = {"point": kn.KIND_POINT, "orientation": kn.KIND_ORIENTATION, "aim": kn.KIND_AIM}
+_KIND["com"] = kn.KIND_COM
+
+
+def aim_basis(axis: np.ndarray) -> np.ndarray:
+    """(3, 3) rows b1, b2, a: the unit aim axis a (3,) and two unit axes orthogonal to it (the
+    coordinate axis least aligned with a, made orthogonal, then a × b1), in the same frame."""
+    a = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    ref = np.zeros(3)
+    ref[int(np.argmin(np.abs(a)))] = 1.0
+    b1 = ref - a * (a @ ref)
+    b1 /= np.linalg.norm(b1)
+    return np.array([b1, np.cross(a, b1), a])
+
+
+def _kind_arrays(bound: BoundSet, tracks, plan: FKPlan, idx, F: int, angle_length: float, rows):
+    """The tasks tuple's entries after `constrained` (solver.ik.kernels): task_kind, task_scale,
+    eff_start, eff_row, eff_point, eff_weight, rot_frame, kind_slot, rot_target, aim_d0. Fills
+    the aim tasks' `rows` (K, 3, 3) with their local basis (`aim_basis`)."""
+    K = len(bound.constraints)
+    kind = np.array([_KIND[c.task] for c in bound.constraints], dtype=np.int64).reshape(K)
+    angle = (kind == kn.KIND_ORIENTATION) | (kind == kn.KIND_AIM)
+    scale = np.where(angle, angle_length, 1.0).astype(float)
+    eff_start = np.zeros(K + 1, dtype=np.int64)
+    eff_row: list[int] = []
+    eff_point: list[np.ndarray] = []
+    eff_weight: list[float] = []
+    rot_frame = np.full(K, -1, dtype=np.int64)
+    kind_slot = np.full(K, -1, dtype=np.int64)
+    n_rot = int(np.sum(kind == kn.KIND_ORIENTATION))
+    n_aim = int(np.sum(kind == kn.KIND_AIM))
+    rot_target = np.broadcast_to(np.eye(3), (F, max(1, n_rot), 3, 3)).copy()
+    aim_d0 = np.zeros((F, max(1, n_aim), 3))
+    aim_d0[..., 0] = 1.0
+    n_r = n_a = 0
+    for k, (c, t) in enumerate(zip(bound.constraints, tracks, strict=True)):
+        if c.task == "com":
+            for j, pt, w in zip(c.com_joints, c.com_points, c.com_weights, strict=True):
+                eff_row.append(plan.row(int(j)))
+                eff_point.append(np.asarray(pt, dtype=float))
+                eff_weight.append(float(w))
+        elif c.task == "point":
+            eff_row.append(plan.row(c.effector))
+            eff_point.append(np.asarray(c.offset, dtype=float))
+            eff_weight.append(1.0)
+        elif isinstance(t, OrientationTrack):
+            rot_frame[k] = -1 if t.frame == WORLD else plan.row(t.frame)
+            kind_slot[k] = n_r
+            rot_target[idx, n_r] = t.target
+            n_r += 1
+        elif isinstance(t, AimTrack):
+            kind_slot[k] = n_a
+            aim_d0[idx, n_a] = t.d0
+            rows[k] = aim_basis(c.aim_axis)
+            n_a += 1
+        eff_start[k + 1] = len(eff_row)
+    return (
+        kind,
+        scale,
+        eff_start,
+        np.array(eff_row, dtype=np.int64),
+        np.array(eff_point, dtype=float).reshape(-1, 3),
+        np.array(eff_weight, dtype=float),
+        rot_frame,
+        kind_slot,
+        rot_target,
+        aim_d0,
+    )
+
+
+def directionless_aims(problem: Problem, frames: np.ndarray, channels: np.ndarray) -> np.ndarray:
+    """(k, K) bool: aim constraints with no direction on `frames` (k,) in the pose `channels`
+    (k, C): a goal with weight closer to the effector point than the kernels' distance
+    (kernels.AIM_MIN_DISTANCE x the task's scale: 1e-6 of the size, constraint-set-v2.md), where
+    they leave that frame's aim unconstrained; the report says null."""
+    K = len(problem.bound.constraints)
+    out = np.zeros((frames.size, K), dtype=bool)
+    aims = [k for k, c in enumerate(problem.bound.constraints) if c.task == "aim"]
+    if not aims or frames.size == 0:
+        return out
+    pose = forward_kinematics(problem.clip.skeleton, channels)
+    term_start, term_row = problem.task_args[8], problem.task_args[9]
+    term_weight, term_point = problem.task_args[10], problem.task_args[11]
+    joints = problem.plan.joints
+    for k in aims:
+        c = problem.bound.constraints[k]
+        x = point_in_joint(pose, c.effector, c.offset)
+        for t in range(int(term_start[k]), int(term_start[k + 1])):
+            local = term_point[frames, t]
+            r = int(term_row[t])
+            y = local if r < 0 else point_in_joint(pose, int(joints[r]), local)
+            near = np.linalg.norm(y - x, axis=1) < kn.AIM_MIN_DISTANCE * problem.task_args[14][k]
+            out[:, k] |= near & (term_weight[frames, t] > 0)
+    return out
 
 
 def free_rotations(plan: FKPlan, values: np.ndarray) -> np.ndarray:

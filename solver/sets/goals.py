@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from solver.kinematics import Pose, point_in_joint, to_joint_frame
 from solver.sets.model import BoundConstraint, BoundSet
@@ -115,7 +116,9 @@ def goal_track(constraint: BoundConstraint, times: np.ndarray, original_pose: Po
     F = times.shape[0]
     if original_pose.n_frames != F:
         raise ValueError(f"{F} times but the original pose has {original_pose.n_frames} frames")
-    p0 = point_in_joint(original_pose, constraint.effector, constraint.offset)  # (F, 3) world
+    if constraint.task not in ("point", "com"):
+        raise ValueError(f"{constraint.name!r} is an {constraint.task} constraint: no point goals")
+    p0 = effector_trajectory(constraint, original_pose)  # (F, 3) world
     if not constraint.goals:
         # The implicit goal: hold the original trajectory everywhere.
         ones = np.ones(F, dtype=bool)
@@ -160,9 +163,136 @@ def goal_track(constraint: BoundConstraint, times: np.ndarray, original_pose: Po
     return GoalTrack(_readonly(constrained), _readonly(active), tuple(terms))
 
 
-def goal_tracks(bound: BoundSet, times: np.ndarray, original_pose: Pose) -> tuple[GoalTrack, ...]:
-    """`goal_track` of every constraint of `bound`, in order."""
-    return tuple(goal_track(c, times, original_pose) for c in bound.constraints)
+def effector_trajectory(constraint: BoundConstraint, pose: Pose) -> np.ndarray:
+    """(F, 3) world positions of a point or centre-of-mass constraint's effector in `pose`: the
+    effector point, or the mass-weighted mean of the segment centres."""
+    if constraint.task == "com":
+        x = np.zeros((pose.n_frames, 3))
+        for j, c, w in zip(
+            constraint.com_joints, constraint.com_points, constraint.com_weights, strict=True
+        ):
+            x += w * point_in_joint(pose, int(j), c)
+        return x
+    return point_in_joint(pose, constraint.effector, constraint.offset)
+
+
+def track(constraint: BoundConstraint, times: np.ndarray, original_pose: Pose):
+    """The track of any constraint: `goal_track` (point, centre of mass), `orientation_track`
+    or `aim_track`."""
+    if constraint.task == "orientation":
+        return orientation_track(constraint, times, original_pose)
+    if constraint.task == "aim":
+        return aim_track(constraint, times, original_pose)
+    return goal_track(constraint, times, original_pose)
+
+
+def goal_tracks(bound: BoundSet, times: np.ndarray, original_pose: Pose) -> tuple:
+    """`track` of every constraint of `bound`, in order."""
+    return tuple(track(c, times, original_pose) for c in bound.constraints)
+
+
+def _activities(constraint: BoundConstraint, times: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(a (G, F) activities, S (F,) their sum, constrained (F,), goal_active (F,))."""
+    F = times.shape[0]
+    if not constraint.goals:
+        ones = np.ones(F, dtype=bool)
+        return np.zeros((0, F)), np.zeros(F), ones, ~ones
+    a = np.stack([activity(times, g.timing) for g in constraint.goals])
+    S = a.sum(axis=0)
+    active = S > 0
+    return a, S, active | constraint.hold_when_inactive, active
+
+
+def _rotation_matrix(q: np.ndarray) -> np.ndarray:
+    """(3, 3) of a unit quaternion [x, y, z, w] (scalar last)."""
+    return Rotation.from_quat(np.asarray(q, dtype=float)).as_matrix()
+
+
+def orientation_blend(
+    q0: np.ndarray, kinds: Sequence[str], rotations: np.ndarray, a: np.ndarray
+) -> np.ndarray:
+    """The instantaneous orientation goal (F, 3, 3) of constraint-set-v2.md: q0 (F, 3, 3) the
+    effector's original orientation (in the goals' frame), goal i of `kinds[i]` ("orientation":
+    target `rotations[i]`; "turn": `rotations[i]` · q0) with quaternion `rotations` (G, 4)
+    [x, y, z, w] and activities a (G, F): v_i = log(Q_i q0⁻¹), v = Σ a_i v_i / max(1, Σ a_i),
+    q = exp(v) q0."""
+    F = q0.shape[0]
+    v = np.zeros((F, 3))
+    S = a.sum(axis=0) if len(kinds) else np.zeros(F)
+    for i, kind in enumerate(kinds):
+        Rg = _rotation_matrix(rotations[i])
+        Q = np.broadcast_to(Rg, (F, 3, 3)) if kind == "orientation" else Rg @ q0
+        v += a[i][:, None] * Rotation.from_matrix(Q @ np.swapaxes(q0, 1, 2)).as_rotvec()
+    v /= np.maximum(1.0, S)[:, None]
+    return Rotation.from_rotvec(v).as_matrix() @ q0
+
+
+@dataclass(frozen=True, eq=False)
+class OrientationTrack:
+    """The instantaneous orientation goal of one orientation constraint on F frames:
+    `target` (F, 3, 3) in the coordinates of joint `frame` (-1: the world), carried to the world
+    by that joint's edited orientation; `constrained`, `goal_active` as in `GoalTrack`. Where
+    nothing is active the target is the original orientation (held if hold_when_inactive)."""
+
+    constrained: np.ndarray
+    goal_active: np.ndarray
+    frame: int
+    target: np.ndarray
+    terms: tuple = ()
+
+
+def orientation_track(
+    constraint: BoundConstraint, times: np.ndarray, original_pose: Pose
+) -> OrientationTrack:
+    """The `OrientationTrack` of `constraint` at `times` (F,) from `original_pose` (F frames of
+    the ORIGINAL motion). Its goals share one frame (binding refuses mixed frames)."""
+    times = np.asarray(times, dtype=float)
+    frames = {g.frame for g in constraint.goals}
+    if len(frames) > 1:
+        raise ValueError(f"the goals of {constraint.name!r} are in different frames {frames}")
+    frame = frames.pop() if frames else WORLD
+    R_e = original_pose.R_world[:, constraint.effector]
+    q0 = R_e if frame == WORLD else np.swapaxes(original_pose.R_world[:, frame], 1, 2) @ R_e
+    a, _, constrained, active = _activities(constraint, times)
+    kinds = [g.kind for g in constraint.goals]
+    rotations = np.array([g.value for g in constraint.goals], dtype=float).reshape(-1, 4)
+    target = orientation_blend(q0, kinds, rotations, a)
+    return OrientationTrack(
+        _readonly(constrained), _readonly(active), frame, _readonly(np.ascontiguousarray(target))
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class AimTrack:
+    """The aim goals of one aim constraint on F frames: `d0` (F, 3) the aim axis's original
+    world direction; `terms` one per goal, its point (the goal's position, fixed in its frame)
+    with weight a_i / max(1, Σ a); `constrained`, `goal_active` as in `GoalTrack`. The direction
+    on a frame is exp(Σ w_i u_i) d0, u_i taking d0 onto the direction from the effector point to
+    goal i (solver.ik.kernels.aim_blend, in the edited pose)."""
+
+    constrained: np.ndarray
+    goal_active: np.ndarray
+    d0: np.ndarray
+    terms: tuple[GoalTerm, ...]
+
+
+def aim_track(constraint: BoundConstraint, times: np.ndarray, original_pose: Pose) -> AimTrack:
+    """The `AimTrack` of `constraint` at `times` (F,) from `original_pose`."""
+    times = np.asarray(times, dtype=float)
+    F = times.shape[0]
+    axis = np.asarray(constraint.aim_axis, dtype=float)
+    d0 = original_pose.R_world[:, constraint.effector] @ (axis / np.linalg.norm(axis))
+    a, S, constrained, active = _activities(constraint, times)
+    share = a / np.maximum(1.0, S)
+    terms = tuple(
+        GoalTerm(
+            g.frame,
+            _readonly(np.ascontiguousarray(share[i])),
+            _readonly(np.ascontiguousarray(np.broadcast_to(np.asarray(g.value, float), (F, 3)))),
+        )
+        for i, g in enumerate(constraint.goals)
+    )
+    return AimTrack(_readonly(constrained), _readonly(active), _readonly(d0), terms)
 
 
 def instantaneous_goal(track: GoalTrack, pose: Pose) -> np.ndarray:
