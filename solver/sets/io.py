@@ -1,12 +1,15 @@
-"""Constraint-set v1 files: parse, validate, build the model, dump (constraint-set-v1.md).
+"""Constraint-set files, versions 1 and 2: parse, validate, build the model, dump
+(constraint-set-v1.md, constraint-set-v2.md).
 
 Validation runs in two passes, both before anything is solved:
 
-1. the JSON Schema `resources/constraint-set-v1.schema.json` (types, required fields, enums,
-   array lengths), preceded by a check of `format` and `version` so that a foreign or newer file
-   is refused with that reason first (`solver.sets.schema`);
-2. what a schema cannot say (`check_constraint_set`, `solver.sets.checks`): timing order, unique
-   constraint names, min <= max in joint limits, non-zero normals and directions, finite numbers.
+1. the JSON Schema `resources/constraint-set-v2.schema.json` (types, required fields, enums,
+   array lengths; it reads versions 1 and 2), preceded by a check of `format` and `version` so
+   that a foreign or newer file is refused with that reason first (`solver.sets.schema`);
+2. what a schema cannot say (`check_version`, `check_constraint_set`, `solver.sets.checks`): a
+   field of version 2 in a `"version": 1` file, timing order, unique constraint names, min <=
+   max in joint limits, non-zero normals, directions and aim axes, unit quaternions, the goal
+   kinds of each constraint kind, positive masses, finite numbers.
 
 The text itself is parsed strictly by `solver.sets.strict_json` (no NaN, no repeated keys, no
 lone surrogates, numbers bounded before conversion) within the limits of `solver.limits` (file
@@ -20,7 +23,8 @@ Round trip: fields the format does not know are kept in the `extra` mapping of t
 constraint or the goal they appear in and written back after the known fields, so load -> dump
 keeps every field and value (defaults are written explicitly; integers given where numbers are
 expected come back as the same value written as floats), and dump -> load -> dump is a fixed
-point.
+point. The version written is 1 when the set uses no field of version 2 (`required_version`),
+else 2, so tools that read only version 1 keep reading what they can.
 """
 
 from __future__ import annotations
@@ -43,9 +47,19 @@ from solver.sets.checks import (
     SET_FIELDS,
     UNITS,
     check_constraint_set,
+    check_version,
+    goal_value_field,
+    required_version,
 )
 from solver.sets.model import Constraint, ConstraintSet, Goal
-from solver.sets.schema import FORMAT, SCHEMA_RESOURCE, VERSION, schema, schema_check
+from solver.sets.schema import (
+    FORMAT,
+    SCHEMA_RESOURCE,
+    VERSION,
+    VERSIONS,
+    schema,
+    schema_check,
+)
 from solver.sets.strict_json import TOO_DEEP, JsonPath, check_tree, json_path, loads, parse_json
 
 __all__ = [
@@ -54,6 +68,7 @@ __all__ = [
     "SCHEMA_RESOURCE",
     "UNITS",
     "VERSION",
+    "VERSIONS",
     "JsonPath",
     "check_constraint_set",
     "constraint_set_from_dict",
@@ -63,6 +78,7 @@ __all__ = [
     "load_constraint_set",
     "parse_constraint_set",
     "parse_json",
+    "required_version",
     "save_constraint_set",
     "schema",
     "unknown_fields",
@@ -72,7 +88,7 @@ __all__ = [
 
 # ----------------------------------------------------------------------------- reading
 def parse_constraint_set(text: str, path: str | None = None) -> ConstraintSet:
-    """Parse and validate the JSON text of a v1 constraint set (`path` names it in errors)."""
+    """Parse and validate the JSON text of a constraint set (`path` names it in errors)."""
     try:
         return constraint_set_from_dict(loads(text, path), path)
     except RecursionError:  # the checks walk the document recursively
@@ -104,7 +120,7 @@ def validate_document(doc: Any, path: str | None = None) -> None:
     """Check a parsed JSON document against the schema, then the semantic rules.
 
     Raises `ConstraintSetError` for the first problem found; returns None if the document is a
-    valid v1 constraint set (joint names are not checked here: they need a clip).
+    valid constraint set (joint names are not checked here: they need a clip).
     """
     constraint_set_from_dict(doc, path)
 
@@ -114,6 +130,7 @@ def constraint_set_from_dict(doc: Any, path: str | None = None) -> ConstraintSet
     check_tree(doc, path)
     schema_check(doc, path)
     cset = _build(doc, path)
+    check_version(cset, doc["version"], path)
     check_constraint_set(cset, path)
     return cset
 
@@ -131,7 +148,7 @@ def _goal_from_dict(d: Mapping[str, Any]) -> Goal:
     kind = d["kind"]
     return Goal(
         kind=kind,
-        value=_vec(d["target"] if kind == "position" else d["offset"]),  # type: ignore[arg-type]
+        value=_vec(d[goal_value_field(kind)]),  # type: ignore[arg-type]
         timing=_vec(d["timing"]),  # type: ignore[arg-type]
         frame=d.get("frame", "world"),
         extra=_extra(d, GOAL_FIELDS),
@@ -143,7 +160,7 @@ def _constraint_from_dict(d: Mapping[str, Any]) -> Constraint:
     if isinstance(recruit, list):
         recruit = tuple(recruit)
     # An integer stays as written: the checks refuse 2.0 (the schema calls it an integer).
-    constrain = d.get("constrain", "point")
+    constrain = d.get("constrain", "point")  # "point", "orientation" or {kind: direction}
     direction = None
     if isinstance(constrain, dict):
         ((constrain, direction),) = constrain.items()
@@ -167,6 +184,7 @@ def _build(doc: Mapping[str, Any], path: str | None) -> ConstraintSet:
         joint: {ch: (float(lo), float(hi)) for ch, (lo, hi) in channels.items()}
         for joint, channels in doc.get("joint_limits", {}).items()
     }
+    masses = doc.get("masses")
     return ConstraintSet(
         constraints=tuple(_constraint_from_dict(c) for c in doc["constraints"]),
         units=doc.get("units", "clip"),
@@ -174,6 +192,7 @@ def _build(doc: Mapping[str, Any], path: str | None) -> ConstraintSet:
         joint_limits=limits,
         extra=_extra(doc, SET_FIELDS),
         source=path,
+        masses=None if masses is None else {k: float(v) for k, v in masses.items()},
     )
 
 
@@ -224,7 +243,7 @@ def _with_extra(known: dict[str, Any], extra: Mapping[str, Any]) -> dict[str, An
 
 def _goal_to_dict(g: Goal) -> dict[str, Any]:
     d: dict[str, Any] = {"kind": g.kind}
-    d["target" if g.kind == "position" else "offset"] = _floats(g.value)
+    d[goal_value_field(g.kind)] = _floats(g.value)
     d["frame"] = g.frame
     d["timing"] = _seconds(g.timing)
     return _with_extra(d, g.extra)
@@ -232,8 +251,8 @@ def _goal_to_dict(g: Goal) -> dict[str, Any]:
 
 def _constraint_to_dict(c: Constraint) -> dict[str, Any]:
     recruit: Any = list(c.recruit) if isinstance(c.recruit, tuple) else c.recruit
-    constrain: Any = "point"
-    if c.constrain != "point":
+    constrain: Any = c.constrain
+    if c.constrain not in ("point", "orientation"):
         constrain = {c.constrain: _floats(c.direction or ())}
     d: dict[str, Any] = {
         "name": c.name,
@@ -250,18 +269,21 @@ def _constraint_to_dict(c: Constraint) -> dict[str, Any]:
 
 def constraint_set_to_dict(cset: ConstraintSet) -> dict[str, Any]:
     """The JSON document of `cset`: known fields in the spec's order (defaults written), then
-    the unknown fields kept from the input, in their original order."""
+    the unknown fields kept from the input, in their original order. `"version"` is 1 when no
+    field of version 2 is used, else 2 (`required_version`)."""
     d: dict[str, Any] = {
         "format": FORMAT,
-        "version": VERSION,
+        "version": required_version(cset),
         "units": cset.units,
         "preserve_joint_angles": cset.preserve_joint_angles,
         "joint_limits": {
             joint: {ch: [float(lo), float(hi)] for ch, (lo, hi) in channels.items()}
             for joint, channels in cset.joint_limits.items()
         },
-        "constraints": [_constraint_to_dict(c) for c in cset.constraints],
     }
+    if cset.masses is not None:
+        d["masses"] = {joint: float(m) for joint, m in cset.masses.items()}
+    d["constraints"] = [_constraint_to_dict(c) for c in cset.constraints]
     return _with_extra(d, cset.extra)
 
 

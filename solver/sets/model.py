@@ -18,16 +18,22 @@ from typing import Any, Literal
 import numpy as np
 
 Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
 Timing = tuple[float, float, float, float]
 Recruit = Literal["root"] | int | tuple[str, ...]
+
+# The effector names of the whole body's centre of mass (v2), both spellings kept as written.
+CENTRE_OF_MASS = ("centre_of_mass", "center_of_mass")
 
 
 @dataclass(frozen=True)
 class Goal:
-    """One goal. `value` is the target (position goal) or the offset (offset goal)."""
+    """One goal. `value` is the target (position goal), the offset (offset goal), or the
+    rotation [x, y, z, w] as written in the file (v2 "orientation" and "turn" goals; it is
+    normalised when bound to a clip)."""
 
-    kind: Literal["position", "offset"]
-    value: Vec3
+    kind: Literal["position", "offset", "orientation", "turn"]
+    value: Vec3 | Quat
     timing: Timing
     frame: str = "world"
     extra: Mapping[str, Any] = field(default_factory=dict)
@@ -35,19 +41,26 @@ class Goal:
 
 @dataclass(frozen=True)
 class Constraint:
-    """One constraint. `constrain` is "point", "plane" or "line"; `direction` the plane normal
-    or line direction (None for a point), world frame, as written in the file."""
+    """One constraint. `constrain` is "point", "plane" or "line" (v1), "orientation" or "aim"
+    (v2); `direction` the plane normal or line direction (world frame), or the aim axis (the
+    effector's local frame), as written in the file; None for a point or an orientation.
+    `effector` "centre_of_mass" or "center_of_mass" (v2, spelling kept) is the whole body's
+    centre of mass (`is_centre_of_mass`)."""
 
     name: str
     effector: str
     priority: int
     offset: Vec3 = (0.0, 0.0, 0.0)
     recruit: Recruit = "root"
-    constrain: Literal["point", "plane", "line"] = "point"
+    constrain: Literal["point", "plane", "line", "orientation", "aim"] = "point"
     direction: Vec3 | None = None
     hold_when_inactive: bool = True
     goals: tuple[Goal, ...] = ()
     extra: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def is_centre_of_mass(self) -> bool:
+        return self.effector in CENTRE_OF_MASS
 
 
 @dataclass(frozen=True)
@@ -56,6 +69,9 @@ class ConstraintSet:
 
     `source` is the file it was loaded from (used to name the file in errors raised later, e.g.
     when binding to a clip); it is not part of the content and not compared.
+
+    `masses` (v2) the optional override of the centre of mass's segment masses, joint name ->
+    positive number (only ratios matter); None when the file has no `masses` field.
     """
 
     constraints: tuple[Constraint, ...] = ()
@@ -64,6 +80,7 @@ class ConstraintSet:
     joint_limits: Mapping[str, Mapping[str, tuple[float, float]]] = field(default_factory=dict)
     extra: Mapping[str, Any] = field(default_factory=dict)
     source: str | None = field(default=None, compare=False)
+    masses: Mapping[str, float] | None = None
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,17 +1,17 @@
 """The JSON Schema pass over a constraint-set document, with errors in our words.
 
 The header (`format`, `version`) is checked first so that a foreign or newer file is refused
-with that reason; then the published schema `resources/constraint-set-v1.schema.json` (types,
+with that reason; then the published schema `resources/constraint-set-v2.schema.json` (types,
 required fields, enums, array lengths). Of all schema errors the one earliest in the document
 is reported, translated from jsonschema's wording and path to a `ConstraintSetError`.
 
 Linear in the document's size: jsonschema costs some 10 µs a value and would take tens of
 seconds over a 10 MB set, so the document is checked in pieces (the top level without its
-lists, each joint_limits entry, each constraint without its goals, each goal). A fast check
-written for each piece accepts what it is sure the schema accepts; only a piece it does not
-accept goes through jsonschema (which then gives the message), and the first failing piece of
-a list ends that list. Errors are ordered by their place in the document through one index of
-each object's keys, so even many errors cost linear time.
+lists and masses, each joint_limits entry, each constraint without its goals, each goal). A
+fast check written for each piece accepts what it is sure the schema accepts; only a piece it
+does not accept goes through jsonschema (which then gives the message), and the first failing
+piece of a list ends that list. Errors are ordered by their place in the document through one
+index of each object's keys, so even many errors cost linear time.
 """
 
 from __future__ import annotations
@@ -30,13 +30,17 @@ from solver.errors import ConstraintSetError
 from solver.sets.strict_json import json_path, short
 
 FORMAT = "defmove.constraints"
-VERSION = 1
-SCHEMA_RESOURCE = "constraint-set-v1.schema.json"
+VERSIONS = (1, 2)
+VERSION = VERSIONS[-1]  # the newest version read
+# The schema of version 2, which reads version 1 files too (the v1 schema stays published as
+# resources/constraint-set-v1.schema.json, the contract of tools that read only version 1).
+SCHEMA_RESOURCE = "constraint-set-v2.schema.json"
+_READS = "this program reads versions 1 and 2"
 
 
 @functools.cache
 def schema() -> dict[str, Any]:
-    """The published JSON Schema (draft 2020-12) of constraint-set v1."""
+    """The published JSON Schema (draft 2020-12) of constraint sets, versions 1 and 2."""
     return json.loads(resource_path(SCHEMA_RESOURCE).read_text(encoding="utf-8"))
 
 
@@ -48,7 +52,8 @@ def _validator() -> Draft202012Validator:
 
 
 def _check_header(doc: Any, path: str | None) -> None:
-    """Refuse a document that is not a v1 constraint set before looking at anything else."""
+    """Refuse a document that is not a constraint set of a version read here before looking at
+    anything else."""
     if not isinstance(doc, dict):
         raise ConstraintSetError(
             f"a constraint set is a JSON object, got {short(doc)}", path, json_path([])
@@ -64,22 +69,17 @@ def _check_header(doc: Any, path: str | None) -> None:
             "format",
         )
     if "version" not in doc:
-        raise ConstraintSetError(
-            f"required field is missing (this program reads version {VERSION})", path, "version"
-        )
+        raise ConstraintSetError(f"required field is missing ({_READS})", path, "version")
     version = doc["version"]
-    if isinstance(version, float) and version == VERSION:
+    if isinstance(version, float) and version in VERSIONS:
         raise ConstraintSetError(
-            f"must be the JSON integer {VERSION} (no fraction or exponent), got {short(version)}",
+            f"must be the JSON integer {int(version)} (no fraction or exponent), got "
+            f"{short(version)}",
             path,
             "version",
         )
-    if type(version) is not int or version != VERSION:
-        raise ConstraintSetError(
-            f"unsupported version {short(version)}: this program reads version {VERSION}",
-            path,
-            "version",
-        )
+    if type(version) is not int or version not in VERSIONS:
+        raise ConstraintSetError(f"unsupported version {short(version)}: {_READS}", path, "version")
 
 
 _KEY_INDEX: dict[int, tuple[Any, dict[str, int]]] = {}
@@ -175,6 +175,10 @@ def _translate(doc: Any, error: ValidationError) -> tuple[list[str | int], str]:
         return parts, f"unknown {what} {short(inst)}: must be one of {choices}"
     if v == "minimum":
         return parts, f"must be at least {value}, got {short(inst)}"
+    if v == "exclusiveMinimum":
+        return parts, f"must be a number greater than {value}, got {short(inst)}"
+    if v == "minProperties":
+        return parts, "must not be empty"
     if v in ("minItems", "maxItems"):
         lo, hi = error.schema.get("minItems"), error.schema.get("maxItems")
         if lo == hi:
@@ -205,8 +209,8 @@ def _translate(doc: Any, error: ValidationError) -> tuple[list[str | int], str]:
         kind = inst.get("kind") if isinstance(inst, dict) else None
         article = "an" if str(kind)[:1] in "aeiou" else "a"
         return [*parts, field], (
-            f"{article} {kind} goal has no {field!r} "
-            "(a position goal has a 'target', an offset goal an 'offset')"
+            f"{article} {kind} goal has no {field!r} (a position goal has a 'target', an "
+            "offset goal an 'offset', an orientation or turn goal a 'rotation')"
         )
     return parts, error.message
 
@@ -255,11 +259,11 @@ def _recruit_ok(r: Any) -> bool:
 
 def _constrain_ok(c: Any) -> bool:
     if type(c) is str:
-        return c == "point"
+        return c in ("point", "orientation")
     if type(c) is not dict or len(c) != 1:
         return False
     ((kind, direction),) = c.items()
-    return kind in ("plane", "line") and _is_vec(direction, 3)
+    return kind in ("plane", "line", "aim") and _is_vec(direction, 3)
 
 
 def _constraint_ok(c: Any) -> bool:
@@ -285,17 +289,33 @@ def _goal_ok(g: Any) -> bool:
     if type(g) is not dict or "kind" not in g or "timing" not in g or not _is_vec(g["timing"], 4):
         return False
     kind = g["kind"]
-    if kind == "position" and type(kind) is str:
-        value, other = "target", "offset"
-    elif kind == "offset" and type(kind) is str:
-        value, other = "offset", "target"
-    else:
+    if type(kind) is not str or kind not in _GOAL_VALUE:
         return False
+    value, size = _GOAL_VALUE[kind]
     return (
         value in g
-        and other not in g
-        and _is_vec(g[value], 3)
+        and all(other not in g for other in _GOAL_VALUES if other != value)
+        and _is_vec(g[value], size)
         and ("frame" not in g or _is_joint_name(g["frame"]))
+    )
+
+
+# Goal kind -> (its value's field, number of items); a goal has no other value field.
+_GOAL_VALUE = {
+    "position": ("target", 3),
+    "offset": ("offset", 3),
+    "orientation": ("rotation", 4),
+    "turn": ("rotation", 4),
+}
+_GOAL_VALUES = ("target", "offset", "rotation")
+
+
+def _masses_ok(m: Any) -> bool:
+    """True only if the schema accepts the `masses` object `m`."""
+    return (
+        type(m) is dict
+        and len(m) > 0
+        and all(k != "" and _is_number(v) and v > 0 for k, v in m.items())
     )
 
 
@@ -359,6 +379,8 @@ def schema_check(doc: Any, path: str | None) -> None:
         replace["constraints"] = []
     if isinstance(joint_limits, dict):
         replace["joint_limits"] = {}
+    if "masses" in doc and _masses_ok(doc["masses"]):
+        replace["masses"] = {"m": 1}  # checked: jsonschema need not walk a long object
     top = {k: replace.get(k, v) for k, v in doc.items()} if replace else doc
     problems = _schema_problems(_validator(), top, doc, [])
     if isinstance(joint_limits, dict):

@@ -40,7 +40,7 @@ INVALID = {
     "invalid_duplicate_key.json": ("constraints[0].priority", "twice"),
     "invalid_nan.json": ("constraints[0].offset[1]", "NaN"),
     "invalid_format.json": ("format", "not a DefMove constraint set"),
-    "invalid_version.json": ("version", "unsupported version 2"),
+    "invalid_version.json": ("version", "unsupported version 3"),
     "invalid_missing_constraints.json": ("constraints", "required field is missing"),
     "invalid_missing_name.json": ("constraints[1].name", "required field is missing"),
     "invalid_missing_timing.json": ("constraints[0].goals[1].timing", "required field is missing"),

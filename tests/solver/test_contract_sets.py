@@ -173,7 +173,7 @@ def test_wrong_types_at_the_top_level():
     assert_names(refusal({**doc_with(), "preserve_joint_angles": 1}), "preserve_joint_angles")
     assert_names(refusal({**doc_with(), "joint_limits": []}), "joint_limits")
     assert_names(refusal({**doc_with(), "format": "bvh"}), "format", "defmove.constraints")
-    assert_names(refusal({**doc_with(), "version": 2}), "version", "2")
+    assert_names(refusal({**doc_with(), "version": 3}), "version", "3")
     assert_names(refusal([]), "", "object")
 
 
