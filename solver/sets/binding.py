@@ -20,13 +20,29 @@ For "root" and N the effector joint itself is added when its own channels move t
 point: when the offset is non-zero (its rotation swings the point) or when it is a root with
 position channels (its translation carries the point). A joint's own rotation does not move its
 origin, so a zero-offset effector is otherwise left out.
+
+Version 2 (constraint-set-v2.md; `BoundConstraint.task`):
+- "orientation": rows the identity (3, 3), offset zero (the file's offset is ignored), goals
+  "orientation" / "turn" with `value` the normalised quaternion [x, y, z, w] (4,); for "root"
+  and N the effector joint is always recruited (its own rotation turns its frame).
+- "aim": `aim_axis` the normalised axis (effector's local frame), rows zeros (2, 3) (the solver
+  builds them per frame), offset the effector point as for a point; position goals only; the
+  effector joint is always recruited for "root" and N (its rotation turns the axis).
+- "com": `effector` the (first) root joint, offset zero, rows as for a point, line or plane;
+  recruit "root" = every joint with rotation channels plus the roots (their translation), a list
+  = those joints; `com_joints` / `com_points` (S, 3) / `com_weights` (S,) from
+  `solver.names.masses`: the set's `masses` override (names resolved like every joint name),
+  else the de Leva (1996) table through H-Anim names, else bone lengths, which is logged as a
+  warning once per clip (the command line prints it on stderr).
 """
 
 from __future__ import annotations
 
+import logging
 import math
 import os
-from collections.abc import Sequence
+import weakref
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -36,6 +52,7 @@ from solver.errors import ConstraintSetError
 from solver.files.units import UNIT_METRES, figure_reach
 from solver.files.units import clip_units as detect_clip_units
 from solver.names.hanim import canonical_hanim, hanim_names, normalize_name, resolve_joint
+from solver.names.masses import Segments, default_segments, override_segments
 from solver.sets.io import check_constraint_set, json_path
 from solver.sets.model import (
     BoundConstraint,
@@ -47,6 +64,8 @@ from solver.sets.model import (
 from solver.skeleton import Skeleton
 
 Parts = Sequence[str | int]
+
+log = logging.getLogger(__name__)
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -149,18 +168,26 @@ def constraint_rows(constrain: str, direction: Sequence[float] | None) -> np.nda
 
 
 def recruited_joints(
-    skel: Skeleton, effector: int, offset: Sequence[float], recruit: str | int | Sequence[int]
+    skel: Skeleton,
+    effector: int,
+    offset: Sequence[float],
+    recruit: str | int | Sequence[int],
+    include_effector: bool = False,
 ) -> tuple[int, ...]:
     """Joints (ascending) whose channels a constraint on `effector` may use.
 
     `recruit` is "root", a number of nearest ancestors, or already-resolved joint indices.
+    `include_effector`: the effector joint is recruited for "root" and N whatever its offset
+    (orientation and aim constraints: its own rotation turns what they constrain).
     """
     if not isinstance(recruit, str | int):
         return tuple(sorted(set(recruit)))
     ancestors = skel.ancestors(effector)
     is_root = not ancestors
-    moves_itself = any(x != 0 for x in offset) or (
-        is_root and bool((skel.position_columns[effector] >= 0).any())
+    moves_itself = (
+        include_effector
+        or any(x != 0 for x in offset)
+        or (is_root and bool((skel.position_columns[effector] >= 0).any()))
     )
     if recruit == "root":
         chosen = set(ancestors) | {skel.chain(effector)[-1]}
@@ -168,6 +195,19 @@ def recruited_joints(
         chosen = set(ancestors[:recruit])
     if moves_itself:
         chosen.add(effector)
+    return tuple(sorted(chosen))
+
+
+def _normalised(v: Sequence[float]) -> np.ndarray:
+    a = np.asarray(v, dtype=float)
+    a = a / np.abs(a).max()  # scale first: no overflow or underflow in the norm
+    return a / np.linalg.norm(a)
+
+
+def com_recruit(skel: Skeleton) -> tuple[int, ...]:
+    """What "root" recruits for the centre of mass: every joint with rotation channels and the
+    roots (their translation), ascending."""
+    chosen = {j for j in range(skel.n_joints) if skel.rotation_columns[j]} | set(skel.roots)
     return tuple(sorted(chosen))
 
 
@@ -179,11 +219,15 @@ def _bind_constraint(
     bound: float,
     units: str,
     path: str | None,
+    segments=None,
 ) -> BoundConstraint:
     skel = resolve.skel
     base: list[str | int] = ["constraints", i]
-    effector = resolve(c.effector, path, [*base, "effector"])
-    _check_length(c.offset, factor, bound, units, path, [*base, "offset"])
+    com = c.is_centre_of_mass
+    effector = skel.roots[0] if com else resolve(c.effector, path, [*base, "effector"])
+    task = "com" if com else {"orientation": "orientation", "aim": "aim"}.get(c.constrain, "point")
+    if task in ("point", "aim"):
+        _check_length(c.offset, factor, bound, units, path, [*base, "offset"])
     if isinstance(c.recruit, tuple):
         seen: dict[int, int] = {}
         for k, name in enumerate(c.recruit):
@@ -204,20 +248,87 @@ def _bind_constraint(
         frame = -1
         if g.frame != "world":
             frame = resolve(g.frame, path, [*base, "goals", k, "frame"])
-        field = "target" if g.kind == "position" else "offset"
-        _check_length(g.value, factor, bound, units, path, [*base, "goals", k, field])
-        value = _readonly(np.asarray(g.value, dtype=float) * factor)
+        if g.kind in ("orientation", "turn"):
+            value = _readonly(_normalised(g.value))
+        else:
+            field = "target" if g.kind == "position" else "offset"
+            _check_length(g.value, factor, bound, units, path, [*base, "goals", k, field])
+            value = _readonly(np.asarray(g.value, dtype=float) * factor)
         goals.append(BoundGoal(g.kind, value, tuple(float(t) for t in g.timing), frame))
+    offset = np.zeros(3) if task in ("orientation", "com") else np.asarray(c.offset) * factor
+    extra: dict = {}
+    if task == "orientation":
+        rows = np.eye(3)
+    elif task == "aim":
+        rows = np.zeros((2, 3))
+        extra["aim_axis"] = _readonly(_normalised(c.direction or ()))
+    else:
+        rows = constraint_rows(c.constrain, c.direction)
+    if task == "com":
+        recruit_joints = com_recruit(skel) if recruit == "root" else tuple(sorted(recruit))
+        extra["com_joints"] = segments.joints
+        extra["com_points"] = segments.points
+        extra["com_weights"] = segments.weights
+    else:
+        recruit_joints = recruited_joints(
+            skel, effector, c.offset, recruit, include_effector=task in ("orientation", "aim")
+        )
     return BoundConstraint(
         name=c.name,
         priority=c.priority,
         effector=effector,
-        offset=_readonly(np.asarray(c.offset, dtype=float) * factor),
-        recruit_joints=recruited_joints(skel, effector, c.offset, recruit),
-        rows=_readonly(constraint_rows(c.constrain, c.direction)),
+        offset=_readonly(np.asarray(offset, dtype=float)),
+        recruit_joints=recruit_joints,
+        rows=_readonly(rows),
         hold_when_inactive=c.hold_when_inactive,
         goals=tuple(goals),
+        task=task,
+        **extra,
     )
+
+
+def _bind_masses(
+    cset: ConstraintSet, resolve: _Resolver, path: str | None
+) -> dict[int, float] | None:
+    """The `masses` override by joint index (names resolved, one entry per joint), or None."""
+    if cset.masses is None:
+        return None
+    out: dict[int, float] = {}
+    origin: dict[int, str] = {}
+    for name, mass in cset.masses.items():
+        j = resolve(name, path, ["masses", name])
+        if j in out:
+            raise ConstraintSetError(
+                f"{name!r} is the same joint as {origin[j]!r} ({json_path(['masses', origin[j]])})",
+                path,
+                json_path(["masses", name]),
+            )
+        out[j] = float(mass)
+        origin[j] = name
+    return out
+
+
+_WARNED: weakref.WeakKeyDictionary[Clip, set[str]] = weakref.WeakKeyDictionary()
+
+
+def _warn_once(clip: Clip, text: str) -> None:
+    """Log a warning once per clip (the editor binds again on every edit)."""
+    said = _WARNED.setdefault(clip, set())
+    if text not in said:
+        said.add(text)
+        log.warning("%s: %s", clip.source or "clip", text)
+
+
+def centre_of_mass_segments(clip: Clip, masses: Mapping[int, float] | None = None) -> Segments:
+    """The mass points of `clip`'s skeleton: the `masses` override (joint index -> mass), else
+    the default table (`solver.names.masses`); a fallback's warning is logged once per clip."""
+    skel = clip.skeleton
+    if masses is not None:
+        return override_segments(skel, masses, clip.channels)
+    segments = default_segments(skel, clip.channels)
+    if segments.warning:
+        _warn_once(clip, segments.warning)
+    return segments
 
 
 def _bind_limits(cset: ConstraintSet, resolve: _Resolver, path: str | None) -> dict[int, tuple]:
@@ -280,8 +391,12 @@ def bind_constraint_set(
     if not math.isfinite(reach):  # pragma: no cover - BVH values are bounded by the reader
         raise ConstraintSetError(f"the clip's reach {reach!r} is not finite", where)
     bound = limits.MAX_FIGURE_REACHES * reach
+    masses = _bind_masses(cset, resolve, where)
+    segments = None
+    if any(c.is_centre_of_mass for c in cset.constraints):
+        segments = centre_of_mass_segments(clip, masses)
     constraints = tuple(
-        _bind_constraint(c, i, resolve, factor, bound, cset.units, where)
+        _bind_constraint(c, i, resolve, factor, bound, cset.units, where, segments)
         for i, c in enumerate(cset.constraints)
     )
     return BoundSet(
