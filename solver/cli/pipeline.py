@@ -163,6 +163,8 @@ def apply_set(
     detect); the up axis decides the height the unit is judged by. `plant_feet`: the clip's
     foot contacts are detected and planted at priority 1 above the set (`solver.contacts`);
     the report then gains `"foot_drift"`."""
+    import numpy as np
+
     from solver.cli.report import check_finite_result, dump_report, edit_report
     from solver.files.bvh import format_bvh, read_bvh
     from solver.ik import kernels
@@ -186,11 +188,14 @@ def apply_set(
     # Load (or on a fresh install, compile) the kernels first: solve_seconds is the solve.
     kernels.warm_up()
     result = edit_clip(clip, bound)
-    check_finite_result(result, clip_path, set_path or cset.source)  # nothing written if not
+    # Nothing written if not finite (an aim's NaN, no direction on that frame, is let through).
+    check_finite_result(result, clip_path, set_path or cset.source, bound)
     text = format_bvh(result.clip)
     report_text = None
     if report is not None:
-        doc = edit_report(clip, result.clip, bound, result.errors, result.solve_seconds)
+        doc = edit_report(
+            clip, result.clip, bound, result.errors, result.solve_seconds, units=cset.units
+        )
         if detection is not None:
             from solver.contacts.plant import drift_report
 
@@ -199,8 +204,9 @@ def apply_set(
     _write(output, text)
     if report_text is not None:
         _write(report, report_text)
-    maxima = {
-        c.name: float(result.errors[:, k].max(initial=0.0)) for k, c in enumerate(bound.constraints)
+    maxima = {  # fmax: an aim's NaN frames (no direction) do not count
+        c.name: float(np.fmax.reduce(result.errors[:, k], initial=0.0))
+        for k, c in enumerate(bound.constraints)
     }
     return ApplySummary(
         clip=str(clip_path),

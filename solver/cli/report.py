@@ -2,7 +2,14 @@
 
 Outputs are always finite: `check_finite_result` refuses a solve whose clip or errors hold a
 NaN or an infinity before anything is written, and `dump_report` writes strict JSON only
-(`allow_nan=False`), refusing a non-finite value at its JSON path.
+(`allow_nan=False`), refusing a non-finite value at its JSON path. One exception, by the
+contract (constraint-set-v2.md): an aim constraint has no direction on a frame where its goal
+sits on the effector point; the solver gives that frame's error as NaN, `check_finite_result`
+lets exactly those NaNs through, and the report writes them as `null`.
+
+Units: each constraint object says its `"unit"`: the set's length unit ("clip", "m", ...) for
+point, line, plane and centre-of-mass constraints, "deg" for orientation and aim constraints,
+whose errors the solver gives in degrees.
 """
 
 from __future__ import annotations
@@ -22,14 +29,37 @@ from solver.sets.strict_json import json_path
 _TO_REPORT = "nothing was written; an input within docs/limits.md should not do this: report it"
 
 
-def edit_report(
-    original: Clip, edited: Clip, bound: BoundSet, errors, solve_seconds: float
-) -> dict[str, Any]:
-    """The report document: frames, frame time, solve time, per-constraint error per frame, and
-    how smooth the edit is (`solver.ik.smoothness`).
+ANGLE_TASKS = ("orientation", "aim")
 
-    `errors` (F, K) distances in the set's units between each effector and its instantaneous goal
-    in the constrained dimensions (0 where the constraint is not active), K in `bound` order.
+
+def constraint_unit(task: str, units: str) -> str:
+    """The unit of a constraint's errors: "deg" for orientation and aim, else `units`."""
+    return "deg" if task in ANGLE_TASKS else units
+
+
+def _errors(column: np.ndarray, task: str) -> list[float | None]:
+    """One constraint's errors as JSON values: an aim's NaN (no direction) is null."""
+    if task == "aim":
+        return [None if math.isnan(e) else float(e) for e in column.tolist()]
+    return [float(e) for e in column]
+
+
+def edit_report(
+    original: Clip,
+    edited: Clip,
+    bound: BoundSet,
+    errors,
+    solve_seconds: float,
+    units: str = "clip",
+) -> dict[str, Any]:
+    """The report document: frames, frame time, solve time, per-constraint error per frame with
+    its unit, and how smooth the edit is (`solver.ik.smoothness`).
+
+    `errors` (F, K), K in `bound` order (0 where the constraint is not active): for point, line,
+    plane and centre-of-mass constraints the distance in the set's units (`units`, the set's
+    length unit) between the effector and its instantaneous goal in the constrained dimensions;
+    for orientation and aim constraints an angle in degrees, NaN (written null) on the frames
+    where an aim has no direction.
     """
     return {
         "frames": original.n_frames,
@@ -39,7 +69,8 @@ def edit_report(
             {
                 "name": c.name,
                 "priority": int(c.priority),
-                "error": [float(e) for e in errors[:, k]],
+                "unit": constraint_unit(c.task, units),
+                "error": _errors(np.asarray(errors[:, k], dtype=float), c.task),
             }
             for k, c in enumerate(bound.constraints)
         ],
@@ -72,15 +103,23 @@ def smoothness_fields(original: Clip, edited: Clip) -> dict[str, Any]:
     }
 
 
-def check_finite_result(result: Any, clip_path: Any = None, set_path: Any = None) -> None:
+def check_finite_result(
+    result: Any, clip_path: Any = None, set_path: Any = None, bound: BoundSet | None = None
+) -> None:
     """Refuse (`NonFiniteOutputError`, nothing written) an edit whose clip or per-frame errors
     hold a NaN or an infinity: names the clip file, the frame and the channel or constraint.
 
-    `result` is a `solver.ik.edit.EditResult` (its `clip` and `errors` (F, K) are read)."""
+    `result` is a `solver.ik.edit.EditResult` (its `clip` and `errors` (F, K) are read). With
+    `bound` (the set the solve used), a NaN in the errors of an aim constraint is let through:
+    the frames where the aim had no direction (the report writes null); nothing else is."""
     check_finite_clip(result.clip, clip_path, set_path)
     errors = np.asarray(result.errors, dtype=float)
-    if errors.size and not np.isfinite(errors).all():
-        f, k = (int(i) for i in np.argwhere(~np.isfinite(errors))[0])
+    bad = ~np.isfinite(errors)
+    if bound is not None and errors.ndim == 2 and errors.shape[1] == len(bound.constraints):
+        aims = np.array([c.task == "aim" for c in bound.constraints], dtype=bool)
+        bad &= ~(np.isnan(errors) & aims[None, :])
+    if errors.size and bad.any():
+        f, k = (int(i) for i in np.argwhere(bad)[0])
         with_set = f" with {set_path}" if set_path else ""
         raise NonFiniteOutputError(
             f"the solve{with_set} gives constraint {k} the non-finite error {errors[f, k]}; "

@@ -256,7 +256,8 @@ def test_apply_report_has_exactly_the_contract_shape(tmp_path: Path):
     assert [c["name"] for c in doc["constraints"]] == ["hold left foot", "lift hand"]
     assert [c["priority"] for c in doc["constraints"]] == [1, 3]
     for c in doc["constraints"]:
-        assert set(c) == {"name", "priority", "error"}
+        assert set(c) == {"name", "priority", "unit", "error"}  # "unit": constraint-set v2
+        assert c["unit"] == "clip"
         assert len(c["error"]) == clip.n_frames
         assert all(isinstance(e, float | int) and e >= 0 for e in c["error"])
     # 0 where the constraint is not active: the hand goal is active on (0.1, 0.4) s only.
