@@ -200,6 +200,8 @@ def _check_rotation(value: Sequence[float], path: str | None, parts: JsonPath) -
 
 def _check_goal_kind(c: Constraint, g: Goal, path: str | None, parts: JsonPath) -> None:
     """The goal kinds each kind of constraint takes (constraint-set-v2.md)."""
+    if g.kind not in GOAL_KINDS:
+        return  # _check_goal says it is unknown
     if c.constrain == "orientation":
         if g.kind not in ROTATION_GOALS:
             raise _error(

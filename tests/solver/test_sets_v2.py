@@ -556,9 +556,12 @@ def test_many_masses_parse_in_linear_time():
         doc = {"format": "defmove.constraints", "version": 2, "constraints": []}
         doc["masses"] = {f"joint{i}": 1.0 + i for i in range(n)}
         text = json.dumps(doc)
-        start = time.perf_counter()
-        parse_constraint_set(text)
-        return time.perf_counter() - start
+        best = math.inf
+        for _ in range(3):  # the best of three: the machine is shared
+            start = time.perf_counter()
+            parse_constraint_set(text)
+            best = min(best, time.perf_counter() - start)
+        return best
 
     small, large = timed(5_000), timed(50_000)
     assert large < 30 * max(small, 1e-3)
@@ -624,3 +627,20 @@ def test_v2_schema_names_the_v2_fields():
         "description": SCHEMA_V2["properties"]["version"]["description"],
         "enum": [1, 2],
     }
+
+
+def test_unknown_goal_kind_in_code_is_named_as_unknown():
+    bad = ConstraintSet(
+        constraints=(
+            Constraint(
+                "o",
+                "r_wrist",
+                1,
+                constrain="orientation",
+                goals=(Goal("spin", (0, 0, 0, 1), (0, 0, 1, 1)),),
+            ),
+        )
+    )
+    with pytest.raises(ConstraintSetError) as info:
+        dump_constraint_set(bad)
+    assert info.value.json_path == "constraints[0].goals[0].kind" and "unknown" in str(info.value)
