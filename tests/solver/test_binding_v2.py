@@ -7,6 +7,8 @@ import logging
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from solver.clip import Clip
 from solver.errors import ConstraintSetError
@@ -231,3 +233,19 @@ def test_v1_sets_bind_to_point_tasks():
     )
     (c,) = bind_constraint_set(cset, clip).constraints
     assert c.task == "point" and c.aim_axis is None and c.com_points is None
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=3, max_size=3).filter(any),
+    st.integers(-200, 200),
+)
+def test_property_any_non_zero_aim_axis_binds_to_a_unit_vector(axis, exponent):
+    clip = _unnamed_clip()
+    scaled = [x * 10.0**exponent for x in axis]
+    if not any(scaled) or not all(np.isfinite(scaled)):
+        return
+    cset = _set(_aim(effector="gamma", constrain={"aim": scaled}))
+    (c,) = bind_constraint_set(cset, clip).constraints
+    assert np.linalg.norm(c.aim_axis) == pytest.approx(1.0, abs=1e-12)
+    assert c.aim_axis @ np.asarray(axis) > 0

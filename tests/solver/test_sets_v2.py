@@ -644,3 +644,39 @@ def test_unknown_goal_kind_in_code_is_named_as_unknown():
     with pytest.raises(ConstraintSetError) as info:
         dump_constraint_set(bad)
     assert info.value.json_path == "constraints[0].goals[0].kind" and "unknown" in str(info.value)
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    st.lists(st.floats(-1, 1, allow_nan=False), min_size=4, max_size=4).filter(
+        lambda q: sum(x * x for x in q) > 0.25
+    ),
+    st.floats(0.99, 1.01),
+)
+def test_property_a_rotation_is_accepted_iff_its_norm_is_within_1e_3(direction, norm):
+    n = math.sqrt(sum(x * x for x in direction))
+    q = [x / n * norm for x in direction]
+    real = math.sqrt(sum(x * x for x in q))
+    doc = _with(lambda d: _goal(d, 1, kind="orientation", rotation=q))
+    if abs(real - 1) <= 0.999e-3:
+        constraint_set_from_dict(doc)
+    elif abs(real - 1) > 1.001e-3:
+        err = _refused(doc)
+        assert err.json_path == "constraints[1].goals[0].rotation"
+
+
+@pytest.mark.parametrize("name", sorted(REFUSALS))
+def test_piecewise_schema_check_agrees_with_jsonschema_over_the_whole_document(name):
+    from solver.sets.schema import schema_check
+
+    doc = _with(REFUSALS[name][0])
+    whole = list(jsonschema.Draft202012Validator(SCHEMA_V2).iter_errors(doc))
+    try:
+        schema_check(doc, "set.json")
+        refused = False
+    except ConstraintSetError:
+        refused = True
+    if name.startswith("version"):
+        assert refused  # the header check, before the schema
+    else:
+        assert refused == bool(whole), (name, whole)
