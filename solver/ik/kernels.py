@@ -1297,7 +1297,11 @@ def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, err, ws, 
         stop = stalled or it >= max_it
         if polish:
             polish_left -= 1
-        fin = met or (polish and (stalled or polish_left < 0)) or it == last
+        # Met is done once preservation has settled too: halting on the tasks alone would keep
+        # whatever the redundant joints drifted to (the pose carried from the frame before),
+        # and the edit would not return to the original where its goals ease out.
+        settled = not preserve or polish or (it > 0 and pres_size <= ptol)
+        fin = (met and settled) or (polish and (stalled or polish_left < 0)) or it == last
         fin = fin or (not polish and stop and n_polish == 0)
         if fin or n == 0:
             for r in range(M):  # theta's ω of the free rows: exactly 0 where never turned

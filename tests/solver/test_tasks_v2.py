@@ -426,3 +426,26 @@ def test_an_aim_goal_at_the_effector_point_has_no_direction_and_no_error():
     channels, err = prepared.solve_frame(10)
     assert np.isnan(err[0])
     np.testing.assert_allclose(channels, clip.channels[10], atol=1e-9)
+
+
+def test_the_bundled_v2_demo_meets_every_level_smoothly():
+    """resources/demo_v2.json on the demo dance: feet and the centre of mass's ground path held
+    at level 1, the left palm turned flat at a wrist height at level 2, the head looking at the
+    left hand at level 3, all met and no pop."""
+    from solver.ik.smoothness import edit_smoothness
+    from solver.sets.binding import bind_constraint_set
+    from solver.sets.io import load_constraint_set
+    from tests.solver.test_smoothness import describe
+
+    clip = read_bvh(REPO / "resources" / "demo_dance.bvh")
+    bound = bind_constraint_set(load_constraint_set(REPO / "resources" / "demo_v2.json"), clip)
+    assert {c.task for c in bound.constraints} == {"point", "com", "orientation", "aim"}
+    res = edit_clip(clip, bound)
+    solved = res.solved
+    assert solved.sum() > 100
+    size = skeleton_size(clip.skeleton)
+    for k, c in enumerate(bound.constraints):
+        worst = np.nanmax(res.errors[solved, k])
+        assert worst < (0.01 if c.task in ("orientation", "aim") else 6e-5 * size), c.name
+    s = edit_smoothness(clip, res.clip)
+    assert s.holds_beyond_original, describe(s)
