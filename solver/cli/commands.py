@@ -117,6 +117,15 @@ def run_contacts(args: argparse.Namespace) -> int:
     return run(args)
 
 
+# ------------------------------------------------------------------------------------- convert
+def run_convert(args: argparse.Namespace) -> int:
+    from solver.cli.pipeline import convert_file
+
+    fmt, frames = convert_file(args.clip, args.output, args.clip_units, args.up)
+    print(f"wrote {args.output}: {frames} frames as {fmt}", file=sys.stderr)
+    return EXIT_OK
+
+
 # ------------------------------------------------------------------------------------- batch
 def _batch_job(
     clip: str,
@@ -267,7 +276,9 @@ def run_batch(args: argparse.Namespace) -> int:
 
     clips = [os.fspath(c) for c in args.clips]
     # Every output-path mistake is refused before anything is read or started.
-    outputs = batch_outputs(args.set, clips, args.output_dir, args.reports)
+    outputs = batch_outputs(
+        args.set, clips, args.output_dir, args.reports, getattr(args, "format", "bvh")
+    )
     # What each output was before: after an interrupt, an output that a worker replaced before
     # it could report is still counted as written.
     before = [(_file_state(out), _file_state(report)) for out, report in outputs]

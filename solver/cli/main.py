@@ -1,4 +1,5 @@
-"""The `defmove` command line: info, apply, validate, batch, contacts (../shared/specs/cli.md).
+"""The `defmove` command line: info, apply, validate, batch, contacts, convert
+(../shared/specs/cli.md).
 
 Exit status 0 on success, 2 on bad input, 1 on an internal failure, 128 + the signal's number when
 interrupted (130 for Ctrl-C, 143 for SIGTERM, 129 for SIGHUP). Messages name the file and the
@@ -151,6 +152,7 @@ CLIP_UNIT_CHOICES = ("auto", "m", "cm", "mm", "in", "cmu")
 UP_CHOICES = ("auto", "x", "y", "z", "-x", "-y", "-z")
 _UP_HELP = "the clip's up axis when detection guesses wrong (default: detected from the motion)"
 _UNITS_HELP = "the clip's length unit when detection guesses wrong (default: detected)"
+_EXT = ".bvh, .glb (binary glTF) or .gltf (glTF JSON, buffer embedded); glTF is metres, Y up"
 _PLANT_HELP = "detect the clip's foot contacts and plant them at priority 1, above the set"
 
 
@@ -181,7 +183,9 @@ def _parser() -> argparse.ArgumentParser:
     apply = sub.add_parser("apply", help="apply a constraint set to a clip")
     apply.add_argument("clip", metavar="CLIP.bvh")
     apply.add_argument("set", metavar="SET.json")
-    apply.add_argument("-o", "--output", required=True, metavar="OUT.bvh")
+    apply.add_argument(
+        "-o", "--output", required=True, metavar="OUT.bvh", help="the format by extension: " + _EXT
+    )
     apply.add_argument("--report", metavar="REPORT.json", help="write per-frame errors as JSON")
     _clip_options(apply, "--clip-units")
     apply.add_argument("--plant-feet", action="store_true", help=_PLANT_HELP)
@@ -193,6 +197,9 @@ def _parser() -> argparse.ArgumentParser:
     batch.add_argument("--jobs", "-j", type=int, default=None, help="parallel processes")
     _clip_options(batch, "--clip-units")
     batch.add_argument("--reports", action="store_true", help="also write OUTDIR/NAME.report.json")
+    batch.add_argument(
+        "--format", choices=("bvh", "glb", "gltf"), default="bvh", help="output format (bvh)"
+    )
     batch.add_argument("--plant-feet", action="store_true", help=_PLANT_HELP)
 
     validate = sub.add_parser("validate", help="check a constraint set (against a clip)")
@@ -205,6 +212,13 @@ def _parser() -> argparse.ArgumentParser:
 
     contacts_arguments(contacts)
     _clip_options(contacts, "--clip-units")
+
+    convert = sub.add_parser("convert", help="write a clip unchanged in another format")
+    convert.add_argument("clip", metavar="CLIP.bvh")
+    convert.add_argument(
+        "-o", "--output", required=True, metavar="OUT.glb", help="the format by extension: " + _EXT
+    )
+    _clip_options(convert, "--clip-units")
     return p
 
 
@@ -264,6 +278,7 @@ def _run(argv: Sequence[str] | None) -> int:
             "batch": commands.run_batch,
             "validate": commands.run_validate,
             "contacts": commands.run_contacts,
+            "convert": commands.run_convert,
         }[args.command]
         return command(args)
     except BrokenPipeError:  # `defmove info ... | head`: the reader has all it wanted

@@ -92,13 +92,14 @@ def check_output_paths(
 
 
 def batch_outputs(
-    set_path: str, clips: Sequence[str], out_dir: str, reports: bool
+    set_path: str, clips: Sequence[str], out_dir: str, reports: bool, fmt: str = "bvh"
 ) -> list[tuple[str, str | None]]:
     """The (clip, report) outputs of `batch` in `out_dir`, checked before any work: refused
     (`InputError`) when two clips share a name, `out_dir` is a file or the folder of an input
     clip (once, naming the folder and the clips), or an output would replace an input or be a
-    hard link to one."""
-    names = [Path(c).name for c in clips]
+    hard link to one. `fmt` "glb" or "gltf" names each output after its clip with that
+    extension instead of the clip's own file name ("bvh")."""
+    names = [_output_name(Path(c), fmt) for c in clips]
     counts: dict[str, int] = {}
     for n in names:
         counts[n] = counts.get(n, 0) + 1
@@ -131,6 +132,12 @@ def batch_outputs(
     return outputs
 
 
+def _output_name(clip: Path, fmt: str) -> str:
+    """The clip's own file name when it already ends in the format's extension (any case),
+    else its stem with that extension."""
+    return clip.name if clip.suffix.lower() == f".{fmt}" else f"{clip.stem}.{fmt}"
+
+
 def _same_folder(a: Path, b: Path) -> bool:
     try:
         return os.path.samefile(a, b)
@@ -138,11 +145,11 @@ def _same_folder(a: Path, b: Path) -> bool:
         return False
 
 
-def _write(path: str | Path, text: str) -> None:
-    from solver.files.atomic import atomic_write_text
+def _write(path: str | Path, text: str | bytes) -> None:
+    from solver.files.atomic import atomic_write_bytes
 
     try:
-        atomic_write_text(path, text)
+        atomic_write_bytes(path, text.encode("utf-8") if isinstance(text, str) else text)
     except OSError as exc:  # e.g. a read-only folder: the user named a place we cannot write
         raise InputError(f"cannot write the file: {exc.strerror or exc}", os.fspath(path)) from None
 
@@ -164,12 +171,14 @@ def apply_set(
     foot contacts are detected and planted at priority 1 above the set (`solver.contacts`);
     the report then gains `"foot_drift"`."""
     from solver.cli.report import check_finite_result, dump_report, edit_report
-    from solver.files.bvh import format_bvh, read_bvh
+    from solver.files.bvh import read_bvh
+    from solver.files.formats import encode_clip, output_format
     from solver.ik import kernels
     from solver.ik.edit import edit_clip
     from solver.sets.binding import bind_constraint_set
 
     check_output_paths([clip_path, set_path or cset.source], [output, report])
+    output_format(output)  # an unknown extension is refused before anything is read
     clip = read_bvh(clip_path)
     detection = None
     if plant_feet:
@@ -187,7 +196,7 @@ def apply_set(
     kernels.warm_up()
     result = edit_clip(clip, bound)
     check_finite_result(result, clip_path, set_path or cset.source)  # nothing written if not
-    text = format_bvh(result.clip)
+    text = encode_clip(result.clip, output, _output_units(clip, output, clip_units, up))
     report_text = None
     if report is not None:
         doc = edit_report(clip, result.clip, bound, result.errors, result.solve_seconds)
@@ -221,9 +230,11 @@ def apply_files(
     up: str | None = None,
     plant_feet: bool = False,
 ) -> ApplySummary:
+    from solver.files.formats import output_format
     from solver.sets.io import load_constraint_set
 
     check_output_paths([clip_path, set_path], [output, report])  # before anything is read
+    output_format(output)
     cset = load_constraint_set(set_path)
     return apply_set(
         clip_path,
@@ -235,3 +246,33 @@ def apply_files(
         up=up,
         plant_feet=plant_feet,
     )
+
+
+def _output_units(clip, output, clip_units: str | None, up: str | None):
+    """The clip's unit and up axis (detected unless overridden) when `output` is glTF, which is
+    in metres and Y up; None for BVH, written in the clip's own units."""
+    from solver.files.formats import output_format
+
+    if output_format(output) == "bvh":
+        return None
+    from solver.files.units import clip_units as detect
+
+    return detect(clip, units_override(clip_units), units_override(up))
+
+
+def convert_file(
+    clip_path: str | Path,
+    output: str | Path,
+    clip_units: str | None = None,
+    up: str | None = None,
+) -> tuple[str, int]:
+    """`defmove convert`: read `clip_path` and write it unchanged in `output`'s format (by its
+    extension), atomically. Returns (format, frames)."""
+    from solver.files.bvh import read_bvh
+    from solver.files.formats import encode_clip, output_format
+
+    check_output_paths([clip_path], [output])  # before anything is read
+    fmt = output_format(output)
+    clip = read_bvh(clip_path)
+    _write(output, encode_clip(clip, output, _output_units(clip, output, clip_units, up)))
+    return fmt, clip.n_frames
