@@ -24,7 +24,8 @@ from defmove_gui.commands import SetEdit
 from defmove_gui.settings import Orientation
 from solver.clip import Clip
 from solver.errors import InputError
-from solver.files.bvh import read_bvh, write_bvh
+from solver.files.bvh import read_bvh
+from solver.files.formats import output_format, write_clip
 from solver.sets.binding import bind_constraint_set
 from solver.sets.io import load_constraint_set, save_constraint_set
 from solver.sets.model import BoundSet, ConstraintSet
@@ -35,6 +36,14 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 BVH_FILTER = "BVH motion (*.bvh);;All files (*)"
+# Export offers each output format (solver/files/formats.py); the file name's extension decides,
+# and a name without one gets the chosen filter's.
+EXPORT_FILTERS = {
+    "BVH motion (*.bvh)": ".bvh",
+    "glTF 2.0 binary (*.glb)": ".glb",
+    "glTF 2.0 JSON (*.gltf)": ".gltf",
+}
+EXPORT_FILTER = ";;".join([*EXPORT_FILTERS, "All files (*)"])
 SET_FILTER = "DefMove constraint set (*.json);;All files (*)"
 AUTOSAVE_DELAY_MS = 2000
 Button = QMessageBox.StandardButton
@@ -262,8 +271,12 @@ class FileActions(QObject):
             self._write_clip(path)
 
     def _write_clip(self, path: str) -> None:
+        """Write the edited clip in the format of `path`'s extension: BVH in the clip's own
+        units, glTF in metres and Y up from the unit and up axis in force (detected or chosen)."""
         try:
-            write_bvh(self.doc.edited_clip(), path)
+            fmt = output_format(path)
+            units = None if fmt == "bvh" else self.doc.units()
+            write_clip(self.doc.edited_clip(), path, units)
         except (InputError, OSError) as exc:
             self.w.show_error("Cannot export the clip", describe(exc))
             return
@@ -275,9 +288,11 @@ class FileActions(QObject):
         if self.doc.clip is None:
             return
         start = self.save_start("_edited.bvh")
-        path, _ = QFileDialog.getSaveFileName(self.w, "Export edited clip", start, BVH_FILTER)
+        path, chosen = QFileDialog.getSaveFileName(
+            self.w, "Export edited clip", start, EXPORT_FILTER
+        )
         if path:
-            self.export_clip(path)
+            self.export_clip(with_format_suffix(path, chosen))
 
     def open_clip_dialog(self) -> None:
         start = folder(self.doc.clip_path)
@@ -385,6 +400,14 @@ class FileActions(QObject):
             a.setStatusTip(f)
             a.triggered.connect(lambda _checked=False, f=f: self.open_path(f))
         menu.setEnabled(bool(files))
+
+
+def with_format_suffix(path: str, chosen_filter: str) -> str:
+    """`path` as given when its extension names a format; else with the extension of the
+    format filter chosen in the dialog (as given under "All files": the export refuses it)."""
+    if Path(path).suffix.lower() in EXPORT_FILTERS.values():
+        return path
+    return path + EXPORT_FILTERS.get(chosen_filter, "")
 
 
 def describe(exc: BaseException) -> str:

@@ -49,7 +49,7 @@ class WindowActions:
         )
         self.export_action = A(
             "&Export clip…",
-            "Write the edited motion as a BVH file",
+            "Write the edited motion as a BVH or glTF (.glb, .gltf) file",
             files.export_clip_dialog,
             "Ctrl+E",
         )

@@ -122,7 +122,6 @@ def gltf_document(clip: Clip, units: ClipUnits | None = None, name: str | None =
     )
     doc.extras = {
         "defmove": {
-            "source": clip.source,
             "source_units": units.name,
             "source_up": units.up,
             "frames": clip.n_frames,
