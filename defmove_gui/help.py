@@ -25,7 +25,8 @@ Esc during a drag puts things back as they were. The clip re-solves as you go; t
 plot shows where a lower priority gives way.</li>
 <li><b>Keep it.</b> File › Save constraint set (Ctrl+S) keeps the edit to reapply on other clips
 (<code>defmove apply CLIP.bvh SET.json -o OUT.bvh</code> gives the same result), File › Export
-clip (Ctrl+E) writes the edited BVH. Ctrl+Z / Ctrl+Shift+Z undo and redo every step.</li>
+clip (Ctrl+E) writes the edited BVH, or glTF (.glb, .gltf). Ctrl+Z / Ctrl+Shift+Z undo and
+redo every step.</li>
 </ol>
 <p><b>View:</b> orbit with Alt+left or right drag, pan with the middle button, zoom with the
 wheel; <b>F</b> frames the character. A clip lying down or the wrong size? Click the units in

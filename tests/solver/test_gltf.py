@@ -220,12 +220,14 @@ FK_CLIPS = [
 ]
 
 
-@pytest.mark.parametrize("name", FK_CLIPS)
-@pytest.mark.parametrize("suffix", [".glb", ".gltf"])
+CASES = [(p.name, ".glb") for p in shared_bvh_files()] + [(n, ".gltf") for n in FK_CLIPS]
+
+
+@pytest.mark.parametrize(("name", "suffix"), CASES)
 def test_joint_world_positions_from_the_file_match_the_projects_fk(tmp_path, name, suffix):
     clip = read_bvh(SHARED_BVH / name)
     units = clip_units(clip)
-    assert units.up in EXPECTED_AXES, units
+    assert units.up in EXPECTED_AXES, units  # the shared clips are Y up or Z up
     out = tmp_path / f"clip{suffix}"
     write_gltf(clip, out, units)
     positions, keys = world_positions(out)
