@@ -16,10 +16,12 @@ import numpy as np
 import pygltflib
 import pytest
 
+from solver.clip import Clip
 from solver.files.bvh import read_bvh
 from solver.files.gltf import format_glb, format_gltf, write_gltf
 from solver.files.units import UNIT_METRES, clip_units
 from solver.kinematics import forward_kinematics
+from solver.skeleton import Joint, Skeleton
 from tests.conftest import SHARED_BVH, shared_bvh_files, write_set_document
 
 REPO = Path(__file__).resolve().parents[2]
@@ -278,6 +280,51 @@ def test_every_signed_up_axis_given_becomes_plus_y(up):
         np.testing.assert_allclose(
             np.linalg.norm(positions[name], axis=1), np.linalg.norm(p[:, j], axis=1), atol=1e-6
         )
+
+
+def odd_clip() -> Clip:
+    """Two ROOTs (the second named "clip", as the armature would be), a joint turning about one
+    axis, one without channels, one with a single position channel; 10 frames."""
+    pos, zxy, xyz = (
+        ("Xposition", "Yposition", "Zposition"),
+        ("Zrotation", "Xrotation", "Yrotation"),
+        ("Xrotation", "Yrotation", "Zrotation"),
+    )
+    skel = Skeleton(
+        [
+            Joint("A", -1, (0.0, 1.0, 0.0), pos + zxy),
+            Joint("B", 0, (0.0, 0.5, 0.0), ("Xrotation",)),
+            Joint("C", 1, (0.0, 0.3, 0.0), ()),
+            Joint("D", 0, (0.2, 0.0, 0.0), ("Yposition", "Zrotation", "Yrotation")),
+            Joint("clip", -1, (1.0, 0.0, 0.0), pos + xyz),
+        ]
+    )
+    rng = np.random.default_rng(12)
+    channels = rng.uniform(-170, 170, (10, skel.n_channels))
+    for j in range(skel.n_joints):
+        for k, c in zip(skel.columns(j), skel.joints[j].channels, strict=True):
+            if c.endswith("position"):
+                channels[:, k] = rng.uniform(-0.5, 0.5, 10)
+    return Clip(skel, channels, 1 / 30)
+
+
+def test_several_roots_partial_channels_and_a_clashing_name():
+    clip = odd_clip()
+    units = clip_units(clip, override_units="m", override_up="z")
+    positions, keys = world_positions_of(clip, units)
+    assert len(keys) == 10
+    expected = forward_kinematics(clip.skeleton, clip.channels).p_world @ EXPECTED_AXES["z"].T
+    for j, name in enumerate(clip.skeleton.names):
+        assert np.abs(positions[name] - expected[:, j]).max() <= TOLERANCE_M, name
+    assert "clip.1" in positions  # the armature node, named apart from the joint "clip"
+
+
+def test_the_validator_accepts_several_roots_and_partial_channels(tmp_path):
+    node = node_and_validator()
+    out = tmp_path / "clip.glb"
+    write_gltf(odd_clip(), out, clip_units(odd_clip(), override_units="m", override_up="z"))
+    run = subprocess.run([node, VALIDATE, str(out)], capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr
 
 
 # --------------------------------------------------------------------- the file's structure
