@@ -83,7 +83,9 @@ def gltf_document(clip: Clip, units: ClipUnits | None = None, name: str | None =
     for j, p in enumerate(skel.parents):
         if p >= 0:
             children[p].append(j)
-    rest_t = s * skel.offsets @ C.T  # (J, 3) metres, glTF axes
+    # (J, 3) metres, glTF axes, as the file's 32-bit floats hold them (the inverse bind
+    # matrices below invert exactly the rest pose a reader composes).
+    rest_t = (s * skel.offsets @ C.T).astype(np.float32).astype(float)
     nodes = [
         g.Node(
             name=skel.names[j],
