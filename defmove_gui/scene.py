@@ -5,18 +5,25 @@ in clip-world points. `goal_world` and `goal_value_for_world` convert between th
 current frame, so a marker drawn by `view_state` and a drag reported by the view agree exactly.
 For a goal in joint F: a position goal's target is F-local (carried by F's edited pose); an
 offset goal moves the effector's original F-relative position by `offset`.
+
+A foot point (a heel or toe of `solver.contacts`, found by H-Anim names) is *planted* on a frame
+where a world-frame position goal of a constraint on it is active: `view_state` lists those
+points with their goal's activity, which the view draws as a square in the activity colour
+(docs/contacts.md).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from defmove_gui.document import Document
+from solver.contacts.detect import NoFootError, foot_points
 from solver.kinematics import Pose, end_site_positions, point_in_joint, to_joint_frame
 from solver.sets.goals import activity, goal_track, instantaneous_goal
 from solver.sets.model import BoundSet
+from solver.skeleton import Skeleton
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,7 +43,9 @@ class ViewState:
 
     `pose` (J, 3), `end_sites` (E, 3), `ghost` (J, 3) original pose, `effectors` (K, 3) one per
     constraint, `effector_activity` (K,) sum of its goals' activities clipped to 1,
-    `instantaneous` (K', 3) the goals the solver pulls to (constrained constraints only).
+    `instantaneous` (K', 3) the goals the solver pulls to (constrained constraints only),
+    `planted` (P, 3) the foot points planted on this frame (edited pose) and `planted_activity`
+    (P,) the activity of the goal that plants each (the largest, when goals overlap).
     """
 
     pose: np.ndarray
@@ -46,6 +55,42 @@ class ViewState:
     effector_activity: np.ndarray
     markers: list[MarkerState]
     instantaneous: np.ndarray
+    planted: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    planted_activity: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+_FEET: dict[int, tuple[Skeleton, tuple[tuple[int, np.ndarray], ...]]] = {}
+
+
+def _foot_points(skeleton: Skeleton) -> tuple[tuple[int, np.ndarray], ...]:
+    """(joint, offset in clip units) of `skeleton`'s foot points by H-Anim names (none when it
+    has no foot to find); computed once per skeleton."""
+    hit = _FEET.get(id(skeleton))
+    if hit is not None and hit[0] is skeleton:
+        return hit[1]
+    try:
+        points = tuple((p.joint, np.asarray(p.offset, dtype=float)) for p in foot_points(skeleton))
+    except NoFootError:
+        points = ()
+    if len(_FEET) > 8:
+        _FEET.clear()
+    _FEET[id(skeleton)] = (skeleton, points)
+    return points
+
+
+def foot_constraints(doc: Document) -> list[int]:
+    """Indices of the constraints whose effector point is a foot point (their world-frame
+    position goals plant it)."""
+    feet = _foot_points(doc.clip.skeleton)  # type: ignore[union-attr]
+    if not feet or doc.bound is None:
+        return []
+    out = []
+    for k, bc in enumerate(doc.bound.constraints):
+        offset = np.asarray(bc.offset, dtype=float)
+        tol = 1e-6 * max(1.0, float(np.abs(offset).max(initial=0.0)))
+        if any(bc.effector == j and np.allclose(offset, o, atol=tol) for j, o in feet):
+            out.append(k)
+    return out
 
 
 def effector_point(doc: Document, k: int, pose: Pose) -> np.ndarray:
@@ -117,6 +162,8 @@ def view_state(doc: Document) -> ViewState:
     t = np.array([doc.time])
     bound = doc.bound
     effectors, acts, markers, inst = [], [], [], []
+    feet = set(foot_constraints(doc))
+    planted, planted_act = [], []
     for k, c in enumerate(doc.cset.constraints):
         bc = bound.constraints[k]  # type: ignore[union-attr]
         eff = point_in_joint(edited, bc.effector, bc.offset)[0]
@@ -129,6 +176,15 @@ def view_state(doc: Document) -> ViewState:
         track = goal_track(bc, t, original)
         if track.constrained[0] and track.goal_active[0]:
             inst.append(instantaneous_goal(track, edited)[0])
+        if k in feet:
+            plants = [
+                a
+                for goal, a in zip(c.goals, a_goals, strict=True)
+                if goal.kind == "position" and goal.frame == "world" and a > 0.0
+            ]
+            if plants:
+                planted.append(eff)
+                planted_act.append(max(plants))
     return ViewState(
         pose=edited.p_world[0],
         end_sites=ends[0],
@@ -137,6 +193,8 @@ def view_state(doc: Document) -> ViewState:
         effector_activity=np.array(acts, dtype=float),
         markers=markers,
         instantaneous=np.array(inst).reshape(-1, 3),
+        planted=np.array(planted, dtype=float).reshape(-1, 3),
+        planted_activity=np.array(planted_act, dtype=float),
     )
 
 

@@ -122,6 +122,7 @@ class ViewLink(QObject):
             ]
         )
         view.set_instantaneous_goals(st.instantaneous if len(st.instantaneous) else None)
+        view.set_planted(st.planted, st.planted_activity)
 
     def refresh_trajectories(self) -> None:
         """The selected effector's original and edited paths over the whole clip, drawn once

@@ -1,4 +1,5 @@
-"""Batched GL items of the 3D view beyond pyqtgraph's own: screen-space rings and outlined discs.
+"""Batched GL items of the 3D view beyond pyqtgraph's own: screen-space rings, outlined discs and
+hollow squares.
 
 Both are `GLScatterPlotItem`s (one item, (N, 3) float32 positions, per-point colours and sizes in
 device pixels) with a different fragment shader, so a hundred markers cost one draw call and stay
@@ -71,6 +72,22 @@ _DISC_FRAGMENT_BODY = (
 )
 
 
+# A square outline (the sprite's edge, a band about 3 px wide) with a dark line inside it, so a
+# planted foot point reads as a different shape from the round effectors and goals over it.
+_SQUARE_FRAGMENT_BODY = (
+    _SPRITE_PRELUDE
+    + """    float d = max(abs(xy.x), abs(xy.y));
+    float inner = 1.0 - 3.2 * fw;
+    float a = clamp((1.0 - d) / fw, 0.0, 1.0) * clamp((d - inner + fw) / fw, 0.0, 1.0);
+    if (a <= 0.0) discard;
+    float rim = clamp((inner + 1.2 * fw - d) / fw, 0.0, 1.0);
+    vec3 rgb = mix(v_color.rgb, v_color.rgb * 0.25, rim);
+    FRAGCOLOR = vec4(rgb, v_color.a * a);
+}
+"""
+)
+
+
 def _sources(vertex: str, fragment: str) -> tuple[str, dict[int, str]]:
     """GLSL version header and sources for the current context (core 1.40 / ES 3.00 / 1.20)."""
     ctx = QtGui.QOpenGLContext.currentContext()
@@ -131,4 +148,11 @@ class DiscItem(_SpriteItem):
     """Solid discs with a dark rim: goal markers, joints that must read over bones."""
 
     _FRAGMENT = _DISC_FRAGMENT_BODY
+    _program = None
+
+
+class SquareItem(_SpriteItem):
+    """Hollow squares of constant screen size: foot points while they are planted."""
+
+    _FRAGMENT = _SQUARE_FRAGMENT_BODY
     _program = None

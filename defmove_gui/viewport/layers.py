@@ -8,8 +8,8 @@ Draw order (pyqtgraph's depth value): floor grid, shadow, the edited skeleton (o
 shaded mesh of octahedral bones and joint spheres, `bone_mesh`), then the ghost and the
 trajectories, translucent lines depth-tested against the skeleton (so they pass behind it and
 never over it), then the handles (goal lines, effector rings, instantaneous goals, goal discs,
-selection, the joint under the mouse), which are blended without depth test so a goal behind the
-torso stays visible and grabbable.
+the squares round planted foot points, selection, the joint under the mouse), which are blended
+without depth test so a goal behind the torso stays visible and grabbable.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from pyqtgraph.Qt import QtCore, QtGui, QtWidgets
 
 from defmove_gui import colors
 from defmove_gui.viewport import bone_mesh, camera
-from defmove_gui.viewport.items import DiscItem, RingItem
+from defmove_gui.viewport.items import DiscItem, RingItem, SquareItem
 
 EMPTY = np.zeros((0, 3), dtype=np.float32)
 
@@ -49,6 +49,7 @@ _LINES = {"mode": "lines", "antialias": False, "glOptions": "translucent"}
 # Logical pixels.
 SELECTED_PX, GOAL_PX, INSTANT_PX, HOVER_PX = 12.0, 16.0, 11.0, 16.0
 EFFECTOR_PX, EFFECTOR_SELECTED_PX = 18.0, 26.0
+PLANTED_PX = 30.0  # round the effector ring and goal disc of a planted foot point
 WIDTHS_PX = {"shadow": 3.0, "paths": 2.0}
 GOAL_LINE_PX = 1.5
 
@@ -129,11 +130,13 @@ class SceneLayers:
         self.effectors = add(RingItem(glOptions=_OVERLAY))
         self.instant = add(RingItem(color=colors.INSTANTANEOUS_GOAL, glOptions=_OVERLAY))
         self.goals = add(DiscItem(glOptions=_OVERLAY))
+        self.planted = add(SquareItem(glOptions=_OVERLAY))
         self.selected = add(DiscItem(color=colors.SELECTED, glOptions=_OVERLAY))
         self.hover = add(RingItem(color=colors.HOVER, glOptions=_OVERLAY))
         for item in (self.grid, self.shadow, self.paths, self.goal_lines):
             _set(item, pos=EMPTY)
-        for item in (self.effectors, self.instant, self.goals, self.hover, self.selected):
+        items = (self.effectors, self.instant, self.goals, self.planted, self.hover, self.selected)
+        for item in items:
             _set(item, pos=EMPTY)
         self._ghost, self._original, self._edited = EMPTY, EMPTY, EMPTY
         self._ghost_visible = True
@@ -142,6 +145,7 @@ class SceneLayers:
         self._ratio = 1.0
         self._effector_data: tuple[np.ndarray, np.ndarray, int] = (EMPTY, np.zeros(0), -1)
         self._goal_data: tuple[np.ndarray, np.ndarray, np.ndarray] = (EMPTY, np.zeros(0), EMPTY)
+        self._planted_data: tuple[np.ndarray, np.ndarray] = (EMPTY, np.zeros(0))
         self.set_pixel_ratio(1.0)
 
     def set_pixel_ratio(self, ratio: float) -> None:
@@ -155,6 +159,7 @@ class SceneLayers:
         self.instant.setData(size=INSTANT_PX * r)
         self.set_effectors(*self._effector_data)
         self.set_goals(*self._goal_data)
+        self.set_planted(*self._planted_data)
 
     def set_floor(self, scale: float, level: float = 0.0, centre=(0.0, 0.0)) -> None:
         """A floor grid on z = `level` for a character about `scale` tall, around `centre`
@@ -258,6 +263,16 @@ class SceneLayers:
         segs = np.stack([points[active], effectors[active]], axis=1).reshape(-1, 3)
         col = np.repeat(colors.activity_rgba(np.asarray(activities)[active], alpha=0.8), 2, axis=0)
         _set(self.goal_lines, pos=_f32(segs), color=col)
+
+    def set_planted(self, points: np.ndarray, activities: np.ndarray) -> None:
+        """Squares round the foot points (P, 3) planted on this frame, in the activity colour of
+        the goal planting each (P,): red while fully planted, through yellow on its ramps."""
+        self._planted_data = (points, activities)
+        if not len(points):
+            _set(self.planted, pos=EMPTY)
+            return
+        size = np.full(len(points), PLANTED_PX * self._ratio, dtype=np.float32)
+        _set(self.planted, pos=_f32(points), color=colors.activity_rgba(activities), size=size)
 
     def set_instantaneous(self, points: np.ndarray) -> None:
         _set(self.instant, pos=_f32(points))

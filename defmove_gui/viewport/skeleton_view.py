@@ -147,6 +147,7 @@ class SkeletonView(gl.GLViewWidget):
         self._layers.set_ghost(_EMPTY)
         self._layers.set_effectors(_EMPTY, np.zeros(0), -1)
         self._update_goals()
+        self.set_planted(None)
         self.set_instantaneous_goals(None)
         self.set_trajectories(None, None)
 
@@ -225,6 +226,17 @@ class SkeletonView(gl.GLViewWidget):
             if i >= 0:
                 self._marker_pos[i] = self._drag.current_display
         self._update_goals()
+
+    def set_planted(self, points: np.ndarray | None, activities: np.ndarray | None = None) -> None:
+        """Foot points planted on this frame (P, 3), drawn as squares in the activity colour
+        (P,) of the goal planting each; None for none."""
+        if points is None or not len(points):
+            self._layers.set_planted(_EMPTY, np.zeros(0))
+            return
+        act = np.asarray(activities, dtype=np.float64).reshape(-1)
+        if len(act) != len(points):
+            raise ValueError(f"{len(points)} planted points but {len(act)} activities")
+        self._layers.set_planted(self._to_display(points), act)
 
     def set_instantaneous_goals(self, points: np.ndarray | None) -> None:
         """Where each effector is pulled on this frame (K, 3), as small white rings."""
