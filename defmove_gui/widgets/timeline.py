@@ -1,8 +1,11 @@
 """The timeline: the transport (`transport.Transport`) above a ruler to scrub and one row per
-goal coloured by its activity.
+goal coloured by its activity; a foot point's constraint (`scene.foot_constraints`: the plant
+constraints of Edit › Plant feet…) has one row for all its goals, its contact bars side by side
+(foot-contacts.md: one row per foot point).
 
 Rows live in a pyqtgraph plot whose x axis is time in seconds (frames on the top axis) and whose
-y axis counts rows downwards. Each goal row is one `GoalBar` image (1 pixel per frame, RGBA from
+y axis counts rows downwards (`lanes[r]` is the row bar r is drawn in). Each goal is one
+`GoalBar` image (1 pixel per frame, RGBA from
 `activity_rgba`), with four handles at t0..t3. Dragging a handle moves one time (they keep
 their order); dragging the bar shifts all four, kept inside the clip. Either drag is reported as
 started / moved / finished so the window can show it live and push one undo command at the
@@ -34,6 +37,7 @@ from PySide6.QtWidgets import (
 from defmove_gui.colors import activity_rgba, activity_words
 from defmove_gui.commands import ordered_timing
 from defmove_gui.document import Document
+from defmove_gui.scene import foot_constraints
 from defmove_gui.widgets.timeline_items import FrameAxis, GoalBar, ScrubViewBox, TimingHandle
 from defmove_gui.widgets.transport import Transport
 from solver.ik.smoothness import edit_smoothness
@@ -63,7 +67,10 @@ class Timeline(QWidget):
     def __init__(self, doc: Document, parent: QWidget | None = None):
         super().__init__(parent)
         self.doc = doc
-        self.rows: list[tuple[int, int]] = []
+        self.rows: list[tuple[int, int]] = []  # (constraint, goal) per bar
+        self.lanes: list[int] = []  # the row each bar is drawn in
+        self._shared: set[int] = set()  # rows of foot points: their contacts side by side
+        self._lane_items: list[QGraphicsRectItem] = []
         self._row_items: list[GoalBar] = []
         self._handles: list[list[TimingHandle]] = []
         self._drag: tuple[int, int, tuple[float, float, float, float]] | None = None
@@ -172,49 +179,95 @@ class Timeline(QWidget):
         order = sorted(range(len(cs)), key=lambda k: (cs[k].priority, k))
         return [(k, g) for k in order for g in range(len(cs[k].goals))]
 
+    def lane_order(self, rows: list[tuple[int, int]]) -> tuple[list[int], set[int]]:
+        """The row each of `rows`' bars is drawn in, and the rows of foot points: one row per
+        goal, except a foot point's constraint (`scene.foot_constraints`), whose goals (its
+        contacts) share one row."""
+        feet = set(foot_constraints(self.doc)) if rows else set()
+        lanes: list[int] = []
+        lane_of: dict[int, int] = {}
+        n = 0
+        for k, _g in rows:
+            if k in feet and k in lane_of:
+                lanes.append(lane_of[k])
+                continue
+            lane_of[k] = n
+            lanes.append(n)
+            n += 1
+        return lanes, {lane_of[k] for k in feet if k in lane_of}
+
     def refresh_rows(self) -> None:
         """Rows for the set's goals. When the rows are the same goals as before (a value or a
         timing changed), the items are updated in place, so a handle being dragged survives."""
         doc = self.doc
         rows = self.row_order() if doc.has_clip else []
+        lanes, shared = self.lane_order(rows)
         times = doc.clip.times if doc.clip is not None else np.zeros(0)
         dt = doc.frame_time
         duration = max(doc.n_frames * dt, dt)
-        same = rows == self.rows and len(self._row_items) == len(rows)
+        same = (
+            rows == self.rows
+            and lanes == self.lanes
+            and shared == self._shared
+            and len(self._row_items) == len(rows)
+        )
         if not same:
-            for item in self._row_items:
+            for item in self._row_items + self._lane_items:
                 self.plot.removeItem(item)
             for handles in self._handles:
                 for h in handles:
                     self.plot.removeItem(h)
-            self._row_items, self._handles = [], []
-        self.rows = rows
-        ticks = []
+            self._row_items, self._handles, self._lane_items = [], [], []
+        self.rows, self.lanes = rows, lanes
+        self._shared = shared
+        n_lanes = max(lanes, default=-1) + 1
+        if not same:
+            off = activity_rgba(0.0)[0]
+            for n in sorted(self._shared):  # the row's background where no bar is
+                lane = QGraphicsRectItem(QRectF(-dt / 2, n + 0.12, duration, 0.76))
+                lane.setBrush(QBrush(QColor.fromRgbF(off[0], off[1], off[2], 0.22)))
+                lane.setPen(QPen(Qt.PenStyle.NoPen))
+                lane.setZValue(-5)
+                self.plot.addItem(lane)
+                self._lane_items.append(lane)
+        for item in self._lane_items:
+            rect = item.rect()
+            item.setRect(QRectF(-dt / 2, rect.y(), duration, 0.76))
+        labels: dict[int, str] = {}
         for r, (k, g) in enumerate(rows):
             c = doc.cset.constraints[k]
             goal = c.goals[g]
+            lane = lanes[r]
+            alone = lane not in self._shared
             if same:
                 item = self._row_items[r]
-                item.setImage(self._row_image(goal.timing, times))
+                item.setImage(self._row_image(goal.timing, times, alone))
             else:
-                item = GoalBar(self, r, self._row_image(goal.timing, times))
+                item = GoalBar(self, r, self._row_image(goal.timing, times, alone))
                 self.plot.addItem(item)
                 self._row_items.append(item)
                 self._handles.append([TimingHandle(self, r, which) for which in range(4)])
                 for h in self._handles[r]:
                     self.plot.addItem(h)
-            item.setRect(QRectF(-dt / 2, r + 0.12, duration, 0.76))
+            item.setRect(QRectF(-dt / 2, lane + 0.12, duration, 0.76))
+            item.set_span(None if alone else self._span_pixels(goal.timing))
             item.setToolTip(self._row_tip(k, g))
             for which, h in enumerate(self._handles[r]):
-                h.setPos(goal.timing[which], r + 0.5)
+                h.setPos(goal.timing[which], lane + 0.5)
             label = f"{c.name} · P{c.priority} · {goal.kind}"
-            ticks.append((r + 0.5, label if len(c.goals) == 1 else f"{label} {g + 1}"))
+            if not alone:
+                n = len(c.goals)
+                label = f"{c.name} · P{c.priority} · {n} contact{'s' if n != 1 else ''}"
+            elif len(c.goals) != 1:
+                label = f"{label} {g + 1}"
+            labels[lane] = label
+        ticks = [(n + 0.5, labels[n]) for n in sorted(labels)]
         self.plot.getPlotItem().getAxis("left").setTicks([ticks, []])
         self._no_goals.setVisible(doc.has_clip and not rows)
         self._no_goals.setPos(0.0, 0.5)
         if not same or self._shown_duration != duration:
             self._shown_duration = duration
-            n_rows = max(len(rows), 1)
+            n_rows = max(n_lanes, 1)
             self._ruler.setRect(QRectF(-dt / 2 - duration, -RULER, 3 * duration, RULER))
             vb = self.view_box
             vb.enableAutoRange(x=False, y=False)
@@ -224,12 +277,22 @@ class Timeline(QWidget):
             self.plot.setMinimumHeight(int(60 + 24 * n_rows))
         self.refresh_selection()
 
-    def _row_image(self, timing, times: np.ndarray) -> np.ndarray:
-        """(F, 1, 4) uint8: the activity colour per frame, fainter where the goal is off."""
+    def _row_image(self, timing, times: np.ndarray, alone: bool = True) -> np.ndarray:
+        """(F, 1, 4) uint8: the activity colour per frame, fainter where the goal is off (on a
+        row shared with other bars, transparent outside the goal's [t0, t3]: the row's own
+        background shows there)."""
         a = activity(times, tuple(timing)) if times.size else np.zeros(1)
         rgba = activity_rgba(a)
         rgba[:, 3] = 0.22 + 0.78 * np.asarray(a)
+        if not alone and times.size:
+            slack = self.doc.frame_time / 2
+            rgba[(times < timing[0] - slack) | (times > timing[3] + slack), 3] = 0.0
         return (rgba[:, None, :] * 255).astype(np.uint8)
+
+    def _span_pixels(self, timing) -> tuple[float, float]:
+        """A goal's [t0, t3] in its bar image's pixels (pixel i is frame i, centred on it)."""
+        dt = self.doc.frame_time
+        return (timing[0] / dt, timing[3] / dt + 1.0)
 
     def _row_tip(self, k: int, g: int) -> str:
         goal = self.doc.cset.constraints[k].goals[g]
@@ -313,26 +376,49 @@ class Timeline(QWidget):
             self._selected_rect.setVisible(False)
             return
         dt = self.doc.frame_time
-        self._selected_rect.setRect(QRectF(-dt / 2, r + 0.06, self.doc.n_frames * dt, 0.88))
+        lane = self.lanes[r]
+        if lane in self._shared:  # the goal's own bar, its neighbours beside it
+            k, g = self.rows[r]
+            t0, _t1, _t2, t3 = self.doc.cset.constraints[k].goals[g].timing
+            rect = QRectF(t0 - dt / 2, lane + 0.06, t3 - t0 + dt, 0.88)
+        else:
+            rect = QRectF(-dt / 2, lane + 0.06, self.doc.n_frames * dt, 0.88)
+        self._selected_rect.setRect(rect)
         self._selected_rect.setVisible(True)
 
     def show_drag_timing(self, row: int, timing) -> None:
         """Redraw one row for a timing being dragged (before the command exists)."""
         if not 0 <= row < len(self._row_items) or self.doc.clip is None:
             return
-        self._row_items[row].setImage(self._row_image(timing, self.doc.clip.times))
+        lane = self.lanes[row]
+        alone = lane not in self._shared
+        item = self._row_items[row]
+        item.setImage(self._row_image(timing, self.doc.clip.times, alone))
+        item.set_span(None if alone else self._span_pixels(timing))
         for which, h in enumerate(self._handles[row]):
-            h.setPos(timing[which], row + 0.5)
+            h.setPos(timing[which], lane + 0.5)
 
     # ------------------------------------------------------------------ mouse
     def scrub_to(self, t: float) -> None:
         if self.doc.has_clip:
             self.doc.set_frame(round(t / self.doc.frame_time))
 
-    def select_row_at(self, y: float) -> None:
-        r = int(np.floor(y))
-        if 0 <= r < len(self.rows):
-            self.goalSelected.emit(*self.rows[r])
+    def select_row_at(self, y: float, t: float | None = None) -> None:
+        """Select the goal of the row at height `y`; on a row of several bars, the bar at time
+        `t` (or the nearest one)."""
+        lane = int(np.floor(y))
+        bars = [r for r, n in enumerate(self.lanes) if n == lane]
+        if not bars:
+            return
+        if len(bars) > 1 and t is not None:
+
+            def distance(r: int) -> float:
+                k, g = self.rows[r]
+                timing = self.doc.cset.constraints[k].goals[g].timing
+                return max(timing[0] - t, 0.0, t - timing[3])
+
+            bars.sort(key=distance)
+        self.goalSelected.emit(*self.rows[bars[0]])
 
     def handle_drag_started(self, row: int, which: int) -> None:
         self._start_drag(row)

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 
 import pyqtgraph as pg
 from PySide6.QtCore import QRectF, Qt
-from PySide6.QtGui import QBrush, QColor, QPainter, QPen
+from PySide6.QtGui import QBrush, QColor, QPainter, QPainterPath, QPen
 from PySide6.QtWidgets import QGraphicsItem
 
 if TYPE_CHECKING:
@@ -65,7 +65,7 @@ class ScrubViewBox(pg.ViewBox):
         ev.accept()
         p = self.mapSceneToView(ev.scenePos())
         if ev.double():
-            self._timeline.select_row_at(p.y())
+            self._timeline.select_row_at(p.y(), p.x())
         else:
             self._timeline.scrub_to(p.x())
 
@@ -132,13 +132,27 @@ class TimingHandle(pg.GraphicsObject):
 
 class GoalBar(pg.ImageItem):
     """One goal's row of activity colours; dragging it between t0 and t3 shifts the goal's four
-    times together (a press outside them is left to the view box, which scrubs)."""
+    times together (a press outside them is left to the view box, which scrubs). On a row shared
+    with other goals' bars (`set_span`), the bar's mouse area is only its own [t0, t3]."""
 
     def __init__(self, timeline: Timeline, row: int, image):
         super().__init__(image)
         self.timeline, self.row = timeline, row
         self._dragging = False
         self._handle: TimingHandle | None = None
+        self._span: tuple[float, float] | None = None
+
+    def set_span(self, span: tuple[float, float] | None) -> None:
+        """The bar's mouse area along x in image pixels (None: the whole image)."""
+        self._span = span
+
+    def shape(self) -> QPainterPath:  # what the mouse and the tooltips hit (Qt API)
+        if self._span is None:
+            return super().shape()
+        path = QPainterPath()
+        a, b = self._span
+        path.addRect(QRectF(a, 0.0, max(b - a, 0.0), float(self.height() or 1)))
+        return path
 
     def hoverEvent(self, ev):  # noqa: N802 - pyqtgraph API
         """The tooltip follows the mouse: the goal's activity at the frame under it."""
