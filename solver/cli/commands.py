@@ -12,9 +12,13 @@ import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from solver.cli.main import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, print_json
 from solver.errors import InputError
+
+if TYPE_CHECKING:
+    from solver.contacts.cli import PlantOptions
 
 
 # ------------------------------------------------------------------------------------- info
@@ -72,6 +76,9 @@ def run_info(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------------------------- apply
 def run_apply(args: argparse.Namespace) -> int:
     from solver.cli.pipeline import apply_files
+    from solver.contacts.cli import plant_options
+
+    plant = plant_options(args)  # thresholds refused before anything is read
 
     summary = apply_files(
         args.clip,
@@ -80,7 +87,7 @@ def run_apply(args: argparse.Namespace) -> int:
         args.report,
         args.clip_units,
         up=args.up,
-        plant_feet=args.plant_feet,
+        plant_feet=plant or False,
     )
     print(
         f"wrote {summary.output}: {summary.solved_frames} of {summary.frames} frames solved "
@@ -125,7 +132,7 @@ def _batch_job(
     report: str | None,
     units: str,
     up: str = "auto",
-    plant_feet: bool = False,
+    plant_feet: bool | PlantOptions = False,
 ):
     """Runs in a worker process: returns ("ok", summary) or ("bad"/"internal", message)."""
     from solver.cli.pipeline import apply_set
@@ -296,6 +303,9 @@ def _prepare_and_run(args, clips, outputs, bar, results) -> None:
     from solver.sets.io import load_constraint_set
 
     load_constraint_set(args.set)  # a bad set is refused before any clip is touched
+    from solver.contacts.cli import plant_options
+
+    args.plant_options = plant_options(args) or False  # and bad thresholds
     out_dir = Path(args.output_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -359,7 +369,7 @@ def _run_jobs(args, clips, outputs, jobs, bar, results) -> None:
                     report,
                     args.clip_units,
                     args.up,
-                    getattr(args, "plant_feet", False),
+                    getattr(args, "plant_options", False),
                 )
                 futures[fut] = i
         for fut in as_completed(futures):

@@ -162,6 +162,13 @@ def _clip_options(p: argparse.ArgumentParser, *unit_flags: str) -> None:
     p.add_argument("--up", choices=UP_CHOICES, default="auto", help=_UP_HELP)
 
 
+def _plant_options(p: argparse.ArgumentParser) -> None:
+    """`contacts`' detection options, for --plant-feet (solver.contacts.cli)."""
+    from solver.contacts.cli import add_threshold_arguments
+
+    add_threshold_arguments(p.add_argument_group("foot contacts, with --plant-feet"))
+
+
 log = logging.getLogger("defmove")
 
 
@@ -185,6 +192,7 @@ def _parser() -> argparse.ArgumentParser:
     apply.add_argument("--report", metavar="REPORT.json", help="write per-frame errors as JSON")
     _clip_options(apply, "--clip-units")
     apply.add_argument("--plant-feet", action="store_true", help=_PLANT_HELP)
+    _plant_options(apply)
 
     batch = sub.add_parser("batch", help="apply a constraint set to many clips in parallel")
     batch.add_argument("set", metavar="SET.json")
@@ -194,6 +202,7 @@ def _parser() -> argparse.ArgumentParser:
     _clip_options(batch, "--clip-units")
     batch.add_argument("--reports", action="store_true", help="also write OUTDIR/NAME.report.json")
     batch.add_argument("--plant-feet", action="store_true", help=_PLANT_HELP)
+    _plant_options(batch)
 
     validate = sub.add_parser("validate", help="check a constraint set (against a clip)")
     validate.add_argument("set", metavar="SET.json")

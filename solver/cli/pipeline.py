@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 from solver.errors import InputError
 
 if TYPE_CHECKING:
+    from solver.contacts.cli import PlantOptions
     from solver.sets.model import ConstraintSet
 
 # The solver's modules (numpy, Numba) are imported by the functions that solve, not here: the
@@ -155,14 +156,14 @@ def apply_set(
     clip_units: str | None = None,
     set_path: str | None = None,
     up: str | None = None,
-    plant_feet: bool = False,
+    plant_feet: bool | PlantOptions = False,
 ) -> ApplySummary:
     """Read `clip_path`, apply `cset`, write the edited clip (and the report) atomically.
 
     `clip_units` and `up` override the clip's detected unit and up axis ("auto" or None:
     detect); the up axis decides the height the unit is judged by. `plant_feet`: the clip's
-    foot contacts are detected and planted at priority 1 above the set (`solver.contacts`);
-    the report then gains `"foot_drift"`."""
+    foot contacts are detected (with its thresholds when it is a `PlantOptions`) and planted
+    at priority 1 above the set (`solver.contacts`); the report then gains `"foot_drift"`."""
     from solver.cli.report import check_finite_result, dump_report, edit_report
     from solver.files.bvh import format_bvh, read_bvh
     from solver.ik import kernels
@@ -175,7 +176,9 @@ def apply_set(
     if plant_feet:
         from solver.contacts.cli import planted_set
 
-        cset, detection = planted_set(cset, clip, units_override(clip_units), units_override(up))
+        cset, detection = planted_set(
+            cset, clip, units_override(clip_units), units_override(up), options=plant_feet
+        )
     bound = bind_constraint_set(
         cset,
         clip,
@@ -219,7 +222,7 @@ def apply_files(
     report: str | Path | None = None,
     clip_units: str | None = None,
     up: str | None = None,
-    plant_feet: bool = False,
+    plant_feet: bool | PlantOptions = False,
 ) -> ApplySummary:
     from solver.sets.io import load_constraint_set
 

@@ -6,8 +6,9 @@ Kept here so that solver/cli/ only parses arguments and calls these (foot-contac
 from __future__ import annotations
 
 import argparse
+import math
 import sys
-from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from solver.errors import InputError
@@ -18,6 +19,61 @@ if TYPE_CHECKING:
     from solver.sets.model import ConstraintSet
 
 # Only the parser's options are needed at start-up: the work imports numpy in its functions.
+# The defaults (solver.contacts.detect: MIN_CONTACT_S, MIN_GAP_S), repeated for the help texts.
+_MIN_CONTACT_S, _MIN_GAP_S = 0.1, 0.05
+# The detection's options, shared by `contacts` and by `apply` / `batch` with --plant-feet:
+# (flag, attribute).
+THRESHOLD_OPTIONS = (
+    ("--feet", "feet"),
+    ("--height", "height"),
+    ("--speed", "speed"),
+    ("--min-contact", "min_contact"),
+    ("--min-gap", "min_gap"),
+)
+
+
+@dataclass(frozen=True)
+class PlantOptions:
+    """The detection's options for `--plant-feet` (None: the default); picklable for batch's
+    worker processes."""
+
+    feet: tuple[str, ...] | None = None
+    height: float | None = None
+    speed: float | None = None
+    min_contact: float | None = None
+    min_gap: float | None = None
+
+    def detect_arguments(self) -> dict:
+        """Keyword arguments of `detect_contacts` (beside the clip, its unit and up axis)."""
+        return {
+            "feet": list(self.feet) if self.feet else None,
+            "height": self.height,
+            "speed": self.speed,
+            "min_contact": _MIN_CONTACT_S if self.min_contact is None else self.min_contact,
+            "min_gap": _MIN_GAP_S if self.min_gap is None else self.min_gap,
+        }
+
+
+def plant_options(args: argparse.Namespace) -> PlantOptions | None:
+    """The `--plant-feet` options of `apply` / `batch` (None without --plant-feet). A
+    threshold given without --plant-feet, or a negative or non-finite one, is refused."""
+    given = [flag for flag, attr in THRESHOLD_OPTIONS if getattr(args, attr, None) is not None]
+    if not getattr(args, "plant_feet", False):
+        if given:
+            raise InputError(f"{', '.join(given)}: only with --plant-feet", None)
+        return None
+    for flag, attr in THRESHOLD_OPTIONS[1:]:
+        value = getattr(args, attr)
+        if value is not None and not (math.isfinite(value) and value >= 0):
+            raise InputError(f"{flag} must be a finite number >= 0, got {value!r}", None)
+    feet = feet_list(args.feet)
+    return PlantOptions(
+        feet=tuple(feet) if feet else None,
+        height=args.height,
+        speed=args.speed,
+        min_contact=args.min_contact,
+        min_gap=args.min_gap,
+    )
 
 
 def planted_set(
@@ -25,15 +81,20 @@ def planted_set(
     clip: Clip,
     clip_units: str | None = None,
     up: str | None = None,
-    feet: Sequence[str] | None = None,
+    options: PlantOptions | bool | None = None,
 ) -> tuple[ConstraintSet, Detection]:
     """`cset` with `clip`'s plant set above it (priority 1; the set's own priorities moved
-    down by one), the plant set written in `cset`'s units; and the detection."""
+    down by one), the plant set written in `cset`'s units; and the detection, with `options`'
+    thresholds (True or None: the defaults)."""
     from solver.contacts.detect import detect_contacts
     from solver.contacts.plant import plant_for_set, plant_set, with_plant
     from solver.sets.binding import set_to_clip_factor
 
-    detection = detect_contacts(clip, feet=feet, clip_units_override=clip_units, up=up)
+    if not isinstance(options, PlantOptions):
+        options = PlantOptions()
+    detection = detect_contacts(
+        clip, **options.detect_arguments(), clip_units_override=clip_units, up=up
+    )
     factor = set_to_clip_factor(cset, clip, clip_units, up)
     plant = plant_for_set(cset, plant_set(detection), factor)
     return with_plant(cset, plant), detection
@@ -42,6 +103,13 @@ def planted_set(
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options of `defmove contacts` (beside CLIP.bvh, --clip-units and --up)."""
     p.add_argument("-o", "--output", metavar="SET.json", help="write the plant set (version 1)")
+    add_threshold_arguments(p)
+    p.add_argument("--json", action="store_true", help="print the contacts as JSON")
+
+
+def add_threshold_arguments(p: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
+    """The detection's options (THRESHOLD_OPTIONS): `contacts`' own, and `apply`'s and
+    `batch`'s for --plant-feet. Each defaults to None (the detection's default)."""
     p.add_argument(
         "--feet",
         metavar="J,...",
@@ -63,12 +131,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "height per second)",
     )
     p.add_argument(
-        "--min-contact", type=float, default=0.1, metavar="S", help="shortest contact, s (0.1)"
+        "--min-contact",
+        type=float,
+        metavar="S",
+        help=f"shortest contact, s (default {_MIN_CONTACT_S:g})",
     )
     p.add_argument(
-        "--min-gap", type=float, default=0.05, metavar="S", help="shortest gap kept, s (0.05)"
+        "--min-gap", type=float, metavar="S", help=f"shortest gap kept, s (default {_MIN_GAP_S:g})"
     )
-    p.add_argument("--json", action="store_true", help="print the contacts as JSON")
 
 
 def feet_list(text: str | None) -> list[str] | None:
@@ -93,13 +163,13 @@ def run_contacts(args: argparse.Namespace) -> int:
         raise InputError("nothing to do: give -o SET.json and/or --json", args.clip)
     check_output_paths([args.clip], [args.output])
     clip = read_bvh(args.clip)
+    feet = feet_list(args.feet)
+    options = PlantOptions(
+        tuple(feet) if feet else None, args.height, args.speed, args.min_contact, args.min_gap
+    )
     detection = detect_contacts(
         clip,
-        feet=feet_list(args.feet),
-        height=args.height,
-        speed=args.speed,
-        min_contact=args.min_contact,
-        min_gap=args.min_gap,
+        **options.detect_arguments(),
         clip_units_override=units_override(args.clip_units),
         up=units_override(args.up),
     )

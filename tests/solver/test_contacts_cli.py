@@ -161,3 +161,81 @@ def test_batch_plant_feet_on_clips_of_different_characters(tmp_path: Path):
             if p["contacts"]:
                 assert p["max_after"] <= PLANT * drift["figure_size"], (clip.name, p)
     assert not (outdir / "sinusoidal_4joints_60fps.bvh").exists()
+
+
+# ------------------------------------------------------------------- --plant-feet thresholds
+THRESHOLDS = ("--height", "2", "--speed", "40", "--min-contact", "0.35", "--min-gap", "0.1")
+
+
+def contacts_per_point(*args: object) -> dict[str, int]:
+    run = defmove("contacts", *args, "--json")
+    assert run.returncode == 0, run.stderr
+    out: dict[str, int] = {}
+    for c in json.loads(run.stdout)["contacts"]:
+        out[c["point"]] = out.get(c["point"], 0) + 1
+    return out
+
+
+def drift_contacts(report: Path) -> dict[str, int]:
+    doc = json.loads(report.read_text(encoding="utf-8"))
+    return {p["point"]: p["contacts"] for p in doc["foot_drift"]["points"] if p["contacts"]}
+
+
+def test_apply_plant_feet_takes_the_thresholds_of_contacts(tmp_path: Path):
+    clip = short_clip(tmp_path, "bandai_walk_normal_001.bvh", 90)
+    own = write_set(tmp_path / "set.json", [])
+    out, report = tmp_path / "out.bvh", tmp_path / "report.json"
+    default = contacts_per_point(clip)
+    chosen = contacts_per_point(clip, *THRESHOLDS)
+    assert chosen != default  # the thresholds change what is found
+    run = defmove("apply", clip, own, "-o", out, "--plant-feet", *THRESHOLDS, "--report", report)
+    assert run.returncode == 0, run.stderr
+    assert drift_contacts(report) == chosen
+    # --feet: the named joints only, each planted on its own.
+    run = defmove(
+        "apply", clip, own, "-o", out, "--plant-feet", "--feet", "Toes_L,r_talocrural",
+        "--report", report,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    doc = json.loads(report.read_text(encoding="utf-8"))
+    assert [p["point"] for p in doc["foot_drift"]["points"]] == ["Toes_L", "r_talocrural"]
+    assert [p["joint"] for p in doc["foot_drift"]["points"]] == ["Toes_L", "Foot_R"]
+    # Thresholds that find nothing: the set alone is applied, every point without contacts.
+    run = defmove(
+        "apply", clip, own, "-o", out, "--plant-feet", "--height", "0", "--report", report
+    )
+    assert run.returncode == 0, run.stderr
+    assert drift_contacts(report) == {}
+
+
+def test_plant_feet_thresholds_are_refused_without_plant_feet_or_out_of_range(tmp_path: Path):
+    clip = short_clip(tmp_path, "bandai_walk_normal_001.bvh", 30)
+    own = write_set(tmp_path / "set.json", [])
+    out = tmp_path / "out.bvh"
+    assert_refused(
+        defmove("apply", clip, own, "-o", out, "--height", "3"), 2, "--height", "--plant-feet"
+    )
+    run = defmove("batch", own, clip, "-o", tmp_path / "d", "--min-gap", "0.2", "--feet", "Toes_L")
+    assert_refused(run, 2, "--feet", "--min-gap", "--plant-feet")
+    run = defmove("apply", clip, own, "-o", out, "--plant-feet", "--speed", "-1")
+    assert_refused(run, 2, "--speed", "-1")
+    run = defmove("batch", own, clip, "-o", tmp_path / "d", "--plant-feet", "--height", "nan")
+    assert_refused(run, 2, "--height", "nan")
+    assert not out.exists() and not (tmp_path / "d" / clip.name).exists()
+
+
+def test_batch_plant_feet_takes_the_thresholds_per_clip(tmp_path: Path):
+    clips = [
+        short_clip(tmp_path, "bandai_walk_normal_001.bvh", 90),  # Bandai-Namco, cm
+        short_clip(tmp_path, "pymo_av_8walk_xyz.bvh", 180),  # PyMO, inches, 120 fps
+    ]
+    empty = write_set(tmp_path / "empty.json", [])
+    outdir = tmp_path / "out"
+    args = ("--min-contact", "0.4", "--min-gap", "0.2")  # times in seconds: fit every clip
+    run = defmove("batch", empty, *clips, "-o", outdir, "--plant-feet", *args, "--reports")
+    assert run.returncode == 0, run.stderr
+    for clip in clips:
+        report = outdir / f"{clip.stem}.report.json"
+        found = contacts_per_point(clip, *args)
+        assert found != contacts_per_point(clip), clip.name  # the options changed something
+        assert drift_contacts(report) == found, clip.name
