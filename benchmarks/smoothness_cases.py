@@ -4,7 +4,10 @@
 - the solver benchmark's reference set (`bench_solver.reference_set`: feet P1, elbow P2,
   conflicting wrist P3, all active on every frame) on both reference clips;
 - a reach edit with conflicting levels (`reach_set`) on shared clips of other naming families,
-  up axes and frame rates.
+  up axes and frame rates;
+- the foot-contacts plant set (`plant_feet_set`: `defmove contacts` with its defaults, issue 11)
+  on the walking, dancing and hopping clips of tests/solver/test_contacts.py (not its 24-frame
+  run: the plant solves 12 of its frames, fewer than a case needs).
 
 `benchmarks/smoothness_report.py` runs them on whole clips; `tests/solver/test_smoothness.py`
 runs them through the same builders.
@@ -116,4 +119,27 @@ REACH_CLIPS = (
 REACH_CASES = tuple(
     SmoothnessCase(f"reach {name}", SHARED_BVH / name, make_set=reach_set) for name in REACH_CLIPS
 )
-ALL_CASES = DEMO_CASES + REFERENCE_CASES + REACH_CASES
+
+
+def plant_feet_set(clip: Clip) -> dict:
+    """The clip's plant set as `defmove contacts` writes it (default thresholds)."""
+    from solver.contacts.detect import detect_contacts
+    from solver.contacts.plant import plant_set
+    from solver.sets.io import constraint_set_to_dict
+
+    return constraint_set_to_dict(plant_set(detect_contacts(clip)))
+
+
+PLANT_CLIPS = (
+    "bandai_walk_normal_001.bvh",  # Bandai-Namco, 30 fps
+    "pymo_av_8walk_xyz.bvh",  # PyMO, 120 fps, inches
+    "cmu_05_11_dance_pirouette.bvh",  # Poser names, 120 fps
+    "mixamo_style_fingers_freebvh.bvh",  # Mixamo, 30 fps
+    "mocapbank_19joints_crlf.bvh",  # Biovision, End Site toes, 30 fps
+    "cmu_131_03_hop_meters.bvh",  # CMU, 120 fps, metres
+)
+PLANT_CASES = tuple(
+    SmoothnessCase(f"plant feet {name}", SHARED_BVH / name, make_set=plant_feet_set)
+    for name in PLANT_CLIPS
+)
+ALL_CASES = DEMO_CASES + REFERENCE_CASES + REACH_CASES + PLANT_CASES
