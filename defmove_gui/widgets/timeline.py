@@ -181,9 +181,14 @@ class Timeline(QWidget):
 
     def lane_order(self, rows: list[tuple[int, int]]) -> tuple[list[int], set[int]]:
         """The row each of `rows`' bars is drawn in, and the rows of foot points: one row per
-        goal, except a foot point's constraint (`scene.foot_constraints`), whose goals (its
-        contacts) share one row."""
-        feet = set(foot_constraints(self.doc)) if rows else set()
+        goal, except a foot point's constraint (`scene.foot_constraints`) whose goals are all
+        world-frame positions (its contacts): those share one row."""
+        cs = self.doc.cset.constraints
+        feet = {
+            k
+            for k in (foot_constraints(self.doc) if rows else ())
+            if all(g.kind == "position" and g.frame == "world" for g in cs[k].goals)
+        }
         lanes: list[int] = []
         lane_of: dict[int, int] = {}
         n = 0

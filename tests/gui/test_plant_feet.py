@@ -3,6 +3,7 @@ timeline, OK as one undo step, Cancel, and a clip with no foot."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -297,4 +298,26 @@ def test_a_contact_is_adjusted_on_its_row_like_any_goal(walk_window, qtbot):
     for _ in range(3):
         w.menus.undo_action.trigger()
     assert doc.cset != planted and len(tl.rows) == 1
+    wait_solved(qtbot, w)
+
+
+def test_other_goals_on_a_foot_keep_one_row_each(walk_window, qtbot):
+    """A constraint on a foot point with an offset goal among its goals is not a row of
+    contacts: one row per goal, as for any constraint."""
+    w = walk_window
+    open_dialog(w).accept()
+    wait_solved(qtbot, w)
+    names = [c.name for c in w.doc.cset.constraints]
+    k = names.index("left toe")
+    toe = w.doc.cset.constraints[k]
+    lift = Goal("offset", (0.0, 2.0, 0.0), (1.0, 1.1, 1.2, 1.3))
+    changed = replace(toe, goals=(*toe.goals, lift))
+    cs = list(w.doc.cset.constraints)
+    cs[k] = changed
+    w.actions.live(replace(w.doc.cset, constraints=tuple(cs)))  # shown at once, as a drag is
+    lanes = lanes_of(w)
+    assert len(lanes["left toe"]) == len(changed.goals)
+    assert all(len(lanes[n]) == 1 for n in POINTS - {"left toe"})
+    w.actions.cancel_live()
+    assert all(len(lanes_of(w)[n]) == 1 for n in POINTS)
     wait_solved(qtbot, w)
