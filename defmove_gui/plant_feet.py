@@ -2,8 +2,9 @@
 (../shared/specs/foot-contacts.md, docs/contacts.md).
 
 The dialog shows the thresholds; every change re-detects and shows the result at once in the
-document (the timeline's rows and bars are the plant constraints' goals, the view re-solves), as
-a live edit: OK makes the whole of it one undo step, Cancel puts the set back as it was.
+document (the timeline shows one row per foot point with a bar per contact, the plant
+constraints' goals; the view re-solves and draws the planted points as squares), as a live
+edit: OK makes the whole of it one undo step, Cancel puts the set back as it was.
 The plant constraints go to priority 1 and the set's own constraints one level down, as
 `defmove apply --plant-feet` does.
 """
