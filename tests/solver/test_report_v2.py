@@ -169,3 +169,33 @@ def test_validate_says_when_masses_fall_back_to_bone_length(tmp_path):
     out = _defmove("validate", path, "--clip", clip)
     assert out.returncode == 0, out.stderr
     assert "bone length" in out.stderr and "de Leva" in out.stderr and "masses" in out.stderr
+
+
+def test_apply_solves_the_bundled_v2_demo_and_reports_degrees(tmp_path):
+    """`defmove apply` on the v2 demo: the clip written, every level met (degrees for the palm
+    and the look-at, clip units for the rest), the smoothness summary in the report."""
+    from tests.solver.test_cli import REPO, defmove
+
+    out, report = tmp_path / "out.bvh", tmp_path / "report.json"
+    res = defmove(
+        "apply",
+        str(REPO / "resources" / "demo_dance.bvh"),
+        str(REPO / "resources" / "demo_v2.json"),
+        "-o",
+        str(out),
+        "--report",
+        str(report),
+    )
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(report.read_text())
+    units = {c["name"]: c["unit"] for c in doc["constraints"]}
+    assert units["left palm flat"] == units["look at the left hand"] == "deg"
+    assert units["balance"] == units["left foot"] == "clip"
+    from solver.files.units import skeleton_size
+
+    size = skeleton_size(read_bvh(REPO / "resources" / "demo_dance.bvh").skeleton)
+    for c in doc["constraints"]:
+        worst = max(e for e in c["error"] if e is not None)
+        assert worst < (0.01 if c["unit"] == "deg" else 6e-5 * size), c["name"]
+    assert max(doc["smoothness"].values()) < 5.0
+    assert out.read_bytes().startswith(b"HIERARCHY")
