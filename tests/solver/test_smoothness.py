@@ -305,9 +305,10 @@ KNOWN_FAILURES = {
     "reference cmu_01_01_jump.bvh": "12 joint-frames of 2751 beyond the bound and the original's "
     "jerk: single-frame 1.9-2.8° bumps of the hips and lower back where one frame halts later "
     "than its neighbours (1110-1117: beside the original's own 9-11° glitches)",
-    "reach fair1_jumping_zup.bvh": "79° at frame 288: the raised hand's goal nears full arm "
-    "extension (frames 282-293 at the iteration cap), the elbow-down level swings the arm "
-    "through the singularity, then it snaps back",
+    "reach fair1_jumping_zup.bvh": "79° at frame 288: the hand (P2) is met with the elbow bent "
+    "25-43°, the conflicting elbow-down level (P3) runs to the iteration cap on every frame of "
+    "278-297 and the point where each frame stops moves from frame to frame (the elbow's bend "
+    "31.9° -> 25.0° -> 32.4° at 287-289); without Levenberg-Marquardt damping P2 oscillates",
     "reach bandai_walk_normal_001.bvh": "37° on LowerArm_L at frame 140 (bound 16.7° at 30 fps) "
     "where the conflict between hand and elbow grows fast",
     "reach mixamo_style_fingers_freebvh.bvh": "25° on the left forearm at frame 49 (bound "
