@@ -244,3 +244,104 @@ def set_limits_edit(
 
 def vec3(values: Sequence[float]) -> Vec3:
     return (float(values[0]), float(values[1]), float(values[2]))
+
+
+# ---------------------------------------------------------------------- v2 kinds (issue 10)
+# The kinds of constraint the editor adds: what the animator picks, and the file's fields.
+CONSTRAINT_KINDS = ("point", "orientation", "aim", "centre of mass")
+
+
+def constraint_kind(c: Constraint) -> str:
+    """The kind of `c` as the editor names it: one of CONSTRAINT_KINDS (a line or plane
+    constraint on a joint is a "point" constraint with another `constrain`)."""
+    if c.is_centre_of_mass:
+        return "centre of mass"
+    if c.constrain in ("orientation", "aim"):
+        return c.constrain
+    return "point"
+
+
+def add_kind_constraint_edit(
+    cset: ConstraintSet,
+    kind: str,
+    effector: str,
+    *,
+    priority: int | None = None,
+    recruit: Recruit = "root",
+    aim_axis: Vec3 = (0.0, 0.0, 1.0),
+    up: Vec3 = (0.0, 1.0, 0.0),
+    name: str | None = None,
+) -> tuple[ConstraintSet, int]:
+    """Append a constraint of `kind` (CONSTRAINT_KINDS); returns the new set and its index.
+
+    "point" is `add_constraint_edit`; "orientation" holds the joint's turn; "aim" points its
+    local `aim_axis` at its goals; "centre of mass" keeps the whole body's centre of mass over
+    its ground path (`{"line": up}`, every joint recruited: recruit "root"), whatever
+    `effector` is."""
+    if kind == "point":
+        return add_constraint_edit(cset, effector, priority, recruit, name)
+    if kind not in CONSTRAINT_KINDS:
+        raise ValueError(f"unknown constraint kind {kind!r}")
+    if priority is None:
+        priority = max((c.priority for c in cset.constraints), default=0) + 1
+    if kind == "centre of mass":
+        c = Constraint(
+            name=unique_name(cset, name or "centre of mass"),
+            effector="centre_of_mass",
+            priority=priority,
+            recruit="root",
+            constrain="line",
+            direction=vec3(up),
+        )
+    else:
+        c = Constraint(
+            name=unique_name(cset, name or f"{effector} {kind}"),
+            effector=effector,
+            priority=priority,
+            recruit=recruit,
+            constrain=kind,  # type: ignore[arg-type]
+            direction=vec3(aim_axis) if kind == "aim" else None,
+        )
+    return replace(cset, constraints=(*cset.constraints, c)), len(cset.constraints)
+
+
+def change_kind_edit(
+    cset: ConstraintSet,
+    index: int,
+    kind: str,
+    *,
+    joint: str,
+    aim_axis: Vec3 = (0.0, 0.0, 1.0),
+    up: Vec3 = (0.0, 1.0, 0.0),
+) -> ConstraintSet:
+    """Make constraint `index` a constraint of `kind`, keeping its name, priority and timing.
+
+    Goals that the new kind cannot take are dropped (an orientation constraint takes
+    orientation and turn goals; an aim only position goals; a point or the centre of mass
+    position and offset goals); `joint` is the effector when leaving the centre of mass."""
+    c = cset.constraints[index]
+    if constraint_kind(c) == kind:
+        return cset
+    allowed = {
+        "point": ("position", "offset"),
+        "centre of mass": ("position", "offset"),
+        "aim": ("position",),
+        "orientation": ("orientation", "turn"),
+    }[kind]
+    goals = tuple(g for g in c.goals if g.kind in allowed)
+    effector = c.effector if not c.is_centre_of_mass else joint
+    changes: dict[str, object] = {"goals": goals, "offset": (0.0, 0.0, 0.0)}
+    if kind == "centre of mass":
+        changes.update(effector="centre_of_mass", recruit="root", constrain="line")
+        changes["direction"] = vec3(up)
+    else:
+        changes.update(effector=effector)
+        if c.is_centre_of_mass and c.recruit == "root":
+            changes["recruit"] = "root"
+        if kind == "point":
+            changes.update(constrain="point", direction=None, offset=c.offset)
+        elif kind == "orientation":
+            changes.update(constrain="orientation", direction=None)
+        else:
+            changes.update(constrain="aim", direction=vec3(aim_axis))
+    return _with_constraint(cset, index, replace(c, **changes))

@@ -145,6 +145,7 @@ class MainWindow(QMainWindow):
         self.solver.failed.connect(lambda msg: self.show_error("The solver failed", msg))
         self.tree.jointSelected.connect(lambda j: self.doc.select(joint=j))
         self.tree.recruitTicked.connect(self.edits.recruit_ticked)
+        self.tree.jointMenuRequested.connect(self.view_link.show_joint_menu)  # v2 kinds
         t = self.timeline
         t.goalSelected.connect(lambda k, g: self.doc.select(constraint=k, goal=g))
         t.timingDragStarted.connect(self.edits.timing_drag_started)

@@ -9,6 +9,7 @@ offset goal moves the effector's original F-relative position by `offset`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +32,49 @@ class MarkerState:
 
 
 @dataclass(frozen=True, eq=False)
+class GizmoState:
+    """The rotate gizmo of orientation goal `goal` of constraint `constraint`: at `centre` (3,)
+    (the effector joint, edited pose) with the goal's target orientation `axes` (3, 3), its
+    columns the target's x, y, z axes in clip-world; `activity` at the current frame."""
+
+    constraint: int
+    goal: int
+    centre: np.ndarray
+    axes: np.ndarray
+    activity: float
+
+
+@dataclass(frozen=True, eq=False)
+class AimState:
+    """An aim constraint on this frame: the effector point `origin` (3,), the aim axis's world
+    direction `axis` (3,) unit (edited pose), `length` how far to draw it (to the nearest
+    target), `wanted` (3,) the unit direction the solver pulls the axis to now, or None where
+    it is not constrained (nothing active and not held, or no direction); `activity`."""
+
+    constraint: int
+    origin: np.ndarray
+    axis: np.ndarray
+    length: float
+    wanted: np.ndarray | None
+    activity: float
+
+
+@dataclass(frozen=True, eq=False)
+class ComState:
+    """A centre-of-mass constraint on this frame: the centre of mass `position` (3,) in the
+    edited pose, `original` (3,) in the original pose; `activity`; `goals` (G, 3) the goals'
+    positions (clip-world) and `line` (3,) or None the held line's direction (for a balance
+    constraint `{"line": up}` only the ground point counts)."""
+
+    constraint: int
+    position: np.ndarray
+    original: np.ndarray
+    activity: float
+    goals: np.ndarray
+    line: np.ndarray | None
+
+
+@dataclass(frozen=True, eq=False)
 class ViewState:
     """Everything the view draws for one frame (clip-world coordinates, clip units).
 
@@ -46,6 +90,10 @@ class ViewState:
     effector_activity: np.ndarray
     markers: list[MarkerState]
     instantaneous: np.ndarray
+    # v2 (issue 10): the rotate gizmo of the selected orientation goal, aims, centres of mass
+    gizmo: GizmoState | None = None
+    aims: tuple[AimState, ...] = ()
+    centres_of_mass: tuple[ComState, ...] = ()
 
 
 def effector_point(doc: Document, k: int, pose: Pose) -> np.ndarray:
@@ -123,13 +171,13 @@ def view_state(doc: Document) -> ViewState:
         a_goals = [float(activity(t, goal.timing)[0]) for goal in c.goals]
         effectors.append(eff)
         acts.append(min(1.0, sum(a_goals)))
-        if bc.task == "orientation":  # no position to mark (the rotate gizmo: issue 10)
+        if bc.task == "orientation":  # no position to mark: the rotate gizmo (v2_state)
             continue
         for g, a in enumerate(a_goals):
             pos = goal_world(doc, k, g, f, edited=edited, original=original)
             markers.append(MarkerState(k, g, pos, a, eff))
         if bc.task == "aim":
-            continue
+            continue  # its pull is a direction: AimState.wanted
         track = goal_track(bc, t, original)
         if track.constrained[0] and track.goal_active[0]:
             inst.append(instantaneous_goal(track, edited)[0])
@@ -141,7 +189,128 @@ def view_state(doc: Document) -> ViewState:
         effector_activity=np.array(acts, dtype=float),
         markers=markers,
         instantaneous=np.array(inst).reshape(-1, 3),
+        **v2_state(doc, edited, original, markers),
     )
+
+
+# ---------------------------------------------------------------------- v2 (issue 10)
+def rotation_goal_world(doc: Document, k: int, g: int, edited: Pose, original: Pose) -> np.ndarray:
+    """(3, 3) world target orientation of orientation (or turn) goal g of constraint k on the
+    frame of the 1-frame poses `edited` / `original`: its rotation in the goal's frame, carried
+    by the frame's edited orientation (a turn goal: applied to the original orientation)."""
+    from scipy.spatial.transform import Rotation
+
+    bc = doc.bound.constraints[k]  # type: ignore[union-attr]
+    goal = bc.goals[g]
+    R = Rotation.from_quat(np.asarray(goal.value, dtype=float)).as_matrix()
+    fi = goal.frame
+    if goal.kind == "turn":
+        q0 = original.R_world[0, bc.effector]
+        if fi >= 0:
+            q0 = original.R_world[0, fi].T @ q0
+        R = R @ q0
+    return R if fi < 0 else edited.R_world[0, fi] @ R
+
+
+def gizmo_goal(doc: Document) -> tuple[int, int]:
+    """(constraint, goal) whose rotate gizmo is shown: the selected goal of the selected
+    orientation constraint, else its goal most active on this frame; (-1, -1) for none."""
+    k = doc.selection.constraint
+    c = doc.constraint()
+    if c is None or c.constrain != "orientation" or not c.goals:
+        return -1, -1
+    if 0 <= doc.selection.goal < len(c.goals):
+        return k, doc.selection.goal
+    t = np.array([doc.time])
+    a = [float(activity(t, goal.timing)[0]) for goal in c.goals]
+    return k, int(np.argmax(a))
+
+
+def _shortest_arc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rotation vector (3,) taking unit a onto unit b on the shortest arc."""
+    cross = np.cross(a, b)
+    n = float(np.linalg.norm(cross))
+    angle = math.atan2(n, float(a @ b))
+    if n < 1e-12:
+        if a @ b > 0:
+            return np.zeros(3)
+        perp = np.cross(a, np.eye(3)[int(np.argmin(np.abs(a)))])
+        return math.pi * perp / np.linalg.norm(perp)
+    return angle * cross / n
+
+
+def aim_wanted(bc, a: np.ndarray, goals_world: np.ndarray, origin: np.ndarray, d0: np.ndarray):
+    """The unit direction (3,) the aim's axis is pulled to (constraint-set-v2.md): d0 turned by
+    Σ a_i u_i / max(1, Σ a_i), u_i the shortest arc from d0 to the direction from `origin` to
+    goal i; d0 where nothing is active (held) or None (not held); None where an active goal
+    has no direction (it lies on the effector point)."""
+    from scipy.spatial.transform import Rotation
+
+    S = float(np.sum(a))
+    if S <= 0.0:
+        return d0 if bc.hold_when_inactive else None
+    v = np.zeros(3)
+    for ai, p in zip(a, goals_world, strict=True):
+        if ai <= 0.0:
+            continue
+        d = p - origin
+        n = float(np.linalg.norm(d))
+        if n < 1e-9:
+            return None
+        v += ai * _shortest_arc(d0, d / n)
+    return Rotation.from_rotvec(v / max(1.0, S)).apply(d0)
+
+
+def v2_state(doc: Document, edited: Pose, original: Pose, markers: list[MarkerState]) -> dict:
+    """The gizmo, aims and centres of mass of the current frame (`ViewState`'s v2 fields)."""
+    from solver.files.units import skeleton_size
+
+    t = np.array([doc.time])
+    bound = doc.bound
+    size = skeleton_size(doc.clip.skeleton)  # type: ignore[union-attr]
+    aims, coms = [], []
+    for k, c in enumerate(doc.cset.constraints):
+        bc = bound.constraints[k]  # type: ignore[union-attr]
+        a = np.array([float(activity(t, goal.timing)[0]) for goal in c.goals])
+        act = min(1.0, float(a.sum())) if len(a) else 0.0
+        pts = np.array([m.position for m in markers if m.constraint == k]).reshape(-1, 3)
+        if bc.task == "aim":
+            axis = np.asarray(bc.aim_axis, dtype=float)
+            origin = point_in_joint(edited, bc.effector, bc.offset)[0]
+            d = edited.R_world[0, bc.effector] @ axis
+            d0 = original.R_world[0, bc.effector] @ axis
+            dist = np.linalg.norm(pts - origin, axis=1) if len(pts) else np.zeros(0)
+            length = float(dist[a > 0].min()) if (a > 0).any() else 0.15 * size
+            wanted = aim_wanted(bc, a, pts, origin, d0) if len(a) else d0
+            aims.append(AimState(k, origin, d, max(length, 0.05 * size), wanted, act))
+        elif bc.task == "com":
+            line = None
+            if c.constrain == "line" and c.direction is not None:
+                line = np.asarray(c.direction, dtype=float)
+                line = line / np.linalg.norm(line)
+            coms.append(
+                ComState(
+                    k,
+                    effector_trajectory(bc, edited)[0],
+                    effector_trajectory(bc, original)[0],
+                    act,
+                    pts,
+                    line,
+                )
+            )
+    gizmo = None
+    gk, gg = gizmo_goal(doc)
+    if gk >= 0:
+        bc = bound.constraints[gk]  # type: ignore[union-attr]
+        a = float(activity(t, doc.cset.constraints[gk].goals[gg].timing)[0])
+        gizmo = GizmoState(
+            gk,
+            gg,
+            edited.p_world[0, bc.effector].copy(),
+            rotation_goal_world(doc, gk, gg, edited, original),
+            a,
+        )
+    return {"gizmo": gizmo, "aims": tuple(aims), "centres_of_mass": tuple(coms)}
 
 
 def trajectories(

@@ -45,6 +45,7 @@ class PathsRequest:
     original: Pose
     effector: int
     offset: np.ndarray
+    com: object = None  # a centre-of-mass BoundConstraint: its path instead (v2)
 
 
 class ViewLink(QObject):
@@ -74,6 +75,13 @@ class ViewLink(QObject):
         view.goalDragStarted.connect(self._goal_drag_started)
         view.goalDragMoved.connect(self.actions.live_goal_world)
         view.goalDragFinished.connect(self._goal_drag_finished)
+        # v2 (issue 10): the rotate gizmo and the joint's context menu
+        self._gizmo_start: tuple | None = None
+        self.context_menu = None  # the last joint menu shown (tests trigger its actions)
+        view.gizmoDragStarted.connect(self._gizmo_drag_started)
+        view.gizmoDragMoved.connect(self._gizmo_drag_moved)
+        view.gizmoDragFinished.connect(self._gizmo_drag_finished)
+        view.jointContextMenu.connect(self.show_joint_menu)
 
     # ------------------------------------------------------------------ document -> view
     def _on_doc(self, event: str) -> None:
@@ -115,13 +123,74 @@ class ViewLink(QObject):
         view.set_ghost_pose(st.ghost)
         view.set_selected_joint(doc.selection.joint)
         view.set_effectors(st.effectors, st.effector_activity, doc.selection.constraint)
-        view.set_goal_markers(
-            [
-                GoalMarker(m.constraint, m.goal, m.position, m.activity, m.effector_position)
-                for m in st.markers
-            ]
-        )
-        view.set_instantaneous_goals(st.instantaneous if len(st.instantaneous) else None)
+        markers = [
+            GoalMarker(m.constraint, m.goal, m.position, m.activity, m.effector_position)
+            for m in st.markers
+        ]
+        markers = self._balance_markers_on_floor(st, markers)
+        view.set_goal_markers(markers)
+        inst = [st.instantaneous] if len(st.instantaneous) else []
+        for a in st.aims:  # where an aim is pulled: a white ring, as a point goal's
+            if a.wanted is not None and a.activity > 0:
+                inst.append((a.origin + a.wanted * a.length)[None])
+        view.set_instantaneous_goals(np.concatenate(inst) if inst else None)
+        view.set_rotate_gizmo(st.gizmo)
+        view.set_v2(st.aims, st.centres_of_mass)
+
+    def _balance_markers_on_floor(self, st, markers: list[GoalMarker]) -> list[GoalMarker]:
+        """A balance goal (the centre of mass on a line along up) counts only by its ground
+        point: its marker is drawn there, joined to the centre of mass's ground projection."""
+        ground = {c.constraint: c for c in st.centres_of_mass if self.view.balance_on_floor(c)}
+        if not ground:
+            return markers
+        out = []
+        for m in markers:
+            c = ground.get(m.constraint)
+            if c is None:
+                out.append(m)
+                continue
+            pos, eff = self.view.on_floor(np.stack([m.position, c.position]))
+            out.append(GoalMarker(m.constraint, m.goal, pos, m.activity, eff))
+        return out
+
+    # ------------------------------------------------------------------ v2 (issue 10)
+    def show_joint_menu(self, joint: int, global_pos=None):
+        """The joint's context menu: add a point, orientation, aim or centre-of-mass
+        constraint on it; selects the joint first (as a left click would)."""
+        from defmove_gui.widgets.add_constraint_menu import constraint_menu, show_menu
+
+        doc = self.doc
+        if doc.clip is None:
+            return None
+        if joint >= 0:
+            doc.select(joint=joint)
+        name = doc.clip.skeleton.names[joint] if joint >= 0 else None
+        add = self.actions.add_kind_constraint
+        self.context_menu = constraint_menu(self.view, joint, name, add)
+        show_menu(self.context_menu, global_pos)
+        return self.context_menu
+
+    def _gizmo_drag_started(self, k: int, g: int, axis: int) -> None:
+        doc = self.doc
+        doc.select(constraint=k, goal=g)
+        goal = doc.cset.constraints[k].goals[g]
+        self._gizmo_start = (k, g, tuple(goal.value))
+        name = doc.cset.constraints[k].name
+        self.actions.begin_live(f"Turn goal {g + 1} of {name} about its {'xyz'[axis]} axis")
+        if self.solver is not None:
+            self.solver.begin_drag()
+
+    def _gizmo_drag_moved(self, k: int, g: int, axis: int, angle: float) -> None:
+        if self._gizmo_start is None or self._gizmo_start[:2] != (k, g):
+            return
+        self.actions.live_goal_rotation(k, g, self._gizmo_start[2], axis, angle)
+
+    def _gizmo_drag_finished(self, k: int, g: int, axis: int, angle: float) -> None:
+        self._gizmo_drag_moved(k, g, axis, angle)
+        self._gizmo_start = None
+        self.actions.end_live()
+        if self.solver is not None:
+            self.solver.end_drag()
 
     def refresh_trajectories(self) -> None:
         """The selected effector's original and edited paths over the whole clip, drawn once
@@ -141,10 +210,20 @@ class ViewLink(QObject):
                 doc.original_pose,  # type: ignore[arg-type]
                 bc.effector,
                 np.asarray(bc.offset, dtype=float),
+                bc if bc.task == "com" else None,
             )
         )
 
     def _compute_paths(self, req: PathsRequest) -> None:  # on the worker thread
+        if req.com is not None:
+            from solver.sets.goals import effector_trajectory
+
+            edited_pose = forward_kinematics(req.skeleton, req.channels)
+            edited = effector_trajectory(req.com, edited_pose)  # type: ignore[arg-type]
+            original = effector_trajectory(req.com, req.original)  # type: ignore[arg-type]
+            with contextlib.suppress(RuntimeError):
+                self._paths_ready.emit(req.number, original, edited)
+            return
         edited = point_in_joint(
             forward_kinematics(req.skeleton, req.channels), req.effector, req.offset
         )
@@ -184,6 +263,7 @@ class ViewLink(QObject):
     def cancel_drag(self) -> None:
         """Esc during a goal drag: the solver leaves its drag mode (the caller puts the set
         back)."""
+        self._gizmo_start = None
         if self.solver is not None:
             self.solver.end_drag()
 

@@ -30,8 +30,17 @@ from pyqtgraph.Qt import QtCore, QtGui, QtWidgets
 from defmove_gui import colors
 from defmove_gui.viewport import bone_mesh, camera, picking
 from defmove_gui.viewport.goal_drag import AxisKeys, GoalDrag
+from defmove_gui.viewport.layers import _OVERLAY, SceneLayers, paint_axis_gizmo, rgba_qcolor
 from defmove_gui.viewport.layers import EMPTY as _EMPTY
-from defmove_gui.viewport.layers import SceneLayers, paint_axis_gizmo, rgba_qcolor
+from defmove_gui.viewport.rotate_gizmo import (
+    GIZMO_SIZE,
+    GizmoLayer,
+    RingDrag,
+    pick_ring,
+    ring_points,
+    start_ring_drag,
+)
+from defmove_gui.viewport.v2_layers import V2Layers
 from solver.names.hanim import hanim_names
 from solver.skeleton import Skeleton
 
@@ -73,6 +82,12 @@ class SkeletonView(gl.GLViewWidget):
     goalDragStarted = QtCore.Signal(int, int)  # noqa: N815
     goalDragMoved = QtCore.Signal(int, int, object)  # noqa: N815
     goalDragFinished = QtCore.Signal(int, int, object)  # noqa: N815
+    # the rotate gizmo of an orientation goal (v2): (constraint, goal, axis 0-2, radians)
+    gizmoDragStarted = QtCore.Signal(int, int, int)  # noqa: N815
+    gizmoDragMoved = QtCore.Signal(int, int, int, float)  # noqa: N815
+    gizmoDragFinished = QtCore.Signal(int, int, int, float)  # noqa: N815
+    # a right click (no drag) on a joint, or on nothing (-1): (joint, global position)
+    jointContextMenu = QtCore.Signal(int, object)  # noqa: N815
 
     def __init__(self, parent: QtWidgets.QWidget | None = None):
         super().__init__(parent)
@@ -112,6 +127,14 @@ class SkeletonView(gl.GLViewWidget):
         self._layers = SceneLayers(self)
         self._layers.set_pixel_ratio(self.devicePixelRatioF())
         self._layers.set_floor(self._scale)
+        # v2 (issue 10): the rotate gizmo, aims and centres of mass
+        self._gizmo = GizmoLayer(self, _OVERLAY)
+        self._gizmo_state = None  # (constraint, goal, centre (3,), axes (3, 3)) display
+        self._gizmo_hover = -1
+        self._ring_drag: RingDrag | None = None
+        self._v2 = V2Layers(self, _OVERLAY)
+        self._v2_data: tuple = ((), ())
+        self._right_press: tuple[float, float] | None = None
 
     # ------------------------------------------------------------ frames
     def _to_display(self, p: np.ndarray) -> np.ndarray:
@@ -141,6 +164,9 @@ class SkeletonView(gl.GLViewWidget):
         self._markers, self._marker_pos = [], _EMPTY
         self._selected = -1
         self._drag = None
+        self._ring_drag = None
+        self.set_rotate_gizmo(None)
+        self.set_v2(None, None)
         self._frame_on_next_pose = True
         self._layers.set_floor(self._scale)
         self._update_skeleton()
@@ -235,6 +261,76 @@ class SkeletonView(gl.GLViewWidget):
         self._layers.set_trajectories(
             *(_EMPTY if path is None else self._to_display(path) for path in (original, edited))
         )
+
+    # ---------------------------------------------------------- v2 (issue 10)
+    def set_rotate_gizmo(self, gizmo) -> None:
+        """The rotate gizmo of an orientation goal (`scene.GizmoState`: clip-world centre and
+        target axes), or None for none: three rings about the target's axes."""
+        if gizmo is None:
+            self._gizmo_state = None
+            self._gizmo.set_rings([])
+            return
+        centre = self._to_display(gizmo.centre)[0]
+        axes = self._R @ np.asarray(gizmo.axes, dtype=np.float64)
+        self._gizmo_state = (int(gizmo.constraint), int(gizmo.goal), centre, axes)
+        self._update_gizmo()
+
+    def _update_gizmo(self) -> None:
+        st = self._gizmo_state
+        if st is None:
+            return
+        rings = ring_points(st[2], st[3], GIZMO_SIZE * self._scale)
+        active = self._ring_drag.axis if self._ring_drag is not None else self._gizmo_hover
+        self._gizmo.set_rings(rings, active, self.devicePixelRatioF())
+
+    @property
+    def gizmo_rings(self) -> list[np.ndarray]:
+        """The rings drawn (three (n + 1, 3) clip-world polylines; empty: no gizmo)."""
+        return [self._to_clip(r) for r in self._gizmo.rings]
+
+    def set_v2(self, aims, coms) -> None:
+        """Aims (`scene.AimState`s) and centres of mass (`scene.ComState`s) of this frame (None:
+        none). A centre of mass's balance goals (a line along up) are drawn on the floor."""
+        self._v2_data = (tuple(aims or ()), tuple(coms or ()))
+        self._update_v2()
+
+    def _update_v2(self) -> None:
+        aims, coms = self._v2_data
+        draw_aims = []
+        for a in aims:
+            o = self._to_display(a.origin)[0]
+            end = o + self._R @ (np.asarray(a.axis) * a.length)
+            wanted = None
+            if a.wanted is not None and a.activity > 0:
+                wanted = o + self._R @ (np.asarray(a.wanted) * a.length)
+            draw_aims.append((o, end, wanted))
+        draw_coms = []
+        for c in coms:
+            goals = self._to_display(c.goals) if len(c.goals) else np.zeros((0, 3))
+            draw_coms.append(
+                (
+                    self._to_display(c.position)[0],
+                    self._to_display(c.original)[0],
+                    c.activity,
+                    goals if self.balance_on_floor(c) else np.zeros((0, 3)),
+                )
+            )
+        self._v2.ratio = self.devicePixelRatioF()
+        self._v2.set_data(draw_aims, draw_coms, self.floor_level)
+
+    def balance_on_floor(self, com) -> bool:
+        """True when a centre of mass holds a line along the up axis (only its ground point
+        counts): its goals are shown on the floor."""
+        if com.line is None:
+            return False
+        up = self._R.T @ np.array([0.0, 0.0, 1.0])
+        return abs(float(np.asarray(com.line) @ up)) > 0.99
+
+    def on_floor(self, points: np.ndarray) -> np.ndarray:
+        """Clip-world points (N, 3) dropped onto the floor along the up axis (clip-world)."""
+        d = self._to_display(points)
+        d[:, 2] = self.floor_level
+        return self._to_clip(d)
 
     def frame_character(self, points: np.ndarray | None = None, fill: float = FRAME_FILL) -> None:
         """Aim the camera at `points` (N, 3) clip world, or the current pose, and fit them in:
@@ -374,6 +470,8 @@ class SkeletonView(gl.GLViewWidget):
             button == Qt.MouseButton.RightButton and not alt
         ):
             self._nav = "orbit"
+            # a right click that does not move opens the joint's menu on release
+            self._right_press = xy if button == Qt.MouseButton.RightButton else None
         elif button == Qt.MouseButton.RightButton:
             self._nav = "zoom"
         elif button == Qt.MouseButton.MiddleButton:
@@ -381,6 +479,8 @@ class SkeletonView(gl.GLViewWidget):
         ev.accept()
 
     def _left_press(self, xy: tuple[float, float]) -> None:
+        if self._gizmo_press(xy):
+            return
         g = self._pick(self._marker_pos, xy)
         if g >= 0:
             m = self._markers[g]
@@ -403,6 +503,18 @@ class SkeletonView(gl.GLViewWidget):
         xy = (ev.position().x(), ev.position().y())
         dx, dy = xy[0] - self._last_xy[0], xy[1] - self._last_xy[1]
         self._last_xy = xy
+        if self._ring_drag is not None and ev.buttons() & Qt.MouseButton.LeftButton:
+            self._gizmo_move(xy)
+            ev.accept()
+            return
+        if (
+            self._right_press is not None
+            and math.hypot(xy[0] - self._right_press[0], xy[1] - self._right_press[1])
+            >= QtWidgets.QApplication.startDragDistance() / 2
+        ):
+            self._right_press = None  # a right drag orbits: no context menu
+        if not ev.buttons() and self._gizmo_state is not None:
+            self._set_gizmo_hover(self._pick_gizmo(xy))
         d = self._drag
         if d is not None and ev.buttons() & Qt.MouseButton.LeftButton:
             if not d.started:
@@ -448,6 +560,14 @@ class SkeletonView(gl.GLViewWidget):
             self._update_goals()
 
     def mouseReleaseEvent(self, ev: QtGui.QMouseEvent) -> None:  # noqa: N802
+        if ev.button() == Qt.MouseButton.LeftButton and self._ring_drag is not None:
+            self._gizmo_release((ev.position().x(), ev.position().y()))
+        if ev.button() == Qt.MouseButton.RightButton and self._right_press is not None:
+            xy = self._right_press
+            self._right_press = None
+            self.jointContextMenu.emit(
+                self.pick_joint(xy), self.mapToGlobal(QtCore.QPoint(int(xy[0]), int(xy[1])))
+            )
         d = self._drag
         if ev.button() == Qt.MouseButton.LeftButton and d is not None:
             self._drag = None
@@ -463,6 +583,63 @@ class SkeletonView(gl.GLViewWidget):
         """Forget a goal drag in progress: no more drag signals until the next press (the
         receiver puts the goal back; the next `set_goal_markers` draws it there)."""
         self._drag = None
+        self._ring_drag = None
+
+    # ------------------------------------------------------------ gizmo mouse
+    def _pick_gizmo(self, xy: tuple[float, float]) -> int:
+        if self._gizmo_state is None or not self._gizmo.rings:
+            return -1
+        view, proj, vp = self.view_matrices()
+        return pick_ring(self._gizmo.rings, xy, view, proj, vp)
+
+    def _set_gizmo_hover(self, axis: int) -> None:
+        if axis != self._gizmo_hover:
+            self._gizmo_hover = axis
+            self._update_gizmo()
+            self.update()
+
+    def _gizmo_press(self, xy: tuple[float, float]) -> bool:
+        """A press on a ring starts a ring drag (True)."""
+        axis = self._pick_gizmo(xy)
+        if axis < 0:
+            return False
+        k, g, centre, axes = self._gizmo_state  # type: ignore[misc]
+        view, proj, vp = self.view_matrices()
+        self._drag = None
+        self._ring_drag = start_ring_drag(
+            k, g, axis, xy, self._gizmo.rings, centre, axes, view, proj, vp
+        )
+        self._update_gizmo()
+        self.goalClicked.emit(k, g)
+        return True
+
+    def _ring_angle(self, xy: tuple[float, float]) -> float:
+        d = self._ring_drag
+        view, proj, vp = self.view_matrices()
+        origin, direction = picking.unproject_ray(xy, view, proj, vp)
+        return d.angle_for(xy, origin, direction)  # type: ignore[union-attr]
+
+    def _gizmo_move(self, xy: tuple[float, float]) -> None:
+        d = self._ring_drag
+        if d is None:
+            return
+        if not d.started:
+            moved = math.hypot(xy[0] - d.press_xy[0], xy[1] - d.press_xy[1])
+            if moved < QtWidgets.QApplication.startDragDistance() / 2:
+                return
+            d.started = True
+            self.gizmoDragStarted.emit(d.constraint, d.goal, d.axis)
+        d.angle = self._ring_angle(xy)
+        self.gizmoDragMoved.emit(d.constraint, d.goal, d.axis, float(d.angle))
+
+    def _gizmo_release(self, xy: tuple[float, float]) -> None:
+        d = self._ring_drag
+        if d is not None and d.started:
+            d.angle = self._ring_angle(xy)
+        self._ring_drag = None
+        if d is not None and d.started:
+            self.gizmoDragFinished.emit(d.constraint, d.goal, d.axis, float(d.angle))
+        self._update_gizmo()
 
     def wheelEvent(self, ev: QtGui.QWheelEvent) -> None:  # noqa: N802
         delta = ev.angleDelta().y() or ev.angleDelta().x()

@@ -18,8 +18,10 @@ from PySide6.QtWidgets import (
 )
 
 from defmove_gui.actions import EditActions
+from defmove_gui.commands import CONSTRAINT_KINDS, constraint_kind
 from defmove_gui.document import Document
 from defmove_gui.first_edit import goals_framed_in_own_chain
+from defmove_gui.widgets.add_kind_buttons import AddKindButtons
 from defmove_gui.widgets.inspector_parts import hint
 from defmove_gui.widgets.vector_field import VectorField
 from solver.names.limbs import limb_recruit
@@ -39,6 +41,8 @@ class ConstraintInspector(QGroupBox):
         super().__init__("Constraint", parent)
         self.doc, self.actions = doc, actions
         outer = QVBoxLayout(self)
+        self.add_buttons = AddKindButtons(doc, actions, self)  # v2: add any kind
+        outer.addWidget(self.add_buttons)
         self.empty_hint = hint(EMPTY_HINT, self)
         outer.addWidget(self.empty_hint)
         self.fields = QWidget(self)
@@ -49,10 +53,22 @@ class ConstraintInspector(QGroupBox):
         self.name_edit.setToolTip("A name for this constraint, unique in the set")
         self.name_edit.editingFinished.connect(self._name_edited)
         form.addRow("name", self.name_edit)
+        self.kind_combo = QComboBox(self)
+        self.kind_combo.addItems(list(CONSTRAINT_KINDS))
+        self.kind_combo.setToolTip(
+            "point: move the joint to positions (or keep it on a line or plane); orientation: "
+            "turn the joint; aim: point one of its axes at a target; centre of mass: the whole "
+            "body's balance point. Goals the new kind cannot take are dropped (undo brings "
+            "them back)"
+        )
+        self.kind_combo.activated.connect(self._kind_edited)
+        form.addRow("kind", self.kind_combo)
         self.effector_combo = QComboBox(self)
         self.effector_combo.setToolTip("The joint this constraint moves (the effector)")
         self.effector_combo.activated.connect(self._effector_edited)
         form.addRow("effector", self.effector_combo)
+        self.whole_body = hint("the whole body's centre of mass (no joint, no offset)", self)
+        form.addRow("effector", self.whole_body)
         self.offset_field = VectorField(
             "Point on the effector, in the joint's own axes (e.g. a fingertip beyond the wrist)"
         )
@@ -119,6 +135,15 @@ class ConstraintInspector(QGroupBox):
         )
         self.direction_field.valueEdited.connect(self._constrain_edited)
         form.addRow("direction", self.direction_field)
+        self.aim_field = VectorField(
+            "The joint's own axis that points at the target (e.g. the head's forward axis), in "
+            "the joint's axes; its length does not matter"
+        )
+        self.aim_field.valueEdited.connect(self._aim_edited)
+        form.addRow("aim axis", self.aim_field)
+        self.orientation_note = hint("the joint's whole turn (three angles) is constrained", self)
+        form.addRow("constrain", self.orientation_note)
+        self._form = form
         self.hold_check = QCheckBox("hold the original path when no goal is on", self)
         self.hold_check.setToolTip(
             "On: between goals the effector follows its original motion. Off: it is left free "
@@ -132,6 +157,7 @@ class ConstraintInspector(QGroupBox):
     # ------------------------------------------------------------------ refresh
     def refresh(self, names: list[str]) -> None:
         """Show the selected constraint; `names` are the clip's joints (the effector choices)."""
+        self.add_buttons.refresh()
         if self.effector_combo.count() != len(names):
             with QSignalBlocker(self.effector_combo):
                 self.effector_combo.clear()
@@ -161,12 +187,33 @@ class ConstraintInspector(QGroupBox):
                 self.recruit_combo.setCurrentIndex(2)
             self.recruit_spin.setEnabled(self.recruit_combo.currentIndex() == 1)
         self._show_recruited(bc)
-        with QSignalBlocker(self.constrain_combo):
-            self.constrain_combo.setCurrentIndex(CONSTRAIN_MODES.index(c.constrain))
-        self.direction_field.setEnabled(c.constrain != "point")
-        self.direction_field.set_value(c.direction or (0.0, 1.0, 0.0))
+        kind = constraint_kind(c)
+        with QSignalBlocker(self.kind_combo):
+            self.kind_combo.setCurrentIndex(CONSTRAINT_KINDS.index(kind))
+        self._show_kind_rows(kind)
+        if c.constrain in CONSTRAIN_MODES:
+            with QSignalBlocker(self.constrain_combo):
+                self.constrain_combo.setCurrentIndex(CONSTRAIN_MODES.index(c.constrain))
+        self.direction_field.setEnabled(c.constrain in ("line", "plane"))
+        if c.constrain == "aim":
+            self.aim_field.set_value(c.direction or (0.0, 0.0, 1.0))
+        else:
+            self.direction_field.set_value(c.direction or (0.0, 1.0, 0.0))
         with QSignalBlocker(self.hold_check):
             self.hold_check.setChecked(c.hold_when_inactive)
+
+    def _show_kind_rows(self, kind: str) -> None:
+        """The rows a kind has: no effector joint nor offset for the centre of mass, no offset
+        nor point / line / plane for an orientation, the aim axis for an aim."""
+        form = self._form
+        com, orientation, aim = kind == "centre of mass", kind == "orientation", kind == "aim"
+        form.setRowVisible(self.effector_combo, not com)
+        form.setRowVisible(self.whole_body, com)
+        form.setRowVisible(self.offset_field, not (com or orientation))
+        form.setRowVisible(self.constrain_combo, not (orientation or aim))
+        form.setRowVisible(self.direction_field, not (orientation or aim))
+        form.setRowVisible(self.aim_field, aim)
+        form.setRowVisible(self.orientation_note, orientation)
 
     def _show_recruited(self, bc) -> None:
         """Which joints move (and which limb a default recruit means); goals framed in them."""
@@ -226,6 +273,16 @@ class ConstraintInspector(QGroupBox):
             names = self.doc.clip.skeleton.names  # type: ignore[union-attr]
             recruit = tuple(names[j] for j in bc.recruit_joints) or (names[bc.effector],)
         self._with_constraint(lambda k: self.actions.set_recruit(k, recruit))
+
+    def _kind_edited(self, index: int) -> None:
+        kind = CONSTRAINT_KINDS[index]
+        self._with_constraint(lambda k: self.actions.set_constraint_kind(k, kind))
+
+    def _aim_edited(self, v) -> None:
+        if sum(x * x for x in v) == 0.0:  # a zero axis is refused: show the old one
+            self.refresh(list(self.doc.clip.skeleton.names))  # type: ignore[union-attr]
+            return
+        self._set("Aim axis", merge=True, direction=tuple(float(x) for x in v))
 
     def _constrain_edited(self, *_args) -> None:
         mode = CONSTRAIN_MODES[self.constrain_combo.currentIndex()]

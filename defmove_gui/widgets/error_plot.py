@@ -24,6 +24,8 @@ from defmove_gui.document import Document
 from solver.files.units import CMU_UNIT_METRES, skeleton_size
 from solver.ik.problem import SolverSettings
 
+ANGLE_FLOOR_DEG = 1.0  # the angle axis (orientation and aim errors) covers at least 1 degree
+ANGLE_AXIS_LABEL = "angle error (°)"
 AXIS_WIDTH = 190  # the same as the timeline's, so both time axes line up
 FLOOR_FRACTION = 0.01  # the y range covers at least 1 % of the figure's size
 HEADROOM = 1.12  # above the highest curve
@@ -56,6 +58,18 @@ def y_range(shown: np.ndarray, floor: float) -> tuple[float, float]:
     return 0.0, max(floor, top * HEADROOM)
 
 
+def is_angle(constraint) -> bool:
+    """True for the constraints whose error is an angle in degrees (orientation, aim: v2)."""
+    return constraint.constrain in ("orientation", "aim")
+
+
+def angle_tolerance_deg() -> float:
+    """The angle below which an orientation or aim is met, degrees: the solver's tolerance
+    over the length one radian weighs like (`SolverSettings.angle_length`)."""
+    st = SolverSettings()
+    return float(np.degrees(st.tolerance / st.angle_length))
+
+
 def level_index(priorities: list[int]) -> dict[int, int]:
     """priority -> 0-based level index (1 and 3 in a set with priorities {1, 3} are 0 and 1)."""
     return {p: i for i, p in enumerate(sorted(set(priorities)))}
@@ -74,7 +88,8 @@ class ErrorPlot(QWidget):
         self.plot.setToolTip(
             "Distance between each effector and its goal over time, in the "
             "set's units. A constraint that is met lies on zero; one that "
-            "gives way to a higher priority rises."
+            "gives way to a higher priority rises. Orientation and aim errors are "
+            "angles, in degrees on the right axis (dotted lines)."
         )
         pi = self.plot.getPlotItem()
         pi.hideButtons()
@@ -101,6 +116,7 @@ class ErrorPlot(QWidget):
         self.hover_line.setVisible(False)
         self.plot.addItem(self.hover_line, ignoreBounds=True)
         self.plot.scene().sigMouseMoved.connect(self._mouse_moved)
+        self._build_angle_axis(pi)
         self.legend = pi.addLegend(offset=(-10, 2), labelTextSize="8pt", brush=(30, 31, 34, 200))
         self.cursor = pg.InfiniteLine(angle=90, pen=pg.mkPen(QColor(255, 210, 80, 160)))
         self.plot.addItem(self.cursor)
@@ -114,6 +130,32 @@ class ErrorPlot(QWidget):
         self._throttle.timeout.connect(self.refresh_data)
         doc.subscribe(self._on_doc)
         self.rebuild()
+
+    def _build_angle_axis(self, pi) -> None:
+        """A second y axis on the right, in degrees, for orientation and aim errors (v2): its
+        own view box sharing the time axis, shown only when the set has such constraints."""
+        self.angle_vb = pg.ViewBox(enableMouse=False)
+        self.angle_vb.setDefaultPadding(0.0)
+        pi.scene().addItem(self.angle_vb)
+        right = pi.getAxis("right")
+        right.linkToView(self.angle_vb)
+        right.enableAutoSIPrefix(False)
+        right.setLabel(ANGLE_AXIS_LABEL)
+        self.angle_vb.setXLink(pi)
+        pi.showAxis("right", False)
+
+        def follow() -> None:
+            self.angle_vb.setGeometry(pi.getViewBox().sceneBoundingRect())
+            self.angle_vb.linkedViewChanged(pi.getViewBox(), self.angle_vb.XAxis)
+
+        pi.getViewBox().sigResized.connect(follow)
+        self.angle_tolerance = angle_tolerance_deg()
+        self.angle_curves: dict[int, pg.PlotDataItem] = {}
+
+    def angle_view_range(self) -> tuple[float, float]:
+        """The angle axis's range (degrees)."""
+        lo, hi = self.angle_vb.viewRange()[1]
+        return float(lo), float(hi)
 
     def _on_doc(self, event: str) -> None:
         if event == "clip" or (event == "set" and self._key() != self._built_for):
@@ -142,23 +184,36 @@ class ErrorPlot(QWidget):
 
     def _key(self) -> tuple:
         """What the curves depend on: names and priorities (a goal edit keeps them)."""
-        return tuple((c.name, c.priority) for c in self.doc.cset.constraints)
+        return tuple((c.name, c.priority, is_angle(c)) for c in self.doc.cset.constraints)
 
     def rebuild(self) -> None:
         """New curves for the set's constraints (names, colours)."""
         self._built_for = self._key()
-        for c in self.curves:
-            self.plot.removeItem(c)
+        for k, c in enumerate(self.curves):
+            if k in self.angle_curves:
+                self.angle_vb.removeItem(c)
+            else:
+                self.plot.removeItem(c)
         self.legend.clear()
         self.curves = []
+        self.angle_curves = {}
         cs = self.doc.cset.constraints
         levels = level_index([c.priority for c in cs])
-        for c in cs:
+        for k, c in enumerate(cs):
             r, g, b = priority_color(levels[c.priority])
             style = Qt.PenStyle.SolidLine if levels[c.priority] < 6 else Qt.PenStyle.DashLine
-            pen = pg.mkPen(QColor.fromRgbF(r, g, b), width=1.6, style=style)
-            curve = self.plot.plot([], [], pen=pen, name=f"{c.name} · P{c.priority}")
+            if is_angle(c):  # degrees, on the right axis; dotted so it reads as another unit
+                style = Qt.PenStyle.DotLine
+                pen = pg.mkPen(QColor.fromRgbF(r, g, b), width=1.8, style=style)
+                curve = pg.PlotDataItem([], [], pen=pen, connect="finite")
+                self.angle_vb.addItem(curve)
+                self.legend.addItem(curve, f"{c.name} · P{c.priority} (°)")
+                self.angle_curves[k] = curve
+            else:
+                pen = pg.mkPen(QColor.fromRgbF(r, g, b), width=1.6, style=style)
+                curve = self.plot.plot([], [], pen=pen, name=f"{c.name} · P{c.priority}")
             self.curves.append(curve)
+        self.plot.getPlotItem().showAxis("right", bool(self.angle_curves))
         self.refresh_data()
 
     def refresh_data(self) -> None:
@@ -168,11 +223,18 @@ class ErrorPlot(QWidget):
         self._scale()
         times = doc.clip.times
         shown = shown_errors(doc.errors, self.tolerance)
+        angles = [k for k in self.angle_curves if k < shown.shape[1]]
+        if angles:
+            shown[:, angles] = shown_errors(doc.errors[:, angles], self.angle_tolerance)
+        lengths = [k for k in range(shown.shape[1]) if k not in self.angle_curves]
         for k, curve in enumerate(self.curves):
             if k < shown.shape[1]:
                 curve.setData(times, shown[:, k])
-        lo, hi = y_range(shown, self.floor)
+        lo, hi = y_range(shown[:, lengths], self.floor)
         self.plot.getPlotItem().getViewBox().setYRange(lo, hi, padding=0.0)
+        if angles:
+            lo, hi = y_range(shown[:, angles], ANGLE_FLOOR_DEG)
+            self.angle_vb.setYRange(lo, hi, padding=0.0)
         self.cursor.setValue(doc.time)
 
     def y_view_range(self) -> tuple[float, float]:
@@ -207,6 +269,13 @@ class ErrorPlot(QWidget):
             if k >= doc.errors.shape[1]:
                 break
             e = float(doc.errors[f, k])
+            if is_angle(c):
+                if not np.isfinite(e):
+                    lines.append(f"{c.name} · P{c.priority}: no direction (target on the joint)")
+                    continue
+                met = "  met" if abs(e) < self.angle_tolerance else ""
+                lines.append(f"{c.name} · P{c.priority}: {e:.4g}°{met}")
+                continue
             met = "  met" if abs(e) < self.tolerance else ""
             lines.append(f"{c.name} · P{c.priority}: {e:.4g} {unit}{met}")
         if doc.pending[f]:

@@ -22,7 +22,10 @@ from PySide6.QtWidgets import (
 from defmove_gui.actions import EditActions
 from defmove_gui.document import Document
 from defmove_gui.widgets.inspector_parts import HINT_STYLE, button, hint
+from defmove_gui.widgets.rotation_field import RotationField
 from defmove_gui.widgets.vector_field import VectorField
+
+ROTATION_KINDS = ("orientation", "turn")  # the goals of an orientation constraint (v2)
 
 TIMING_TIPS = (
     "t0: the goal starts to take effect",
@@ -113,6 +116,16 @@ class GoalInspector(QGroupBox):
             lambda v: self._with_goal(lambda k, g: self.actions.set_goal_value(k, g, v))
         )
         form.addRow("value", self.value_field)
+        self.rotation_field = RotationField(
+            "The goal's orientation (orientation goal) or the turn applied to the original "
+            "motion (turn goal), in degrees, in the goal's frame; or drag a ring of the rotate "
+            "gizmo in the view"
+        )
+        self.rotation_field.rotationEdited.connect(
+            lambda q: self._with_goal(lambda k, g: self.actions.set_goal_rotation(k, g, q))
+        )
+        form.addRow("rotation", self.rotation_field)
+        self._form = form
         self.to_effector_button = button(
             "Set to effector's current position",
             "Put the goal where the effector is now (an offset goal goes back to zero)",
@@ -147,6 +160,7 @@ class GoalInspector(QGroupBox):
                 self.frame_combo.addItems(["world", *names])
         c = self.doc.constraint()
         self.setEnabled(c is not None)
+        self._show_constraint_kind(c)
         with QSignalBlocker(self.goal_list):
             self.goal_list.clear()
             for g, goal in enumerate(c.goals if c is not None else ()):
@@ -165,7 +179,7 @@ class GoalInspector(QGroupBox):
         if goal is None:
             return
         with QSignalBlocker(self.kind_combo):
-            self.kind_combo.setCurrentIndex(0 if goal.kind == "position" else 1)
+            self.kind_combo.setCurrentIndex(max(0, self.kind_combo.findText(goal.kind)))
         s = self.doc.selection
         bg = self.doc.bound.constraints[s.constraint].goals[s.goal]  # type: ignore[union-attr]
         with QSignalBlocker(self.frame_combo):
@@ -176,7 +190,16 @@ class GoalInspector(QGroupBox):
         dt = self.doc.frame_time
         frames = " – ".join(str(round(t / dt)) for t in goal.timing)
         self.timing_frames.setText(f"frames {frames}")
-        self.value_field.set_value(goal.value)
+        if goal.kind in ROTATION_KINDS:
+            if not self.rotation_field.order_chosen:
+                self.rotation_field.set_order(
+                    joint_rotation_order(
+                        self.doc, self.doc.bound.constraints[s.constraint].effector
+                    )  # type: ignore[union-attr]
+                )
+            self.rotation_field.set_rotation(goal.value)
+        else:
+            self.value_field.set_value(goal.value)
 
     # ------------------------------------------------------------------ edits
     def _with_goal(self, fn) -> None:
@@ -187,7 +210,52 @@ class GoalInspector(QGroupBox):
     def _add(self, kind: str) -> None:
         k = self.doc.selection.constraint
         if 0 <= k < len(self.doc.cset.constraints):
+            if self.doc.cset.constraints[k].constrain == "orientation":
+                kind = "orientation" if kind == "position" else "turn"
             self.actions.add_goal(k, kind)
+
+    def _show_constraint_kind(self, c) -> None:
+        """Buttons and kinds of the selected constraint's goals: orientation and turn goals
+        for an orientation constraint, only position goals (a point to look at) for an aim."""
+        rotation = c is not None and c.constrain == "orientation"
+        aim = c is not None and c.constrain == "aim"
+        self.add_position_button.setText("+ Orientation" if rotation else "+ Position")
+        self.add_position_button.setToolTip(
+            "Add a goal at the effector's current orientation, on around the current frame "
+            "(Ctrl+G); then turn it with the rings in the view or the angles here"
+            if rotation
+            else "Add a point to look at, ahead of the aim axis, on around the current frame "
+            "(Ctrl+G); then drag it in the view"
+            if aim
+            else "Add a goal at the effector's current position, on around the current frame "
+            "(Ctrl+G); then drag it in the view"
+        )
+        self.add_offset_button.setText("+ Turn" if rotation else "+ Offset")
+        self.add_offset_button.setToolTip(
+            "Add a goal that turns the effector from its original motion (a relative turn)"
+            if rotation
+            else "Add a goal that shifts the effector from its original motion by an offset, "
+            "on around the current frame"
+        )
+        self.add_offset_button.setVisible(not aim)
+        kinds = (
+            list(ROTATION_KINDS) if rotation else ["position"] if aim else ["position", "offset"]
+        )
+        if [self.kind_combo.itemText(i) for i in range(self.kind_combo.count())] != kinds:
+            with QSignalBlocker(self.kind_combo):
+                self.kind_combo.clear()
+                self.kind_combo.addItems(kinds)
+        self._form.setRowVisible(self.value_field, not rotation)
+        self._form.setRowVisible(self.rotation_field, rotation)
+        self.to_effector_button.setText(
+            "Take the current orientation" if rotation else "Set to effector's current position"
+        )
+        self.to_effector_button.setToolTip(
+            "The goal becomes the effector's orientation on the current frame, in the goal's "
+            "frame (a turn goal: the turn from the original that gives it)"
+            if rotation
+            else "Put the goal where the effector is now (an offset goal goes back to zero)"
+        )
 
     def _goal_row_changed(self, row: int) -> None:
         if row >= 0:
@@ -205,3 +273,11 @@ class GoalInspector(QGroupBox):
         for i in range(which):
             timing[i] = min(timing[i], timing[which])
         self._with_goal(lambda k, g: self.actions.set_goal_timing(k, g, timing))
+
+
+def joint_rotation_order(doc: Document, joint: int) -> str:
+    """The joint's rotation order as its BVH channels list it ("ZXY" for Zrotation Xrotation
+    Yrotation: the angles an animator reads in the clip), "XYZ" when it has none."""
+    channels = doc.clip.skeleton.joints[joint].channels  # type: ignore[union-attr]
+    order = "".join(ch[0].upper() for ch in channels if ch.lower().endswith("rotation"))
+    return order if len(order) == 3 and set(order) == set("XYZ") else "XYZ"

@@ -32,6 +32,8 @@ class SkeletonTree(QWidget):
 
     jointSelected = Signal(int)  # noqa: N815 - Qt signal name
     recruitTicked = Signal(list)  # noqa: N815 - Qt signal name
+    # a right click on a joint (-1: on no joint) at a global position: the joint's menu (v2)
+    jointMenuRequested = Signal(int, object)  # noqa: N815 - Qt signal name
 
     def __init__(self, doc: Document, parent: QWidget | None = None):
         super().__init__(parent)
@@ -56,6 +58,8 @@ class SkeletonTree(QWidget):
         self.tree.setHorizontalScrollMode(QAbstractItemView.ScrollMode.ScrollPerPixel)
         self.tree.currentItemChanged.connect(self._current_changed)
         self.tree.itemChanged.connect(self._item_changed)
+        self.tree.setContextMenuPolicy(Qt.ContextMenuPolicy.CustomContextMenu)
+        self.tree.customContextMenuRequested.connect(self._context_menu)
         layout.addWidget(self.tree)
         self.legend = QLabel(self)
         self.legend.setWordWrap(True)
@@ -153,3 +157,10 @@ class SkeletonTree(QWidget):
     def _item_changed(self, _item: QTreeWidgetItem, column: int) -> None:
         if column == 0 and self.doc.selection.constraint >= 0:
             self.recruitTicked.emit(self.ticked())
+
+    def _context_menu(self, pos) -> None:
+        """A right click: the joint's menu (add a point, orientation, aim or centre-of-mass
+        constraint), asked of whoever adds constraints (`jointMenuRequested`)."""
+        item = self.tree.itemAt(pos)
+        joint = int(item.data(0, JOINT_ROLE)) if item is not None else -1
+        self.jointMenuRequested.emit(joint, self.tree.viewport().mapToGlobal(pos))
