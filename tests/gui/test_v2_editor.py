@@ -356,3 +356,26 @@ def test_the_editors_clip_is_defmove_applys_for_a_v2_set(v2_window, clip_path, t
     result = edit_clip(original, bind_constraint_set(cset, original))
     np.testing.assert_allclose(w.doc.edited_channels, result.clip.channels, atol=1e-9)
     np.testing.assert_allclose(w.doc.errors, result.errors, atol=1e-9, equal_nan=True)
+
+
+def test_the_editor_on_the_v2_demo_gives_defmove_applys_clip(make_window, qtbot):
+    """The bundled second demo (feet and balance at P1, the palm flat and the wrist height at
+    P2, the head looking at the hand at P3), opened as the animator opens it."""
+    from defmove_resources import resource_path
+
+    w = make_window()
+    clip_file, set_file = resource_path("demo_dance.bvh"), resource_path("demo_v2.json")
+    assert w.files.load(clip_file, set_file), w.errors_shown
+    qtbot.waitUntil(lambda: not w.solver.busy and not w.doc.pending.any(), timeout=120_000)
+    original = read_bvh(clip_file)
+    result = edit_clip(original, bind_constraint_set(load_constraint_set(set_file), original))
+    np.testing.assert_allclose(w.doc.edited_channels, result.clip.channels, atol=1e-9)
+    # every kind is drawn on a frame of the hold: the gizmo, the aim, the centre of mass
+    w.doc.set_frame(372)
+    names = [c.name for c in w.doc.cset.constraints]
+    w.doc.select(constraint=names.index("left palm flat"), goal=0)
+    st = scene.view_state(w.doc)
+    assert st.gizmo is not None and len(st.aims) == 1 and len(st.centres_of_mass) == 1
+    palm = names.index("left palm flat")
+    assert result.errors[372, palm] < 0.01  # degrees: the palm is flat
+    assert "°" in w.error_plot.show_hover(w.doc.time)
