@@ -1,0 +1,83 @@
+"""Save a picture of the editor on the second demo set (orientation, aim and centre of mass):
+`python -m defmove_gui.screenshot_v2 OUT.png`.
+
+Needs a display with OpenGL (under CI: `xvfb-run -a -s "-screen 0 1920x1200x24" env
+QT_QPA_PLATFORM=xcb python -m defmove_gui.screenshot_v2 docs/v2_demo.png`). The dance is shown
+with `resources/demo_v2.json` at a frame where the palm, wrist-height and look-at goals are
+fully on, the palm's orientation goal selected (its rotate gizmo shown), once every frame is
+solved.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from PySide6.QtCore import QCoreApplication, Qt, QTimer
+from PySide6.QtWidgets import QApplication
+
+from defmove_resources import resource_path
+
+V2_SET = "demo_v2.json"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("output", help="PNG file to write")
+    p.add_argument("--frame", type=int, default=372, help="frame of the demo to show")
+    p.add_argument("--constraint", default="left palm flat", help="constraint to select")
+    p.add_argument("--set", default=None, help="constraint set (default: the bundled v2 demo)")
+    p.add_argument("--size", default="1600x1000", help="window size, WIDTHxHEIGHT")
+    p.add_argument("--zoom", type=float, default=0.9, help="camera distance factor")
+    args = p.parse_args(argv)
+    QCoreApplication.setAttribute(Qt.ApplicationAttribute.AA_ShareOpenGLContexts)
+    app = QApplication.instance() or QApplication(sys.argv[:1])
+
+    from defmove_gui import app as editor
+    from defmove_gui import scene
+    from defmove_gui.settings import Settings
+
+    set_path = args.set or str(resource_path(V2_SET))
+    with tempfile.TemporaryDirectory() as tmp:
+        w, ok = editor.open_window(
+            editor.parse_args([str(resource_path(editor.DEMO_CLIP)), set_path, "--no-play"]),
+            Settings(str(Path(tmp) / "settings.ini")),
+        )
+        if not ok:
+            return 1
+        width, height = (int(x) for x in args.size.split("x"))
+        w.resize(width, height)
+        w.show()
+        doc = w.doc
+        doc.set_frame(args.frame)
+        names = [c.name for c in doc.cset.constraints]
+        k = names.index(args.constraint) if args.constraint in names else 0
+        doc.select(constraint=k, goal=0, joint=doc.bound.constraints[k].effector)
+
+        def frame_view() -> None:
+            st = scene.view_state(doc)
+            pts = [st.pose, st.end_sites] + [m.position[None] for m in st.markers]
+            w.view.frame_character(np.concatenate(pts))
+            w.view.opts["distance"] *= args.zoom
+            w.view.update()
+
+        def shoot() -> None:
+            if w.solver.busy or doc.pending.any():
+                QTimer.singleShot(200, shoot)
+                return
+            frame_view()
+            QTimer.singleShot(500, lambda: (w.grab().save(args.output), app.quit()))
+
+        QTimer.singleShot(800, shoot)
+        app.exec()
+        w.undo_stack.setClean()
+        w.solver.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
