@@ -155,10 +155,15 @@ class EditActions:
         """Express the goal in another frame, keeping where it is on the current frame."""
         goal = self.doc.cset.constraints[k].goals[g]
         if goal.kind in ("orientation", "turn"):
+            # an orientation constraint's goals share one frame (v2): all of them move to it,
+            # each keeping its target on this frame
             if goal.frame != frame:
-                value = self._rotation_value_for(k, frame, goal.kind, self._rotation_world(k, g))
-                after = cmd.goal_field_edit(self.doc.cset, k, g, frame=frame, value=value)
-                self._commit(f"Frame {frame} of goal {g + 1} of {self._name(k)}", after)
+                after = self.doc.cset
+                for i, other in enumerate(self.doc.cset.constraints[k].goals):
+                    world = self._rotation_world(k, i)
+                    value = self._rotation_value_for(k, frame, other.kind, world)
+                    after = cmd.goal_field_edit(after, k, i, frame=frame, value=value)
+                self._commit(f"Frame {frame} of the goals of {self._name(k)}", after)
             return
         world = scene.goal_world(self.doc, k, g)
         moved = cmd.goal_field_edit(self.doc.cset, k, g, frame=frame)
@@ -349,7 +354,11 @@ class EditActions:
 
     def add_rotation_goal(self, k: int, kind: str = "orientation", frame: str = "world") -> int:
         """An orientation or turn goal on orientation constraint k, active around the current
-        frame, at the effector's current orientation (it changes nothing until edited)."""
+        frame, at the effector's current orientation (it changes nothing until edited). In the
+        frame of the constraint's other goals, if it has any (they share one)."""
+        others = self.doc.cset.constraints[k].goals
+        if others:
+            frame = others[0].frame
         goal = Goal(
             kind=kind,  # type: ignore[arg-type]
             value=self.orientation_value(k, frame, kind),

@@ -379,3 +379,45 @@ def test_the_editor_on_the_v2_demo_gives_defmove_applys_clip(make_window, qtbot)
     palm = names.index("left palm flat")
     assert result.errors[372, palm] < 0.01  # degrees: the palm is flat
     assert "°" in w.error_plot.show_hover(w.doc.time)
+
+
+def test_escape_puts_a_ring_drag_back_and_rotation_goals_share_their_frame(v2_window, qtbot):
+    from tests.gui.conftest import press_escape, start_drag
+
+    w = v2_window
+    doc = w.doc
+    palm = [c.name for c in doc.cset.constraints].index("left palm")
+    doc.select(constraint=palm, goal=0)
+    w.view_link.refresh_view()
+    before = doc.cset
+    rings = w.view.gizmo_rings
+    px = w.view.project_clip_points(rings[2])
+    others = np.concatenate([w.view.project_clip_points(r) for r in rings[:2]])
+    i = int(np.argmax([np.min(np.linalg.norm(others - p, axis=1)) for p in px]))
+    step = px[(i + 1) % (len(px) - 1)] - px[i]
+    start_drag(w.view, px[i], 8.0 * step / np.linalg.norm(step))
+    assert doc.cset != before  # shown live
+    press_escape(qtbot, w, w.view)
+    assert doc.cset == before and w.undo_stack.count() == 0
+    mouse(w.view, "release", px[i])
+    assert w.undo_stack.count() == 0
+    # a second goal joins the first one's frame; a new frame moves both, targets kept
+    w.actions.add_goal(palm, "turn")
+    assert [g.frame for g in doc.cset.constraints[palm].goals] == ["world", "world"]
+    targets = [w.actions._rotation_world(palm, g) for g in range(2)]
+    w.actions.set_goal_frame(palm, 1, "chest")
+    assert [g.frame for g in doc.cset.constraints[palm].goals] == ["chest", "chest"]
+    for g in range(2):
+        np.testing.assert_allclose(w.actions._rotation_world(palm, g), targets[g], atol=1e-9)
+    # Ctrl+G on the aim adds a point to look at ahead of its axis: nothing moves yet
+    look = [c.name for c in doc.cset.constraints].index("look")
+    doc.select(constraint=look)
+    w.menus.add_goal_action.trigger()
+    goal = doc.goal()
+    assert goal.kind == "position" and doc.selection.constraint == look
+    st = scene.view_state(doc)
+    marker = next(m for m in st.markers if (m.constraint, m.goal) == (look, 1))
+    (aim,) = st.aims
+    d = marker.position - aim.origin
+    np.testing.assert_allclose(d / np.linalg.norm(d), aim.axis, atol=1e-9)
+    wait_solved(qtbot, w)
