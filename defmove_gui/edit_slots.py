@@ -21,6 +21,18 @@ class SelectionEdits:
         if self._can_add_to(j, "Select a joint first (click it in the view or the skeleton tree)"):
             self.actions.add_constraint(j)
 
+    def add_kind_constraint(self, kind: str) -> None:
+        """A point, orientation or aim constraint on the selected joint, or the centre of mass
+        (which needs no joint) (v2)."""
+        j = self.doc.selection.joint
+        if kind == "centre of mass":
+            if self.doc.clip is not None:
+                self.actions.add_kind_constraint(j, kind)
+        elif self._can_add_to(
+            j, "Select a joint first (click it in the view or the skeleton tree)"
+        ):
+            self.actions.add_kind_constraint(j, kind)
+
     def add_goal(self, kind: str) -> None:
         """A goal of `kind` on the selected constraint, around the current frame."""
         k = self.doc.selection.constraint

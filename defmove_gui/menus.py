@@ -68,6 +68,25 @@ class WindowActions:
             edits.add_constraint,
             "Ctrl+K",
         )
+        # v2 (issue 10): the other kinds of constraint
+        self.add_orientation_action = A(
+            "Add o&rientation constraint on selected joint",
+            "Turn the selected joint to goal orientations, e.g. a palm flat on a table",
+            lambda: edits.add_kind_constraint("orientation"),
+            "Ctrl+Alt+O",
+        )
+        self.add_aim_action = A(
+            "Add &aim constraint on selected joint",
+            "Point an axis of the selected joint at a target, e.g. the head looking at a hand",
+            lambda: edits.add_kind_constraint("aim"),
+            "Ctrl+Alt+A",
+        )
+        self.add_com_action = A(
+            "Add centre-of-&mass (balance) constraint",
+            "Keep the whole body's centre of mass over its ground path while the limbs move",
+            lambda: edits.add_kind_constraint("centre of mass"),
+            "Ctrl+Alt+M",
+        )
         self.add_goal_action = A(
             "Add position &goal",
             "Add a goal at the effector's current position, on around the current frame (Ctrl+G)",
@@ -195,6 +214,9 @@ def build_menus(w: MainWindow, a: WindowActions) -> QMenu:
         a.redo_action,
         None,
         a.add_constraint_action,
+        a.add_orientation_action,
+        a.add_aim_action,
+        a.add_com_action,
         a.duplicate_action,
         a.add_goal_action,
         a.add_offset_goal_action,

@@ -421,3 +421,28 @@ def test_escape_puts_a_ring_drag_back_and_rotation_goals_share_their_frame(v2_wi
     d = marker.position - aim.origin
     np.testing.assert_allclose(d / np.linalg.norm(d), aim.axis, atol=1e-9)
     wait_solved(qtbot, w)
+
+
+def test_the_edit_menu_adds_each_kind_with_its_shortcut(window, qtbot):
+    from PySide6.QtTest import QTest
+
+    w = window
+    m = w.menus
+    edit_texts = [a.text() for a in w.menuBar().actions()[1].menu().actions()]
+    assert m.add_orientation_action.text() in edit_texts
+    assert m.add_com_action.text() in edit_texts
+    n = len(w.doc.cset.constraints)
+    w.doc.select(joint=-1)
+    m.add_aim_action.trigger()  # no joint: refused, told
+    assert len(w.doc.cset.constraints) == n
+    m.add_com_action.trigger()  # the centre of mass needs none
+    assert w.doc.constraint().is_centre_of_mass
+    w.doc.select(joint=joint(w, "lHand"))
+    w.activateWindow()
+    qtbot.waitUntil(w.isActiveWindow, timeout=3000)
+    QTest.keyClick(
+        w.view, Qt.Key.Key_O, Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.AltModifier
+    )
+    assert w.doc.constraint().constrain == "orientation"
+    assert len(w.doc.cset.constraints) == n + 2
+    wait_solved(qtbot, w)
