@@ -446,3 +446,40 @@ def test_the_edit_menu_adds_each_kind_with_its_shortcut(window, qtbot):
     assert w.doc.constraint().constrain == "orientation"
     assert len(w.doc.cset.constraints) == n + 2
     wait_solved(qtbot, w)
+
+
+def test_issue_10_done_when_palm_look_at_and_balance_added_saved_and_applied(
+    window, qtbot, tmp_path, clip_path
+):
+    """The issue's "done when": on the arm edit, a new user adds a palm orientation goal, a
+    head look-at and a balance constraint, sees it re-solve, saves, and `defmove apply`
+    reproduces the editor's clip from the file."""
+    w = window
+    doc = w.doc
+    doc.set_frame(doc.n_frames // 2)
+    # the palm: the right hand's orientation, its goal turned 30 degrees in the inspector
+    hand = joint(w, "rHand")
+    doc.select(joint=hand)
+    click(qtbot, w.panel.constraint.add_buttons.buttons["orientation"])
+    click(qtbot, w.panel.goals.add_position_button)
+    field = w.panel.goals.rotation_field
+    field.boxes[0].setValue(field.angles()[0] + 30.0)
+    # the look-at: the head aims at a point it is given ahead of it, then moved in the view
+    doc.select(joint=joint(w, "head"))
+    click(qtbot, w.panel.constraint.add_buttons.buttons["aim"])
+    w.menus.add_goal_action.trigger()
+    k, g = doc.selection.constraint, doc.selection.goal
+    target = scene.goal_world(doc, k, g) + np.array([10.0, -5.0, 0.0])
+    w.actions.set_goal_value(k, g, target / doc.set_to_clip)
+    # the balance
+    click(qtbot, w.panel.constraint.add_buttons.buttons["centre of mass"])
+    wait_solved(qtbot, w)
+    names = [c.name for c in doc.cset.constraints]
+    assert names[2:] == ["rHand orientation", "head aim", "centre of mass"]
+    assert not np.allclose(doc.edited_channels, doc.clip.channels)
+    out = tmp_path / "with_v2.json"
+    assert w.files.save_set_to(out)
+    assert json.loads(out.read_text())["version"] == 2
+    original = read_bvh(clip_path)
+    result = edit_clip(original, bind_constraint_set(load_constraint_set(out), original))
+    np.testing.assert_allclose(doc.edited_channels, result.clip.channels, atol=1e-9)
