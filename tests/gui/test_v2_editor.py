@@ -483,3 +483,34 @@ def test_issue_10_done_when_palm_look_at_and_balance_added_saved_and_applied(
     original = read_bvh(clip_path)
     result = edit_clip(original, bind_constraint_set(load_constraint_set(out), original))
     np.testing.assert_allclose(doc.edited_channels, result.clip.channels, atol=1e-9)
+
+
+def test_hovering_a_ring_brightens_it_and_the_centre_of_mass_paths_are_drawn(v2_window, qtbot):
+    from solver.sets.goals import effector_trajectory
+
+    w = v2_window
+    doc = w.doc
+    palm = [c.name for c in doc.cset.constraints].index("left palm")
+    doc.select(constraint=palm, goal=0)
+    w.view_link.refresh_view()
+    rings = w.view.gizmo_rings
+    px = w.view.project_clip_points(rings[0])
+    others = np.concatenate([w.view.project_clip_points(r) for r in rings[1:]])
+    i = int(np.argmax([np.min(np.linalg.norm(others - p, axis=1)) for p in px]))
+    mouse(w.view, "move", px[i], buttons=Qt.MouseButton.NoButton)
+    assert w.view._gizmo_hover == 0
+    colours = w.view._gizmo.item.color
+    assert colours[0, 3] == 1.0 and colours[-1, 3] < 1.0  # ring x opaque, the others not
+    # the balance selected: the centre of mass's original and edited paths over the clip
+    k = [c.name for c in doc.cset.constraints].index("balance")
+    doc.select(constraint=k)
+    bc = doc.bound.constraints[k]
+    expected = effector_trajectory(bc, doc.original_pose)
+    shown = w.view._to_display(expected).astype(np.float32)
+    qtbot.waitUntil(
+        lambda: (
+            len(w.view._layers._original) == doc.n_frames
+            and np.allclose(w.view._layers._original, shown, atol=1e-3)
+        ),
+        timeout=5000,
+    )
