@@ -180,7 +180,7 @@ def view_state(doc: Document) -> ViewState:
             continue  # its pull is a direction: AimState.wanted
         track = goal_track(bc, t, original)
         if track.constrained[0] and track.goal_active[0]:
-            inst.append(instantaneous_goal(track, edited)[0])
+            inst.append(nearest_equivalent(c, eff, instantaneous_goal(track, edited)[0]))
     return ViewState(
         pose=edited.p_world[0],
         end_sites=ends[0],
@@ -191,6 +191,21 @@ def view_state(doc: Document) -> ViewState:
         instantaneous=np.array(inst).reshape(-1, 3),
         **v2_state(doc, edited, original, markers),
     )
+
+
+def nearest_equivalent(c, effector: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """(3,) the point nearest `effector` (3,) that a line or plane constraint `c` counts the
+    same as `point` (3,) (a plane: the same height along its normal; a line: the same line);
+    `point` itself for any other constraint. Where a line or plane goal is drawn: by its
+    effector, not at the coordinates the file leaves free."""
+    if c.constrain not in ("line", "plane") or c.direction is None:
+        return np.asarray(point, dtype=float)
+    d = np.asarray(c.direction, dtype=float)
+    d = d / np.linalg.norm(d)
+    g, e = np.asarray(point, dtype=float), np.asarray(effector, dtype=float)
+    if c.constrain == "plane":
+        return e + d * float(d @ (g - e))
+    return g + d * float(d @ (e - g))
 
 
 # ---------------------------------------------------------------------- v2 (issue 10)

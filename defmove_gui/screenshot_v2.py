@@ -32,7 +32,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--constraint", default="left palm flat", help="constraint to select")
     p.add_argument("--set", default=None, help="constraint set (default: the bundled v2 demo)")
     p.add_argument("--size", default="1600x1000", help="window size, WIDTHxHEIGHT")
-    p.add_argument("--zoom", type=float, default=0.9, help="camera distance factor")
+    p.add_argument("--zoom", type=float, default=0.86, help="camera distance factor")
     args = p.parse_args(argv)
     QCoreApplication.setAttribute(Qt.ApplicationAttribute.AA_ShareOpenGLContexts)
     app = QApplication.instance() or QApplication(sys.argv[:1])

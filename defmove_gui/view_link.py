@@ -128,6 +128,7 @@ class ViewLink(QObject):
             for m in st.markers
         ]
         markers = self._balance_markers_on_floor(st, markers)
+        markers = self._line_plane_markers_near_effector(st, markers)
         view.set_goal_markers(markers)
         inst = [st.instantaneous] if len(st.instantaneous) else []
         for a in st.aims:  # where an aim is pulled: a white ring, as a point goal's
@@ -151,6 +152,23 @@ class ViewLink(QObject):
                 continue
             pos, eff = self.view.on_floor(np.stack([m.position, c.position]))
             out.append(GoalMarker(m.constraint, m.goal, pos, m.activity, eff))
+        return out
+
+    def _line_plane_markers_near_effector(self, st, markers: list[GoalMarker]) -> list[GoalMarker]:
+        """A line or plane goal counts only across its line or along its normal: its marker is
+        drawn at the equivalent point nearest the effector (a wrist-height goal sits by the
+        wrist, not at the far-off x = z = 0 written in the file). A drag of it gives a goal of
+        the same meaning."""
+        doc = self.doc
+        out = []
+        for m in markers:
+            c = doc.cset.constraints[m.constraint]
+            bc = doc.bound.constraints[m.constraint]  # type: ignore[union-attr]
+            if bc.task != "point":
+                out.append(m)
+                continue
+            pos = scene.nearest_equivalent(c, m.effector_position, m.position)
+            out.append(GoalMarker(m.constraint, m.goal, pos, m.activity, m.effector_position))
         return out
 
     # ------------------------------------------------------------------ v2 (issue 10)

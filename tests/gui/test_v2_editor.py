@@ -514,3 +514,23 @@ def test_hovering_a_ring_brightens_it_and_the_centre_of_mass_paths_are_drawn(v2_
         ),
         timeout=5000,
     )
+
+
+def test_a_plane_goal_is_drawn_by_its_effector_and_a_drag_keeps_its_meaning(window, qtbot):
+    w = window
+    doc = w.doc
+    doc.set_frame(doc.n_frames // 2)
+    w.actions.set_constraint(1, "Constrain", constrain="plane", direction=(0.0, 1.0, 0.0))
+    wait_solved(qtbot, w)
+    w.view_link.refresh_view()
+    (m,) = [m for m in w.view._markers if m.constraint == 1]
+    goal = scene.goal_world(doc, 1, 0)
+    eff = scene.view_state(doc).effectors[1]
+    np.testing.assert_allclose(m.position[[0, 2]], eff[[0, 2]])  # beside the wrist
+    assert m.position[1] == pytest.approx(goal[1])  # at the goal's height
+    # dragging the drawn marker to where it is drawn changes nothing that counts
+    w.actions.begin_live("drag")
+    w.actions.live_goal_world(1, 0, m.position)
+    w.actions.end_live()
+    assert scene.goal_world(doc, 1, 0)[1] == pytest.approx(goal[1])
+    wait_solved(qtbot, w)
