@@ -44,7 +44,11 @@ EXPORT_FILTERS = {
     "glTF 2.0 JSON (*.gltf)": ".gltf",
 }
 EXPORT_FILTER = ";;".join([*EXPORT_FILTERS, "All files (*)"])
-SET_FILTER = "DefMove constraint set (*.json);;All files (*)"
+# Sets are saved as NAME.defmove.json (the file type --install-desktop registers, so that a
+# double-click opens the editor); any .json set still opens.
+SET_SUFFIX = ".defmove.json"
+SET_FILTER = "DefMove constraint set (*.defmove.json *.json);;All files (*)"
+SET_SAVE_FILTER = "DefMove constraint set (*.defmove.json);;JSON (*.json);;All files (*)"
 AUTOSAVE_DELAY_MS = 2000
 Button = QMessageBox.StandardButton
 
@@ -233,16 +237,18 @@ class FileActions(QObject):
 
     def save_set_as(self) -> bool:
         path, _ = QFileDialog.getSaveFileName(
-            self.w, "Save constraint set", self.save_start(".json"), SET_FILTER
+            self.w, "Save constraint set", self.save_start(SET_SUFFIX), SET_SAVE_FILTER
         )
+        if path and not path.lower().endswith(".json"):
+            path += SET_SUFFIX
         return bool(path) and self.save_set_to(path)
 
     def save_start(self, suffix: str) -> str:
-        """Where a Save (`suffix` ".json") or Export ("_edited.bvh") dialog starts: the set's
-        own file when saving a set that has one in a folder we can write to; else the clip's
+        """Where a Save (`suffix` ".defmove.json") or Export ("_edited.bvh") dialog starts: the
+        set's own file when saving a set that has one in a folder we can write to; else the clip's
         name in the folder last saved or exported to, else in the documents folder. Never a
         folder we cannot write to (a read-only clip folder)."""
-        kind = "set" if suffix == ".json" else "export"
+        kind = "set" if suffix.endswith(".json") else "export"
         if kind == "set" and self.doc.set_path and writable_folder(Path(self.doc.set_path).parent):
             return self.doc.set_path
         base = Path(self.doc.clip_path or "untitled.bvh").stem

@@ -76,7 +76,7 @@ def test_save_and_export_start_in_a_writable_folder(window, monkeypatch, tmp_pat
     w.doc.set_paths(set_path=str(Path(clip_folder) / "arm_edit.json"))  # a set in that folder
     w.files.save_set_as()
     w.files.export_clip_dialog()
-    assert asked == [str(docs / "short_dance.json"), str(docs / "short_dance_edited.bvh")]
+    assert asked == [str(docs / "short_dance.defmove.json"), str(docs / "short_dance_edited.bvh")]
     # After a save elsewhere, both start there (the last folder used).
     out = tmp_path / "work"
     out.mkdir()
