@@ -1,11 +1,13 @@
 """scripts/bundle --check: the bundle's `defmove apply` output equals the source tree's.
 
-    python packaging/check_outputs.py CLIP SET BUNDLE_OUT.bvh BUNDLE_REPORT.json
+    python packaging/check_outputs.py CLIP SET BUNDLE_OUT.bvh BUNDLE_REPORT.json [AGAIN.bvh]
 
 Runs `defmove apply` from this source tree on the same clip and set, then compares: the same
 hierarchy and frame count, channel values within the printed precision, the same constraints in
 the report with the same per-frame errors (1e-6 of the set's units), and the edit really changed
-the clip. Prints one line; exit status 1 on a difference.
+the clip. AGAIN.bvh, the bundle's second run (the kernels loaded from Numba's cache rather than
+compiled), must equal the first within 1e-9 (a fresh compile and the cached code may differ in
+the last printed digit). Prints one line; exit status 1 on a difference.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from solver.files.bvh import read_bvh  # noqa: E402
 
 
 def main(argv: list[str]) -> int:
-    clip, cset, out, report = (Path(a) for a in argv)
+    clip, cset, out, report, *again = (Path(a) for a in argv)
     with tempfile.TemporaryDirectory() as tmp:
         ref, ref_report = Path(tmp) / "ref.bvh", Path(tmp) / "ref.json"
         env = {**os.environ, "PYTHONPATH": str(REPO)}
@@ -47,6 +49,10 @@ def main(argv: list[str]) -> int:
             problems.append(f"channels differ by up to {diff:g}")
         if np.allclose(a.channels, original.channels):
             problems.append("the edit changed nothing")
+        for path in again:
+            second = read_bvh(path).channels
+            if second.shape != a.channels.shape or np.max(np.abs(second - a.channels)) > 1e-9:
+                problems.append(f"{path.name} differs from the first run")
     names_a = [c["name"] for c in ra["constraints"]]
     if names_a != [c["name"] for c in rb["constraints"]]:
         problems.append("the reports name different constraints")
@@ -60,6 +66,7 @@ def main(argv: list[str]) -> int:
     print(
         f"apply's output equals the source tree's ({a.n_frames} frames, "
         f"{len(names_a)} constraints, channels within 1e-5)"
+        + (", the second run's equals the first's" if again else "")
     )
     return 0
 
