@@ -40,6 +40,12 @@ def test_the_files_are_sorted_by_kind_whatever_their_order():
     assert set_stem("/x/walk.defmove.json") == "walk" and set_stem("walk.json") == "walk"
 
 
+def test_a_lone_clip_opens_with_an_empty_set(started, qtbot, clip_path):
+    w, ok = started([str(clip_path)])
+    assert ok and w.doc.clip_path == str(clip_path) and w.doc.set_path is None
+    assert w.doc.cset.constraints == () and w.errors_shown == []
+
+
 def test_a_set_then_a_clip_opens_both(started, qtbot, clip_path, set_path):
     w, ok = started([str(set_path), str(clip_path)])
     assert ok and w.doc.clip_path == str(clip_path) and w.doc.set_path == str(set_path)
