@@ -334,9 +334,12 @@ def _schema_problems(
     return out
 
 
-def _constraint_problems(c: Any, doc: Any, prefix: list[str | int]) -> list[Problem]:
+def _constraint_problems(
+    c: Any, doc: Any, prefix: list[str | int], first_goal: int = 0
+) -> list[Problem]:
     """The problems of constraint `c` (at `prefix`): of the constraint itself, goals aside,
-    and of its first goal that has any."""
+    and of its first goal that has any (from `first_goal` on: the goals before it are known
+    to be good)."""
     problems: list[Problem] = []
     piece = c
     if isinstance(c, dict):
@@ -357,7 +360,7 @@ def _constraint_problems(c: Any, doc: Any, prefix: list[str | int]) -> list[Prob
         if not (not replace.keys() - {"goals"} and _constraint_ok(piece)):
             problems += _schema_problems(_piece_validator("constraint"), piece, doc, prefix)
         if isinstance(goals, list):
-            for j, g in enumerate(goals):
+            for j, g in enumerate(goals[first_goal:], first_goal):
                 if not _goal_ok(g):
                     found = _schema_problems(
                         _piece_validator("goal"), g, doc, [*prefix, "goals", j]
@@ -393,9 +396,13 @@ def schema_check(doc: Any, path: str | None) -> None:
                     break
     if isinstance(constraints, list):
         for i, c in enumerate(constraints):
-            if isinstance(c, dict) and _constraint_ok(c) and all(map(_goal_ok, c.get("goals", ()))):
-                continue
-            found = _constraint_problems(c, doc, ["constraints", i])
+            first_goal = 0
+            if isinstance(c, dict) and _constraint_ok(c):
+                goals = c.get("goals", ())
+                first_goal = next((j for j, g in enumerate(goals) if not _goal_ok(g)), -1)
+                if first_goal < 0:
+                    continue
+            found = _constraint_problems(c, doc, ["constraints", i], first_goal)
             if found:
                 problems.append(min(found, key=lambda p: p[0]))
                 break
