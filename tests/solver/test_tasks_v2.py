@@ -449,3 +449,56 @@ def test_the_bundled_v2_demo_meets_every_level_smoothly():
         assert worst < (0.01 if c.task in ("orientation", "aim") else 6e-5 * size), c.name
     s = edit_smoothness(clip, res.clip)
     assert s.holds_beyond_original, describe(s)
+
+
+def test_a_balance_goal_with_the_masses_override_is_met_by_the_tests_own_centre_of_mass():
+    """A v2 file with `masses` on the pirouette: only the listed joints carry mass, each at the
+    midpoint of its segment (constraint-set-v2.md). The test computes that centre of mass with
+    its own FK and segment ends (the mean of a joint's children's offsets) and finds the goal
+    met within 6e-5 of the figure's size."""
+    from solver.sets.binding import bind_constraint_set
+    from solver.sets.io import constraint_set_from_dict
+
+    clip = _clip()
+    sk = clip.skeleton
+    size = skeleton_size(sk)
+    masses = {"abdomen": 20.0, "chest": 25.0, "lThigh": 10.0, "rThigh": 10.0, "lShin": 4.0}
+    doc = {
+        "format": "defmove.constraints",
+        "version": 2,
+        "units": "clip",
+        "masses": masses,
+        "constraints": [
+            {
+                "name": "balance",
+                "effector": "centre_of_mass",
+                "priority": 1,
+                "constrain": {"line": [0, 1, 0]},
+                "goals": [
+                    {
+                        "kind": "offset",
+                        "offset": [0.04 * size, 0, 0],
+                        "timing": [0.3, 0.5, 1.2, 1.4],
+                    }
+                ],
+            }
+        ],
+    }
+    bound = bind_constraint_set(constraint_set_from_dict(doc), clip)
+    res = edit_clip(clip, bound)
+
+    def com(channels):
+        pose = forward_kinematics(sk, channels)
+        total, x = 0.0, np.zeros((channels.shape[0], 3))
+        for name, m in masses.items():
+            j = sk.index(name)
+            end = np.mean([sk.offsets[c] for c in sk.children(j)], axis=0)
+            x += m * point_in_joint(pose, j, end / 2)
+            total += m
+        return x / total
+
+    x, x0 = com(res.clip.channels), com(clip.channels)
+    plateau = (clip.times >= 0.5) & (clip.times <= 1.2)
+    miss = (x - x0)[plateau][:, [0, 2]] - [0.04 * size, 0.0]
+    assert np.abs(miss).max() < 6e-5 * size
+    assert np.abs(res.errors[plateau, 0]).max() < 6e-5 * size
