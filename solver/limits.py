@@ -10,8 +10,11 @@ path, what is wrong and the limit (exit status 2, nothing written).
 from __future__ import annotations
 
 # ----------------------------------------------------------------------------- BVH files
-MAX_BVH_BYTES = 512 * 1024 * 1024
-"""A BVH file's size in bytes (512 MiB: about 6 times the text of a 100,000-frame CMU capture)."""
+MAX_BVH_BYTES = 1280 * 1024 * 1024
+"""A BVH file's size in bytes (1.25 GiB): what the writer may write of the largest clip the
+reader accepts (MAX_VALUES values of MAX_WRITTEN_VALUE_CHARS and a separator each, the
+hierarchy, the header), so that every file DefMove writes is one it reads; 16 times the text of
+a 100,000-frame CMU capture."""
 
 MAX_HIERARCHY_BYTES = 16 * 1024 * 1024
 """The text before the MOTION line (16 MiB: a 10,000-joint hierarchy is about 2 MB)."""
@@ -61,6 +64,17 @@ ROW_SLACK_BYTES = 1024
 
 MAX_HEADER_LINE_BYTES = 1024
 """A `Frames:` or `Frame Time:` line."""
+
+MAX_WRITTEN_VALUE_CHARS = 24
+"""Characters of one motion value the writer writes: ±1e9 with up to 12 decimals, else a
+double's shortest exact form (at most 24 characters). With it every row fits
+MAX_ROW_BYTES_PER_VALUE and the largest clip's text fits MAX_BVH_BYTES."""
+
+WRITTEN_HIERARCHY_CHECK_BYTES = 4 * 1024 * 1024
+"""A hierarchy of more bytes than this is also measured as the writer would write it (indented,
+every OFFSET and CHANNELS line present, names in UTF-8), which must be within
+MAX_HIERARCHY_BYTES too; a smaller one always is (at most twice its bytes, for names read as
+latin-1, plus 600 bytes a joint and End Site)."""
 
 # ----------------------------------------------------------------------------- constraint sets
 MAX_JSON_BYTES = 16 * 1024 * 1024

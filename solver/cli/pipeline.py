@@ -6,8 +6,9 @@ failure leaves no partial output and never touches an existing one.
 
 from __future__ import annotations
 
+import contextlib
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -138,13 +139,61 @@ def _same_folder(a: Path, b: Path) -> bool:
         return False
 
 
+# `progress(phase, done, total)`: "reading" (bytes of motion rows parsed), "solving" (frames
+# solved of the frames to solve), then "writing" (rows written of the clip's rows).
+Progress = Callable[[str, int, int], None]
+
+
 def _write(path: str | Path, text: str) -> None:
     from solver.files.atomic import atomic_write_text
 
-    try:
+    with _writing(path):
         atomic_write_text(path, text)
+
+
+def _write_clip(path: str | Path, clip, progress: Progress | None = None) -> None:
+    """The edited clip, formatted a chunk of rows at a time straight into the atomic file."""
+    from solver.files.bvh import write_bvh
+
+    rows = None if progress is None else (lambda done, total: progress("writing", done, total))
+    with _writing(path):
+        write_bvh(clip, path, progress=rows)
+
+
+@contextlib.contextmanager
+def _writing(path: str | Path):
+    try:
+        yield
     except OSError as exc:  # e.g. a read-only folder: the user named a place we cannot write
         raise InputError(f"cannot write the file: {exc.strerror or exc}", os.fspath(path)) from None
+
+
+def check_readable_values(clip, clip_path=None, set_path=None) -> None:
+    """Refuse (`NonFiniteOutputError`, nothing written) an edited clip holding a value beyond
+    the ±`MAX_ABS_BVH_NUMBER` the reader accepts: its file could not be read back (a target
+    far away, within the set's limits, can drive the root there). Names the first such column
+    and the frame of its largest value."""
+    import numpy as np
+
+    from solver import limits
+    from solver.errors import NonFiniteOutputError
+
+    size = np.abs(clip.channels)
+    columns = np.flatnonzero(size.max(axis=0, initial=0.0) > limits.MAX_ABS_BVH_NUMBER)
+    if columns.size == 0:
+        return
+    column = int(columns[0])
+    frame = int(np.argmax(size[:, column]))
+    sk = clip.skeleton
+    joint = int(sk.channel_joint[column])
+    name = f"{sk.names[joint]}.{sk.channel_names(joint)[column - sk.columns(joint).start]}"
+    value = clip.channels[frame, column]
+    raise NonFiniteOutputError(
+        f"the solve{f' with {set_path}' if set_path else ''} gives {name} the value {value:.6g}, "
+        f"beyond the ±{limits.MAX_ABS_BVH_NUMBER:g} a BVH file may hold: nothing written",
+        None if clip_path is None else str(clip_path),
+        f"frame {frame}",
+    )
 
 
 def apply_set(
@@ -156,21 +205,27 @@ def apply_set(
     set_path: str | None = None,
     up: str | None = None,
     plant_feet: bool = False,
+    progress: Progress | None = None,
 ) -> ApplySummary:
     """Read `clip_path`, apply `cset`, write the edited clip (and the report) atomically.
 
     `clip_units` and `up` override the clip's detected unit and up axis ("auto" or None:
     detect); the up axis decides the height the unit is judged by. `plant_feet`: the clip's
     foot contacts are detected and planted at priority 1 above the set (`solver.contacts`);
-    the report then gains `"foot_drift"`."""
+    the report then gains `"foot_drift"`. `progress(phase, done, total)`, when given, hears
+    how the solve and the writing advance (`Progress`).
+
+    Memory: the clip, the edited clip and the solver's working arrays; the output's text is
+    formatted a chunk at a time into the atomic file, never held whole (docs/limits.md)."""
     from solver.cli.report import check_finite_result, dump_report, edit_report
-    from solver.files.bvh import format_bvh, read_bvh
+    from solver.files.bvh import read_bvh
     from solver.ik import kernels
     from solver.ik.edit import edit_clip
     from solver.sets.binding import bind_constraint_set
 
     check_output_paths([clip_path, set_path or cset.source], [output, report])
-    clip = read_bvh(clip_path)
+    reading = None if progress is None else (lambda done, total: progress("reading", done, total))
+    clip = read_bvh(clip_path, progress=reading)
     detection = None
     if plant_feet:
         from solver.contacts.cli import planted_set
@@ -185,9 +240,10 @@ def apply_set(
     )
     # Load (or on a fresh install, compile) the kernels first: solve_seconds is the solve.
     kernels.warm_up()
-    result = edit_clip(clip, bound)
+    solving = None if progress is None else (lambda done, total: progress("solving", done, total))
+    result = edit_clip(clip, bound, progress=solving)
     check_finite_result(result, clip_path, set_path or cset.source)  # nothing written if not
-    text = format_bvh(result.clip)
+    check_readable_values(result.clip, clip_path, set_path or cset.source)
     report_text = None
     if report is not None:
         doc = edit_report(clip, result.clip, bound, result.errors, result.solve_seconds)
@@ -196,7 +252,7 @@ def apply_set(
 
             doc["foot_drift"] = drift_report(detection, clip, result.clip)
         report_text = dump_report(doc, report)
-    _write(output, text)
+    _write_clip(output, result.clip, progress)
     if report_text is not None:
         _write(report, report_text)
     maxima = {
@@ -220,6 +276,7 @@ def apply_files(
     clip_units: str | None = None,
     up: str | None = None,
     plant_feet: bool = False,
+    progress: Progress | None = None,
 ) -> ApplySummary:
     from solver.sets.io import load_constraint_set
 
@@ -234,4 +291,5 @@ def apply_files(
         set_path=str(set_path),
         up=up,
         plant_feet=plant_feet,
+        progress=progress,
     )

@@ -23,7 +23,7 @@ import secrets
 import signal
 import tempfile
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 # Held while an output has a temporary name: whoever ends the process from another thread (the
@@ -71,14 +71,22 @@ if hasattr(os, "register_at_fork"):
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     """Write `data` to `path` atomically (see the module docstring)."""
+    atomic_write_chunks(path, (data,))
+
+
+def atomic_write_chunks(path: str | os.PathLike[str], chunks: Iterable[bytes]) -> None:
+    """Write the concatenation of `chunks` to `path` atomically, one chunk at a time (the whole
+    is never held in memory). An exception raised while `chunks` is iterated, or an interrupt,
+    leaves nothing behind and any existing file untouched, as a failed write does."""
     target = Path(path)
     folder = target.parent
     fd = _open_unnamed(folder)
     if fd is None:
-        _write_named_temporary(target, folder, data)
+        _write_named_temporary(target, folder, chunks)
         return
     try:
-        _write_all(fd, data)
+        for chunk in chunks:
+            _write_all(fd, chunk)
         with contextlib.suppress(FileNotFoundError):
             os.fchmod(fd, target.stat().st_mode & 0o777)  # an existing output keeps its mode
         os.fsync(fd)
@@ -144,12 +152,13 @@ def _link_over(fd: int, name: str, dir_fd: int) -> None:
         raise
 
 
-def _write_named_temporary(target: Path, folder: Path, data: bytes) -> None:
+def _write_named_temporary(target: Path, folder: Path, chunks: Iterable[bytes]) -> None:
     with signals_deferred():
         fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
         try:
             with os.fdopen(fd, "wb") as tmp:
-                tmp.write(data)
+                for chunk in chunks:
+                    tmp.write(chunk)
                 tmp.flush()
                 os.fsync(tmp.fileno())
             if target.exists():

@@ -27,7 +27,7 @@ import io
 import logging
 import os
 import re
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import BinaryIO
 
@@ -88,8 +88,13 @@ class MotionDecl:
 
 
 # --------------------------------------------------------------------------- entry points
-def read_bvh(path: str | os.PathLike[str]) -> Clip:
-    """Read a BVH file (hierarchy decoded as UTF-8, falling back to latin-1). Never writes to it."""
+def read_bvh(
+    path: str | os.PathLike[str], progress: Callable[[int, int], None] | None = None
+) -> Clip:
+    """Read a BVH file (hierarchy decoded as UTF-8, falling back to latin-1). Never writes to it.
+
+    `progress(done, total)`, when given, hears the bytes of motion rows parsed so far after each
+    chunk of them."""
     name = os.fspath(path)
     try:
         with open(name, "rb") as f:
@@ -100,7 +105,7 @@ def read_bvh(path: str | os.PathLike[str]) -> Clip:
         raise _too_big(os.stat(name).st_size, name)
     holder = [data]
     del data  # the parser drops the bytes once the rows are read
-    return _parse(holder, name)
+    return _parse(holder, name, progress)
 
 
 def read_limited(f: BinaryIO, limit: int) -> bytes | None:
@@ -129,12 +134,15 @@ def parse_bvh(text: str, path: str | None = None) -> Clip:
 
 def _too_big(size: int, path: str | None) -> BVHError:
     return BVHError(
-        f"file too large: {size:,} bytes; the limit is {limits.MAX_BVH_BYTES:,} bytes (512 MiB)",
+        f"file too large: {size:,} bytes; the limit is {limits.MAX_BVH_BYTES:,} bytes "
+        f"({limits.MAX_BVH_BYTES / 2**30:g} GiB)",
         path,
     )
 
 
-def _parse(holder: list[bytes], path: str | None) -> Clip:
+def _parse(
+    holder: list[bytes], path: str | None, progress: Callable[[int, int], None] | None = None
+) -> Clip:
     data = holder.pop()
     start = len(_BOM) if data.startswith(_BOM) else 0
     if b"\r" in data:
@@ -145,7 +153,11 @@ def _parse(holder: list[bytes], path: str | None) -> Clip:
     if nul >= 0:
         raise BVHError("binary data (NUL byte): not a BVH text file", path, _line_of(data, nul))
     m = _MOTION_LINE.search(data, start)
-    hierarchy_end = len(data) if m is None else m.start()
+    # The match's offsets only: a match object holds the bytes it searched, which `del data`
+    # below must free (held, they were a third of the reader's peak).
+    motion_at = None if m is None else (m.start(), m.end())
+    del m
+    hierarchy_end = len(data) if motion_at is None else motion_at[0]
     if hierarchy_end - start > limits.MAX_HIERARCHY_BYTES:
         raise BVHError(
             f"the hierarchy (the text before MOTION) is over the limit of "
@@ -154,13 +166,35 @@ def _parse(holder: list[bytes], path: str | None) -> Clip:
             _line_of(data, start + limits.MAX_HIERARCHY_BYTES),
         )
     joints = _parse_hierarchy(_decode(data[start:hierarchy_end]), path)
-    if m is None:
+    if motion_at is None:
         raise BVHError("no MOTION section after the hierarchy", path, _line_of(data, len(data)))
-    motion = _parse_motion_header(data, m.end(), _line_of(data, m.start()), path)
+    motion = _parse_motion_header(data, motion_at[1], _line_of(data, motion_at[0]), path)
     skeleton = _skeleton(joints, path)
-    channels, decimals = _parse_rows(data, motion, skeleton, path)
+    if hierarchy_end - start > limits.WRITTEN_HIERARCHY_CHECK_BYTES:
+        _check_written_hierarchy(skeleton, path, joints[0].line)
+    channels, decimals = _parse_rows(data, motion, skeleton, path, progress)
     del data  # before the Clip copies the channels: the peak stays file + 2 channel arrays
     return _build(joints, skeleton, motion, channels, decimals, path)
+
+
+def _check_written_hierarchy(skeleton: Skeleton, path: str | None, line: int) -> None:
+    """Refuse a hierarchy that the writer would write over MAX_HIERARCHY_BYTES (indented, each
+    OFFSET and CHANNELS line written, names in UTF-8): every clip read can be written and read
+    back (only a large hierarchy can grow past the limit: limits.WRITTEN_HIERARCHY_CHECK_BYTES)."""
+    from solver.files.bvh_writer import hierarchy_bytes
+
+    try:
+        size = hierarchy_bytes(skeleton)
+    except ValueError:  # a name the writer refuses: writing it says so
+        return
+    if size > limits.MAX_HIERARCHY_BYTES:
+        raise BVHError(
+            f"the hierarchy as DefMove writes it (indented, every OFFSET and CHANNELS line, names "
+            f"in UTF-8) would take {size:,} bytes, over the limit of "
+            f"{limits.MAX_HIERARCHY_BYTES:,} bytes (16 MiB)",
+            path,
+            line,
+        )
 
 
 def _decode(data: bytes) -> str:
@@ -524,7 +558,11 @@ def _row_limits(skeleton: Skeleton) -> tuple[int, str]:
 
 
 def _parse_rows(
-    data: bytes, motion: MotionDecl, skeleton: Skeleton, path: str | None
+    data: bytes,
+    motion: MotionDecl,
+    skeleton: Skeleton,
+    path: str | None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> tuple[np.ndarray, int | None]:
     """Motion rows -> (F, C) float array and the printed precision (None: exponent notation).
 
@@ -572,6 +610,8 @@ def _parse_rows(
             )
         line_no += chunk.count(b"\n")
         pos = stop
+        if progress is not None:
+            progress(pos - motion.rows_start, end - motion.rows_start)
     if C == 0:
         frames = motion.frames_declared
         if frames > max_rows:
