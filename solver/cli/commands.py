@@ -12,6 +12,7 @@ import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
+from typing import ClassVar
 
 from solver.cli.main import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, print_json
 from solver.errors import InputError
@@ -73,15 +74,22 @@ def run_info(args: argparse.Namespace) -> int:
 def run_apply(args: argparse.Namespace) -> int:
     from solver.cli.pipeline import apply_files
 
-    summary = apply_files(
-        args.clip,
-        args.set,
-        args.output,
-        args.report,
-        args.clip_units,
-        up=args.up,
-        plant_feet=args.plant_feet,
-    )
+    show = getattr(args, "progress", None)
+    progress = PhaseProgress() if (show is None and _stderr_is_tty()) or show else None
+    try:
+        summary = apply_files(
+            args.clip,
+            args.set,
+            args.output,
+            args.report,
+            args.clip_units,
+            up=args.up,
+            plant_feet=args.plant_feet,
+            progress=progress,
+        )
+    finally:
+        if progress is not None:
+            progress.close()
     print(
         f"wrote {summary.output}: {summary.solved_frames} of {summary.frames} frames solved "
         f"in {summary.solve_seconds:.2f} s",
@@ -233,16 +241,35 @@ def _file_state(path: str | None) -> tuple[int, int, int, int] | None:
     return None if st is None else (st.st_dev, st.st_ino, st.st_mtime_ns, st.st_size)
 
 
-class ProgressBar:
-    """A one-line progress bar on stderr (plain lines when stderr is not a terminal)."""
+def _stderr_is_tty() -> bool:
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):  # replaced or closed
+        return False
 
-    def __init__(self, total: int, stream=sys.stderr):
+
+class ProgressBar:
+    """A one-line progress bar on stderr (plain lines when stderr is not a terminal).
+
+    `interval`: the least seconds between two lines drawn before the end (0: every step), for
+    work that reports often (`apply`'s solve and writing)."""
+
+    def __init__(self, total: int, stream=None, interval: float = 0.0):
+        stream = sys.stderr if stream is None else stream
         self.total, self.done, self.stream = total, 0, stream
         self.tty = hasattr(stream, "isatty") and stream.isatty()
         self.start = time.perf_counter()
+        self.interval, self.drawn_at = interval, -float("inf")
 
     def step(self, label: str) -> None:
-        self.done += 1
+        self.update(self.done + 1, label)
+
+    def update(self, done: int, label: str) -> None:
+        self.done = done
+        now = time.perf_counter()
+        if done < self.total and now - self.drawn_at < self.interval:
+            return
+        self.drawn_at = now
         frac = self.done / max(self.total, 1)
         bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
         line = f"[{bar}] {self.done}/{self.total} {label}"
@@ -259,6 +286,36 @@ class ProgressBar:
         if self.tty and 0 < self.done < self.total:
             self.stream.write("\n")
             self.stream.flush()
+
+
+class PhaseProgress:
+    """`apply`'s progress (`solver.cli.pipeline.Progress`): a `ProgressBar` per phase, redrawn
+    at most 10 times a second on a terminal, once a second in plain lines (`--progress` into a
+    file or a pipe)."""
+
+    LABELS: ClassVar = {"reading": "MB read", "solving": "frames solved", "writing": "rows written"}
+    MB: ClassVar = {"reading"}  # counted in bytes, shown in MB (a clip under 1 MB shows none)
+
+    def __init__(self, stream=None):
+        self.stream = sys.stderr if stream is None else stream
+        self.phase: str | None = None
+        self.bar: ProgressBar | None = None
+
+    def __call__(self, phase: str, done: int, total: int) -> None:
+        if phase in self.MB:
+            done, total = done >> 20, total >> 20
+        if total <= 0:  # nothing to do in this phase (no frame to solve)
+            return
+        if phase != self.phase or self.bar is None or self.bar.total != total:
+            self.close()
+            self.phase = phase
+            self.bar = ProgressBar(total, self.stream)
+            self.bar.interval = 0.1 if self.bar.tty else 1.0
+        self.bar.update(done, self.LABELS.get(phase, phase))
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def run_batch(args: argparse.Namespace) -> int:

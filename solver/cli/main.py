@@ -185,6 +185,13 @@ def _parser() -> argparse.ArgumentParser:
     apply.add_argument("--report", metavar="REPORT.json", help="write per-frame errors as JSON")
     _clip_options(apply, "--clip-units")
     apply.add_argument("--plant-feet", action="store_true", help=_PLANT_HELP)
+    apply.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="show the solve's and the writing's progress on stderr (default: when stderr is a "
+        "terminal)",
+    )
 
     batch = sub.add_parser("batch", help="apply a constraint set to many clips in parallel")
     batch.add_argument("set", metavar="SET.json")
