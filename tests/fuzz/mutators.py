@@ -258,6 +258,36 @@ def bvh_offsets(ch: Chooser, data: bytes, big: bool) -> bytes:
     return re.sub(rb"OFFSET[^\n]*", b"OFFSET " + value, data, count=ch.integer(1, 20))
 
 
+def bvh_long_decimals(ch: Chooser, data: bytes, big: bool) -> bytes:
+    """Motion values with many decimals: the writer prints every value at the source's
+    precision, so one long value decides the width of every row written (docs/limits.md)."""
+    cut = data.find(b"Frame Time:")
+    if cut < 0:
+        return data
+    start = data.find(b"\n", cut) + 1
+    tokens = data[start:].split(b" ")
+    for _ in range(size(ch, big, 3, 200)):
+        if tokens:
+            k = ch.integer(0, len(tokens) - 1)
+            tail = b"\n" if tokens[k].endswith(b"\n") else b""
+            digits = ch.integer(1, 5000 if big else 400)
+            tokens[k] = (
+                choice(ch, [b"", b"-"]) + b"%d." % ch.integer(0, 10**9) + b"7" * digits + tail
+            )
+    return data[:start] + b" ".join(tokens)
+
+
+def bvh_names(ch: Chooser, data: bytes, big: bool) -> bytes:
+    """A joint renamed to a name that is hard to write back (braces, spaces, non-ASCII)."""
+    joints = list(re.finditer(rb"(?:JOINT|ROOT)[ \t]+([^\n{]*)", data[:200_000]))
+    if not joints:
+        return data
+    m = choice(ch, joints)
+    names = [b"a{", b"{", b"x}y", b"a {", b"}", b"\xe9t\xe9", "\u00e9\u4e2d".encode(), b"a\tb"]
+    name = choice(ch, names) + b"%d" % ch.integer(0, 9)
+    return data[: m.start(1)] + name + data[m.end(1) :]
+
+
 BVH_MUTATORS: tuple[Callable[[Chooser, bytes, bool], bytes], ...] = (
     bvh_flip,
     bvh_truncate,
@@ -270,6 +300,8 @@ BVH_MUTATORS: tuple[Callable[[Chooser, bytes, bool], bytes], ...] = (
     bvh_extreme_rows,
     bvh_many_frames,
     bvh_offsets,
+    bvh_long_decimals,
+    bvh_names,
 )
 
 

@@ -60,10 +60,30 @@ def _bad_message(exc: InputError, path: str, what: str) -> Finding | None:
     return None
 
 
-def _timed(fn, *args) -> tuple[Any, float]:
+STOPPED = object()
+
+
+def _step(
+    fn, size: int, name: str, what: str, doing: str, refusing: str
+) -> tuple[Any, Finding | None]:
+    """`fn()` judged: (its value, None) when it returns within the budget of an input of `size`
+    bytes; else (STOPPED, what it found): a ConstraintSetError is a refusal, whose message must
+    name `name` (`what` says which step refused), another exception a crash, and past the
+    budget a hang (`doing`, or `refusing` when it was refused)."""
     t0 = time.perf_counter()
-    out = fn(*args)
-    return out, time.perf_counter() - t0
+    try:
+        value = fn()
+    except ConstraintSetError as exc:
+        seconds = time.perf_counter() - t0
+        if seconds > budget(size):
+            return STOPPED, _hang(seconds, refusing)
+        return STOPPED, _bad_message(exc, name, what)
+    except Exception as exc:
+        return STOPPED, _crash(exc)
+    seconds = time.perf_counter() - t0
+    if seconds > budget(size):
+        return STOPPED, _hang(seconds, doing)
+    return value, None
 
 
 def budget(size: int) -> float:
@@ -145,19 +165,10 @@ def check_set(text: str, bind: bool = True) -> Finding | None:
     from solver.sets.io import dump_constraint_set, parse_constraint_set, round_timings
 
     name = "fuzz.json"
-    t0 = time.perf_counter()
-    try:
-        cset = parse_constraint_set(text, name)
-    except ConstraintSetError as exc:
-        seconds = time.perf_counter() - t0
-        if seconds > budget(len(text)):
-            return _hang(seconds, "refusing a set")
-        return _bad_message(exc, name, "set")
-    except Exception as exc:
-        return _crash(exc)
-    seconds = time.perf_counter() - t0
-    if seconds > budget(len(text)):
-        return _hang(seconds, "reading a set")
+    read = lambda: parse_constraint_set(text, name)  # noqa: E731
+    cset, found = _step(read, len(text), name, "set", "reading a set", "refusing a set")
+    if cset is STOPPED:
+        return found
     try:
         again = parse_constraint_set(dump_constraint_set(cset), name)
     except Exception as exc:
@@ -168,17 +179,8 @@ def check_set(text: str, bind: bool = True) -> Finding | None:
         return Finding("crash", "set round trip changed the set", "")
     if not bind:
         return None
-    t0 = time.perf_counter()
-    try:
-        bind_constraint_set(cset, demo_clip(), path=name)
-    except ConstraintSetError as exc:
-        return _bad_message(exc, name, "binding")
-    except Exception as exc:
-        return _crash(exc)
-    seconds = time.perf_counter() - t0
-    if seconds > budget(len(text)):
-        return _hang(seconds, "binding a set")
-    return None
+    bind = lambda: bind_constraint_set(cset, demo_clip(), path=name)  # noqa: E731
+    return _step(bind, len(text), name, "binding", "binding a set", "refusing to bind a set")[1]
 
 
 def _strict_json(text: str) -> Any:

@@ -4,9 +4,10 @@ the demo clip, and every output is finite (the clip, its text, a strict-JSON rep
 from __future__ import annotations
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.fuzz.ci import FUZZ
 from tests.fuzz.mutators import HypothesisChooser, mutate_set, set_seeds
 from tests.fuzz.oracle import check_apply
 
@@ -23,12 +24,7 @@ def test_every_seed_set_applies_finitely(index):
     assert check_apply(set_seeds()[index]) is None
 
 
-@settings(
-    max_examples=25,
-    deadline=None,
-    database=None,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-)
+@settings(FUZZ, max_examples=25)
 @given(st.data())
 def test_mutated_sets_apply_finitely_or_are_refused(data):
     finding = check_apply(mutate_set(HypothesisChooser(data)))

@@ -3,18 +3,12 @@ finite clip within the limits that round-trips. Bounded and derandomized in CI (
 
 from __future__ import annotations
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.fuzz.ci import FUZZ
 from tests.fuzz.mutators import BVH_MUTATORS, HypothesisChooser, clip_seeds, mutate_bvh
 from tests.fuzz.oracle import check_bvh
-
-FUZZ = settings(
-    max_examples=250,
-    deadline=None,
-    database=None,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-)
 
 
 @FUZZ

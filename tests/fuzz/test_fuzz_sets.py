@@ -5,18 +5,12 @@ Bounded and derandomized in CI (conftest)."""
 
 from __future__ import annotations
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.fuzz.ci import FUZZ
 from tests.fuzz.mutators import HypothesisChooser, mutate_set
 from tests.fuzz.oracle import check_set
-
-FUZZ = settings(
-    max_examples=250,
-    deadline=None,
-    database=None,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-)
 
 
 @FUZZ
