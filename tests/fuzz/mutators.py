@@ -437,6 +437,13 @@ def set_extreme(ch: Chooser, doc: Any, big: bool) -> Any:
     return doc
 
 
+def _first_goals(constraint: dict) -> Any:
+    """A constraint's first 3 goals, or its `goals` as they are when they are not a list (a
+    mutated set may hold null or a number there)."""
+    goals = constraint.get("goals", [])
+    return goals[:3] if isinstance(goals, list) else goals
+
+
 def set_grow(ch: Chooser, doc: Any, big: bool) -> Any:
     """A long list: many goals, constraints, joint limits or recruit names."""
     n = size(ch, big, 50, 150_000)
@@ -448,7 +455,7 @@ def set_grow(ch: Chooser, doc: Any, big: bool) -> Any:
             c["goals"] = c["goals"] * (n // len(c["goals"]) + 1)
     elif kind == 1 and isinstance(constraints, list) and constraints:
         doc["constraints"] = [  # copies keep 3 goals: grown goals times grown constraints
-            dict(c, name=f"c{i}", goals=c.get("goals", [])[:3]) if isinstance(c, dict) else c
+            dict(c, name=f"c{i}", goals=_first_goals(c)) if isinstance(c, dict) else c
             for i, c in enumerate(constraints * (n // len(constraints) + 1))
         ]
     elif kind == 2 and isinstance(doc, dict):

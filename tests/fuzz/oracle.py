@@ -144,6 +144,12 @@ def check_bvh(data: bytes) -> Finding | None:
         return Finding("crash", "round trip changed the values", "")
     if again.skeleton.names != clip.skeleton.names:
         return Finding("crash", "round trip changed the names", "")
+    if [(j.offset, j.end_sites) for j in again.skeleton.joints] != [
+        (j.offset, j.end_sites) for j in clip.skeleton.joints
+    ]:
+        return Finding("crash", "round trip changed the offsets", "")
+    if again.frame_time != clip.frame_time:
+        return Finding("crash", "round trip changed the frame time", "")
     return None
 
 
