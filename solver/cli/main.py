@@ -197,6 +197,13 @@ def _parser() -> argparse.ArgumentParser:
     _clip_options(apply, "--clip-units")
     apply.add_argument("--plant-feet", action="store_true", help=_PLANT_HELP)
     _plant_options(apply)
+    apply.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="show the solve's and the writing's progress on stderr (default: when stderr is a "
+        "terminal)",
+    )
 
     batch = sub.add_parser("batch", help="apply a constraint set to many clips in parallel")
     batch.add_argument("set", metavar="SET.json")

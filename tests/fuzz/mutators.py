@@ -258,6 +258,36 @@ def bvh_offsets(ch: Chooser, data: bytes, big: bool) -> bytes:
     return re.sub(rb"OFFSET[^\n]*", b"OFFSET " + value, data, count=ch.integer(1, 20))
 
 
+def bvh_long_decimals(ch: Chooser, data: bytes, big: bool) -> bytes:
+    """Motion values with many decimals: the writer prints every value at the source's
+    precision, so one long value decides the width of every row written (docs/limits.md)."""
+    cut = data.find(b"Frame Time:")
+    if cut < 0:
+        return data
+    start = data.find(b"\n", cut) + 1
+    tokens = data[start:].split(b" ")
+    for _ in range(size(ch, big, 3, 200)):
+        if tokens:
+            k = ch.integer(0, len(tokens) - 1)
+            tail = b"\n" if tokens[k].endswith(b"\n") else b""
+            digits = ch.integer(1, 5000 if big else 400)
+            tokens[k] = (
+                choice(ch, [b"", b"-"]) + b"%d." % ch.integer(0, 10**9) + b"7" * digits + tail
+            )
+    return data[:start] + b" ".join(tokens)
+
+
+def bvh_names(ch: Chooser, data: bytes, big: bool) -> bytes:
+    """A joint renamed to a name that is hard to write back (braces, spaces, non-ASCII)."""
+    joints = list(re.finditer(rb"(?:JOINT|ROOT)[ \t]+([^\n{]*)", data[:200_000]))
+    if not joints:
+        return data
+    m = choice(ch, joints)
+    names = [b"a{", b"{", b"x}y", b"a {", b"}", b"\xe9t\xe9", "\u00e9\u4e2d".encode(), b"a\tb"]
+    name = choice(ch, names) + b"%d" % ch.integer(0, 9)
+    return data[: m.start(1)] + name + data[m.end(1) :]
+
+
 BVH_MUTATORS: tuple[Callable[[Chooser, bytes, bool], bytes], ...] = (
     bvh_flip,
     bvh_truncate,
@@ -270,6 +300,8 @@ BVH_MUTATORS: tuple[Callable[[Chooser, bytes, bool], bytes], ...] = (
     bvh_extreme_rows,
     bvh_many_frames,
     bvh_offsets,
+    bvh_long_decimals,
+    bvh_names,
 )
 
 
@@ -405,6 +437,13 @@ def set_extreme(ch: Chooser, doc: Any, big: bool) -> Any:
     return doc
 
 
+def _first_goals(constraint: dict) -> Any:
+    """A constraint's first 3 goals, or its `goals` as they are when they are not a list (a
+    mutated set may hold null or a number there)."""
+    goals = constraint.get("goals", [])
+    return goals[:3] if isinstance(goals, list) else goals
+
+
 def set_grow(ch: Chooser, doc: Any, big: bool) -> Any:
     """A long list: many goals, constraints, joint limits or recruit names."""
     n = size(ch, big, 50, 150_000)
@@ -416,7 +455,7 @@ def set_grow(ch: Chooser, doc: Any, big: bool) -> Any:
             c["goals"] = c["goals"] * (n // len(c["goals"]) + 1)
     elif kind == 1 and isinstance(constraints, list) and constraints:
         doc["constraints"] = [  # copies keep 3 goals: grown goals times grown constraints
-            dict(c, name=f"c{i}", goals=c.get("goals", [])[:3]) if isinstance(c, dict) else c
+            dict(c, name=f"c{i}", goals=_first_goals(c)) if isinstance(c, dict) else c
             for i, c in enumerate(constraints * (n // len(constraints) + 1))
         ]
     elif kind == 2 and isinstance(doc, dict):
