@@ -155,6 +155,16 @@ def _write(path: str | Path, text: str | bytes) -> None:
         raise InputError(f"cannot write the file: {exc.strerror or exc}", os.fspath(path)) from None
 
 
+@dataclass(frozen=True)
+class EditedClip:
+    """What one clip's edit gives: the output's bytes, the report's (None without one) and the
+    summary; nothing written yet."""
+
+    output: bytes
+    report: bytes | None
+    summary: ApplySummary
+
+
 def apply_set(
     clip_path: str | Path,
     cset: ConstraintSet,
@@ -171,18 +181,59 @@ def apply_set(
     detect); the up axis decides the height the unit is judged by. `plant_feet`: the clip's
     foot contacts are detected (with its thresholds when it is a `PlantOptions`) and planted
     at priority 1 above the set (`solver.contacts`); the report then gains `"foot_drift"`."""
+    from solver.files.bvh import read_bvh_bytes
+    from solver.files.formats import output_format
+
+    check_output_paths([clip_path, set_path or cset.source], [output, report])
+    output_format(output)  # an unknown extension is refused before anything is read
+    edited = edit_clip_bytes(
+        read_bvh_bytes(clip_path),
+        os.fspath(clip_path),
+        cset,
+        output,
+        report,
+        clip_units,
+        set_path=set_path,
+        up=up,
+        plant_feet=plant_feet,
+    )
+    write_edited(edited, output, report)
+    return edited.summary
+
+
+def write_edited(edited: EditedClip, output: str | Path, report: str | Path | None) -> None:
+    """Write an edit's output (then its report) atomically."""
+    _write(output, edited.output)
+    if edited.report is not None and report is not None:
+        _write(report, edited.report)
+
+
+def edit_clip_bytes(
+    data: bytes,
+    clip_name: str,
+    cset: ConstraintSet,
+    output: str | Path,
+    report: str | Path | None = None,
+    clip_units: str | None = None,
+    set_path: str | None = None,
+    up: str | None = None,
+    plant_feet: bool | PlantOptions = False,
+) -> EditedClip:
+    """The edit of one clip, from the bytes of its BVH file to the output's bytes (and the
+    report's): the work of `apply`, of each local batch job and of each task on a Dask cluster.
+    Reads and writes no file: `clip_name` names the clip in messages, `output` and `report`
+    only give the format (by extension) and the glTF's name. Options as `apply_set`'s."""
     import numpy as np
 
     from solver.cli.report import check_finite_result, dump_report, edit_report
-    from solver.files.bvh import read_bvh
-    from solver.files.formats import encode_clip, output_format
+    from solver.files.bvh import parse_bvh_bytes
+    from solver.files.formats import encode_clip
     from solver.ik import kernels
     from solver.ik.edit import edit_clip
     from solver.sets.binding import bind_constraint_set
 
-    check_output_paths([clip_path, set_path or cset.source], [output, report])
-    output_format(output)  # an unknown extension is refused before anything is read
-    clip = read_bvh(clip_path)
+    clip = parse_bvh_bytes(data, clip_name)
+    del data  # the caller's copy aside, the bytes are no longer needed
     detection = None
     if plant_feet:
         from solver.contacts.cli import planted_set
@@ -201,7 +252,7 @@ def apply_set(
     kernels.warm_up()
     result = edit_clip(clip, bound)
     # Nothing written if not finite (an aim's NaN, no direction on that frame, is let through).
-    check_finite_result(result, clip_path, set_path or cset.source, bound)
+    check_finite_result(result, clip_name, set_path or cset.source, bound)
     text = encode_clip(result.clip, output, _output_units(clip, output, clip_units, up))
     report_text = None
     if report is not None:
@@ -212,22 +263,20 @@ def apply_set(
             from solver.contacts.plant import drift_report
 
             doc["foot_drift"] = drift_report(detection, clip, result.clip)
-        report_text = dump_report(doc, report)
-    _write(output, text)
-    if report_text is not None:
-        _write(report, report_text)
+        report_text = dump_report(doc, report).encode("utf-8")
     maxima = {  # fmax: an aim's NaN frames (no direction) do not count
         c.name: float(np.fmax.reduce(result.errors[:, k], initial=0.0))
         for k, c in enumerate(bound.constraints)
     }
-    return ApplySummary(
-        clip=str(clip_path),
+    summary = ApplySummary(
+        clip=clip_name,
         output=str(output),
         frames=clip.n_frames,
         solved_frames=int(result.solved.sum()),
         solve_seconds=result.solve_seconds,
         max_error_per_constraint=maxima,
     )
+    return EditedClip(text, report_text, summary)
 
 
 def apply_files(

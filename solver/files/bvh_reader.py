@@ -91,6 +91,14 @@ class MotionDecl:
 def read_bvh(path: str | os.PathLike[str]) -> Clip:
     """Read a BVH file (hierarchy decoded as UTF-8, falling back to latin-1). Never writes to it."""
     name = os.fspath(path)
+    holder = [read_bvh_bytes(name)]  # the parser drops the bytes once the rows are read
+    return _parse(holder, name)
+
+
+def read_bvh_bytes(path: str | os.PathLike[str]) -> bytes:
+    """The bytes of the BVH file `path`, refused as `read_bvh` refuses a file it cannot read or
+    one over the size limit (what `batch` on a cluster sends to a worker)."""
+    name = os.fspath(path)
     try:
         with open(name, "rb") as f:
             data = read_limited(f, limits.MAX_BVH_BYTES)
@@ -98,9 +106,15 @@ def read_bvh(path: str | os.PathLike[str]) -> Clip:
         raise BVHError(f"cannot read file: {e.strerror or e}", name) from None
     if data is None:
         raise _too_big(os.stat(name).st_size, name)
-    holder = [data]
-    del data  # the parser drops the bytes once the rows are read
-    return _parse(holder, name)
+    return data
+
+
+def parse_bvh_bytes(data: bytes, path: str | None = None) -> Clip:
+    """Parse the bytes of a BVH file (as `read_bvh` reads them) into a Clip; `path` is only used
+    in messages and as `Clip.source`."""
+    if len(data) > limits.MAX_BVH_BYTES:
+        raise _too_big(len(data), path)
+    return _parse([data], path)
 
 
 def read_limited(f: BinaryIO, limit: int) -> bytes | None:
