@@ -152,12 +152,18 @@ def _batch_job(
         return "ok", apply_set(
             clip, cset, output, report, units, set_path=set_path, up=up, plant_feet=plant_feet
         )
-    except InputError as exc:
+    except Exception as exc:
+        return job_failure(clip, exc)
+
+
+def job_failure(clip: str, exc: Exception) -> tuple[str, str]:
+    """A batch job's failure as batch reports it: ("bad", message) for bad input (exit 2),
+    ("internal", message) for anything else (exit 1); the message names the clip."""
+    if isinstance(exc, InputError):
         # Name the clip when the message names another file (the set, the output).
         same = exc.path is not None and os.fspath(exc.path) == os.fspath(clip)
         return "bad", str(exc) if same else f"{clip}: {exc}"
-    except Exception as exc:
-        return "internal", f"{clip}: internal error: {type(exc).__name__}: {exc}"
+    return "internal", f"{clip}: internal error: {type(exc).__name__}: {exc}"
 
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
@@ -313,6 +319,11 @@ def run_batch(args: argparse.Namespace) -> int:
 def _prepare_and_run(args, clips, outputs, bar, results) -> None:
     from solver.sets.io import load_constraint_set
 
+    on_cluster = bool(getattr(args, "cluster", None) or getattr(args, "scheduler", None))
+    if on_cluster:  # batch on Dask: solver/cli/cluster.py
+        from solver.cli.cluster import check_options
+
+        check_options(args)  # e.g. no Dask: refused (exit 2) before anything is read
     load_constraint_set(args.set)  # a bad set is refused before any clip is touched
     from solver.contacts.cli import plant_options
 
@@ -322,6 +333,11 @@ def _prepare_and_run(args, clips, outputs, bar, results) -> None:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"cannot create the folder: {exc.strerror or exc}", str(out_dir)) from None
+    if on_cluster:
+        from solver.cli.cluster import run_on_cluster
+
+        run_on_cluster(args, clips, outputs, bar, results)
+        return
     jobs = max(1, min(args.jobs or os.cpu_count() or 1, len(clips)))
     _run_jobs(args, clips, outputs, jobs, bar, results)
 

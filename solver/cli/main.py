@@ -210,6 +210,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     batch.add_argument("--plant-feet", action="store_true", help=_PLANT_HELP)
     _plant_options(batch)
+    from solver.cli.cluster import add_arguments as cluster_arguments  # --cluster, --scheduler
+
+    cluster_arguments(batch)
 
     validate = sub.add_parser("validate", help="check a constraint set (against a clip)")
     validate.add_argument("set", metavar="SET.json")
