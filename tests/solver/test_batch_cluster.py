@@ -343,14 +343,26 @@ def test_without_dask_it_says_how_to_install_it(tmp_path: Path, where: tuple[str
     assert not out_dir.exists()  # refused before anything is read or made
 
 
-def test_the_solver_imports_without_dask():
-    code = (
-        'import sys; sys.modules["dask"] = sys.modules["distributed"] = None\n'
-        "import solver.cli.main, solver.cli.commands, solver.cli.cluster, solver.cli.pipeline\n"
-        "solver.cli.main._parser().parse_args(['batch', 's.json', 'c.bvh', '-o', 'o',"
-        " '--cluster', 'local:2'])\n"
-    )
+_EVERY_MODULE_WITHOUT_DASK = """
+import importlib, pkgutil, sys
+sys.modules["dask"] = sys.modules["distributed"] = None
+import solver, solver.cli.main
+names = [m.name for m in pkgutil.walk_packages(solver.__path__, "solver.")
+         if not m.name.endswith(".__main__")]  # (those run the command)
+for name in names:
+    importlib.import_module(name)
+solver.cli.main._parser().parse_args(["batch", "s.json", "c.bvh", "-o", "o", "--cluster", "local"])
+print(len(names))
+"""
+
+
+def test_every_solver_module_imports_without_dask():
     done = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=False, timeout=60
+        [sys.executable, "-c", _EVERY_MODULE_WITHOUT_DASK],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=TIMEOUT,
     )
     assert done.returncode == 0, done.stderr
+    assert int(done.stdout) > 40, done.stdout
