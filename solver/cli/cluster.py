@@ -27,6 +27,7 @@ import contextlib
 import logging
 import os
 import queue
+import sys
 import time
 import uuid
 from collections.abc import Iterator
@@ -182,6 +183,13 @@ def _client(args) -> Iterator[object]:
                 client = Client(cluster)
             else:
                 client = _connect(Client, args.scheduler)
+                with contextlib.suppress(Exception):
+                    if not client.nthreads():
+                        print(
+                            f"defmove: the scheduler {args.scheduler} has no workers yet: the "
+                            f"clips wait for one (dask worker {args.scheduler})",
+                            file=sys.stderr,
+                        )
             try:
                 yield client
             except BaseException:
