@@ -9,13 +9,16 @@ distributed scheduler instead of local processes (issue 12, part 2; ../shared/sp
 - A clip that fails is returned as a value, not raised: bad input ("bad", exit 2) and internal
   failures alike are reported once and never retried. A worker that dies (killed, its machine
   lost) fails no clip: the scheduler gives its tasks to another worker (Dask's rescheduling; a
-  task whose workers died `distributed.scheduler.allowed-failures` times, 3 by default, fails
-  as "worker failed"). A task's result is taken once, so every output is written once, whole.
+  task whose workers died more than `distributed.scheduler.allowed-failures` times, 3 by
+  default, fails as "worker failed"). A task's result is taken once: every output is written
+  once, whole.
 - At most a few tasks per worker thread are in flight: the client reads the next clip as one
   finishes, so neither it nor the scheduler holds a whole library's bytes.
 - Ctrl-C / SIGTERM (`solver.cli.main`'s handling): the tasks are cancelled, a LocalCluster this
-  command started is closed, the command exits 130 / 143 with batch's summary of what was
-  written. Outputs are written by this process only, atomically: none is ever partial.
+  command started is closed (its workers stopped at once), the command exits 130 / 143 with
+  batch's summary of what was written. Outputs are written by this process only, atomically:
+  none is ever partial. While the cluster starts (or the scheduler is reached) a signal waits
+  until it is up, then stops it.
 - Dask is an optional extra (`pip install "defmove[cluster]"`): this module imports it only
   inside the functions that use it, and says how to install it when it is missing.
 """
@@ -116,6 +119,11 @@ def dask_setup(worker=None) -> None:
     with contextlib.suppress(ValueError):  # not the main thread: leave the signals as they are
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if hasattr(signal, "pthread_sigmask"):  # blocked by the client while it started the cluster
+        stop = {signal.SIGINT, signal.SIGTERM}
+        if hasattr(signal, "SIGHUP"):
+            stop.add(signal.SIGHUP)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, stop)
 
 
 def cluster_job(
@@ -160,6 +168,8 @@ def _client(args) -> Iterator[object]:
     import dask
     from distributed import Client, LocalCluster
 
+    from solver.files.atomic import signals_blocked
+
     verbose = bool(getattr(args, "verbose", False))
     quiet = logging.INFO if verbose else logging.ERROR  # a lost worker is no error of batch's
     for name in ("distributed", "bokeh", "tornado"):
@@ -167,42 +177,51 @@ def _client(args) -> Iterator[object]:
     # A task carries its clip's bytes: no warning for a large one.
     settings = {"distributed.admin.large-graph-warning-threshold": "2GB"}
     with dask.config.set(settings):
-        cluster = None
+        cluster = client = None
         try:
-            if args.cluster:
-                cluster = LocalCluster(
-                    n_workers=args.cluster,
-                    threads_per_worker=1,
-                    processes=True,
-                    host="127.0.0.1",
-                    scheduler_port=0,
-                    dashboard_address=None,
-                    silence_logs=quiet,
-                    preload=[__name__],
-                )
-                client = Client(cluster)
-            else:
-                client = _connect(Client, args.scheduler)
-                with contextlib.suppress(Exception):
-                    if not client.nthreads():
-                        print(
-                            f"defmove: the scheduler {args.scheduler} has no workers yet: the "
-                            f"clips wait for one (dask worker {args.scheduler})",
-                            file=sys.stderr,
-                        )
-            try:
-                yield client
-            except BaseException:
-                if cluster is not None:  # an interrupt: its workers need not finish their clip
-                    _stop_workers(cluster)
-                raise
-            finally:
+            # Started whole or not at all: a signal meanwhile waits (a few seconds at most) and
+            # then stops what was started (interrupted half-way, Dask's own exit handlers
+            # would print tracebacks). Their threads inherit the block: a signal always goes
+            # to this thread, and the workers unblock it (`dask_setup`).
+            with signals_blocked():
+                if args.cluster:
+                    cluster = LocalCluster(
+                        n_workers=args.cluster,
+                        threads_per_worker=1,
+                        processes=True,
+                        host="127.0.0.1",
+                        scheduler_port=0,
+                        dashboard_address=None,
+                        silence_logs=quiet,
+                        preload=[__name__],
+                    )
+                    client = Client(cluster)
+                else:
+                    client = _connect(Client, args.scheduler)
+                if cluster is None:
+                    _say_if_no_workers(client, args.scheduler)
+            yield client
+        except BaseException:
+            if cluster is not None:  # an interrupt: its workers need not finish their clip
+                _stop_workers(cluster)
+            raise
+        finally:
+            if client is not None:
                 with contextlib.suppress(Exception):
                     client.close(timeout=_CLOSE_TIMEOUT)
-        finally:
             if cluster is not None:
                 with contextlib.suppress(Exception):
                     cluster.close(timeout=_CLOSE_TIMEOUT)
+
+
+def _say_if_no_workers(client, address: str) -> None:
+    with contextlib.suppress(Exception):
+        if not client.nthreads():
+            print(
+                f"defmove: the scheduler {address} has no workers yet: the clips wait for one "
+                f"(dask worker {address})",
+                file=sys.stderr,
+            )
 
 
 def _stop_workers(cluster) -> None:
@@ -231,20 +250,30 @@ def _connect(client_class, address: str):
 def _run_tasks(client, args, cset, clips, outputs, bar, results) -> None:
     from solver.cli.commands import job_failure
     from solver.cli.pipeline import write_edited
+    from solver.files.atomic import signals_blocked
     from solver.files.bvh import read_bvh_bytes
 
     batch = uuid.uuid4().hex[:12]
-    finished: queue.SimpleQueue[int] = queue.SimpleQueue()  # indices of finished tasks
+    # (clip index, (status, payload)) of each finished task, put there by Dask's callback
+    # thread, which also fetches the result: this thread makes no blocking call into Dask, where
+    # a signal's KeyboardInterrupt would leave its event loop a callback that fails noisily.
+    finished: queue.SimpleQueue[tuple[int, tuple]] = queue.SimpleQueue()
     running: dict[int, object] = {}  # clip index -> its future
     todo = iter(range(len(clips)))
     window = _Window(client)
+    with signals_blocked():
+        window.refresh()
+
+    def done(future, i: int) -> None:  # in Dask's callback thread
+        finished.put((i, _outcome(future, clips[i])))
+        window.refresh()
 
     def record(i: int, status: str, message: str = "") -> None:
         results[i] = (status, message)
         bar.step(f"{Path(clips[i]).name} {'ok' if status == 'ok' else 'FAILED'}")
 
     def submit_more() -> None:
-        while len(running) < window.size():
+        while len(running) < window.value:
             i = next(todo, None)
             if i is None:
                 return
@@ -270,18 +299,16 @@ def _run_tasks(client, args, cset, clips, outputs, bar, results) -> None:
             )
             del data
             running[i] = future
-            future.add_done_callback(lambda _f, i=i: finished.put(i))
+            future.add_done_callback(lambda f, i=i: done(f, i))
 
     try:
         submit_more()
         while running:
             try:
-                i = finished.get(timeout=_POLL_S)
+                i, (status, payload) = finished.get(timeout=_POLL_S)
             except queue.Empty:
                 continue
-            future = running.pop(i)
-            status, payload = _outcome(future, clips[i])
-            future.release()
+            running.pop(i).release()
             if status == "ok":
                 out, report = outputs[i]
                 try:
@@ -297,10 +324,11 @@ def _run_tasks(client, args, cset, clips, outputs, bar, results) -> None:
 
 def _outcome(future, clip: str):
     """The task's (status, payload); a task the cluster could not run (its workers died too
-    often, the scheduler went away) is the clip's internal failure."""
+    often, the scheduler went away) is the clip's internal failure. (Runs in Dask's callback
+    thread; a task cancelled on an interrupt raises CancelledError, a BaseException.)"""
     try:
         return future.result()
-    except Exception as exc:
+    except BaseException as exc:
         return "internal", f"{clip}: worker failed: {type(exc).__name__}: {exc}"
 
 
@@ -312,16 +340,15 @@ def _cancel(client, futures: list) -> None:
 
 
 class _Window:
-    """How many tasks to keep in flight: twice the cluster's worker threads (at least 4),
-    asked of the scheduler at most once a second (workers may join or leave)."""
+    """How many tasks to keep in flight (`value`): twice the cluster's worker threads (at least
+    4), asked of the scheduler at most once a second (workers may join or leave)."""
 
     def __init__(self, client) -> None:
         self.client, self.asked, self.value = client, -1.0, 4
 
-    def size(self) -> int:
+    def refresh(self) -> None:
         now = time.monotonic()
         if now - self.asked >= 1.0:
             self.asked = now
             with contextlib.suppress(Exception):
                 self.value = max(4, 2 * sum(self.client.nthreads().values()))
-        return self.value
