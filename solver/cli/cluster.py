@@ -206,12 +206,15 @@ def _client(args) -> Iterator[object]:
                 _stop_workers(cluster)
             raise
         finally:
-            if client is not None:
-                with contextlib.suppress(Exception):
-                    client.close(timeout=_CLOSE_TIMEOUT)
-            if cluster is not None:
-                with contextlib.suppress(Exception):
-                    cluster.close(timeout=_CLOSE_TIMEOUT)
+            # Closed whole too (a signal waits, at most the close's timeout): interrupted
+            # half-way, Dask's exit handlers would wait for it and print tracebacks.
+            with signals_blocked():
+                if client is not None:
+                    with contextlib.suppress(Exception):
+                        client.close(timeout=_CLOSE_TIMEOUT)
+                if cluster is not None:
+                    with contextlib.suppress(Exception):
+                        cluster.close(timeout=_CLOSE_TIMEOUT)
 
 
 def _say_if_no_workers(client, address: str) -> None:
