@@ -343,6 +343,26 @@ def test_without_dask_it_says_how_to_install_it(tmp_path: Path, where: tuple[str
     assert not out_dir.exists()  # refused before anything is read or made
 
 
+@pytest.mark.parametrize(
+    ("options", "needle"),
+    [
+        (["--cluster", "local:0"], "N >= 1"),
+        (["--cluster", "remote"], "local or local:N"),
+        (["--scheduler", "nohost"], "tcp://HOST:PORT"),
+        (["--cluster", "local:1", "--scheduler", "tcp://127.0.0.1:1"], "not allowed with"),
+        (["--cluster", "local:1", "--jobs", "2"], "--jobs"),
+    ],
+)
+def test_cluster_options_are_refused_before_anything_is_read(
+    tmp_path: Path, options: list[str], needle: str
+):
+    out_dir = tmp_path / "out"
+    done = run("batch", DEMO_SET, DEMO_CLIP, "-o", out_dir, *options)
+    assert done.returncode == 2, done.stderr
+    assert needle in done.stderr and "Traceback" not in done.stderr, done.stderr
+    assert not out_dir.exists()
+
+
 _EVERY_MODULE_WITHOUT_DASK = """
 import importlib, pkgutil, sys
 sys.modules["dask"] = sys.modules["distributed"] = None
