@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import logging
 import os
 import queue
@@ -129,22 +130,38 @@ def dask_setup(worker=None) -> None:
 def cluster_job(
     data: bytes,
     clip: str,
-    cset,
+    set_data: bytes,
     set_path: str,
     output: str,
     report: str | None,
     units: str,
     up: str,
-    plant_feet,
+    plant: dict | None,
 ):
-    """One task, on a worker: ("ok", EditedClip) or batch's ("bad" | "internal", message)."""
+    """One task, on a worker: ("ok", (output bytes, report bytes or None)) or batch's ("bad" |
+    "internal", message). Its arguments and result are bytes, text and dicts only, and the
+    function itself is sent by value (`_ByValue`): the scheduler, which unpickles every task,
+    needs Dask only, not DefMove. The set's bytes are decoded as `load_constraint_set` decodes
+    them; `plant` is `PlantOptions`' fields (None: no --plant-feet)."""
     from solver.cli.commands import job_failure
     from solver.cli.pipeline import edit_clip_bytes
+    from solver.contacts.cli import PlantOptions
+    from solver.sets.io import parse_constraint_set
 
     try:
-        return "ok", edit_clip_bytes(
-            data, clip, cset, output, report, units, set_path=set_path, up=up, plant_feet=plant_feet
+        cset = parse_constraint_set(set_data.decode("utf-8-sig"), set_path)
+        edited = edit_clip_bytes(
+            data,
+            clip,
+            cset,
+            output,
+            report,
+            units,
+            set_path=set_path,
+            up=up,
+            plant_feet=False if plant is None else PlantOptions(**plant),
         )
+        return "ok", (edited.output, edited.report)
     except Exception as exc:
         return job_failure(clip, exc)
 
@@ -156,9 +173,13 @@ def run_on_cluster(args, clips, outputs, bar, results) -> None:
     the tasks are cancelled and a LocalCluster started here is closed before it propagates."""
     from solver.sets.io import load_constraint_set
 
-    cset = load_constraint_set(args.set)
+    load_constraint_set(args.set)  # checked (again) here: what the workers parse is valid
+    try:
+        set_data = Path(args.set).read_bytes()
+    except OSError as exc:
+        raise InputError(f"cannot read the file: {exc.strerror or exc}", args.set) from None
     with _client(args) as client:
-        _run_tasks(client, args, cset, clips, outputs, bar, results)
+        _run_tasks(client, args, set_data, clips, outputs, bar, results)
 
 
 @contextlib.contextmanager
@@ -250,12 +271,15 @@ def _connect(client_class, address: str):
         ) from None
 
 
-def _run_tasks(client, args, cset, clips, outputs, bar, results) -> None:
+def _run_tasks(client, args, set_data, clips, outputs, bar, results) -> None:
     from solver.cli.commands import job_failure
     from solver.cli.pipeline import write_edited
     from solver.files.atomic import signals_blocked
     from solver.files.bvh import read_bvh_bytes
 
+    job = _ByValue(cluster_job)
+    plant = getattr(args, "plant_options", False)
+    plant = dataclasses.asdict(plant) if plant else None
     batch = uuid.uuid4().hex[:12]
     # (clip index, (status, payload)) of each finished task, put there by Dask's callback
     # thread, which also fetches the result: this thread makes no blocking call into Dask, where
@@ -287,16 +311,16 @@ def _run_tasks(client, args, cset, clips, outputs, bar, results) -> None:
                 record(i, *job_failure(clips[i], exc))
                 continue
             future = client.submit(
-                cluster_job,
+                job,
                 data,
                 clips[i],
-                cset,
+                set_data,
                 args.set,
                 out,
                 report,
                 args.clip_units,
                 args.up,
-                getattr(args, "plant_options", False),
+                plant,
                 key=f"defmove-{batch}-{i}",
                 pure=False,
             )
@@ -315,7 +339,7 @@ def _run_tasks(client, args, cset, clips, outputs, bar, results) -> None:
             if status == "ok":
                 out, report = outputs[i]
                 try:
-                    write_edited(payload, out, report)
+                    write_edited(*payload, out, report)
                 except InputError as exc:  # a folder we cannot write to
                     status, payload = job_failure(clips[i], exc)
             record(i, status, payload if status != "ok" else "")
@@ -333,6 +357,31 @@ def _outcome(future, clip: str):
         return future.result()
     except BaseException as exc:
         return "internal", f"{clip}: worker failed: {type(exc).__name__}: {exc}"
+
+
+class _ByValue:
+    """`func` pickled by value (its code, not a reference to its module): the scheduler, which
+    unpickles every task it is given, unpickles it without DefMove installed (it never calls
+    it). What is pickled is `cloudpickle.loads` and the function's bytes."""
+
+    def __init__(self, func) -> None:
+        import cloudpickle
+
+        module = sys.modules[func.__module__]
+        cloudpickle.register_pickle_by_value(module)
+        try:
+            self.blob = cloudpickle.dumps(func)
+        finally:
+            cloudpickle.unregister_pickle_by_value(module)
+        self.func = func
+
+    def __call__(self, *args, **kwargs):
+        return self.func(*args, **kwargs)
+
+    def __reduce__(self):
+        import cloudpickle
+
+        return cloudpickle.loads, (self.blob,)
 
 
 def _cancel(client, futures: list) -> None:

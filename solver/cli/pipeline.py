@@ -197,15 +197,17 @@ def apply_set(
         up=up,
         plant_feet=plant_feet,
     )
-    write_edited(edited, output, report)
+    write_edited(edited.output, edited.report, output, report)
     return edited.summary
 
 
-def write_edited(edited: EditedClip, output: str | Path, report: str | Path | None) -> None:
-    """Write an edit's output (then its report) atomically."""
-    _write(output, edited.output)
-    if edited.report is not None and report is not None:
-        _write(report, edited.report)
+def write_edited(
+    data: bytes, report_data: bytes | None, output: str | Path, report: str | Path | None
+) -> None:
+    """Write an edit's output's bytes (then its report's) atomically."""
+    _write(output, data)
+    if report_data is not None and report is not None:
+        _write(report, report_data)
 
 
 def edit_clip_bytes(

@@ -201,15 +201,24 @@ def test_a_local_cluster_of_two_workers_gives_the_local_batch_byte_for_byte(
     assert_like_local_batch(done, out_dir, local_batch)
 
 
+_SCHEDULER_WITHOUT_DEFMOVE = """
+import sys
+sys.modules["solver"] = None  # `import solver…` fails here
+from distributed.cli.dask_scheduler import main
+main()
+"""
+
+
 @needs_dask
 def test_scheduler_runs_on_an_existing_cluster(clips, local_batch, tmp_path: Path):
     """`dask scheduler` and `dask worker` as the README starts them (on 127.0.0.1), then
-    `--scheduler tcp://127.0.0.1:PORT`: the same as the local batch."""
+    `--scheduler tcp://127.0.0.1:PORT`: the same as the local batch. The scheduler runs where
+    DefMove cannot be imported: it needs Dask only."""
     address_file = tmp_path / "scheduler.json"
     scheduler = start(
         tmp_path / "scheduler.log",
-        BIN / "dask", "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-        "--scheduler-file", address_file,
+        sys.executable, "-c", _SCHEDULER_WITHOUT_DEFMOVE,
+        "--host", "127.0.0.1", "--port", "0", "--no-dashboard", "--scheduler-file", address_file,
     )  # fmt: skip
     worker = None
     try:
