@@ -213,6 +213,16 @@ def check_readable_values(clip, clip_path=None, set_path=None) -> None:
     )
 
 
+@dataclass(frozen=True)
+class EditedClip:
+    """What one clip's edit gives: the output's bytes, the report's (None without one) and the
+    summary; nothing written yet."""
+
+    output: bytes
+    report: bytes | None
+    summary: ApplySummary
+
+
 def apply_set(
     clip_path: str | Path,
     cset: ConstraintSet,
@@ -234,20 +244,71 @@ def apply_set(
     (`Progress`).
 
     Memory: the clip, the edited clip and the solver's working arrays; a BVH output's text is
-    formatted a chunk at a time into the atomic file, never held whole (docs/limits.md)."""
-    import numpy as np
-
-    from solver.cli.report import check_finite_result, dump_report, edit_report
+    formatted a chunk at a time into the atomic file, never held whole (docs/limits.md). The
+    output is byte for byte `edit_clip_bytes`'s (what a cluster's worker returns)."""
     from solver.files.bvh import read_bvh
     from solver.files.formats import output_format
-    from solver.ik import kernels
-    from solver.ik.edit import edit_clip
-    from solver.sets.binding import bind_constraint_set
 
     check_output_paths([clip_path, set_path or cset.source], [output, report])
     output_format(output)  # an unknown extension is refused before anything is read
     reading = None if progress is None else (lambda done, total: progress("reading", done, total))
     clip = read_bvh(clip_path, progress=reading)
+    result, report_text, summary = _solve(
+        clip, str(clip_path), cset, output, report, clip_units, set_path, up, plant_feet, progress
+    )
+    _write_clip(output, result.clip, _output_units(clip, output, clip_units, up), progress)
+    if report_text is not None:
+        _write(report, report_text)
+    return summary
+
+
+def write_edited(
+    data: bytes, report_data: bytes | None, output: str | Path, report: str | Path | None
+) -> None:
+    """Write an edit's output's bytes (then its report's) atomically."""
+    _write(output, data)
+    if report_data is not None and report is not None:
+        _write(report, report_data)
+
+
+def edit_clip_bytes(
+    data: bytes,
+    clip_name: str,
+    cset: ConstraintSet,
+    output: str | Path,
+    report: str | Path | None = None,
+    clip_units: str | None = None,
+    set_path: str | None = None,
+    up: str | None = None,
+    plant_feet: bool | PlantOptions = False,
+) -> EditedClip:
+    """The edit of one clip, from the bytes of its BVH file to the output's bytes (and the
+    report's): each task on a Dask cluster (solver.cli.cluster). Reads and writes no file:
+    `clip_name` names the clip in messages, `output` and `report` only give the format (by
+    extension) and the glTF's name. Options as `apply_set`'s, whose output is the same."""
+    from solver.files.bvh import parse_bvh_bytes
+    from solver.files.formats import encode_clip
+
+    clip = parse_bvh_bytes(data, clip_name)
+    del data  # the caller's copy aside, the bytes are no longer needed
+    result, report_text, summary = _solve(
+        clip, clip_name, cset, output, report, clip_units, set_path, up, plant_feet, None
+    )
+    out = encode_clip(result.clip, output, _output_units(clip, output, clip_units, up))
+    return EditedClip(out, None if report_text is None else report_text.encode("utf-8"), summary)
+
+
+def _solve(clip, clip_name, cset, output, report, clip_units, set_path, up, plant_feet, progress):
+    """`apply_set`'s and `edit_clip_bytes`'s common part: the plant set if asked, the binding,
+    the solve, the checks that nothing unwritable comes out, the report's text (None without
+    one) and the summary. Returns (EditResult, report text, ApplySummary)."""
+    import numpy as np
+
+    from solver.cli.report import check_finite_result, dump_report, edit_report
+    from solver.ik import kernels
+    from solver.ik.edit import edit_clip
+    from solver.sets.binding import bind_constraint_set
+
     detection = None
     if plant_feet:
         from solver.contacts.cli import planted_set
@@ -267,8 +328,8 @@ def apply_set(
     solving = None if progress is None else (lambda done, total: progress("solving", done, total))
     result = edit_clip(clip, bound, progress=solving)
     # Nothing written if not finite (an aim's NaN, no direction on that frame, is let through).
-    check_finite_result(result, clip_path, set_path or cset.source, bound)
-    check_readable_values(result.clip, clip_path, set_path or cset.source)
+    check_finite_result(result, clip_name, set_path or cset.source, bound)
+    check_readable_values(result.clip, clip_name, set_path or cset.source)
     report_text = None
     if report is not None:
         doc = edit_report(
@@ -279,21 +340,19 @@ def apply_set(
 
             doc["foot_drift"] = drift_report(detection, clip, result.clip)
         report_text = dump_report(doc, report)
-    _write_clip(output, result.clip, _output_units(clip, output, clip_units, up), progress)
-    if report_text is not None:
-        _write(report, report_text)
     maxima = {  # fmax: an aim's NaN frames (no direction) do not count
         c.name: float(np.fmax.reduce(result.errors[:, k], initial=0.0))
         for k, c in enumerate(bound.constraints)
     }
-    return ApplySummary(
-        clip=str(clip_path),
+    summary = ApplySummary(
+        clip=clip_name,
         output=str(output),
         frames=clip.n_frames,
         solved_frames=int(result.solved.sum()),
         solve_seconds=result.solve_seconds,
         max_error_per_constraint=maxima,
     )
+    return result, report_text, summary
 
 
 def apply_files(

@@ -96,6 +96,14 @@ def read_bvh(
     `progress(done, total)`, when given, hears the bytes of motion rows parsed so far after each
     chunk of them."""
     name = os.fspath(path)
+    holder = [read_bvh_bytes(name)]  # the parser drops the bytes once the rows are read
+    return _parse(holder, name, progress)
+
+
+def read_bvh_bytes(path: str | os.PathLike[str]) -> bytes:
+    """The bytes of the BVH file `path`, refused as `read_bvh` refuses a file it cannot read or
+    one over the size limit (what `batch` on a cluster sends to a worker)."""
+    name = os.fspath(path)
     try:
         with open(name, "rb") as f:
             data = read_limited(f, limits.MAX_BVH_BYTES)
@@ -103,9 +111,17 @@ def read_bvh(
         raise BVHError(f"cannot read file: {e.strerror or e}", name) from None
     if data is None:
         raise _too_big(os.stat(name).st_size, name)
-    holder = [data]
-    del data  # the parser drops the bytes once the rows are read
-    return _parse(holder, name, progress)
+    return data
+
+
+def parse_bvh_bytes(
+    data: bytes, path: str | None = None, progress: Callable[[int, int], None] | None = None
+) -> Clip:
+    """Parse the bytes of a BVH file (as `read_bvh` reads them) into a Clip; `path` is only used
+    in messages and as `Clip.source`."""
+    if len(data) > limits.MAX_BVH_BYTES:
+        raise _too_big(len(data), path)
+    return _parse([data], path, progress)
 
 
 def read_limited(f: BinaryIO, limit: int) -> bytes | None:
