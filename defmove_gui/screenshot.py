@@ -3,7 +3,9 @@
 Needs a display with OpenGL (under CI: `xvfb-run -a -s "-screen 0 1920x1200x24" env
 QT_QPA_PLATFORM=xcb python -m defmove_gui.screenshot docs/screenshot.png`). The demo is shown
 at a frame where its arm goals are fully on, the left wrist (the lowest priority) selected, once
-every frame is solved.
+every frame is solved. With `--v2` (docs/v2_demo.png) the dance is shown with the second demo
+set, `resources/demo_v2.json` (orientation, aim and centre of mass), where the palm, wrist-height
+and look-at goals are fully on, the palm's orientation goal selected (its rotate gizmo shown).
 """
 
 from __future__ import annotations
@@ -18,15 +20,26 @@ import numpy as np
 from PySide6.QtCore import QCoreApplication, Qt, QTimer
 from PySide6.QtWidgets import QApplication
 
+from defmove_resources import resource_path
+
+# (frame, constraint selected, camera zoom) of each picture
+DEMO_VIEW = (265, "left wrist", 0.93)
+V2_VIEW = (372, "left palm flat", 0.86)
+
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("output", help="PNG file to write")
-    p.add_argument("--frame", type=int, default=265, help="frame of the demo to show")
-    p.add_argument("--constraint", default="left wrist", help="constraint to select")
+    p.add_argument("--v2", action="store_true", help="the second demo set (demo_v2.json)")
+    p.add_argument("--frame", type=int, default=None, help="frame of the demo to show")
+    p.add_argument("--constraint", default=None, help="constraint to select")
     p.add_argument("--size", default="1600x1000", help="window size, WIDTHxHEIGHT")
-    p.add_argument("--zoom", type=float, default=0.93, help="camera distance factor")
+    p.add_argument("--zoom", type=float, default=None, help="camera distance factor")
     args = p.parse_args(argv)
+    frame, constraint, zoom = V2_VIEW if args.v2 else DEMO_VIEW
+    args.frame = frame if args.frame is None else args.frame
+    args.constraint = constraint if args.constraint is None else args.constraint
+    args.zoom = zoom if args.zoom is None else args.zoom
     QCoreApplication.setAttribute(Qt.ApplicationAttribute.AA_ShareOpenGLContexts)
     app = QApplication.instance() or QApplication(sys.argv[:1])
 
@@ -36,8 +49,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     with tempfile.TemporaryDirectory() as tmp:
         # a fresh settings file: the default layout, not the user's
+        files = [str(resource_path(editor.DEMO_CLIP)), str(resource_path("demo_v2.json"))]
         w, ok = editor.open_window(
-            editor.parse_args(["--no-play"]), Settings(str(Path(tmp) / "settings.ini"))
+            editor.parse_args([*(files if args.v2 else []), "--no-play"]),
+            Settings(str(Path(tmp) / "settings.ini")),
         )
         if not ok:
             return 1
