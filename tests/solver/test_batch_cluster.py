@@ -24,6 +24,7 @@ import pytest
 
 from solver.files.bvh import read_bvh
 from tests.conftest import SHARED_BVH
+from tests.solver.test_signals import group_members  # live processes of a group
 
 needs_dask = pytest.mark.skipif(  # found, not imported: the batch's processes import it
     importlib.util.find_spec("distributed") is None,
@@ -91,22 +92,6 @@ def assert_same_outputs(got: Path, expected: Path) -> None:
             assert without_timing(a[name]) == without_timing(data), name
         else:
             assert a[name] == data, name
-
-
-def group_members(pgid: int) -> list[int]:
-    """Live processes (not zombies) of the process group `pgid`."""
-    alive = []
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            stat = Path(f"/proc/{entry}/stat").read_text()
-        except OSError:
-            continue
-        fields = stat[stat.rindex(")") + 2 :].split()
-        if int(fields[2]) == pgid and fields[0] != "Z":
-            alive.append(int(entry))
-    return alive
 
 
 def wait_group_gone(pgid: int, timeout: float = 10) -> list[int]:

@@ -9,7 +9,6 @@ import json
 import os
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,22 +22,12 @@ from solver.files.units import UNIT_METRES, clip_units
 from solver.kinematics import forward_kinematics
 from solver.skeleton import Joint, Skeleton
 from tests.conftest import SHARED_BVH, shared_bvh_files, write_set_document
+from tests.solver.test_cli import defmove
 
 REPO = Path(__file__).resolve().parents[2]
 VALIDATE = REPO / "scripts" / "validate-gltf.js"
 VALIDATOR_PACKAGE = REPO / ".tools" / "node_modules" / "gltf-validator" / "package.json"
 TOLERANCE_M = 1e-5
-
-
-def defmove(*args, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "solver.cli", *map(str, args)],
-        capture_output=True,
-        text=True,
-        check=False,
-        cwd=cwd,
-        env={**os.environ, "PYTHONPATH": os.fspath(REPO)},
-    )
 
 
 # --------------------------------------------------------------------- reading the file back
