@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+import weakref
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -54,3 +56,15 @@ class Clip:
     def with_channels(self, channels: np.ndarray) -> Clip:
         """The same clip (skeleton, timing, formatting hints) with new channel values (F', C)."""
         return replace(self, channels=channels, warnings=())
+
+
+_WARNED: weakref.WeakKeyDictionary[Clip, set[str]] = weakref.WeakKeyDictionary()
+
+
+def warn_once(clip: Clip, text: str, log: logging.Logger) -> None:
+    """Log the warning `text` about `clip` once per clip (the editor detects and binds again on
+    every edit, and would repeat it)."""
+    said = _WARNED.setdefault(clip, set())
+    if text not in said:
+        said.add(text)
+        log.warning("%s: %s", clip.source or "clip", text)

@@ -19,12 +19,11 @@ from __future__ import annotations
 import functools
 import logging
 import math
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
-from solver.clip import Clip
+from solver.clip import Clip, warn_once
 from solver.errors import UnitsError
 from solver.kinematics import end_site_positions, forward_kinematics
 from solver.skeleton import Skeleton
@@ -318,15 +317,8 @@ def clip_height(clip: Clip, up: str) -> float:
     return max(float(rest[:, a].max() - rest[:, a].min()), moving)
 
 
-_WARNED: weakref.WeakKeyDictionary[Clip, set[str]] = weakref.WeakKeyDictionary()
-
-
 def _warn_once(clip: Clip, text: str) -> None:
-    """Log a detection warning once per clip (the editor detects again on every bind)."""
-    said = _WARNED.setdefault(clip, set())
-    if text not in said:
-        said.add(text)
-        log.warning("%s: %s", clip.source or "clip", text)
+    warn_once(clip, text, log)
 
 
 def clip_units(

@@ -41,13 +41,12 @@ from __future__ import annotations
 import logging
 import math
 import os
-import weakref
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from solver import limits
-from solver.clip import Clip
+from solver.clip import Clip, warn_once
 from solver.errors import ConstraintSetError
 from solver.files.units import UNIT_METRES, figure_reach
 from solver.files.units import clip_units as detect_clip_units
@@ -308,15 +307,8 @@ def _bind_masses(
     return out
 
 
-_WARNED: weakref.WeakKeyDictionary[Clip, set[str]] = weakref.WeakKeyDictionary()
-
-
 def _warn_once(clip: Clip, text: str) -> None:
-    """Log a warning once per clip (the editor binds again on every edit)."""
-    said = _WARNED.setdefault(clip, set())
-    if text not in said:
-        said.add(text)
-        log.warning("%s: %s", clip.source or "clip", text)
+    warn_once(clip, text, log)
 
 
 def centre_of_mass_segments(clip: Clip, masses: Mapping[int, float] | None = None) -> Segments:
