@@ -27,7 +27,7 @@ import threading
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import QRectF, Qt, QTimer, Signal
-from PySide6.QtGui import QBrush, QColor, QPen
+from PySide6.QtGui import QBrush, QColor, QFontMetrics, QPen
 from PySide6.QtWidgets import (
     QGraphicsRectItem,
     QVBoxLayout,
@@ -239,6 +239,7 @@ class Timeline(QWidget):
             rect = item.rect()
             item.setRect(QRectF(-dt / 2, rect.y(), duration, 0.76))
         labels: dict[int, str] = {}
+        axis = self.plot.getPlotItem().getAxis("left")
         for r, (k, g) in enumerate(rows):
             c = doc.cset.constraints[k]
             goal = c.goals[g]
@@ -259,15 +260,15 @@ class Timeline(QWidget):
             item.setToolTip(self._row_tip(k, g))
             for which, h in enumerate(self._handles[r]):
                 h.setPos(goal.timing[which], lane + 0.5)
-            label = f"{c.name} · P{c.priority} · {goal.kind}"
+            tail = f" · P{c.priority} · {goal.kind}"
             if not alone:
                 n = len(c.goals)
-                label = f"{c.name} · P{c.priority} · {n} contact{'s' if n != 1 else ''}"
+                tail = f" · P{c.priority} · {n} contact{'s' if n != 1 else ''}"
             elif len(c.goals) != 1:
-                label = f"{label} {g + 1}"
-            labels[lane] = label
+                tail = f"{tail} {g + 1}"
+            labels[lane] = self._fitted(axis, c.name, tail)
         ticks = [(n + 0.5, labels[n]) for n in sorted(labels)]
-        self.plot.getPlotItem().getAxis("left").setTicks([ticks, []])
+        axis.setTicks([ticks, []])
         self._no_goals.setVisible(doc.has_clip and not rows)
         self._no_goals.setPos(0.0, 0.5)
         if not same or self._shown_duration != duration:
@@ -298,6 +299,15 @@ class Timeline(QWidget):
         """A goal's [t0, t3] in its bar image's pixels (pixel i is frame i, centred on it)."""
         dt = self.doc.frame_time
         return (timing[0] / dt, timing[3] / dt + 1.0)
+
+    @staticmethod
+    def _fitted(axis: pg.AxisItem, name: str, tail: str) -> str:
+        """The row label `name` + `tail` (" · P3 · position"), the name shortened at its end
+        ("look at the l… · P3 · position") to fit the row-label axis: the axis drops a label
+        wider than itself, and a long constraint name would leave its row unnamed."""
+        metrics = QFontMetrics(axis.style.get("tickFont") or axis.font())
+        room = AXIS_WIDTH - 16 - metrics.horizontalAdvance(tail)  # 16: the offset and ticks
+        return metrics.elidedText(name, Qt.TextElideMode.ElideRight, max(room, 0)) + tail
 
     def _row_tip(self, k: int, g: int) -> str:
         goal = self.doc.cset.constraints[k].goals[g]

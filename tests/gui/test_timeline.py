@@ -207,3 +207,26 @@ def test_frame_ticks_fall_on_whole_frames_and_never_repeat(qtbot, frames):
     # the spacings are whole frame counts, coarsest first
     spacings = [s for s, _ in axis.tickValues(0.0, end, 800)]
     assert spacings == sorted(spacings, reverse=True)
+
+
+def test_a_long_constraint_name_keeps_its_row_named_with_priority_and_kind(window):
+    """The row-label axis drops a label wider than itself: a long name is shortened at its end,
+    its priority and kind kept, and the whole name stays in the row's tooltip."""
+    from PySide6.QtGui import QFontMetrics
+
+    from defmove_gui.widgets.timeline import AXIS_WIDTH
+
+    doc = window.doc
+    ci = window.panel.constraint
+    doc.select(constraint=1, goal=0)
+    long_name = "right wrist reaching over the table towards the far corner of the room"
+    ci.name_edit.setText(long_name)
+    ci.name_edit.editingFinished.emit()
+    assert doc.cset.constraints[1].name == long_name
+    tl = window.timeline
+    axis = tl.plot.getPlotItem().getAxis("left")
+    label = [text for _, text in axis._tickLevels[0]][1]
+    assert label.endswith(" · P2 · position") and label.startswith("right wrist") and "…" in label
+    metrics = QFontMetrics(axis.style.get("tickFont") or axis.font())
+    assert metrics.horizontalAdvance(label) <= AXIS_WIDTH - 16
+    assert long_name in tl._row_items[1].toolTip()
