@@ -7,6 +7,7 @@ Bandai-Namco's require) followed by its rotation channels as intrinsic rotations
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,15 +42,19 @@ def local_translations(skeleton: Skeleton, channels: np.ndarray) -> np.ndarray:
     return t
 
 
-def local_rotations(skeleton: Skeleton, channels: np.ndarray) -> np.ndarray:
-    """(F, C) channels (degrees) -> (F, J, 3, 3) local rotations, each joint in its own order."""
+def local_rotations(
+    skeleton: Skeleton, channels: np.ndarray, joints: np.ndarray | None = None
+) -> np.ndarray:
+    """(F, C) channels (degrees) -> (F, J, 3, 3) local rotations, each joint in its own order
+    (only of `joints` (J,) bool where given; the others are left unset)."""
     channels = np.asarray(channels, dtype=float)
     F = channels.shape[0]
     R = np.empty((F, skeleton.n_joints, 3, 3))
     # Joints that share a rotation order are converted together.
     by_order: dict[str, list[int]] = {}
     for j, order in enumerate(skeleton.rotation_order):
-        by_order.setdefault(order, []).append(j)
+        if joints is None or joints[j]:
+            by_order.setdefault(order, []).append(j)
     for order, joints in by_order.items():
         if not order:
             R[:, joints] = np.eye(3)
@@ -59,13 +64,24 @@ def local_rotations(skeleton: Skeleton, channels: np.ndarray) -> np.ndarray:
     return R
 
 
-def forward_kinematics(skeleton: Skeleton, channels: np.ndarray) -> Pose:
-    """World rotations (F, J, 3, 3) and positions (F, J, 3) for channels (F, C)."""
-    R_local = local_rotations(skeleton, channels)
+def forward_kinematics(
+    skeleton: Skeleton, channels: np.ndarray, joints: Iterable[int] | None = None
+) -> Pose:
+    """World rotations (F, J, 3, 3) and positions (F, J, 3) for channels (F, C). With `joints`,
+    only those joints and their ancestors are computed (the others are NaN): what a caller
+    needs of a few chains costs those chains."""
+    wanted = None
+    if joints is not None:
+        wanted = np.zeros(skeleton.n_joints, dtype=bool)
+        for j in joints:
+            wanted[list(skeleton.chain(int(j)))] = True
+    R_local = local_rotations(skeleton, channels, wanted)
     t_local = local_translations(skeleton, channels)
-    R_world = np.empty_like(R_local)
-    p_world = np.empty_like(t_local)
+    R_world = np.full_like(R_local, np.nan) if wanted is not None else np.empty_like(R_local)
+    p_world = np.full_like(t_local, np.nan) if wanted is not None else np.empty_like(t_local)
     for j, p in enumerate(skeleton.parents):
+        if wanted is not None and not wanted[j]:
+            continue
         if p < 0:
             R_world[:, j] = R_local[:, j]
             p_world[:, j] = t_local[:, j]

@@ -453,22 +453,33 @@ def goal_values_only(a: BoundSet, b: BoundSet) -> bool:
     return True
 
 
-def original_pose(clip: Clip, frames: np.ndarray | None = None) -> Pose:
+def original_pose(
+    clip: Clip, frames: np.ndarray | None = None, joints: set[int] | None = None
+) -> Pose:
     """FK of every frame of `clip` (or of `frames` (k,) only), the whole clip's computed once
     per clip (clips are immutable): the editor prepares a new problem on every move of a drag,
     for the same clip. Frames asked for are taken from that pose where it exists, else computed
-    alone (not kept)."""
+    alone (not kept), and then of `joints` and their chains only where given (the others NaN)."""
     with _POSES_LOCK:
         pose = _POSES.get(clip)
     if frames is not None:
         if pose is None:
-            return forward_kinematics(clip.skeleton, clip.channels[frames])
+            return forward_kinematics(clip.skeleton, clip.channels[frames], joints)
         return Pose(pose.R_world[frames], pose.p_world[frames])
     if pose is None:
         pose = forward_kinematics(clip.skeleton, clip.channels)
         with _POSES_LOCK:
             _POSES[clip] = pose
     return pose
+
+
+def track_joints(bound: BoundSet) -> set[int]:
+    """The joints whose original pose the goal tracks read: effectors, goal frames and the
+    centre of mass's segment joints (their chains are what FK must compute for them)."""
+    joints = {int(c.effector) for c in bound.constraints}
+    joints |= {int(g.frame) for c in bound.constraints for g in c.goals if g.frame >= 0}
+    joints |= {int(j) for c in bound.constraints for j in c.com_joints}
+    return joints
 
 
 def active_frames(bound: BoundSet, times: np.ndarray) -> np.ndarray:
@@ -491,7 +502,7 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
     # frames are never solved, and a short edit of a long clip costs what the edit covers.
     active = active_frames(bound, clip.times)
     idx = np.flatnonzero(active)
-    active_pose = original_pose(clip, idx)
+    active_pose = original_pose(clip, idx, track_joints(bound))
     tracks = goal_tracks(bound, clip.times[idx], active_pose) if K else ()
     recruited = [recruited_columns(sk, c) for c in bound.constraints]
     columns = np.unique(np.concatenate(recruited)) if K else np.zeros(0, dtype=np.int64)
