@@ -37,6 +37,7 @@ from defmove_gui.messages import MessageBox
 from defmove_gui.notices import WindowNotices
 from defmove_gui.settings import Settings
 from defmove_gui.status import SolveStatus
+from defmove_gui.ui_gc import collect_in_ui_thread
 from defmove_gui.undo_bridge import QtCommand
 from defmove_gui.view_link import ViewLink
 from defmove_gui.viewport.skeleton_view import SkeletonView
@@ -59,6 +60,7 @@ class MainWindow(QMainWindow):
 
     def __init__(self, settings: Settings | None = None, parent: QWidget | None = None):
         super().__init__(parent)
+        collect_in_ui_thread()  # never in a worker thread: see defmove_gui.ui_gc
         self.setObjectName("DefMoveMainWindow")
         self.settings = settings or Settings()
         self.doc = Document()

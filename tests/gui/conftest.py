@@ -8,6 +8,7 @@ shared, which only counts before the QApplication exists (gui-testing.md).
 
 from __future__ import annotations
 
+import gc
 import os
 import threading
 
@@ -70,6 +71,17 @@ def arm_set(clip_path: Path) -> ConstraintSet:
             ),
         )
     )
+
+
+@pytest.fixture(autouse=True)
+def _collect_qt_garbage_in_the_main_thread():
+    """After each editor test (its windows closed by then: this fixture is set up first, torn
+    down last), the cycles it left are collected here in the main thread, and automatic
+    collection is back on for the tests that follow (a MainWindow turns it off:
+    defmove_gui.ui_gc)."""
+    yield
+    gc.collect()
+    gc.enable()
 
 
 @pytest.fixture
