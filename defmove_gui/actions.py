@@ -124,9 +124,13 @@ class EditActions:
         else:
             value = self.effector_value(k, frame) if kind == "position" else (0.0, 0.0, 0.0)
         goal = Goal(kind=kind, value=value, timing=self.default_timing(), frame=frame)  # type: ignore[arg-type]
+        return self._add_goal(k, goal)
+
+    def _add_goal(self, k: int, goal: Goal) -> int:
+        """Add `goal` to constraint k as one undo step, selected; returns its index."""
         after, g = cmd.add_goal_edit(self.doc.cset, k, goal)
         self._commit(
-            f"Add {kind} goal to {self._name(k)}",
+            f"Add {goal.kind} goal to {self._name(k)}",
             after,
             selection=Selection(self.doc.selection.joint, k, g),
         )
@@ -365,13 +369,7 @@ class EditActions:
             timing=self.default_timing(),
             frame=frame,
         )
-        after, g = cmd.add_goal_edit(self.doc.cset, k, goal)
-        self._commit(
-            f"Add {kind} goal to {self._name(k)}",
-            after,
-            selection=Selection(self.doc.selection.joint, k, g),
-        )
-        return g
+        return self._add_goal(k, goal)
 
     def set_goal_rotation(self, k: int, g: int, rotation, *, merge: bool = True) -> None:
         """The rotation [x, y, z, w] of an orientation or turn goal (typed angles merge)."""

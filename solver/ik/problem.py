@@ -546,7 +546,8 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
     rows = np.zeros((K, 3, 3))
     for k, c in enumerate(bound.constraints):
         level_recruit[task_level[k]] |= np.isin(plan.columns, recruited[k])
-        r = np.asarray(c.rows, dtype=float).reshape(-1, 3)
+        # An aim's rows are its local basis b1, b2, a (the kernels build its 2 rows from it).
+        r = aim_basis(c.aim_axis) if c.task == "aim" else np.asarray(c.rows, float).reshape(-1, 3)
         rows[k, : r.shape[0]] = r
     term_start = np.zeros(K + 1, dtype=np.int64)
     term_row, weights, points = [], [], []
@@ -580,7 +581,7 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
         term_weight,
         term_point,
         constrained,
-        *_kind_arrays(bound, tracks, plan, idx, F, st.angle_length * size, rows),
+        *_kind_arrays(bound, tracks, plan, idx, F, st.angle_length * size),
     )
     # The unknowns' limits (radians / clip units, ±inf: none) and scales (see the module
     # docstring): the kernels' `bounds` tuple.
@@ -617,10 +618,9 @@ def aim_basis(axis: np.ndarray) -> np.ndarray:
     return np.array([b1, np.cross(a, b1), a])
 
 
-def _kind_arrays(bound: BoundSet, tracks, plan: FKPlan, idx, F: int, angle_length: float, rows):
+def _kind_arrays(bound: BoundSet, tracks, plan: FKPlan, idx, F: int, angle_length: float):
     """The tasks tuple's entries after `constrained` (solver.ik.kernels): task_kind, task_scale,
-    eff_start, eff_row, eff_point, eff_weight, rot_frame, kind_slot, rot_target, aim_d0. Fills
-    the aim tasks' `rows` (K, 3, 3) with their local basis (`aim_basis`)."""
+    eff_start, eff_row, eff_point, eff_weight, rot_frame, kind_slot, rot_target, aim_d0."""
     K = len(bound.constraints)
     kind = np.array([_KIND[c.task] for c in bound.constraints], dtype=np.int64).reshape(K)
     angle = (kind == kn.KIND_ORIENTATION) | (kind == kn.KIND_AIM)
@@ -655,7 +655,6 @@ def _kind_arrays(bound: BoundSet, tracks, plan: FKPlan, idx, F: int, angle_lengt
         elif isinstance(t, AimTrack):
             kind_slot[k] = n_a
             aim_d0[idx, n_a] = t.d0
-            rows[k] = aim_basis(c.aim_axis)
             n_a += 1
         eff_start[k + 1] = len(eff_row)
     return (
@@ -682,10 +681,13 @@ def directionless_aims(problem: Problem, frames: np.ndarray, channels: np.ndarra
     aims = [k for k, c in enumerate(problem.bound.constraints) if c.task == "aim"]
     if not aims or frames.size == 0:
         return out
-    pose = forward_kinematics(problem.clip.skeleton, channels)
     term_start, term_row = problem.task_args[8], problem.task_args[9]
-    term_weight, term_point = problem.task_args[10], problem.task_args[11]
     joints = problem.plan.joints
+    rows = {int(term_row[t]) for k in aims for t in range(term_start[k], term_start[k + 1])}
+    needed = {problem.bound.constraints[k].effector for k in aims}
+    needed |= {int(joints[r]) for r in rows if r >= 0}  # the aims' chains only
+    pose = forward_kinematics(problem.clip.skeleton, channels, needed)
+    term_weight, term_point = problem.task_args[10], problem.task_args[11]
     for k in aims:
         c = problem.bound.constraints[k]
         x = point_in_joint(pose, c.effector, c.offset)
