@@ -243,18 +243,22 @@ def stats(values_ms: list[float]) -> str:
     return f"median {np.median(v):.1f} ms, max {v.max():.1f} ms (n={v.size})"
 
 
-def frame_cost(app, w: MainWindow, log: DrawLog, n: int = 20) -> list[float]:
+def frame_cost(app, w: MainWindow, log: DrawLog, n: int = 20) -> tuple[list[float], list[float]]:
     """ms from asking the view to repaint (nothing new) to the frame on screen: the floor
-    under every figure above on this display (the whole window is composed per frame)."""
-    out = []
+    under every figure above on this display (the whole window is composed per frame); and of
+    that, the ms from the end of the view's paintGL to the frame swapped (the composition of
+    the top-level window and the swap)."""
+    out, composed = [], []
     for _ in range(n):
-        count = len(log.drawn)
+        count, painted = len(log.drawn), len(log.painted)
         t = time.perf_counter()
         w.view.update()
         wait_until(app, lambda c=count: len(log.drawn) > c, 5)
         out.append(1e3 * (log.drawn[-1][0] - t))
+        if len(log.painted) > painted:
+            composed.append(1e3 * (log.drawn[-1][0] - log.painted[-1][0]))
         time.sleep(0.02)
-    return out
+    return out, composed
 
 
 def print_drag(name: str, timings: dict[str, list[float]]) -> None:
@@ -291,7 +295,9 @@ def main() -> int:
     view = w.view
     print(f"demo dance, window 1280x800, 3D view {view.width()}x{view.height()} px")
     print(f"  warm-up (window -> solver ready): {warm:.2f} s")
-    print(f"  a frame with nothing new, update -> on screen: {stats(frame_cost(app, w, log))}")
+    floor, composed = frame_cost(app, w, log)
+    print(f"  a frame with nothing new, update -> on screen: {stats(floor)}")
+    print(f"    of which paintGL done -> swapped (composition): {stats(composed)}")
     print_drag("paced (the next once drawn)", drag_paced(app, w, log, args.moves))
     streamed, solved = drag_streamed(app, w, log, args.moves)
     print_drag("at 60 Hz", streamed)
