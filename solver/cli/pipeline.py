@@ -254,7 +254,16 @@ def apply_set(
     reading = None if progress is None else (lambda done, total: progress("reading", done, total))
     clip = read_bvh(clip_path, progress=reading)
     result, report_text, summary = _solve(
-        clip, str(clip_path), cset, output, report, clip_units, set_path, up, plant_feet, progress
+        clip,
+        str(clip_path),
+        cset,
+        output=output,
+        report=report,
+        clip_units=clip_units,
+        set_path=set_path,
+        up=up,
+        plant_feet=plant_feet,
+        progress=progress,
     )
     _write_clip(output, result.clip, _output_units(clip, output, clip_units, up), progress)
     if report_text is not None:
@@ -292,13 +301,24 @@ def edit_clip_bytes(
     clip = parse_bvh_bytes(data, clip_name)
     del data  # the caller's copy aside, the bytes are no longer needed
     result, report_text, summary = _solve(
-        clip, clip_name, cset, output, report, clip_units, set_path, up, plant_feet, None
+        clip,
+        clip_name,
+        cset,
+        output=output,
+        report=report,
+        clip_units=clip_units,
+        set_path=set_path,
+        up=up,
+        plant_feet=plant_feet,
+        progress=None,
     )
     out = encode_clip(result.clip, output, _output_units(clip, output, clip_units, up))
     return EditedClip(out, None if report_text is None else report_text.encode("utf-8"), summary)
 
 
-def _solve(clip, clip_name, cset, output, report, clip_units, set_path, up, plant_feet, progress):
+def _solve(
+    clip, clip_name, cset, *, output, report, clip_units, set_path, up, plant_feet, progress
+):
     """`apply_set`'s and `edit_clip_bytes`'s common part: the plant set if asked, the binding,
     the solve, the checks that nothing unwritable comes out, the report's text (None without
     one) and the summary. Returns (EditResult, report text, ApplySummary)."""
