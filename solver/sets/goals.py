@@ -109,6 +109,20 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def _activities(constraint: BoundConstraint, times: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(a (G, F) activities, S (F,) their sum, constrained (F,), goal_active (F,)) of
+    `constraint`'s goals at `times` (F,): constrained where S > 0 or hold_when_inactive, or on
+    every frame for a constraint without goals (its implicit goal)."""
+    F = times.shape[0]
+    if not constraint.goals:
+        ones = np.ones(F, dtype=bool)
+        return np.zeros((0, F)), np.zeros(F), ones, ~ones
+    a = np.stack([activity(times, g.timing) for g in constraint.goals])
+    S = a.sum(axis=0)
+    active = S > 0
+    return a, S, active | constraint.hold_when_inactive, active
+
+
 def goal_track(constraint: BoundConstraint, times: np.ndarray, original_pose: Pose) -> GoalTrack:
     """The goal track of `constraint` at `times` (F,) seconds, from `original_pose` (F frames of
     the ORIGINAL motion, which defines the effector's original trajectory p0)."""
@@ -119,15 +133,12 @@ def goal_track(constraint: BoundConstraint, times: np.ndarray, original_pose: Po
     if constraint.task not in ("point", "com"):
         raise ValueError(f"{constraint.name!r} is an {constraint.task} constraint: no point goals")
     p0 = effector_trajectory(constraint, original_pose)  # (F, 3) world
+    a, S, constrained, active = _activities(constraint, times)  # a (n, F)
     if not constraint.goals:
         # The implicit goal: hold the original trajectory everywhere.
-        ones = np.ones(F, dtype=bool)
         term = GoalTerm(WORLD, _readonly(np.ones(F)), _readonly(p0))
-        return GoalTrack(_readonly(ones), _readonly(~ones), (term,))
+        return GoalTrack(_readonly(constrained), _readonly(active), (term,))
 
-    a = np.stack([activity(times, g.timing) for g in constraint.goals])  # (n, F)
-    S = a.sum(axis=0)
-    active = S > 0
     a_norm = a / np.maximum(1.0, S)  # ã_i
     keep = np.maximum(0.0, 1.0 - S)  # 1 - sum ã: weight left to the original trajectory
     share = np.divide(a, S, out=np.zeros_like(a), where=active)  # a_i / S, 0 where S == 0
@@ -159,7 +170,6 @@ def goal_track(constraint: BoundConstraint, times: np.ndarray, original_pose: Po
         fallback = p0 if frame == WORLD else to_joint_frame(original_pose, frame, p0)
         local = np.where(w[:, None] > 0, moment[frame] / np.where(w > 0, w, 1.0)[:, None], fallback)
         terms.append(GoalTerm(frame, _readonly(w), _readonly(local)))
-    constrained = active | constraint.hold_when_inactive
     return GoalTrack(_readonly(constrained), _readonly(active), tuple(terms))
 
 
@@ -189,18 +199,6 @@ def track(constraint: BoundConstraint, times: np.ndarray, original_pose: Pose):
 def goal_tracks(bound: BoundSet, times: np.ndarray, original_pose: Pose) -> tuple:
     """`track` of every constraint of `bound`, in order."""
     return tuple(track(c, times, original_pose) for c in bound.constraints)
-
-
-def _activities(constraint: BoundConstraint, times: np.ndarray) -> tuple[np.ndarray, ...]:
-    """(a (G, F) activities, S (F,) their sum, constrained (F,), goal_active (F,))."""
-    F = times.shape[0]
-    if not constraint.goals:
-        ones = np.ones(F, dtype=bool)
-        return np.zeros((0, F)), np.zeros(F), ones, ~ones
-    a = np.stack([activity(times, g.timing) for g in constraint.goals])
-    S = a.sum(axis=0)
-    active = S > 0
-    return a, S, active | constraint.hold_when_inactive, active
 
 
 def _rotation_matrix(q: np.ndarray) -> np.ndarray:
