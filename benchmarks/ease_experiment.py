@@ -1,0 +1,277 @@
+"""Experiment (not the solver): ease a plant goal's ramps from where the edit has the foot.
+
+    .venv/bin/python benchmarks/ease_experiment.py VARIANT [--whole] [--set FLAG ...] [CLIP ...]
+
+The contract blends a goal from the effector's ORIGINAL position p0: g = p0 + a (G − p0)
+(constraint-set-v1.md). With `hold_when_inactive` false this pulls a foot that other plants
+have moved back to p0 within a frame where its goal switches on, and the reverse where it
+switches off. This script replaces p0 by p_e, "where the edit has the effector", on the ramps
+(0 < Σa < 1) of every hold_when_inactive-false point constraint whose goals are all in the
+world (every plant constraint), in the FINAL pass only, and measures the smoothness rule and
+the plateau drift on the foot-contact plant set. VARIANT picks p_e:
+
+- `contract`: p0 (the solver as it is);
+- `target`: the effector in the final pass's preservation-target pose (the original plus the
+  first pass's edit low-passed along time): no extra solve;
+- `free`: the effector in one extra solve of each run (final-pass settings and target) where
+  the eased constraints are off on their ramp frames;
+- `levels`: one extra solve per priority level of eased constraints, highest first: level L's
+  p_e from a solve where the eased constraints of levels ≥ L are off on their ramps and those
+  above L already eased.
+
+`--set` changes the plant set: `heel-ramp-out` (a heel that lifts while its toe stays planted
+ramps out like any contact instead of stepping out), `heel-ramp-in` (the same for a heel that
+lands on a planted toe), `toe-ramp-in` (every step-in ramped, toes too), `heels-p2` (heels at
+priority 2, under the toes). It prints per clip the worst excess jump (degrees, beyond the bound
+and the original's own jerk, `Smoothness.excess_jumps`), how many joint-frames are over, the
+root translation's frames over its bound, and the largest plateau drift as a fraction of the
+figure's size. Results: docs/contacts.md ("Known failure: pops at 120 fps") and
+benchmarks/RESULTS.md.
+
+It reaches into the prepared problem (the kernels' term points and constrained flags, the
+private `_smoothed_target`), solves each run's passes in one thread, and is a measurement only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # `benchmarks` run as a script
+
+from benchmarks.bench_solver import SHARED_BVH
+from solver.clip import Clip
+from solver.contacts import plant
+from solver.contacts.detect import Detection, detect_contacts
+from solver.files.bvh import read_bvh
+from solver.ik import kernels
+from solver.ik.edit import PreparedEdit
+from solver.ik.problem import build_problem
+from solver.ik.smoothness import edit_smoothness
+from solver.kinematics import Pose, forward_kinematics, point_in_joint
+from solver.sets.binding import bind_constraint_set
+from solver.sets.goals import WORLD, activity, effector_trajectory
+from solver.sets.model import Constraint, ConstraintSet, Goal
+
+# name: (file, frames of tests/solver/test_contacts.py's excerpt)
+CLIPS = {
+    "pymo_walk": ("pymo_av_8walk_xyz.bvh", 240),
+    "cmu_dance": ("cmu_05_11_dance_pirouette.bvh", 240),
+    "cmu_hop": ("cmu_131_03_hop_meters.bvh", 360),
+    "bandai_walk": ("bandai_walk_normal_001.bvh", None),
+    "bandai_run": ("bandai_run_normal_001.bvh", None),
+    "mixamo": ("mixamo_style_fingers_freebvh.bvh", None),
+    "mocapbank": ("mocapbank_19joints_crlf.bvh", 150),
+}
+SET_FLAGS = ("heel-ramp-out", "heel-ramp-in", "toe-ramp-in", "heels-p2")
+TERM_POINT, CONSTRAINED = 11, 12  # indices into the problem's task_args (solver.ik.kernels)
+
+
+def load(name: str, whole: bool) -> Clip:
+    file, frames = CLIPS[name]
+    clip = read_bvh(SHARED_BVH / file)
+    return clip if whole or frames is None else clip.with_channels(clip.channels[:frames])
+
+
+def variant_set(d: Detection, flags: set[str]) -> tuple[ConstraintSet, list]:
+    """The plant set with `flags` (module docstring), and its planted contacts."""
+    duration = max(d.n_frames - 1, 0) * d.frame_time
+    planted = plant.planted_contacts(d)
+    out = []
+    for p, point in enumerate(d.points):
+        heel = "heel" in point.name
+        contacts = d.of_point(p)
+        mine = [pc for pc in planted if pc.point == p]
+        for i, (c, pc) in enumerate(zip(contacts, mine, strict=True)):
+            t0, t1, t2, t3 = pc.timing
+            before = c.start if i == 0 else 0.5 * (c.start - contacts[i - 1].end)
+            last = i == len(contacts) - 1
+            after = duration - c.end if last else 0.5 * (contacts[i + 1].start - c.end)
+            if t2 == t3 and heel and "heel-ramp-out" in flags:
+                t3 = plant._ceil_us(t2 + min(plant.RAMP_S, after))
+                if not last:
+                    t3 = min(t3, plant._floor_us(0.5 * (c.end + contacts[i + 1].start)))
+                t3 = max(t3, t2)
+            ramp_in = "toe-ramp-in" in flags or (heel and "heel-ramp-in" in flags)
+            if t0 == t1 and t1 > 0 and ramp_in:
+                t0 = max(0.0, plant._floor_us(t1 - min(plant.RAMP_S, before)))
+            out.append(replace(pc, timing=(t0, t1, t2, t3)))
+    constraints = []
+    for p, point in enumerate(d.points):
+        goals = tuple(
+            Goal(kind="position", value=pc.target, timing=pc.timing, frame="world")
+            for pc in out
+            if pc.point == p
+        )
+        if goals:
+            priority = 2 if "heel" in point.name and "heels-p2" in flags else 1
+            constraints.append(
+                Constraint(
+                    name=point.name,
+                    effector=point.joint_name,
+                    priority=priority,
+                    offset=point.offset,
+                    recruit="root",
+                    constrain="point",
+                    hold_when_inactive=False,
+                    goals=goals,
+                )
+            )
+    return ConstraintSet(constraints=tuple(constraints), units="clip"), out
+
+
+class Eased:
+    """A prepared edit solved with p_e instead of p0 on the eased constraints' ramps."""
+
+    def __init__(self, prepared: PreparedEdit) -> None:
+        self.pe = prepared
+        pb = prepared.problem
+        self.eased = [
+            k
+            for k, c in enumerate(pb.bound.constraints)
+            if c.task == "point"
+            and not c.hold_when_inactive
+            and c.goals
+            and all(g.frame == WORLD for g in c.goals)
+        ]
+        self.joints = {int(pb.bound.constraints[k].effector) for k in self.eased}
+
+    def span(self, fr, carry, target, first_pass=False, constrained=None, term_point=None):
+        pb = self.pe.problem
+        k, K = fr.size, len(pb.bound.constraints)
+        theta, err, its = np.empty((k, pb.n)), np.empty((k, K)), np.empty(k, dtype=np.int64)
+        args = list(pb.kernel_args(first_pass))
+        tasks = list(args[4])
+        if constrained is not None:
+            tasks[CONSTRAINED] = constrained
+        if term_point is not None:
+            tasks[TERM_POINT] = term_point
+        args[4] = tuple(tasks)
+        lm = np.zeros(pb.n_levels)
+        kernels.solve_span(fr, carry.copy(), lm, target, *args, theta, err, its)
+        return theta
+
+    def keep(self, fr) -> dict[int, np.ndarray]:
+        """Per eased constraint, 1 − Σa on its ramp frames of `fr` (0 elsewhere)."""
+        times = self.pe.problem.clip.times[fr]
+        out = {}
+        for k in self.eased:
+            c = self.pe.problem.bound.constraints[k]
+            S = np.stack([activity(times, g.timing) for g in c.goals]).sum(axis=0)
+            out[k] = np.where(S > 0, np.maximum(0.0, 1.0 - S), 0.0)
+        return out
+
+    def add_displacement(self, tp, fr, theta, keep, which) -> None:
+        """Move the world term of each constraint of `which` by keep · (p_e − p0), p_e the
+        effector in the pose `theta` (the blend's p0 part taken from there)."""
+        pb = self.pe.problem
+        pose = forward_kinematics(pb.clip.skeleton, pb.channels(fr, theta), self.joints)
+        at = np.searchsorted(np.flatnonzero(pb.active), fr)
+        original = Pose(pb.active_pose.R_world[at], pb.active_pose.p_world[at])
+        term_start = pb.task_args[8]
+        for k in which:
+            c = pb.bound.constraints[k]
+            assert term_start[k + 1] - term_start[k] == 1, "one world term"
+            d = effector_trajectory(c, pose) - effector_trajectory(c, original)
+            tp[fr, int(term_start[k])] += keep[k][:, None] * d
+
+    def solve(self, variant: str) -> Clip:
+        pe, pb = self.pe, self.pe.problem
+        out = np.array(pb.clip.channels, copy=True)
+        levels = sorted({pb.bound.constraints[k].priority for k in self.eased})
+        for s, e in pe.runs:
+            fr = np.arange(s, e)
+            first = self.span(fr, np.zeros(pb.n), pb.theta0[fr], first_pass=True)
+            target = pe._smoothed_target(s, e, s, e, first)
+            carry = first[0] - pb.theta0[s]
+            keep = self.keep(fr)
+            tp = np.array(pb.task_args[TERM_POINT], copy=True)
+            if variant == "target":
+                self.add_displacement(tp, fr, target, keep, self.eased)
+            elif variant in ("free", "levels"):
+                steps = levels if variant == "levels" else levels[:1]
+                for L in steps:
+                    con = np.array(pb.task_args[CONSTRAINED], copy=True)
+                    for k in self.eased:
+                        if pb.bound.constraints[k].priority >= L:
+                            con[fr[keep[k] > 0], k] = False
+                    free = self.span(fr, carry, target, constrained=con, term_point=tp)
+                    which = [
+                        k
+                        for k in self.eased
+                        if pb.bound.constraints[k].priority == L or variant == "free"
+                    ]
+                    self.add_displacement(tp, fr, free, keep, which)
+            elif variant != "contract":
+                raise ValueError(f"unknown variant {variant!r}")
+            final = self.span(fr, carry, target, term_point=tp)
+            out[fr] = pb.channels(fr, final)
+        return pb.clip.with_channels(out)
+
+
+def plateau_drift(d: Detection, planted, clip: Clip, edited: Clip) -> float:
+    """The largest distance of a planted point from its target over its plateaus, × size."""
+    pose = forward_kinematics(edited.skeleton, edited.channels)
+    worst = 0.0
+    for pc in planted:
+        pt = d.points[pc.point]
+        track = point_in_joint(pose, pt.joint, np.asarray(pt.offset))
+        fr = plant.plateau_frames(clip, pc.timing)
+        if fr.size:
+            gap = np.linalg.norm(track[fr] - np.asarray(pc.target), axis=1)
+            worst = max(worst, float(gap.max()))
+    return worst / d.size
+
+
+def measure(name: str, variant: str, flags: set[str], whole: bool) -> dict:
+    clip = load(name, whole)
+    d = detect_contacts(clip)
+    cset, planted = variant_set(d, flags)
+    eased = Eased(PreparedEdit(build_problem(clip, bind_constraint_set(cset, clip))))
+    start = time.perf_counter()
+    edited = eased.solve(variant)
+    seconds = time.perf_counter() - start
+    sm = edit_smoothness(clip, edited)
+    jumps = sm.excess_jumps()
+    over_t = sm.translation > sm.translation_bound + sm.original_translation
+    worst = max(jumps, key=lambda j: j.value, default=None)
+    return {
+        "clip": name,
+        "worst_deg": worst.value if worst else 0.0,
+        "where": f"{worst.joint} {worst.frame}" if worst else "",
+        "over": len(jumps),
+        "translation_over": int(over_t.sum()),
+        "holds": sm.holds_beyond_original,
+        "drift": plateau_drift(d, planted, clip, edited),
+        "seconds": seconds,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("variant", choices=("contract", "target", "free", "levels"))
+    ap.add_argument("clips", nargs="*", help=f"of {', '.join(CLIPS)} (default the 120 fps ones)")
+    ap.add_argument("--whole", action="store_true", help="whole clips, not the test excerpts")
+    ap.add_argument("--set", action="append", default=[], choices=SET_FLAGS, dest="flags")
+    args = ap.parse_args()
+    unknown = [c for c in args.clips if c not in CLIPS]
+    if unknown:
+        ap.error(f"unknown clips {unknown}: choose from {', '.join(CLIPS)}")
+    kernels.warm_up()
+    for name in args.clips or ["pymo_walk", "cmu_dance", "cmu_hop"]:
+        f = measure(name, args.variant, set(args.flags), args.whole)
+        print(
+            f"{f['clip']:12s} worst {f['worst_deg']:6.2f}° ({f['over']} over) {f['where']:16s} "
+            f"root translation {f['translation_over']} over, drift {f['drift']:.1e} × size, "
+            f"{'holds' if f['holds'] else 'fails'}, {f['seconds']:.1f} s",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
