@@ -35,6 +35,7 @@ private `_smoothed_target`), solves each run's passes in one thread, and is a me
 from __future__ import annotations
 
 import argparse
+import itertools
 import sys
 import time
 from dataclasses import replace
@@ -68,7 +69,7 @@ CLIPS = {
     "mixamo": ("mixamo_style_fingers_freebvh.bvh", None),
     "mocapbank": ("mocapbank_19joints_crlf.bvh", 150),
 }
-SET_FLAGS = ("heel-ramp-out", "heel-ramp-in", "toe-ramp-in", "heels-p2")
+SET_FLAGS = ("heel-ramp-out", "heel-ramp-in", "toe-ramp-in", "heels-p2", "all-ramps", "split")
 TERM_POINT, CONSTRAINED = 11, 12  # indices into the problem's task_args (solver.ik.kernels)
 
 
@@ -92,15 +93,19 @@ def variant_set(d: Detection, flags: set[str]) -> tuple[ConstraintSet, list]:
             before = c.start if i == 0 else 0.5 * (c.start - contacts[i - 1].end)
             last = i == len(contacts) - 1
             after = duration - c.end if last else 0.5 * (contacts[i + 1].start - c.end)
-            if t2 == t3 and heel and "heel-ramp-out" in flags:
+            ramp_out = (heel and "heel-ramp-out" in flags) or "all-ramps" in flags
+            if t2 == t3 and ramp_out and t3 < duration:
                 t3 = plant._ceil_us(t2 + min(plant.RAMP_S, after))
                 if not last:
                     t3 = min(t3, plant._floor_us(0.5 * (c.end + contacts[i + 1].start)))
                 t3 = max(t3, t2)
             ramp_in = "toe-ramp-in" in flags or (heel and "heel-ramp-in" in flags)
+            ramp_in = ramp_in or "all-ramps" in flags
             if t0 == t1 and t1 > 0 and ramp_in:
                 t0 = max(0.0, plant._floor_us(t1 - min(plant.RAMP_S, before)))
             out.append(replace(pc, timing=(t0, t1, t2, t3)))
+    if "split" in flags:
+        return split_set(d, out), out
     constraints = []
     for p, point in enumerate(d.points):
         goals = tuple(
@@ -123,6 +128,70 @@ def variant_set(d: Detection, flags: set[str]) -> tuple[ConstraintSet, list]:
                 )
             )
     return ConstraintSet(constraints=tuple(constraints), units="clip"), out
+
+
+def _levels_of(d: Detection, planted: list, pc) -> list[tuple[int, tuple]]:
+    """`pc`'s goal as pieces (priority, timing): the point that ramps is under the point of its
+    leg that stays planted (priority 2), and above it (1) while the other ramps; the priority
+    switches between two such needs at the middle of the time both points are planted."""
+    leg = d.points[pc.point].leg
+    others = [o for o in planted if o.point != pc.point and leg and d.points[o.point].leg == leg]
+    t0, t1, t2, t3 = pc.timing
+
+    def planted_over(a: float, b: float) -> bool:
+        return any(o.timing[1] <= b and o.timing[2] >= a for o in others)
+
+    needs = [(t0, t1, 2 if planted_over(t0, t1) else 1)]
+    for o in others:
+        for a, b in ((o.timing[0], o.timing[1]), (o.timing[2], o.timing[3])):
+            if b > a and a < t2 and b > t1:  # the other point ramps while this one is planted
+                needs.append((a, b, 1))
+    needs.append((t2, t3, 2 if planted_over(t2, t3) else 1))
+    needs.sort()
+    ft = d.frame_time
+    pieces, start, level = [], t0, needs[0][2]
+    for (_a0, b0, _l0), (a1, _b1, l1) in itertools.pairwise(needs):
+        if l1 != level:
+            ts = round(0.5 * (b0 + a1) / ft) * ft
+            ts = min(max(ts, t1), t2)
+            pieces.append((level, start, ts))
+            start, level = ts, l1
+    pieces.append((level, start, t3))
+    out = []
+    for i, (lv, a, b) in enumerate(pieces):
+        first, last = i == 0, i == len(pieces) - 1
+        timing = (t0 if first else a, t1 if first else a, t2 if last else b, t3 if last else b)
+        out.append((lv, timing))
+    return out
+
+
+def split_set(d: Detection, planted: list) -> ConstraintSet:
+    """Two constraints per foot point (priorities 1 and 2), each goal of a contact on the
+    priority `_levels_of` gives it over time."""
+    constraints = []
+    for lv in (1, 2):
+        for p, point in enumerate(d.points):
+            goals = tuple(
+                Goal(kind="position", value=pc.target, timing=timing, frame="world")
+                for pc in planted
+                if pc.point == p
+                for level, timing in _levels_of(d, planted, pc)
+                if level == lv
+            )
+            if goals:
+                constraints.append(
+                    Constraint(
+                        name=point.name if lv == 1 else f"{point.name} (under)",
+                        effector=point.joint_name,
+                        priority=lv,
+                        offset=point.offset,
+                        recruit="root",
+                        constrain="point",
+                        hold_when_inactive=False,
+                        goals=goals,
+                    )
+                )
+    return ConstraintSet(constraints=tuple(constraints), units="clip")
 
 
 class Eased:
@@ -249,6 +318,12 @@ def measure(name: str, variant: str, flags: set[str], whole: bool) -> dict:
         "holds": sm.holds_beyond_original,
         "drift": plateau_drift(d, planted, clip, edited),
         "seconds": seconds,
+        "jumps": jumps,
+        "events": [
+            (c.name, c.priority, [round(t / clip.frame_time, 1) for t in g.timing])
+            for c in cset.constraints
+            for g in c.goals
+        ],
     }
 
 
@@ -257,6 +332,7 @@ def main() -> None:
     ap.add_argument("variant", choices=("contract", "target", "free", "levels"))
     ap.add_argument("clips", nargs="*", help=f"of {', '.join(CLIPS)} (default the 120 fps ones)")
     ap.add_argument("--whole", action="store_true", help="whole clips, not the test excerpts")
+    ap.add_argument("--where", action="store_true", help="each jump with the goal times near it")
     ap.add_argument("--set", action="append", default=[], choices=SET_FLAGS, dest="flags")
     args = ap.parse_args()
     unknown = [c for c in args.clips if c not in CLIPS]
@@ -271,6 +347,18 @@ def main() -> None:
             f"{'holds' if f['holds'] else 'fails'}, {f['seconds']:.1f} s",
             flush=True,
         )
+        if args.where:
+            by_frame: dict[int, list[str]] = {}
+            for j in f["jumps"]:
+                by_frame.setdefault(j.frame, []).append(f"{j.joint} {j.value:.1f}")
+            for frame, jumps in sorted(by_frame.items()):
+                near = [
+                    f"{name} P{lv} t{i}"
+                    for name, lv, times in f["events"]
+                    for i, t in enumerate(times)
+                    if abs(t - frame) <= 3
+                ]
+                print(f"  {frame}: {', '.join(jumps)}  [{'; '.join(near)}]")
 
 
 if __name__ == "__main__":
