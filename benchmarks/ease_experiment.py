@@ -17,7 +17,9 @@ the plateau drift on the foot-contact plant set. VARIANT picks p_e:
   the eased constraints are off on their ramp frames;
 - `levels`: one extra solve per priority level of eased constraints, highest first: level L's
   p_e from a solve where the eased constraints of levels ≥ L are off on their ramps and those
-  above L already eased.
+  above L already eased;
+- `sweeps`: `levels`, then each level again with every other level eased (the lower levels
+  move a higher level's effector where that one is off).
 
 `--set` changes the plant set: `heel-ramp-out` (a heel that lifts while its toe stays planted
 ramps out like any contact instead of stepping out), `heel-ramp-in` (the same for a heel that
@@ -235,9 +237,10 @@ class Eased:
             out[k] = np.where(S > 0, np.maximum(0.0, 1.0 - S), 0.0)
         return out
 
-    def add_displacement(self, tp, fr, theta, keep, which) -> None:
-        """Move the world term of each constraint of `which` by keep · (p_e − p0), p_e the
-        effector in the pose `theta` (the blend's p0 part taken from there)."""
+    def set_displacement(self, tp, fr, theta, keep, which) -> None:
+        """Set the world term of each constraint of `which` to the contract's moved by
+        keep · (p_e − p0), p_e the effector in the pose `theta` (the blend's p0 part taken from
+        there)."""
         pb = self.pe.problem
         pose = forward_kinematics(pb.clip.skeleton, pb.channels(fr, theta), self.joints)
         at = np.searchsorted(np.flatnonzero(pb.active), fr)
@@ -246,8 +249,10 @@ class Eased:
         for k in which:
             c = pb.bound.constraints[k]
             assert term_start[k + 1] - term_start[k] == 1, "one world term"
-            d = effector_trajectory(c, pose) - effector_trajectory(c, original)
-            tp[fr, int(term_start[k])] += keep[k][:, None] * d
+            pe_k, p0 = effector_trajectory(c, pose), effector_trajectory(c, original)
+            t = int(term_start[k])
+            g = pb.task_args[TERM_POINT][fr, t]
+            tp[fr, t] = g + keep[k][:, None] * (pe_k - p0)
 
     def solve(self, variant: str) -> Clip:
         pe, pb = self.pe, self.pe.problem
@@ -261,13 +266,17 @@ class Eased:
             keep = self.keep(fr)
             tp = np.array(pb.task_args[TERM_POINT], copy=True)
             if variant == "target":
-                self.add_displacement(tp, fr, target, keep, self.eased)
-            elif variant in ("free", "levels"):
-                steps = levels if variant == "levels" else levels[:1]
-                for L in steps:
+                self.set_displacement(tp, fr, target, keep, self.eased)
+            elif variant in ("free", "levels", "sweeps"):
+                steps = levels if variant != "free" else levels[:1]
+                if variant == "sweeps":  # again, each level with the others eased
+                    steps = [*levels, *levels]
+                for i, L in enumerate(steps):
+                    again = i >= len(levels)
                     con = np.array(pb.task_args[CONSTRAINED], copy=True)
                     for k in self.eased:
-                        if pb.bound.constraints[k].priority >= L:
+                        lv = pb.bound.constraints[k].priority
+                        if lv == L or (lv > L and not again):
                             con[fr[keep[k] > 0], k] = False
                     free = self.span(fr, carry, target, constrained=con, term_point=tp)
                     which = [
@@ -275,7 +284,7 @@ class Eased:
                         for k in self.eased
                         if pb.bound.constraints[k].priority == L or variant == "free"
                     ]
-                    self.add_displacement(tp, fr, free, keep, which)
+                    self.set_displacement(tp, fr, free, keep, which)
             elif variant != "contract":
                 raise ValueError(f"unknown variant {variant!r}")
             final = self.span(fr, carry, target, term_point=tp)
@@ -329,7 +338,7 @@ def measure(name: str, variant: str, flags: set[str], whole: bool) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("variant", choices=("contract", "target", "free", "levels"))
+    ap.add_argument("variant", choices=("contract", "target", "free", "levels", "sweeps"))
     ap.add_argument("clips", nargs="*", help=f"of {', '.join(CLIPS)} (default the 120 fps ones)")
     ap.add_argument("--whole", action="store_true", help="whole clips, not the test excerpts")
     ap.add_argument("--where", action="store_true", help="each jump with the goal times near it")
