@@ -19,7 +19,10 @@ the plateau drift on the foot-contact plant set. VARIANT picks p_e:
   p_e from a solve where the eased constraints of levels ≥ L are off on their ramps and those
   above L already eased;
 - `sweeps`: `levels`, then each level again with every other level eased (the lower levels
-  move a higher level's effector where that one is off).
+  move a higher level's effector where that one is off);
+- `each`: `levels`, then (`--sweeps` times) each eased constraint's p_e from a solve where it
+  alone is off on its ramps and every other is eased (dropping a constraint on its ramps
+  steps it off at its plateau's end, which moves the others' p_e).
 
 `--set` changes the plant set: `heel-ramp-out` (a heel that lifts while its toe stays planted
 ramps out like any contact instead of stepping out), `heel-ramp-in` (the same for a heel that
@@ -211,6 +214,8 @@ class Eased:
             and all(g.frame == WORLD for g in c.goals)
         ]
         self.joints = {int(pb.bound.constraints[k].effector) for k in self.eased}
+        self.sweeps = 1
+        self.edge = 0.0  # frames over which the final target's edit eases in at a run's edges
 
     def span(self, fr, carry, target, first_pass=False, constrained=None, term_point=None):
         pb = self.pe.problem
@@ -262,12 +267,21 @@ class Eased:
             fr = np.arange(s, e)
             first = self.span(fr, np.zeros(pb.n), pb.theta0[fr], first_pass=True)
             target = pe._smoothed_target(s, e, s, e, first)
+            if self.edge > 0:  # the low-passed edit eased to 0 at a run's edges inside the clip
+                w = np.ones(fr.size)
+                if s > 0:
+                    w = np.minimum(w, (fr - s + 1) / self.edge)
+                if e < pb.clip.n_frames:
+                    w = np.minimum(w, (e - fr) / self.edge)
+                w = np.clip(w, 0.0, 1.0)
+                w = w * w * (3.0 - 2.0 * w)
+                target = pb.theta0[fr] + w[:, None] * (target - pb.theta0[fr])
             carry = first[0] - pb.theta0[s]
             keep = self.keep(fr)
             tp = np.array(pb.task_args[TERM_POINT], copy=True)
             if variant == "target":
                 self.set_displacement(tp, fr, target, keep, self.eased)
-            elif variant in ("free", "levels", "sweeps"):
+            elif variant in ("free", "levels", "sweeps", "each"):
                 steps = levels if variant != "free" else levels[:1]
                 if variant == "sweeps":  # again, each level with the others eased
                     steps = [*levels, *levels]
@@ -285,6 +299,14 @@ class Eased:
                         if pb.bound.constraints[k].priority == L or variant == "free"
                     ]
                     self.set_displacement(tp, fr, free, keep, which)
+                if variant == "each":  # then each constraint alone off, the others eased
+                    order = sorted(self.eased, key=lambda k: pb.bound.constraints[k].priority)
+                    for _ in range(self.sweeps):
+                        for k in order:
+                            con = np.array(pb.task_args[CONSTRAINED], copy=True)
+                            con[fr[keep[k] > 0], k] = False
+                            free = self.span(fr, carry, target, constrained=con, term_point=tp)
+                            self.set_displacement(tp, fr, free, keep, [k])
             elif variant != "contract":
                 raise ValueError(f"unknown variant {variant!r}")
             final = self.span(fr, carry, target, term_point=tp)
@@ -306,11 +328,15 @@ def plateau_drift(d: Detection, planted, clip: Clip, edited: Clip) -> float:
     return worst / d.size
 
 
-def measure(name: str, variant: str, flags: set[str], whole: bool) -> dict:
+def measure(
+    name: str, variant: str, flags: set[str], whole: bool, edge: float = 0.0, sweeps: int = 1
+) -> dict:
     clip = load(name, whole)
     d = detect_contacts(clip)
     cset, planted = variant_set(d, flags)
     eased = Eased(PreparedEdit(build_problem(clip, bind_constraint_set(cset, clip))))
+    eased.edge = edge / clip.frame_time
+    eased.sweeps = sweeps
     start = time.perf_counter()
     edited = eased.solve(variant)
     seconds = time.perf_counter() - start
@@ -338,18 +364,26 @@ def measure(name: str, variant: str, flags: set[str], whole: bool) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("variant", choices=("contract", "target", "free", "levels", "sweeps"))
+    ap.add_argument("variant", choices=("contract", "target", "free", "levels", "sweeps", "each"))
+    ap.add_argument("--sweeps", type=int, default=1, help="`each`'s sweeps")
     ap.add_argument("clips", nargs="*", help=f"of {', '.join(CLIPS)} (default the 120 fps ones)")
     ap.add_argument("--whole", action="store_true", help="whole clips, not the test excerpts")
+    ap.add_argument(
+        "--edge",
+        type=float,
+        default=0.0,
+        help="seconds over which the final pass's low-passed "
+        "edit eases in from a run's edges inside the clip (0: as the solver does)",
+    )
     ap.add_argument("--where", action="store_true", help="each jump with the goal times near it")
     ap.add_argument("--set", action="append", default=[], choices=SET_FLAGS, dest="flags")
-    args = ap.parse_args()
+    args = ap.parse_intermixed_args()
     unknown = [c for c in args.clips if c not in CLIPS]
     if unknown:
         ap.error(f"unknown clips {unknown}: choose from {', '.join(CLIPS)}")
     kernels.warm_up()
     for name in args.clips or ["pymo_walk", "cmu_dance", "cmu_hop"]:
-        f = measure(name, args.variant, set(args.flags), args.whole)
+        f = measure(name, args.variant, set(args.flags), args.whole, args.edge, args.sweeps)
         print(
             f"{f['clip']:12s} worst {f['worst_deg']:6.2f}° ({f['over']} over) {f['where']:16s} "
             f"root translation {f['translation_over']} over, drift {f['drift']:.1e} × size, "
