@@ -1,6 +1,7 @@
 """Experiment (not the solver): ease a plant goal's ramps from where the edit has the foot.
 
     .venv/bin/python benchmarks/ease_experiment.py VARIANT [--whole] [--set FLAG ...] [CLIP ...]
+    .venv/bin/python benchmarks/ease_experiment.py levels --set all-ramps --set split --edge 0.1
 
 The contract blends a goal from the effector's ORIGINAL position p0: g = p0 + a (G − p0)
 (constraint-set-v1.md). With `hold_when_inactive` false this pulls a foot that other plants
@@ -26,8 +27,14 @@ the plateau drift on the foot-contact plant set. VARIANT picks p_e:
 
 `--set` changes the plant set: `heel-ramp-out` (a heel that lifts while its toe stays planted
 ramps out like any contact instead of stepping out), `heel-ramp-in` (the same for a heel that
-lands on a planted toe), `toe-ramp-in` (every step-in ramped, toes too), `heels-p2` (heels at
-priority 2, under the toes). It prints per clip the worst excess jump (degrees, beyond the bound
+lands on a planted toe), `toe-ramp-in` (every step-in ramped, toes too), `all-ramps` (every
+step-in and step-out ramped), `heels-p2` (heels at priority 2, under the toes), `split` (two
+constraints per foot point, priorities 1 and 2: a goal sits under the other point of its leg
+while it ramps with that one planted, above it while the other ramps, and moves between the
+two at the middle of the time both are planted). `--edge S` eases the final pass's low-passed
+edit in from a run's edges inside the clip over S seconds (the Gaussian leaks a run's edit onto
+its first frames, next to original frames). `--where` lists the jumps against the goals' times.
+It prints per clip the worst excess jump (degrees, beyond the bound
 and the original's own jerk, `Smoothness.excess_jumps`), how many joint-frames are over, the
 root translation's frames over its bound, and the largest plateau drift as a fraction of the
 figure's size. Results: docs/contacts.md ("Known failure: pops at 120 fps") and
