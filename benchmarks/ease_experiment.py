@@ -33,10 +33,13 @@ constraints per foot point, priorities 1 and 2: a goal sits under the other poin
 while it ramps with that one planted, above it while the other ramps, and moves between the
 two at the middle of the time both are planted). `--edge S` eases the final pass's low-passed
 edit in from a run's edges inside the clip over S seconds (the Gaussian leaks a run's edit onto
-its first frames, next to original frames). `--where` lists the jumps against the goals' times.
-It prints per clip the worst excess jump (degrees, beyond the bound
-and the original's own jerk, `Smoothness.excess_jumps`), how many joint-frames are over, the
-root translation's frames over its bound, and the largest plateau drift as a fraction of the
+its first frames, next to original frames). `--height` and `--speed` set the detection's
+thresholds as fractions of the figure's size (default: the contract's), `--ramp` the plant
+set's longest ramp (the contract's 0.1 s), `--arc` blends a ramp while the other point of the
+leg is planted above it along the arc about that point. `--where` lists the
+jumps against the goals' times. It prints per clip the worst excess jump (degrees, beyond the
+bound and the original's own jerk, `Smoothness.excess_jumps`), how many joint-frames are over,
+the root translation's frames over its bound, and the largest plateau drift as a fraction of the
 figure's size. Results: docs/contacts.md ("Known failure: pops at 120 fps") and
 benchmarks/RESULTS.md.
 
@@ -54,6 +57,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # `benchmarks` run as a script
 
@@ -222,6 +226,7 @@ class Eased:
         ]
         self.joints = {int(pb.bound.constraints[k].effector) for k in self.eased}
         self.sweeps = 1
+        self.arc = False
         self.edge = 0.0  # frames over which the final target's edit eases in at a run's edges
 
     def span(self, fr, carry, target, first_pass=False, constrained=None, term_point=None):
@@ -265,6 +270,42 @@ class Eased:
             t = int(term_start[k])
             g = pb.task_args[TERM_POINT][fr, t]
             tp[fr, t] = g + keep[k][:, None] * (pe_k - p0)
+            if self.arc:
+                self.arc_about_pivot(tp, fr, k, keep, pe_k, p0, g)
+
+    def arc_about_pivot(self, tp, fr, k, keep, pe_k, p0, g) -> None:
+        """On the frames where constraint k ramps while a constraint above it on the same foot
+        (the other point of its leg, by name) is on its plateau, blend along the arc about that
+        planted point's goal q instead of the straight line: the direction from q turns from
+        p_e − q to G − q by the share S of the activity, its length interpolated."""
+        pb = self.pe.problem
+        cs = pb.bound.constraints
+        leg, point = cs[k].name.split()[:2]
+        term_start = pb.task_args[8]
+        t = int(term_start[k])
+        for q, cq in enumerate(cs):
+            if cq.priority >= cs[k].priority or cq.name.split()[:2] == [leg, point]:
+                continue
+            if cq.name.split()[0] != leg or q not in keep:
+                continue
+            on = pb.task_args[CONSTRAINED][fr, q] & (keep[q] == 0)
+            rows = np.flatnonzero((keep[k] > 0) & (keep[k] < 1) & on)
+            if rows.size == 0:
+                continue
+            S = 1.0 - keep[k][rows]
+            G = (g[rows] - keep[k][rows, None] * p0[rows]) / S[:, None]
+            qg = tp[fr[rows], int(term_start[q])]
+            u, v = pe_k[rows] - qg, G - qg
+            nu, nv = np.linalg.norm(u, axis=1), np.linalg.norm(v, axis=1)
+            axis = np.cross(u, v)
+            sin = np.linalg.norm(axis, axis=1) / (nu * nv)
+            cos = np.einsum("ij,ij->i", u, v) / (nu * nv)
+            angle = np.arctan2(sin, cos) * S
+            axis = axis / np.maximum(np.linalg.norm(axis, axis=1), 1e-300)[:, None]
+            R = Rotation.from_rotvec(axis * angle[:, None]).as_matrix()
+            direction = np.einsum("ijk,ik->ij", R, u / nu[:, None])
+            length = (1.0 - S) * nu + S * nv
+            tp[fr[rows], t] = qg + direction * length[:, None]
 
     def solve(self, variant: str) -> Clip:
         pe, pb = self.pe, self.pe.problem
@@ -336,14 +377,29 @@ def plateau_drift(d: Detection, planted, clip: Clip, edited: Clip) -> float:
 
 
 def measure(
-    name: str, variant: str, flags: set[str], whole: bool, edge: float = 0.0, sweeps: int = 1
+    name: str,
+    variant: str,
+    flags: set[str],
+    whole: bool,
+    edge: float = 0.0,
+    sweeps: int = 1,
+    thresholds: tuple[float | None, float | None] = (None, None),
+    arc: bool = False,
 ) -> dict:
     clip = load(name, whole)
     d = detect_contacts(clip)
+    if thresholds != (None, None):  # fractions of the figure's size (per second for speed)
+        h, v = thresholds
+        d = detect_contacts(
+            clip,
+            height=None if h is None else h * d.size,
+            speed=None if v is None else v * d.size,
+        )
     cset, planted = variant_set(d, flags)
     eased = Eased(PreparedEdit(build_problem(clip, bind_constraint_set(cset, clip))))
     eased.edge = edge / clip.frame_time
     eased.sweeps = sweeps
+    eased.arc = arc
     start = time.perf_counter()
     edited = eased.solve(variant)
     seconds = time.perf_counter() - start
@@ -382,15 +438,29 @@ def main() -> None:
         help="seconds over which the final pass's low-passed "
         "edit eases in from a run's edges inside the clip (0: as the solver does)",
     )
+    ap.add_argument("--height", type=float, help="detection height, × the figure's size")
+    ap.add_argument("--speed", type=float, help="detection speed, × the size per second")
+    ap.add_argument("--arc", action="store_true", help="ramps about a planted point on an arc")
+    ap.add_argument("--ramp", type=float, default=plant.RAMP_S, help="longest ramp, seconds")
     ap.add_argument("--where", action="store_true", help="each jump with the goal times near it")
     ap.add_argument("--set", action="append", default=[], choices=SET_FLAGS, dest="flags")
     args = ap.parse_intermixed_args()
+    plant.RAMP_S = args.ramp  # the plant set's longest ramp (the contract's 0.1 s)
     unknown = [c for c in args.clips if c not in CLIPS]
     if unknown:
         ap.error(f"unknown clips {unknown}: choose from {', '.join(CLIPS)}")
     kernels.warm_up()
     for name in args.clips or ["pymo_walk", "cmu_dance", "cmu_hop"]:
-        f = measure(name, args.variant, set(args.flags), args.whole, args.edge, args.sweeps)
+        f = measure(
+            name,
+            args.variant,
+            set(args.flags),
+            args.whole,
+            args.edge,
+            args.sweeps,
+            (args.height, args.speed),
+            args.arc,
+        )
         print(
             f"{f['clip']:12s} worst {f['worst_deg']:6.2f}° ({f['over']} over) {f['where']:16s} "
             f"root translation {f['translation_over']} over, drift {f['drift']:.1e} × size, "
