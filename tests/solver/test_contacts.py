@@ -47,7 +47,8 @@ WALKS = [k for k, v in CLIPS.items() if v[3] == "walk"]
 # The 120 fps clips fail the smoothness rule (bound 1.5 degrees there, 16.7 at 30 fps): where a
 # heel lifts while its toe stays planted, its goal ends without a ramp (a ramp would pull the
 # planted toe, the two points being one rigid foot) and the release moves the hips and the leg
-# by 3-18 degrees in one frame. Said here rather than hidden by a looser rule (docs/contacts.md).
+# by 3-18 degrees in one frame. Said here rather than hidden by a looser rule; docs/contacts.md
+# ("Known failure") has what was tried against it, measured, and why each fails.
 SMOOTHNESS_FAILS = {"pymo_walk", "cmu_dance", "cmu_hop"}
 
 

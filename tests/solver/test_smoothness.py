@@ -314,14 +314,15 @@ KNOWN_FAILURES = {
     "reach mixamo_style_fingers_freebvh.bvh": "25° on the left forearm at frame 49 (bound "
     "16.7° at 30 fps)",
     # Foot contacts (issue 11, docs/contacts.md): at 120 fps the plant's goals switching on and
-    # off move the legs faster than the rule allows, mostly where a heel lifts while its toe
-    # stays planted (a step release: a ramp would pull the toe off its plateau).
-    "plant feet pymo_av_8walk_xyz.bvh": "215 joint-frames beyond the bound and the original's "
-    "jerk, worst 13.3° on Hips at frame 638 (bound 1.5° at 120 fps): heel releases with the "
+    # off move the legs faster than the rule allows, mostly where one point of a foot lifts or
+    # lands while the other stays planted (a step: a ramp would pull the planted point off its
+    # plateau). docs/contacts.md's "Known failure" has every variant tried and why it fails.
+    "plant feet pymo_av_8walk_xyz.bvh": "227 joint-frames beyond the bound and the original's "
+    "jerk, worst 13.5° on Hips at frame 638 (bound 1.5° at 120 fps): heel releases with the "
     "toe planted, heel and toe goals switching on",
-    "plant feet cmu_05_11_dance_pirouette.bvh": "40 joint-frames, worst 12.3° on lFoot at "
-    "frame 344: heel releases with the toe planted",
-    "plant feet cmu_131_03_hop_meters.bvh": "152 joint-frames, worst 14.4° on LeftKnee at "
+    "plant feet cmu_05_11_dance_pirouette.bvh": "41 joint-frames, worst 12.9° on lFoot at "
+    "frame 344: the toe releases with the heel planted",
+    "plant feet cmu_131_03_hop_meters.bvh": "159 joint-frames, worst 14.5° on LeftKnee at "
     "frame 355: heel releases with the toe planted, goals switching on",
 }
 
