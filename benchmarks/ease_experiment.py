@@ -73,7 +73,7 @@ from solver.ik.smoothness import edit_smoothness
 from solver.kinematics import Pose, forward_kinematics, point_in_joint
 from solver.sets.binding import bind_constraint_set
 from solver.sets.goals import WORLD, activity, effector_trajectory
-from solver.sets.model import Constraint, ConstraintSet, Goal
+from solver.sets.model import ConstraintSet, Goal
 
 # name: (file, frames of tests/solver/test_contacts.py's excerpt)
 CLIPS = {
@@ -124,25 +124,10 @@ def variant_set(d: Detection, flags: set[str]) -> tuple[ConstraintSet, list]:
         return split_set(d, out), out
     constraints = []
     for p, point in enumerate(d.points):
-        goals = tuple(
-            Goal(kind="position", value=pc.target, timing=pc.timing, frame="world")
-            for pc in out
-            if pc.point == p
-        )
+        goals = plant.point_goals(out, p)
         if goals:
             priority = 2 if "heel" in point.name and "heels-p2" in flags else 1
-            constraints.append(
-                Constraint(
-                    name=point.name,
-                    effector=point.joint_name,
-                    priority=priority,
-                    offset=point.offset,
-                    recruit="root",
-                    constrain="point",
-                    hold_when_inactive=False,
-                    goals=goals,
-                )
-            )
+            constraints.append(plant.plant_constraint(point, goals, priority))
     return ConstraintSet(constraints=tuple(constraints), units="clip"), out
 
 
@@ -195,18 +180,8 @@ def split_set(d: Detection, planted: list) -> ConstraintSet:
                 if level == lv
             )
             if goals:
-                constraints.append(
-                    Constraint(
-                        name=point.name if lv == 1 else f"{point.name} (under)",
-                        effector=point.joint_name,
-                        priority=lv,
-                        offset=point.offset,
-                        recruit="root",
-                        constrain="point",
-                        hold_when_inactive=False,
-                        goals=goals,
-                    )
-                )
+                name = point.name if lv == 1 else f"{point.name} (under)"
+                constraints.append(plant.plant_constraint(point, goals, lv, name))
     return ConstraintSet(constraints=tuple(constraints), units="clip")
 
 

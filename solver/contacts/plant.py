@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from solver.clip import Clip
-from solver.contacts.detect import Contact, Detection
+from solver.contacts.detect import Contact, Detection, FootPoint
 from solver.files.units import axis_index
 from solver.kinematics import point_in_joint
 from solver.sets.model import Constraint, ConstraintSet, Goal
@@ -133,26 +133,37 @@ def plant_set(detection: Detection, priority: int = PLANT_PRIORITY) -> Constrain
     planted = planted_contacts(detection)
     constraints = []
     for p, point in enumerate(detection.points):
-        goals = tuple(
-            Goal(kind="position", value=pc.target, timing=pc.timing, frame="world")
-            for pc in planted
-            if pc.point == p
-        )
+        goals = point_goals(planted, p)
         if not goals:  # a constraint without goals would hold the point on every frame
             continue
-        constraints.append(
-            Constraint(
-                name=point.name,
-                effector=point.joint_name,
-                priority=priority,
-                offset=point.offset,
-                recruit="root",
-                constrain="point",
-                hold_when_inactive=False,
-                goals=goals,
-            )
-        )
+        constraints.append(plant_constraint(point, goals, priority))
     return ConstraintSet(constraints=tuple(constraints), units="clip")
+
+
+def point_goals(planted: Sequence[PlantedContact], point: int) -> tuple[Goal, ...]:
+    """The world-frame position goals of foot point `point`'s contacts in `planted`."""
+    return tuple(
+        Goal(kind="position", value=pc.target, timing=pc.timing, frame="world")
+        for pc in planted
+        if pc.point == point
+    )
+
+
+def plant_constraint(
+    point: FootPoint, goals: tuple[Goal, ...], priority: int, name: str | None = None
+) -> Constraint:
+    """The plant constraint of a foot point with `goals`: recruiting up to the root,
+    constraining the point, free between contacts; named after the point unless `name`."""
+    return Constraint(
+        name=point.name if name is None else name,
+        effector=point.joint_name,
+        priority=priority,
+        offset=point.offset,
+        recruit="root",
+        constrain="point",
+        hold_when_inactive=False,
+        goals=goals,
+    )
 
 
 def with_plant(cset: ConstraintSet, plant: ConstraintSet) -> ConstraintSet:
