@@ -6,8 +6,9 @@ current frame, so a marker drawn by `view_state` and a drag reported by the view
 For a goal in joint F: a position goal's target is F-local (carried by F's edited pose); an
 offset goal moves the effector's original F-relative position by `offset`.
 
-A foot point (a heel or toe of `solver.contacts`, found by H-Anim names) is *planted* on a frame
-where a world-frame position goal of a constraint on it is active: `view_state` lists those
+A foot point's constraint (`foot_constraints`: one on a heel or toe of `solver.contacts` found
+by H-Anim names, or any constraint shaped like a plant set's, whatever its joint) *plants* its
+point on a frame where one of its world-frame position goals is active: `view_state` lists those
 points with their goal's activity, which the view draws as a square in the activity colour
 (docs/contacts.md).
 """
@@ -23,7 +24,7 @@ from defmove_gui.document import Document
 from solver.contacts.detect import NoFootError, foot_points
 from solver.kinematics import Pose, end_site_positions, point_in_joint, to_joint_frame
 from solver.sets.goals import activity, effector_trajectory, goal_track, instantaneous_goal
-from solver.sets.model import BoundSet
+from solver.sets.model import BoundSet, Constraint
 from solver.skeleton import Skeleton
 
 
@@ -126,14 +127,33 @@ def _foot_points(skeleton: Skeleton) -> tuple[tuple[int, np.ndarray], ...]:
     return points
 
 
+def is_contact_constraint(c: Constraint) -> bool:
+    """True for a constraint shaped like a plant set's (solver.contacts.plant), on any joint:
+    a point constraint on a joint point, free between its goals (hold when inactive off), with
+    goals that are all world-frame positions (its contacts)."""
+    return (
+        c.constrain == "point"
+        and not c.is_centre_of_mass
+        and not c.hold_when_inactive
+        and bool(c.goals)
+        and all(g.kind == "position" and g.frame == "world" for g in c.goals)
+    )
+
+
 def foot_constraints(doc: Document) -> list[int]:
-    """Indices of the constraints whose effector point is a foot point (their world-frame
-    position goals plant it)."""
-    feet = _foot_points(doc.clip.skeleton)  # type: ignore[union-attr]
-    if not feet or doc.bound is None:
+    """Indices of the foot points' constraints (their world-frame position goals plant the
+    point): those whose effector point is one of the clip's foot points found by H-Anim names
+    (joint and offset), and every contact constraint (`is_contact_constraint`), so that the
+    plant constraints of joints named in Plant feet's Feet field (or `--feet`) count, also
+    after the set is saved and opened again."""
+    if doc.bound is None or doc.clip is None:
         return []
+    feet = _foot_points(doc.clip.skeleton)
     out = []
-    for k, bc in enumerate(doc.bound.constraints):
+    for k, (c, bc) in enumerate(zip(doc.cset.constraints, doc.bound.constraints, strict=True)):
+        if is_contact_constraint(c):
+            out.append(k)
+            continue
         offset = np.asarray(bc.offset, dtype=float)
         tol = 1e-6 * max(1.0, float(np.abs(offset).max(initial=0.0)))
         if any(bc.effector == j and np.allclose(offset, o, atol=tol) for j, o in feet):

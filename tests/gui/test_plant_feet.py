@@ -98,16 +98,24 @@ def test_cancel_puts_the_set_back(walk_window, qtbot):
     wait_solved(qtbot, w)
 
 
-def test_a_clip_without_feet_is_told_and_opens_nothing(make_window, tmp_path: Path, qtbot):
+def test_a_clip_without_feet_opens_the_dialog_asking_for_the_joints(
+    make_window, tmp_path: Path, qtbot
+):
+    """No foot by H-Anim names: the dialog still opens, says what it looked for, its Feet field
+    focused, OK disabled, the set unchanged (tests/gui/test_plant_feet_named.py types them)."""
     w = make_window()
     assert w.files.load(SHARED_BVH / "sinusoidal_4joints_60fps.bvh"), w.errors_shown
     wait_solved(qtbot, w)
-    told = []
-    w.status.tell = lambda message, msecs=5000: told.append(message)
-    w.menus.plant_feet_action.trigger()
-    assert w.findChild(PlantFeetDialog) is None
-    assert told and "l_talocrural" in told[0]
-    assert w.undo_stack.count() == 0
+    start = w.doc.cset
+    dialog = open_dialog(w)
+    assert dialog.detection is None
+    assert "l_talocrural" in dialog.summary.text() and "Feet" in dialog.summary.text()
+    assert "--feet" not in dialog.summary.text()
+    assert dialog.focusWidget() is dialog.feet_edit
+    assert not dialog.ok_button.isEnabled()
+    assert w.doc.cset == start and w.undo_stack.count() == 0
+    dialog.reject()
+    assert w.doc.cset == start and w.undo_stack.count() == 0
 
 
 def plant_levels(w, f: int) -> dict[str, float]:
