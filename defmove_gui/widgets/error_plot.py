@@ -9,24 +9,39 @@ the y range never shrinks below `FLOOR_FRACTION` of the figure's size (so residu
 met constraint are a flat line at the bottom, not 0-40 spikes, and a zero curve does not get a
 +-400 axis), the axis has no SI multiplier, its unit is in words ("cm", "CMU units (~ 5.6 cm)"),
 and hovering shows each constraint's exact error at that frame.
+
+The legend is not on the curves: it is a list in the left-hand column, where the timeline
+above has its row labels (the plot's left axis keeps the rest of that column, so both time axes
+still line up), one entry per constraint in its curve's colour and line style, scrolling when
+the set has more constraints than the plot's height shows.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import QPointF, Qt, QTimer
-from PySide6.QtGui import QColor
-from PySide6.QtWidgets import QVBoxLayout, QWidget
+from PySide6.QtCore import QPointF, QSize, Qt, QTimer
+from PySide6.QtGui import QColor, QFont, QIcon, QPainter, QPen, QPixmap
+from PySide6.QtWidgets import (
+    QAbstractItemView,
+    QHBoxLayout,
+    QListWidget,
+    QListWidgetItem,
+    QWidget,
+)
 
 from defmove_gui.colors import priority_color
 from defmove_gui.document import Document
+from defmove_gui.widgets.linked_view import ScreenViewBox
 from solver.files.units import CMU_UNIT_METRES, skeleton_size
 from solver.ik.problem import SolverSettings
 
 ANGLE_FLOOR_DEG = 1.0  # the angle axis (orientation and aim errors) covers at least 1 degree
 ANGLE_AXIS_LABEL = "angle error (°)"
-AXIS_WIDTH = 190  # the same as the timeline's, so both time axes line up
+AXIS_WIDTH = 190  # legend + left axis: the timeline's axis width, so both time axes line up
+LEGEND_WIDTH = 128  # of AXIS_WIDTH: the rest is the left axis (ticks and its label)
+LEGEND_SPACING = 2
+SWATCH = QSize(18, 10)  # a legend entry's line sample
 FLOOR_FRACTION = 0.01  # the y range covers at least 1 % of the figure's size
 HEADROOM = 1.12  # above the highest curve
 
@@ -81,9 +96,12 @@ class ErrorPlot(QWidget):
     def __init__(self, doc: Document, parent: QWidget | None = None):
         super().__init__(parent)
         self.doc = doc
-        layout = QVBoxLayout(self)
+        layout = QHBoxLayout(self)
         layout.setContentsMargins(4, 0, 4, 2)
-        self.plot = pg.PlotWidget()
+        layout.setSpacing(LEGEND_SPACING)
+        self.legend = _legend_list(self)
+        layout.addWidget(self.legend)
+        self.plot = pg.PlotWidget(viewBox=ScreenViewBox())
         self.plot.setBackground(QColor(30, 31, 34))
         self.plot.setToolTip(
             "Distance between each effector and its goal over time, in the "
@@ -98,7 +116,7 @@ class ErrorPlot(QWidget):
         # x follows the timeline (linked); y is set from the curves with a floor (refresh_data)
         pi.getViewBox().enableAutoRange(x=False, y=False)
         pi.getViewBox().setDefaultPadding(0.0)
-        pi.getAxis("left").setWidth(AXIS_WIDTH)
+        pi.getAxis("left").setWidth(AXIS_WIDTH - LEGEND_WIDTH - LEGEND_SPACING)
         pi.getAxis("left").enableAutoSIPrefix(False)  # no "x1e-06" to be cut off
         pi.showGrid(x=False, y=True, alpha=0.15)
         pi.getAxis("left").setLabel("error")
@@ -117,7 +135,7 @@ class ErrorPlot(QWidget):
         self.plot.addItem(self.hover_line, ignoreBounds=True)
         self.plot.scene().sigMouseMoved.connect(self._mouse_moved)
         self._build_angle_axis(pi)
-        self.legend = pi.addLegend(offset=(-10, 2), labelTextSize="8pt", brush=(30, 31, 34, 200))
+        pi.getViewBox().sigResized.connect(self.follow_linked_x)
         self.cursor = pg.InfiniteLine(angle=90, pen=pg.mkPen(QColor(255, 210, 80, 160)))
         self.plot.addItem(self.cursor)
         layout.addWidget(self.plot)
@@ -134,7 +152,7 @@ class ErrorPlot(QWidget):
     def _build_angle_axis(self, pi) -> None:
         """A second y axis on the right, in degrees, for orientation and aim errors (v2): its
         own view box sharing the time axis, shown only when the set has such constraints."""
-        self.angle_vb = pg.ViewBox(enableMouse=False)
+        self.angle_vb = ScreenViewBox(enableMouse=False)
         self.angle_vb.setDefaultPadding(0.0)
         pi.scene().addItem(self.angle_vb)
         right = pi.getAxis("right")
@@ -151,6 +169,15 @@ class ErrorPlot(QWidget):
         pi.getViewBox().sigResized.connect(follow)
         self.angle_tolerance = angle_tolerance_deg()
         self.angle_curves: dict[int, pg.PlotDataItem] = {}
+
+    def follow_linked_x(self) -> None:
+        """Line the time axis up with the plot it is linked to (the timeline's) again after this
+        plot changed size (the angle axis shown, a layout): pyqtgraph aligns linked views on
+        the screen (`linked_view`), but only when the linked view's range or size changes."""
+        vb = self.plot.getPlotItem().getViewBox()
+        other = vb.linkedView(vb.XAxis)
+        if other is not None:
+            vb.linkedViewChanged(other, vb.XAxis)
 
     def angle_view_range(self) -> tuple[float, float]:
         """The angle axis's range (degrees)."""
@@ -207,14 +234,34 @@ class ErrorPlot(QWidget):
                 pen = pg.mkPen(QColor.fromRgbF(r, g, b), width=1.8, style=style)
                 curve = pg.PlotDataItem([], [], pen=pen, connect="finite")
                 self.angle_vb.addItem(curve)
-                self.legend.addItem(curve, f"{c.name} · P{c.priority} (°)")
                 self.angle_curves[k] = curve
+                label = f"{c.name} · P{c.priority} (°)"
             else:
                 pen = pg.mkPen(QColor.fromRgbF(r, g, b), width=1.6, style=style)
-                curve = self.plot.plot([], [], pen=pen, name=f"{c.name} · P{c.priority}")
+                curve = self.plot.plot([], [], pen=pen)
+                label = f"{c.name} · P{c.priority}"
             self.curves.append(curve)
+            self._add_legend_entry(label, pen)
         self.plot.getPlotItem().showAxis("right", bool(self.angle_curves))
         self.refresh_data()
+
+    def _add_legend_entry(self, label: str, pen: QPen) -> None:
+        swatch = QPixmap(SWATCH)
+        swatch.fill(Qt.GlobalColor.transparent)
+        painter = QPainter(swatch)
+        line = QPen(pen)
+        line.setWidthF(2.0)
+        painter.setPen(line)
+        painter.drawLine(1, SWATCH.height() // 2, SWATCH.width() - 1, SWATCH.height() // 2)
+        painter.end()
+        item = QListWidgetItem(QIcon(swatch), label)
+        item.setToolTip(label)
+        item.setFlags(Qt.ItemFlag.ItemIsEnabled)
+        self.legend.addItem(item)
+
+    def legend_labels(self) -> list[str]:
+        """The legend's entries, in the set's order."""
+        return [self.legend.item(i).text() for i in range(self.legend.count())]
 
     def refresh_data(self) -> None:
         doc = self.doc
@@ -291,3 +338,26 @@ class ErrorPlot(QWidget):
         self.hover.setVisible(False)
         self.hover_line.setVisible(False)
         super().leaveEvent(ev)
+
+
+def _legend_list(parent: QWidget) -> QListWidget:
+    """The legend: a list that takes no focus or selection, under the timeline's row labels,
+    long names elided in the middle (the whole name in the entry's tooltip)."""
+    legend = QListWidget(parent)
+    legend.setFixedWidth(LEGEND_WIDTH)
+    legend.setFocusPolicy(Qt.FocusPolicy.NoFocus)
+    legend.setSelectionMode(QAbstractItemView.SelectionMode.NoSelection)
+    legend.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
+    legend.setTextElideMode(Qt.TextElideMode.ElideMiddle)
+    legend.setIconSize(SWATCH)
+    legend.setUniformItemSizes(True)
+    legend.setSpacing(0)
+    font = QFont(legend.font())
+    font.setPointSizeF(8.0)
+    legend.setFont(font)
+    legend.setStyleSheet(
+        "QListWidget { background: transparent; border: none; color: #c8ccd4; }"
+        "QListWidget::item { padding: 0px 2px; }"
+    )
+    legend.setToolTip("Each constraint's curve: its colour is its priority level")
+    return legend

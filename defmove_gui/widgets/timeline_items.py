@@ -14,6 +14,8 @@ from PySide6.QtCore import QRectF, Qt
 from PySide6.QtGui import QBrush, QColor, QPainter, QPainterPath, QPen
 from PySide6.QtWidgets import QGraphicsItem
 
+from defmove_gui.widgets.linked_view import ScreenViewBox
+
 if TYPE_CHECKING:
     from defmove_gui.widgets.timeline import Timeline
 
@@ -50,7 +52,7 @@ def nice_ceil(x: float) -> int:
         n *= 10
 
 
-class ScrubViewBox(pg.ViewBox):
+class ScrubViewBox(ScreenViewBox):
     """A view box where a left click or drag on the background moves the frame cursor and a
     double click selects the row under the mouse."""
 

@@ -1,11 +1,15 @@
-"""The error plot tells the truth at a glance (issue 8, item 6); the timeline marks the edit's
-jumps and says a row's activity on hover (items 6 and 8)."""
+"""The error plot tells the truth at a glance (issue 8, item 6), its legend beside the curves,
+not on them; the timeline marks the edit's jumps and says a row's activity on hover (items 6
+and 8)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
+import pyqtgraph as pg
 import pytest
-from PySide6.QtCore import Qt
+from PySide6.QtCore import QPoint, QPointF, QRect, Qt
 from PySide6.QtWidgets import QApplication
 
 from defmove_gui.widgets.error_plot import FLOOR_FRACTION, shown_errors, unit_words, y_range
@@ -62,6 +66,63 @@ def test_a_real_error_sets_the_range_above_the_floor(window):
     QApplication.processEvents()
     _lo, hi = ep.y_view_range()
     assert big < hi < 1.3 * big
+
+
+def window_rect(w, widget) -> QRect:
+    return QRect(widget.mapTo(w, QPoint(0, 0)), widget.size())
+
+
+def view_box_rect(w, plot) -> QRect:
+    """The plot's view box (where the curves are) in window pixels."""
+    vb = plot.getPlotItem().getViewBox()
+    r = plot.mapFromScene(vb.sceneBoundingRect()).boundingRect()
+    return r.translated(plot.mapTo(w, QPoint(0, 0)))
+
+
+def time_x(w, plot, t: float) -> float:
+    """Window x of time `t` in `plot`."""
+    vb = plot.getPlotItem().getViewBox()
+    return plot.mapTo(w, plot.mapFromScene(vb.mapViewToScene(QPointF(t, 0.0)))).x()
+
+
+def test_the_legend_is_beside_the_curves_and_the_time_axes_line_up(window, qtbot):
+    """The legend is a list left of the plot, in the column of the timeline's row labels, one
+    entry per constraint; nothing of it is drawn over the curves; a time is at the same x in
+    the timeline and in the error plot."""
+    w = window
+    ep = w.error_plot
+    cs = w.doc.cset.constraints
+    assert ep.legend_labels() == [f"{c.name} · P{c.priority}" for c in cs]
+    legend, curves = window_rect(w, ep.legend), view_box_rect(w, ep.plot)
+    assert ep.legend.isVisible() and legend.width() > 60 and curves.width() > 200
+    assert legend.right() < curves.left() and not legend.intersects(curves)
+    for i in range(ep.legend.count()):  # every entry shown, inside the legend
+        r = ep.legend.visualItemRect(ep.legend.item(i))
+        assert ep.legend.viewport().rect().contains(r), i
+    assert not [i for i in ep.plot.scene().items() if isinstance(i, pg.LegendItem)]
+    # The legend and the left axis take the timeline's label column: the curves start where
+    # the timeline's rows do, and both show the same times at the same place.
+    rows = view_box_rect(w, w.timeline.plot)
+    assert abs(curves.left() - rows.left()) <= 1
+    T = w.doc.clip.duration
+    for t in (0.1 * T, 0.5 * T, 0.9 * T):
+        assert time_x(w, ep.plot, t) == pytest.approx(time_x(w, w.timeline.plot, t), abs=1.0)
+    # A set with more constraints than the plot's height shows: the legend scrolls, the
+    # curves keep their width and times.
+    more = tuple(
+        replace(cs[0], name=f"extra {n}", priority=cs[0].priority + n) for n in range(1, 13)
+    )
+    w.actions.live(replace(w.doc.cset, constraints=(*cs, *more)))
+    qtbot.wait(20)
+    assert ep.legend.count() == len(cs) + 12
+    now = view_box_rect(w, ep.plot)  # lower: the timeline has more rows above it
+    assert (now.left(), now.width()) == (curves.left(), curves.width())
+    assert ep.legend.verticalScrollBar().maximum() > 0
+    mid = time_x(w, w.timeline.plot, 0.5 * T)
+    assert time_x(w, ep.plot, 0.5 * T) == pytest.approx(mid, abs=1.0)
+    w.actions.cancel_live()
+    assert ep.legend.count() == len(cs)
+    wait_solved(qtbot, w)
 
 
 def test_pure_helpers():
