@@ -13,9 +13,11 @@ find, an unknown joint in Feet) the dialog says why, what was looked for, and pl
 
 from __future__ import annotations
 
+import html
 from typing import TYPE_CHECKING
 
-from PySide6.QtCore import QEvent, QObject, Qt
+import numpy as np
+from PySide6.QtCore import QEvent, QObject, QPoint, Qt
 from PySide6.QtWidgets import (
     QDialog,
     QDialogButtonBox,
@@ -27,6 +29,7 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from solver.clip import Clip
 from solver.contacts.cli import feet_list
 from solver.contacts.detect import (
     HEIGHT_FRACTION,
@@ -38,6 +41,8 @@ from solver.contacts.detect import (
 )
 from solver.contacts.plant import plant_for_set, plant_set, with_plant
 from solver.errors import InputError
+from solver.files.units import axis_index
+from solver.kinematics import forward_kinematics
 from solver.sets.binding import set_to_clip_factor
 from solver.sets.model import ConstraintSet
 
@@ -113,6 +118,13 @@ class PlantFeetDialog(QDialog):
         self.summary = QLabel(self)
         self.summary.setWordWrap(True)
         self.summary.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        self.summary.setTextFormat(Qt.TextFormat.PlainText)
+        self._lowest: list[str] | None = None  # the clip's lowest joints, once needed
+        self.hint = QLabel(self)  # where no foot is found: the joints to try, a link fills them
+        self.hint.setWordWrap(True)
+        self.hint.setTextFormat(Qt.TextFormat.RichText)
+        self.hint.linkActivated.connect(self.use_lowest_joints)
+        self.hint.setVisible(False)
         buttons = QDialogButtonBox(
             QDialogButtonBox.StandardButton.Ok | QDialogButtonBox.StandardButton.Cancel, self
         )
@@ -128,6 +140,7 @@ class PlantFeetDialog(QDialog):
         layout.addWidget(note)
         layout.addLayout(form)
         layout.addWidget(self.summary)
+        layout.addWidget(self.hint)
         layout.addWidget(buttons)
         self.setMinimumWidth(460)  # room for the summary's and the errors' lines
         for s in (self.height_spin, self.speed_spin, self.min_contact_spin, self.min_gap_spin):
@@ -175,9 +188,18 @@ class PlantFeetDialog(QDialog):
         self.actions.live(cset)
         d = self.detection
         self.ok_button.setEnabled(d is not None)
+        if self.hint.isHidden() != (d is not None):
+            self.hint.setVisible(d is None)
+            self.adjustSize()  # no blank line left where the hint was
         if d is None:
             self.summary.setStyleSheet("color: #f0a05a;")
             self.summary.setText(self.error)
+            names = ", ".join(self.lowest_joints())
+            self.hint.setText(
+                '<a href="use" style="color: #7fb2ff;">Use the clip\'s lowest joints</a>: '
+                + html.escape(names)
+            )
+            self.feet_edit.setPlaceholderText("joint names, comma-separated")
             return
         self.summary.setStyleSheet("")
         parts = [
@@ -185,6 +207,19 @@ class PlantFeetDialog(QDialog):
             for k, p in enumerate(d.points)
         ]
         self.summary.setText(f"{len(d.contacts)} contacts — " + ", ".join(parts))
+
+    def lowest_joints(self) -> list[str]:
+        """The clip's joints nearest the floor (`lowest_joints`), computed once."""
+        if self._lowest is None:
+            clip = self.doc.clip
+            assert clip is not None
+            self._lowest = lowest_joints(clip, self.doc.units().up)
+        return self._lowest
+
+    def use_lowest_joints(self, _link: str = "") -> None:
+        """Fill Feet with the clip's lowest joints and re-detect (the hint's link)."""
+        self.feet_edit.setText(", ".join(self.lowest_joints()))
+        self.update_preview()
 
     def _feet_edited(self) -> None:
         if self.feet_edit.text() != self._feet_text:
@@ -206,10 +241,20 @@ class PlantFeetDialog(QDialog):
     def accept(self) -> None:
         self.actions.end_live()
         super().accept()
+        self._back_to_the_window()
 
     def reject(self) -> None:
         self.actions.cancel_live()
         super().reject()
+        self._back_to_the_window()
+
+    def _back_to_the_window(self) -> None:
+        """The editor's window active again once the dialog is closed (keys such as Space
+        play at once): with no window manager (Xvfb, offscreen) no window was, and the views
+        took no drag until a click activated one."""
+        parent = self.parentWidget()
+        if parent is not None and parent.isVisible():
+            parent.activateWindow()
 
 
 def open_plant_feet(
@@ -223,11 +268,30 @@ def open_plant_feet(
     if actions.live_active:
         return None
     dialog = PlantFeetDialog(doc, actions, parent)
+    dialog.adjustSize()
+    # At the window's top right (over the constraint panel, which the modal dialog makes
+    # inert), not centred: the feet in the view and their rows on the timeline stay in sight.
+    corner = parent.mapToGlobal(QPoint(parent.width() - dialog.width() - 16, 64))
+    dialog.move(max(corner.x(), parent.mapToGlobal(QPoint(0, 0)).x()), corner.y())
     dialog.open()
     return dialog
 
 
 def _in_dialog_words(message: str) -> str:
     """A detection's refusal as the dialog says it: its Feet field where the command line's
-    message names --feet."""
-    return message.replace("with --feet J,...", "in Feet").replace("--feet", "Feet")
+    message names --feet, as a sentence."""
+    text = message.replace("with --feet J,...", "in Feet").replace("--feet", "Feet")
+    return text[:1].upper() + text[1:] + ("" if text.endswith(".") else ".")
+
+
+def lowest_joints(clip: Clip, up: str, n: int = 4) -> list[str]:
+    """The `n` joints of `clip` nearest the floor (the lowest median height along the signed
+    `up` axis over the clip, 200 frames at most; roots last), in the skeleton's order: what its
+    feet most likely are, offered where H-Anim names find none."""
+    step = max(1, clip.n_frames // 200)
+    p = forward_kinematics(clip.skeleton, clip.channels[::step]).p_world
+    axis, sign = axis_index(up)
+    height = np.median(sign * p[:, :, axis], axis=0)
+    height[clip.skeleton.parents < 0] = np.inf  # a root on the floor (Bandai's) is no foot
+    lowest = np.argsort(height, kind="stable")[:n]
+    return [clip.skeleton.names[j] for j in sorted(int(j) for j in lowest)]

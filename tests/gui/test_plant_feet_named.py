@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from PySide6.QtCore import Qt
+from PySide6.QtCore import QPoint, QRect, Qt
 
 from defmove_gui.plant_feet import PlantFeetDialog
 from defmove_gui.scene import foot_constraints, is_contact_constraint
@@ -132,7 +132,7 @@ def test_an_unknown_joint_is_named_in_the_dialog(hoof_window, qtbot):
     type_feet(qtbot, dialog, "Hoof_L, Paw_R")
     assert dialog.isVisible() and dialog.detection is None
     text = dialog.summary.text()
-    assert "unknown joint 'Paw_R'" in text and text.startswith("Feet")
+    assert "unknown joint 'Paw_R'" in text and text.startswith("Feet: ")
     assert not dialog.ok_button.isEnabled()
     assert w.doc.cset == start and len(w.timeline.rows) == 1
     qtbot.keyClick(dialog.feet_edit, Qt.Key.Key_Return)  # OK is off: Enter does not close
@@ -154,6 +154,23 @@ def test_an_unknown_joint_is_named_in_the_dialog(hoof_window, qtbot):
     assert w.doc.cset == start
     dialog.reject()
     assert w.doc.cset == start and w.undo_stack.count() == 0
+    wait_solved(qtbot, w)
+
+
+def test_the_lowest_joints_are_offered_and_one_click_plants_them(hoof_window, qtbot):
+    """Where no foot is found the dialog names the clip's lowest joints (its feet, on this
+    walk), and its link fills Feet with them; the dialog sits clear of the timeline."""
+    w = hoof_window
+    dialog = open_dialog(w)
+    assert dialog.hint.isVisible() and all(n in dialog.hint.text() for n in FEET)
+    rows = QRect(w.timeline.mapToGlobal(QPoint(0, 0)), w.timeline.size())
+    assert not dialog.frameGeometry().intersects(rows)
+    dialog.hint.linkActivated.emit("use")
+    assert dialog.feet_edit.text() == ", ".join(FEET)
+    assert dialog.detection is not None and not dialog.hint.isVisible()
+    check_rows(w, FEET)
+    dialog.accept()
+    assert w.undo_stack.count() == 1
     wait_solved(qtbot, w)
 
 
