@@ -51,6 +51,7 @@ if TYPE_CHECKING:
     from defmove_gui.document import Document
 
 LABEL = "Plant feet"
+LOWEST_BAND = 0.12  # the lowest joints offered: within this × the figure's size of the lowest
 
 
 def _spin(parent: QWidget, value: float, maximum: float, decimals: int, suffix: str, tip: str):
@@ -188,13 +189,13 @@ class PlantFeetDialog(QDialog):
         self.actions.live(cset)
         d = self.detection
         self.ok_button.setEnabled(d is not None)
-        if self.hint.isHidden() != (d is not None):
-            self.hint.setVisible(d is None)
+        names = ", ".join(self.lowest_joints()) if d is None else ""
+        if self.hint.isHidden() == bool(names):
+            self.hint.setVisible(bool(names))
             self.adjustSize()  # no blank line left where the hint was
         if d is None:
             self.summary.setStyleSheet("color: #f0a05a;")
             self.summary.setText(self.error)
-            names = ", ".join(self.lowest_joints())
             self.hint.setText(
                 '<a href="use" style="color: #7fb2ff;">Use the clip\'s lowest joints</a>: '
                 + html.escape(names)
@@ -213,7 +214,8 @@ class PlantFeetDialog(QDialog):
         if self._lowest is None:
             clip = self.doc.clip
             assert clip is not None
-            self._lowest = lowest_joints(clip, self.doc.units().up)
+            units = self.doc.units()
+            self._lowest = lowest_joints(clip, units.up, units.height or 1.0)
         return self._lowest
 
     def use_lowest_joints(self, _link: str = "") -> None:
@@ -284,14 +286,19 @@ def _in_dialog_words(message: str) -> str:
     return text[:1].upper() + text[1:] + ("" if text.endswith(".") else ".")
 
 
-def lowest_joints(clip: Clip, up: str, n: int = 4) -> list[str]:
-    """The `n` joints of `clip` nearest the floor (the lowest median height along the signed
-    `up` axis over the clip, 200 frames at most; roots last), in the skeleton's order: what its
-    feet most likely are, offered where H-Anim names find none."""
+def lowest_joints(clip: Clip, up: str, size: float, n: int = 4) -> list[str]:
+    """At most `n` joints of `clip` nearest the floor, in the skeleton's order: the lowest by
+    median height along the signed `up` axis over the clip (200 frames at most), within
+    LOWEST_BAND × the figure's `size` of the lowest (a knee above an ankle with no toe joint
+    is not a foot), roots left out (Bandai's lies on the floor). What its feet most likely are,
+    offered where H-Anim names find none."""
     step = max(1, clip.n_frames // 200)
     p = forward_kinematics(clip.skeleton, clip.channels[::step]).p_world
     axis, sign = axis_index(up)
     height = np.median(sign * p[:, :, axis], axis=0)
-    height[clip.skeleton.parents < 0] = np.inf  # a root on the floor (Bandai's) is no foot
-    lowest = np.argsort(height, kind="stable")[:n]
+    height[clip.skeleton.parents < 0] = np.inf
+    if not np.isfinite(height).any():
+        return []
+    near = np.flatnonzero(height <= np.min(height) + LOWEST_BAND * size)
+    lowest = near[np.argsort(height[near], kind="stable")[:n]]
     return [clip.skeleton.names[j] for j in sorted(int(j) for j in lowest)]

@@ -256,3 +256,24 @@ def test_what_counts_as_a_contact_constraint():
         ),
     ):
         assert not is_contact_constraint(c), c
+
+
+@pytest.mark.parametrize(
+    ("clip", "feet"),
+    [
+        (
+            "bandai_walk_normal_001.bvh",
+            ["Foot_L", "Toes_L", "Foot_R", "Toes_R"],
+        ),  # root on the floor
+        ("cmu_05_11_dance_pirouette.bvh", ["rFoot", "lFoot"]),  # no toe joint: not the shins
+        ("mocapbank_19joints_crlf.bvh", ["LeftAnkle", "RightAnkle"]),  # nor the knees
+        ("fair1_jumping_zup.bvh", ["RightFoot", "RightToeBase", "LeftFoot", "LeftToeBase"]),  # z up
+    ],
+)
+def test_the_lowest_joints_offered_are_the_feet(clip, feet):
+    from defmove_gui.plant_feet import lowest_joints
+    from solver.files.units import clip_units
+
+    c = read_bvh(SHARED_BVH / clip)
+    units = clip_units(c)
+    assert lowest_joints(c, units.up, units.height) == feet
