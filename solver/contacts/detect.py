@@ -5,7 +5,9 @@ docs/contacts.md. Pure numpy: never imports Qt.
 
 Foot points, per leg: the heel (the ankle joint, H-Anim ``l_talocrural`` / ``r_talocrural``)
 and the toe (the toe joint below the ankle, H-Anim ``l_metatarsophalangeal_2``; else the ankle's
-End Site; else the ankle's only child joint). `feet` names other joints (own or H-Anim names).
+End Site; else the ankle's only child joint). `feet` names other joints (own or H-Anim names);
+a named joint whose child is the only other named joint below it makes one rigid foot with it,
+heel and toe, as the H-Anim points do.
 
 A point is in contact on frame i when its height above the floor is at most `height` and its
 speed (central difference, all three axes) is at most `speed`. The floor is the plane across
@@ -18,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -56,7 +58,9 @@ class FootPoint:
     joint: int
     joint_name: str
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    leg: str | None = None  # "left", "right"; None for a --feet point (planted alone)
+    # The foot it is one rigid piece of with another point: "left", "right"; for --feet points
+    # the heel's name (`_rigid_feet`); None: planted alone.
+    leg: str | None = None
 
 
 @dataclass(frozen=True)
@@ -153,7 +157,7 @@ def foot_points(
             points.append(FootPoint(name, j, skel.names[j]))
         if len({p.name for p in points}) != len(points):
             raise NoFootError(f"--feet names a joint twice: {', '.join(feet)}", source)
-        return tuple(points)
+        return _rigid_feet(skel, points)
     mapped = hanim_names(skel.names)
     points = []
     for s, side in _SIDES:
@@ -173,6 +177,25 @@ def foot_points(
             source,
         )
     return tuple(points)
+
+
+def _rigid_feet(skel: Skeleton, points: Sequence[FootPoint]) -> tuple[FootPoint, ...]:
+    """`--feet` points with the heel and toe of one foot paired (one `leg`, the heel's name):
+    a point whose joint is the parent of exactly one other point's joint, itself the child of
+    no other point's, is a heel and that other its toe. A heel and toe planted independently
+    disagree about the foot's length where one lands or lifts while the other is planted
+    (docs/contacts.md, "The two points of a leg are one rigid foot"); every other point is
+    planted on its own."""
+    by_joint = {p.joint: k for k, p in enumerate(points)}
+    legs: list[str | None] = [None] * len(points)
+    for k, p in enumerate(points):
+        toes = [by_joint[c] for c in skel.children(p.joint) if c in by_joint]
+        parent = int(skel.parents[p.joint])
+        if len(toes) == 1 and parent not in by_joint and legs[toes[0]] is None:
+            kids = [c for c in skel.children(points[toes[0]].joint) if c in by_joint]
+            if not kids:
+                legs[k] = legs[toes[0]] = p.name
+    return tuple(replace(p, leg=leg) for p, leg in zip(points, legs, strict=True))
 
 
 def point_positions(clip: Clip, points: Sequence[FootPoint]) -> np.ndarray:

@@ -106,6 +106,36 @@ def test_feet_option_names_other_joints():
     assert [(p.name, p.joint_name) for p in points] == [("child3", "child3"), ("base", "base")]
 
 
+@pytest.mark.parametrize("name", ["bandai_walk", "pymo_walk"])
+def test_feet_naming_an_ankle_and_its_toe_plants_them_as_one_rigid_foot(name: str):
+    """--feet with each leg's ankle and toe joints (own names) pairs them as heel and toe, so
+    the plant is the H-Anim default's: the same targets and timings, contact by contact (the
+    rigid-foot steps included), where planted on their own the toe would land at its mean
+    position instead of where the planted heel puts it."""
+    clip = excerpt(name)
+    default = detect_contacts(clip)
+    own = [p.joint_name for p in default.points]
+    named = detect_contacts(clip, feet=own)
+    legs = [p.leg for p in named.points]
+    assert legs[0] == legs[1] == own[0] and legs[2] == legs[3] == own[2]
+    expected = [(c.point, c.first, c.timing, c.target) for c in planted_contacts(default)]
+    got = [(c.point, c.first, c.timing, c.target) for c in planted_contacts(named)]
+    assert got == expected
+    # Alone (one point of each foot named), a point is planted on its own.
+    alone = detect_contacts(clip, feet=[own[1], own[2]])
+    assert [p.leg for p in alone.points] == [None, None]
+
+
+def test_feet_pairs_only_a_joint_with_its_single_named_child():
+    clip = read_bvh(SHARED_BVH / "sinusoidal_4joints_60fps.bvh")
+    sk = clip.skeleton  # a chain: base, child1, child2, child3
+    assert [p.leg for p in foot_points(sk, ["child2", "child3"])] == ["child2", "child2"]
+    # Three in a row: the middle one would be both a toe and a heel: none is paired.
+    assert [p.leg for p in foot_points(sk, ["child1", "child2", "child3"])] == [None] * 3
+    # Not parent and child: each alone.
+    assert [p.leg for p in foot_points(sk, ["child3", "child1"])] == [None, None]
+
+
 def test_no_foot_refused_with_the_names_looked_for():
     clip = read_bvh(SHARED_BVH / "sinusoidal_4joints_60fps.bvh")
     with pytest.raises(NoFootError) as err:
