@@ -24,12 +24,8 @@ from tests.gui.conftest import drag, mouse, wait_solved
 POINTS = {"left heel", "left toe", "right heel", "right toe"}
 
 
-@pytest.fixture
-def walk_window(make_window, tmp_path: Path, qtbot):
-    """A window on 60 frames (2 s) of the Bandai walk with a one-constraint set."""
-    clip = read_bvh(SHARED_BVH / "bandai_walk_normal_001.bvh")
-    clip_path = tmp_path / "walk.bvh"
-    write_bvh(clip.with_channels(clip.channels[:60]), clip_path)
+def window_with_a_lift(make_window, qtbot, clip_path: Path, tmp_path: Path):
+    """A solved window on `clip_path` with a one-constraint set (an offset goal on the hips)."""
     lift = Goal("offset", (0.0, 3.0, 0.0), (0.5, 0.7, 1.2, 1.4))
     set_path = tmp_path / "lift.json"
     save_constraint_set(ConstraintSet((Constraint("hips", "Hips", 1, goals=(lift,)),)), set_path)
@@ -37,6 +33,15 @@ def walk_window(make_window, tmp_path: Path, qtbot):
     assert w.files.load(clip_path, set_path), w.errors_shown
     wait_solved(qtbot, w)
     return w
+
+
+@pytest.fixture
+def walk_window(make_window, tmp_path: Path, qtbot):
+    """A window on 60 frames (2 s) of the Bandai walk with a one-constraint set."""
+    clip = read_bvh(SHARED_BVH / "bandai_walk_normal_001.bvh")
+    clip_path = tmp_path / "walk.bvh"
+    write_bvh(clip.with_channels(clip.channels[:60]), clip_path)
+    return window_with_a_lift(make_window, qtbot, clip_path, tmp_path)
 
 
 def open_dialog(w) -> PlantFeetDialog:

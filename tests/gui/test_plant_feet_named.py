@@ -17,10 +17,10 @@ from solver.files.bvh import read_bvh, write_bvh
 from solver.kinematics import point_in_joint
 from solver.sets.goals import activity
 from solver.sets.io import load_constraint_set, save_constraint_set
-from solver.sets.model import Constraint, ConstraintSet, Goal
+from solver.sets.model import Constraint, Goal
 from tests.conftest import SHARED_BVH
 from tests.gui.conftest import wait_solved
-from tests.gui.test_plant_feet import lane_labels, lanes_of, open_dialog
+from tests.gui.test_plant_feet import lane_labels, lanes_of, open_dialog, window_with_a_lift
 
 # The Bandai walk's feet renamed so that no H-Anim name finds them (Foot_L is l_talocrural).
 RENAMED = {"Foot_": "Hoof_", "Toes_": "HoofTip_"}
@@ -44,13 +44,7 @@ def hoof_window(make_window, tmp_path: Path, qtbot):
     clip_path = hoof_clip(tmp_path / "hoof_walk.bvh")
     with pytest.raises(NoFootError):
         foot_points(read_bvh(clip_path).skeleton)  # H-Anim names find no foot here
-    lift = Goal("offset", (0.0, 3.0, 0.0), (0.5, 0.7, 1.2, 1.4))
-    set_path = tmp_path / "lift.json"
-    save_constraint_set(ConstraintSet((Constraint("hips", "Hips", 1, goals=(lift,)),)), set_path)
-    w = make_window()
-    assert w.files.load(clip_path, set_path), w.errors_shown
-    wait_solved(qtbot, w)
-    return w
+    return window_with_a_lift(make_window, qtbot, clip_path, tmp_path)
 
 
 def type_feet(qtbot, dialog: PlantFeetDialog, text: str) -> None:
