@@ -41,6 +41,21 @@ from . import kernels
 from .problem import Problem, SolverSettings, build_problem, directionless_aims
 
 _TRUNCATE = 4.0  # the smoothing Gaussian's reach, in σ
+# A run's final pass starts once the first pass has solved its first piece plus the smoothing
+# radius: both passes begin with a piece of this many frames (then `chunk`), so that on a
+# single long run the two threads work side by side almost from the start.
+_LEAD_FRAMES = 32
+
+
+def _pieces(s: int, e: int, chunk: int, first: int) -> list[tuple[int, int]]:
+    """[a, b) pieces of the run [s, e): the first `first` frames long (at most `chunk`), the
+    others `chunk`."""
+    out, a = [], s
+    b = min(e, s + max(1, min(chunk, first)))
+    while a < e:
+        out.append((a, b))
+        a, b = b, min(e, b + chunk)
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -223,15 +238,16 @@ class PreparedEdit:
 
         smooth = pb.settings.smoothing_seconds > 0
         radius = self.smoothing_radius
+        lead = _LEAD_FRAMES if total > chunk else chunk  # one piece a pass when not threaded
 
         def first_pass(s: int, e: int, first: np.ndarray, done1: list, ready: threading.Condition):
             """The run [s, e)'s first pass (preservation towards the original), in pieces;
             `done1[0]` the frames done so far, announced on `ready`."""
             carry, lm = np.zeros(pb.n), np.zeros(pb.n_levels)
-            for a in range(s, e, chunk):
+            for a, b in _pieces(s, e, chunk, lead + radius):
                 if stop.is_set():
                     return
-                fr = np.arange(a, min(e, a + chunk))
+                fr = np.arange(a, b)
                 first[a - s : a - s + fr.size] = self._span(fr, carry, lm, pb.theta0[fr], True)[0]
                 with ready:
                     done1[0] = a - s + fr.size
@@ -241,8 +257,8 @@ class PreparedEdit:
             """The run's final pass, each piece as soon as the first pass has solved the frames
             its smoothed target reads (the two passes of a run run side by side)."""
             carry, lm = np.zeros(pb.n), np.zeros(pb.n_levels)
-            for a in range(s, e, chunk):
-                fr = np.arange(a, min(e, a + chunk))
+            for a, b in _pieces(s, e, chunk, lead):
+                fr = np.arange(a, b)
                 if smooth:
                     need = min(e, fr[-1] + 1 + radius) - s
                     with ready:
