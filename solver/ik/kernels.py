@@ -1504,3 +1504,102 @@ def warm_up(in_subprocess: bool = False) -> None:
 
 
 _warm = False  # warm_up has run in this process
+
+
+@njit(**_JIT)
+def _euler_from_matrix(R, i, j, k, ref, out) -> None:
+    """out (3,) the intrinsic Euler angles (radians) about axes i, j, k (distinct) of R (3, 3)
+    = R_i(a) R_j(b) R_k(c), of the two triples the one nearer `ref` (3,) (sum of |differences|),
+    each angle unwrapped to within pi of ref; at gimbal lock (|cos b| < 1e-7) c is ref's and a
+    is solved for it (solver.rotations.matrix_to_euler with a reference, the same rules)."""
+    s = 1.0 if (j - i) % 3 == 1 else -1.0
+    b = np.arctan2(s * R[i, k], np.sqrt(R[i, i] * R[i, i] + R[i, j] * R[i, j]))
+    if abs(np.cos(b)) < 1e-7:
+        c = ref[2]
+        # R_i(a) = R R_k(c)ᵀ R_j(b)ᵀ: a from its column j.
+        Ek = np.empty((3, 3))
+        Ej = np.empty((3, 3))
+        X = np.empty((3, 3))
+        _elementary(k, c, Ek)
+        _elementary(j, b, Ej)
+        for p in range(3):
+            for q in range(3):
+                X[p, q] = R[p, 0] * Ek[q, 0] + R[p, 1] * Ek[q, 1] + R[p, 2] * Ek[q, 2]
+        jj = (i + 1) % 3
+        kk = (i + 2) % 3
+        cj = X[jj, 0] * Ej[jj, 0] + X[jj, 1] * Ej[jj, 1] + X[jj, 2] * Ej[jj, 2]
+        ck = X[kk, 0] * Ej[jj, 0] + X[kk, 1] * Ej[jj, 1] + X[kk, 2] * Ej[jj, 2]
+        a = np.arctan2(ck, cj)
+    else:
+        a = np.arctan2(-s * R[j, k], R[k, k])
+        c = np.arctan2(-s * R[i, j], R[i, i])
+    first0, first1, first2 = a, b, c
+    second0, second1, second2 = a + np.pi, np.pi - b, c + np.pi
+    two_pi = 2.0 * np.pi
+    f0 = first0 - two_pi * np.rint((first0 - ref[0]) / two_pi)
+    f1 = first1 - two_pi * np.rint((first1 - ref[1]) / two_pi)
+    f2 = first2 - two_pi * np.rint((first2 - ref[2]) / two_pi)
+    g0 = second0 - two_pi * np.rint((second0 - ref[0]) / two_pi)
+    g1 = second1 - two_pi * np.rint((second1 - ref[1]) / two_pi)
+    g2 = second2 - two_pi * np.rint((second2 - ref[2]) / two_pi)
+    da = abs(f0 - ref[0]) + abs(f1 - ref[1]) + abs(f2 - ref[2])
+    db = abs(g0 - ref[0]) + abs(g1 - ref[1]) + abs(g2 - ref[2])
+    if db < da:
+        out[0], out[1], out[2] = g0, g1, g2
+    else:
+        out[0], out[1], out[2] = f0, f1, f2
+
+
+@njit(**_JIT)
+def write_back(theta, theta0, cols, is_rot, free_cols, free_idx, free_axes, lower, upper, out):
+    """The clip channels of solved frames, in place of out (k, C): on entry the frames'
+    original channels (limits clamped), on return the solution. theta, theta0 (k, n) the solved
+    unknowns and the frames' starts; cols (n,) their clip columns, is_rot (n,) rotation or
+    position. An unknown left exactly at its start keeps its channel's original value. Free
+    rows g (free_cols (G, 3) their clip columns, free_idx (G, 3) their unknowns ω, free_axes
+    (G, 3) their axis order): exp([ω]x) R0, R0 their original rotation, written back as Euler
+    angles in their own order nearest the original's (`_euler_from_matrix`); exactly the
+    original where ω is 0. Every column then clamped into [lower, upper] (C,) (degrees / clip
+    units; ±inf: none)."""
+    k, n = theta.shape
+    G = free_cols.shape[0]
+    C = out.shape[1]
+    ref = np.empty((G, 3))
+    w = np.empty(3)
+    W = np.empty((3, 3))
+    R0 = np.empty((3, 3))
+    E = np.empty((3, 3))
+    T = np.empty((3, 3))
+    R = np.empty((3, 3))
+    ang = np.empty(3)
+    res = np.empty(3)
+    for f in range(k):
+        for g in range(G):
+            for a in range(3):
+                ref[g, a] = out[f, free_cols[g, a]]
+        for i in range(n):
+            if theta[f, i] != theta0[f, i]:
+                out[f, cols[i]] = np.degrees(theta[f, i]) if is_rot[i] else theta[f, i]
+        for g in range(G):
+            for a in range(3):
+                out[f, free_cols[g, a]] = ref[g, a]
+            for a in range(3):
+                w[a] = theta[f, free_idx[g, a]]
+            if w[0] == 0.0 and w[1] == 0.0 and w[2] == 0.0:
+                continue
+            for a in range(3):
+                ang[a] = np.radians(ref[g, a])
+            for p in range(3):
+                for q in range(3):
+                    R0[p, q] = 1.0 if p == q else 0.0
+            for a in range(3):
+                _elementary(free_axes[g, a], ang[a], E)
+                _matmul3(R0, E, T)
+                _copy3(T, R0)
+            exp_so3(w, W)
+            _matmul3(W, R0, R)
+            _euler_from_matrix(R, free_axes[g, 0], free_axes[g, 1], free_axes[g, 2], ang, res)
+            for a in range(3):
+                out[f, free_cols[g, a]] = np.degrees(res[a])
+        for c in range(C):
+            out[f, c] = min(max(out[f, c], lower[c]), upper[c])

@@ -18,6 +18,7 @@ from __future__ import annotations
 import threading
 import weakref
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -369,7 +370,39 @@ class Problem:
         """Clip channels (k, C) of `frames` with solved unknowns `theta` (k, n): the original
         (limits clamped) elsewhere; a channel the solve left exactly at its start keeps its
         exact original text (no degree-radian round trip). A free row's rotation exp([ω]x) R0
-        is written back as Euler angles in its own order, continuous with the original."""
+        is written back as Euler angles in its own order, continuous with the original
+        (kernels.write_back, which releases the GIL)."""
+        out = clamp_limits(self.clip.channels[frames], self.bound.limits)
+        theta = np.ascontiguousarray(theta, dtype=float)
+        kn.write_back(theta, self.theta0[frames], *self._write_back_args, out)
+        return out
+
+    @cached_property
+    def _write_back_args(self) -> tuple:
+        """kernels.write_back's arrays after (theta, theta0): cols, is_rot, free_cols,
+        free_idx, free_axes, lower, upper."""
+        sk = self.clip.skeleton
+        plan = self.plan
+        free = np.flatnonzero(plan.free_rot)
+        joints = [int(plan.joints[r]) for r in free]
+        free_cols = np.array([sk.rotation_columns[j] for j in joints], dtype=np.int64)
+        axes = [[AXIS_INDEX[a] for a in sk.rotation_order[j]] for j in joints]
+        lower = np.full(sk.n_channels, -np.inf)
+        upper = np.full(sk.n_channels, np.inf)
+        for c, (lo, hi) in self.bound.limits.items():
+            lower[c], upper[c] = lo, hi
+        return (
+            plan.columns,
+            np.ascontiguousarray(sk.channel_is_rotation[plan.columns], dtype=np.bool_),
+            free_cols.reshape(-1, 3),
+            np.ascontiguousarray(plan.free_idx[free], dtype=np.int64).reshape(-1, 3),
+            np.array(axes, dtype=np.int64).reshape(-1, 3),
+            lower,
+            upper,
+        )
+
+    def channels_numpy(self, frames: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """`channels` in numpy and scipy (the reference the tests hold the kernel to)."""
         sk = self.clip.skeleton
         plan = self.plan
         cols = plan.columns

@@ -1,0 +1,65 @@
+"""The compiled write-back (kernels.write_back, Problem.channels) gives what the numpy and scipy
+write-back gives (Problem.channels_numpy), to rounding: Euler angles of every order, at and
+near gimbal lock, continuous with the reference."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from benchmarks.bench_solver import reference_set
+from solver.files.bvh import read_bvh
+from solver.ik import kernels as kn
+from solver.ik.edit import prepare_edit
+from solver.rotations import AXIS_INDEX, euler_to_matrix, matrix_to_euler
+from solver.sets.binding import bind_constraint_set
+from solver.sets.io import constraint_set_from_dict, load_constraint_set
+from tests.conftest import REPO, SHARED_BVH
+
+ORDERS = ["".join(p) for p in itertools.permutations("XYZ")]
+
+
+@pytest.mark.parametrize("order", ORDERS)
+def test_euler_from_matrix_matches_matrix_to_euler(order):
+    rng = np.random.default_rng(7)
+    angles = rng.uniform(-np.pi, np.pi, size=(400, 3))
+    angles[:100, 1] = np.pi / 2 * rng.choice([-1.0, 1.0], size=100)  # gimbal lock
+    angles[100:150, 1] = np.pi / 2 - 1e-5  # near it
+    ref = angles + rng.normal(size=angles.shape) * 0.3
+    R = euler_to_matrix(angles, order)
+    want = matrix_to_euler(R, order, reference=ref)
+    axes = [AXIS_INDEX[a] for a in order]
+    got = np.empty(3)
+    for f in range(len(R)):
+        kn._euler_from_matrix(R[f], *axes, ref[f], got)
+        np.testing.assert_allclose(euler_to_matrix(got, order), R[f], atol=1e-12)
+        if f >= 100:  # away from the lock the triple is unique given the reference
+            np.testing.assert_allclose(got, want[f], atol=1e-8)
+        else:  # at the lock: the reference's third angle kept, as matrix_to_euler does
+            np.testing.assert_allclose(got[2], want[f, 2], atol=1e-6)
+
+
+def _cases():
+    hop = read_bvh(SHARED_BVH / "cmu_131_03_hop_meters.bvh")
+    hop = hop.with_channels(hop.channels[:200])
+    yield hop, constraint_set_from_dict(reference_set(hop))
+    demo = read_bvh(REPO / "resources" / "demo_dance.bvh")
+    for name in ("demo_constraints.json", "demo_v2.json"):
+        yield demo, load_constraint_set(REPO / "resources" / name)
+
+
+@pytest.mark.parametrize("case", list(_cases()), ids=["hop", "demo", "demo_v2"])
+def test_write_back_matches_numpy(case):
+    clip, cset = case
+    pb = prepare_edit(clip, bind_constraint_set(cset, clip)).problem
+    fr = np.flatnonzero(pb.active)
+    rng = np.random.default_rng(3)
+    theta = pb.theta0[fr] + rng.normal(size=(fr.size, pb.n)) * 0.8
+    theta[::3] = pb.theta0[fr[::3]]  # frames left at their start: the original exactly
+    theta[1::3, : pb.n // 2] = pb.theta0[fr[1::3], : pb.n // 2]
+    got = pb.channels(fr, theta)
+    want = pb.channels_numpy(fr, theta)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(got[::3], want[::3])
