@@ -1603,3 +1603,56 @@ def write_back(theta, theta0, cols, is_rot, free_cols, free_idx, free_axes, lowe
                 out[f, free_cols[g, a]] = np.degrees(res[a])
         for c in range(C):
             out[f, c] = min(max(out[f, c], lower[c]), upper[c])
+
+
+@njit(**_JIT)
+def pose_frames(channels, parent, offset, rot_col, rot_axis, pos_col, wanted, R_out, p_out):
+    """Batched FK of clip channels (F, C) (degrees, clip units): world rotations R_out (F, J,
+    3, 3) and origins p_out (F, J, 3) of the `wanted` (J,) joints (the others untouched), in
+    topological order (`parent` (J,), -1 for a root). A joint's local transform is its
+    translation (`offset` (J, 3), each component replaced by the channel `pos_col` (J, 3)
+    where >= 0) and its rotation channels rot_col (J, 3) (-1: none) about rot_axis (J, 3), as
+    intrinsic rotations in that order (solver.kinematics.forward_kinematics)."""
+    F = channels.shape[0]
+    J = parent.shape[0]
+    E = np.empty((3, 3))
+    Q = np.empty((3, 3))
+    T = np.empty((3, 3))
+    t = np.empty(3)
+    for f in range(F):
+        for j in range(J):
+            if not wanted[j]:
+                continue
+            for a in range(3):
+                for b in range(3):
+                    Q[a, b] = 1.0 if a == b else 0.0
+            for sl in range(3):
+                c = rot_col[j, sl]
+                if c < 0:
+                    break
+                _elementary(rot_axis[j, sl], np.radians(channels[f, c]), E)
+                _matmul3(Q, E, T)
+                _copy3(T, Q)
+            for a in range(3):
+                c = pos_col[j, a]
+                t[a] = offset[j, a] if c < 0 else channels[f, c]
+            par = parent[j]
+            if par < 0:
+                for a in range(3):
+                    for b in range(3):
+                        R_out[f, j, a, b] = Q[a, b]
+                    p_out[f, j, a] = t[a]
+            else:
+                for a in range(3):
+                    for b in range(3):
+                        R_out[f, j, a, b] = (
+                            R_out[f, par, a, 0] * Q[0, b]
+                            + R_out[f, par, a, 1] * Q[1, b]
+                            + R_out[f, par, a, 2] * Q[2, b]
+                        )
+                    p_out[f, j, a] = (
+                        p_out[f, par, a]
+                        + R_out[f, par, a, 0] * t[0]
+                        + R_out[f, par, a, 1] * t[1]
+                        + R_out[f, par, a, 2] * t[2]
+                    )

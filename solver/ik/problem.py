@@ -492,18 +492,55 @@ def original_pose(
     """FK of every frame of `clip` (or of `frames` (k,) only), the whole clip's computed once
     per clip (clips are immutable): the editor prepares a new problem on every move of a drag,
     for the same clip. Frames asked for are taken from that pose where it exists, else computed
-    alone (not kept), and then of `joints` and their chains only where given (the others NaN)."""
+    alone (not kept), and then of `joints` and their chains only where given (the others NaN).
+    Compiled (`compiled_pose`): a joint's pose is the same whichever other joints and frames
+    are computed with it."""
     with _POSES_LOCK:
         pose = _POSES.get(clip)
     if frames is not None:
         if pose is None:
-            return forward_kinematics(clip.skeleton, clip.channels[frames], joints)
+            return compiled_pose(clip.skeleton, clip.channels[frames], joints)
         return Pose(pose.R_world[frames], pose.p_world[frames])
     if pose is None:
-        pose = forward_kinematics(clip.skeleton, clip.channels)
+        pose = compiled_pose(clip.skeleton, clip.channels)
         with _POSES_LOCK:
             _POSES[clip] = pose
     return pose
+
+
+def compiled_pose(skeleton: Skeleton, channels: np.ndarray, joints: set[int] | None = None) -> Pose:
+    """`solver.kinematics.forward_kinematics` by the compiled kernels.pose_frames (the same
+    transforms to rounding, a few times faster): of `joints` and their chains only where given,
+    the other joints NaN."""
+    J = skeleton.n_joints
+    wanted = np.ones(J, dtype=bool)
+    if joints is not None:
+        wanted[:] = False
+        for j in joints:
+            wanted[list(skeleton.chain(int(j)))] = True
+    rot_col = np.full((J, 3), -1, dtype=np.int64)
+    rot_axis = np.zeros((J, 3), dtype=np.int64)
+    for j in range(J):
+        for s, (letter, c) in enumerate(
+            zip(skeleton.rotation_order[j], skeleton.rotation_columns[j], strict=True)
+        ):
+            rot_col[j, s], rot_axis[j, s] = c, AXIS_INDEX[letter]
+    channels = np.ascontiguousarray(channels, dtype=float)
+    F = channels.shape[0]
+    fill = np.empty if joints is None else lambda shape: np.full(shape, np.nan)
+    R, p = fill((F, J, 3, 3)), fill((F, J, 3))
+    kn.pose_frames(
+        channels,
+        np.ascontiguousarray(skeleton.parents, dtype=np.int64),
+        np.ascontiguousarray(skeleton.offsets, dtype=float),
+        rot_col,
+        rot_axis,
+        np.ascontiguousarray(skeleton.position_columns, dtype=np.int64),
+        wanted,
+        R,
+        p,
+    )
+    return Pose(R, p)
 
 
 def track_joints(bound: BoundSet) -> set[int]:

@@ -1,5 +1,6 @@
 """The prepared problem computes the original pose of only the chains its goal tracks read
-(`problem.track_joints`): the same arrays as from the whole skeleton's FK."""
+(`problem.track_joints`): the same arrays as from the whole skeleton's FK. That FK is compiled
+(`problem.compiled_pose`): numpy's `forward_kinematics` to rounding."""
 
 from __future__ import annotations
 
@@ -32,7 +33,7 @@ def test_problem_from_the_tracks_chains_equals_the_whole_skeletons(case, monkeyp
     if name == "reference hop":  # feet, elbow and wrist: a subset is computed
         assert len(needed) < clip.skeleton.n_joints
     fast = pb.build_problem(clip, bound)
-    whole = forward_kinematics  # every joint, as before the subset
+    whole = pb.compiled_pose  # every joint, as before the subset
 
     def full_pose(clip_, frames=None, joints=None):
         pose = whole(clip_.skeleton, clip_.channels)
@@ -57,3 +58,19 @@ def test_the_chains_pose_is_nan_outside_them_and_exact_inside():
     np.testing.assert_array_equal(part.R_world[:, chain], full.R_world[:, chain])
     others = [j for j in range(sk.n_joints) if j not in chain]
     assert np.isnan(part.p_world[:, others]).all()
+
+
+@pytest.mark.parametrize("case", list(_cases())[::2], ids=lambda c: c[0])
+def test_the_compiled_pose_is_numpys_to_rounding(case):
+    _, clip, _ = case
+    sk = clip.skeleton
+    got = pb.compiled_pose(sk, clip.channels)
+    want = forward_kinematics(sk, clip.channels)
+    size = np.abs(want.p_world).max()
+    np.testing.assert_allclose(got.R_world, want.R_world, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(got.p_world, want.p_world, rtol=0, atol=1e-14 * size)
+    hand = sk.n_joints - 1
+    part = pb.compiled_pose(sk, clip.channels[::3], {hand})
+    chain = list(sk.chain(hand))
+    np.testing.assert_array_equal(part.R_world[:, chain], got.R_world[::3, chain])
+    assert np.isnan(np.delete(part.p_world, chain, axis=1)).all()
