@@ -16,8 +16,8 @@ alone, a run is always solved from its first frame, and runs are independent of 
 the result does not depend on the threads, on the order runs are solved in, or on which frames
 were asked for (a re-solve of some frames solves their runs from the start and returns what a
 whole-clip solve gives there). Runs, and the two passes of a run, are solved on threads (the
-kernels release the GIL); a pass goes in pieces of `chunk` frames so that progress and cancel
-are seen between pieces, carrying its exact state from piece to piece.
+kernels release the GIL); a pass goes in pieces of at most `chunk` frames so that progress and
+cancel are seen between pieces, carrying its exact state from piece to piece.
 """
 
 from __future__ import annotations
@@ -41,10 +41,14 @@ from . import kernels
 from .problem import Problem, SolverSettings, build_problem, directionless_aims
 
 _TRUNCATE = 4.0  # the smoothing Gaussian's reach, in σ
-# A run's final pass starts once the first pass has solved its first piece plus the smoothing
-# radius: both passes begin with a piece of this many frames (then `chunk`), so that on a
-# single long run the two threads work side by side almost from the start.
+# The final pass of a run solves a piece once the first pass has solved it plus the smoothing
+# radius, so it follows the first pass by a first-pass piece. The first pass goes in pieces of
+# at most _FIRST_PASS_PIECE frames (its first piece _LEAD_FRAMES plus the radius), and the final
+# pass takes whatever the first pass has made available (at most `chunk`): on a single long run
+# the second thread starts after a few dozen frames and ends a first-pass piece after the first
+# (on jump 15 ms, a whole chunk's 30 ms before; smaller first-pass pieces cost more in calls).
 _LEAD_FRAMES = 32
+_FIRST_PASS_PIECE = 64
 
 
 def _pieces(s: int, e: int, chunk: int, first: int) -> list[tuple[int, int]]:
@@ -200,8 +204,8 @@ class PreparedEdit:
         the goals and preservation refer to). Each requested active frame gets the value of a
         whole-clip solve: every run holding one is solved whole. `progress(done, total)` is
         called with the run frames solved so far (in the calling thread; once with (0, 0) when
-        nothing needs solving); `cancel()` is checked between pieces of `chunk` frames, raising
-        `SolveCancelledError`. `threads` solve runs and passes concurrently (default
+        nothing needs solving); `cancel()` is checked between pieces of at most `chunk` frames,
+        raising `SolveCancelledError`. `threads` solve runs and passes concurrently (default
         `default_threads()`).
         """
         t_start = time.perf_counter()
@@ -244,7 +248,7 @@ class PreparedEdit:
             """The run [s, e)'s first pass (preservation towards the original), in pieces;
             `done1[0]` the frames done so far, announced on `ready`."""
             carry, lm = np.zeros(pb.n), np.zeros(pb.n_levels)
-            for a, b in _pieces(s, e, chunk, lead + radius):
+            for a, b in _pieces(s, e, min(chunk, _FIRST_PASS_PIECE), lead + radius):
                 if stop.is_set():
                     return
                 fr = np.arange(a, b)
@@ -254,24 +258,33 @@ class PreparedEdit:
                     ready.notify_all()
 
         def final_pass(s: int, e: int, first, done1: list, ready: threading.Condition):
-            """The run's final pass, each piece as soon as the first pass has solved the frames
-            its smoothed target reads (the two passes of a run run side by side)."""
+            """The run's final pass, in pieces of at most `chunk` frames, each as soon as the
+            first pass has solved the frames its smoothed target reads, and as long as that
+            allows (the two passes of a run run side by side)."""
             carry, lm = np.zeros(pb.n), np.zeros(pb.n_levels)
-            for a, b in _pieces(s, e, chunk, lead):
+
+            def available() -> int:  # frames [s, available) whose smoothed target is known
+                return e if done1[0] >= e - s else s + done1[0] - radius
+
+            a = s
+            while a < e:
+                b = min(e, a + chunk)
+                if smooth:
+                    with ready:
+                        while available() <= a and not stop.is_set():
+                            ready.wait(0.05)
+                        b = min(b, available())
+                if stop.is_set():
+                    return
                 fr = np.arange(a, b)
                 if smooth:
-                    need = min(e, fr[-1] + 1 + radius) - s
-                    with ready:
-                        while done1[0] < need and not stop.is_set():
-                            ready.wait(0.05)
-                    target = self._smoothed_target(s, e, a, fr[-1] + 1, first)
+                    target = self._smoothed_target(s, e, a, b, first)
                     if a == s:  # the run's first frame starts from the first pass's solution
                         carry = first[0] - pb.theta0[s]
                 else:
                     target = pb.theta0[fr]
-                if stop.is_set():
-                    return
                 results.put((fr, *self._span(fr, carry, lm, target)))
+                a = b
 
         tasks = []
         for s, e in spans:  # a run's first pass is queued before its final pass

@@ -105,10 +105,11 @@ def test_progress_is_reported_per_piece_and_cancel_stops_between_pieces(dance):
     total = int(res.solved.sum())
     assert calls[-1] == (total, total)
     sizes = np.diff([0] + [d for d, _ in calls])  # frames per piece
-    # Each run is solved in pieces of at most 8 frames, progress reported after each piece.
+    # Each run is solved in pieces of at most 8 frames, progress reported after each piece (the
+    # final pass takes what the first pass has made available: a piece may be shorter).
     lengths = [e - s for s, e in runs(res.solved)]
     assert sizes.min() >= 1 and sizes.max() <= 8
-    assert len(calls) == sum(-(-n // 8) for n in lengths)
+    assert len(calls) >= sum(-(-n // 8) for n in lengths)
 
     seen = []
 
