@@ -18,6 +18,7 @@ from __future__ import annotations
 import threading
 import weakref
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -369,7 +370,39 @@ class Problem:
         """Clip channels (k, C) of `frames` with solved unknowns `theta` (k, n): the original
         (limits clamped) elsewhere; a channel the solve left exactly at its start keeps its
         exact original text (no degree-radian round trip). A free row's rotation exp([ω]x) R0
-        is written back as Euler angles in its own order, continuous with the original."""
+        is written back as Euler angles in its own order, continuous with the original
+        (kernels.write_back, which releases the GIL)."""
+        out = clamp_limits(self.clip.channels[frames], self.bound.limits)
+        theta = np.ascontiguousarray(theta, dtype=float)
+        kn.write_back(theta, self.theta0[frames], *self._write_back_args, out)
+        return out
+
+    @cached_property
+    def _write_back_args(self) -> tuple:
+        """kernels.write_back's arrays after (theta, theta0): cols, is_rot, free_cols,
+        free_idx, free_axes, lower, upper."""
+        sk = self.clip.skeleton
+        plan = self.plan
+        free = np.flatnonzero(plan.free_rot)
+        joints = [int(plan.joints[r]) for r in free]
+        free_cols = np.array([sk.rotation_columns[j] for j in joints], dtype=np.int64)
+        axes = [[AXIS_INDEX[a] for a in sk.rotation_order[j]] for j in joints]
+        lower = np.full(sk.n_channels, -np.inf)
+        upper = np.full(sk.n_channels, np.inf)
+        for c, (lo, hi) in self.bound.limits.items():
+            lower[c], upper[c] = lo, hi
+        return (
+            plan.columns,
+            np.ascontiguousarray(sk.channel_is_rotation[plan.columns], dtype=np.bool_),
+            free_cols.reshape(-1, 3),
+            np.ascontiguousarray(plan.free_idx[free], dtype=np.int64).reshape(-1, 3),
+            np.array(axes, dtype=np.int64).reshape(-1, 3),
+            lower,
+            upper,
+        )
+
+    def channels_numpy(self, frames: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """`channels` in numpy and scipy (the reference the tests hold the kernel to)."""
         sk = self.clip.skeleton
         plan = self.plan
         cols = plan.columns
@@ -459,18 +492,55 @@ def original_pose(
     """FK of every frame of `clip` (or of `frames` (k,) only), the whole clip's computed once
     per clip (clips are immutable): the editor prepares a new problem on every move of a drag,
     for the same clip. Frames asked for are taken from that pose where it exists, else computed
-    alone (not kept), and then of `joints` and their chains only where given (the others NaN)."""
+    alone (not kept), and then of `joints` and their chains only where given (the others NaN).
+    Compiled (`compiled_pose`): a joint's pose is the same whichever other joints and frames
+    are computed with it."""
     with _POSES_LOCK:
         pose = _POSES.get(clip)
     if frames is not None:
         if pose is None:
-            return forward_kinematics(clip.skeleton, clip.channels[frames], joints)
+            return compiled_pose(clip.skeleton, clip.channels[frames], joints)
         return Pose(pose.R_world[frames], pose.p_world[frames])
     if pose is None:
-        pose = forward_kinematics(clip.skeleton, clip.channels)
+        pose = compiled_pose(clip.skeleton, clip.channels)
         with _POSES_LOCK:
             _POSES[clip] = pose
     return pose
+
+
+def compiled_pose(skeleton: Skeleton, channels: np.ndarray, joints: set[int] | None = None) -> Pose:
+    """`solver.kinematics.forward_kinematics` by the compiled kernels.pose_frames (the same
+    transforms to rounding, a few times faster): of `joints` and their chains only where given,
+    the other joints NaN."""
+    J = skeleton.n_joints
+    wanted = np.ones(J, dtype=bool)
+    if joints is not None:
+        wanted[:] = False
+        for j in joints:
+            wanted[list(skeleton.chain(int(j)))] = True
+    rot_col = np.full((J, 3), -1, dtype=np.int64)
+    rot_axis = np.zeros((J, 3), dtype=np.int64)
+    for j in range(J):
+        for s, (letter, c) in enumerate(
+            zip(skeleton.rotation_order[j], skeleton.rotation_columns[j], strict=True)
+        ):
+            rot_col[j, s], rot_axis[j, s] = c, AXIS_INDEX[letter]
+    channels = np.ascontiguousarray(channels, dtype=float)
+    F = channels.shape[0]
+    fill = np.empty if joints is None else lambda shape: np.full(shape, np.nan)
+    R, p = fill((F, J, 3, 3)), fill((F, J, 3))
+    kn.pose_frames(
+        channels,
+        np.ascontiguousarray(skeleton.parents, dtype=np.int64),
+        np.ascontiguousarray(skeleton.offsets, dtype=float),
+        rot_col,
+        rot_axis,
+        np.ascontiguousarray(skeleton.position_columns, dtype=np.int64),
+        wanted,
+        R,
+        p,
+    )
+    return Pose(R, p)
 
 
 def track_joints(bound: BoundSet) -> set[int]:
