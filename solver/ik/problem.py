@@ -26,7 +26,7 @@ from scipy.spatial.transform import Rotation
 from solver.clip import Clip
 from solver.files.units import skeleton_size
 from solver.kinematics import Pose, forward_kinematics, point_in_joint
-from solver.rotations import AXIS_INDEX, euler_to_matrix, matrix_to_euler
+from solver.rotations import AXIS_INDEX, euler_to_matrix
 from solver.sets.goals import WORLD, AimTrack, OrientationTrack, activity, goal_track, goal_tracks
 from solver.sets.model import BoundConstraint, BoundSet
 from solver.skeleton import Skeleton
@@ -400,34 +400,6 @@ class Problem:
             lower,
             upper,
         )
-
-    def channels_numpy(self, frames: np.ndarray, theta: np.ndarray) -> np.ndarray:
-        """`channels` in numpy and scipy (the reference the tests hold the kernel to)."""
-        sk = self.clip.skeleton
-        plan = self.plan
-        cols = plan.columns
-        out = clamp_limits(self.clip.channels[frames], self.bound.limits)
-        original = out.copy()
-        rot = sk.channel_is_rotation[cols]
-        values = np.where(rot, np.degrees(theta), theta)
-        values = np.where(theta == self.theta0[frames], out[:, cols], values)
-        out[:, cols] = values
-        # Free rows, grouped by rotation order: one conversion per order for every frame.
-        free = np.flatnonzero(plan.free_rot)
-        orders = {sk.rotation_order[int(plan.joints[r])] for r in free}
-        for order in sorted(orders):
-            rows = [r for r in free if sk.rotation_order[int(plan.joints[r])] == order]
-            jc = np.array([sk.rotation_columns[int(plan.joints[r])] for r in rows])  # (g, 3)
-            w = theta[:, plan.free_idx[rows]]  # (k, g, 3)
-            moved = np.any(w != 0.0, axis=2)  # (k, g): exactly the original where not turned
-            out[:, jc] = original[:, jc]
-            if not moved.any():
-                continue
-            fi, gi = np.nonzero(moved)
-            ref = np.radians(original[fi[:, None], jc[gi]])  # (N, 3)
-            R = Rotation.from_rotvec(w[fi, gi]).as_matrix() @ euler_to_matrix(ref, order)
-            out[fi[:, None], jc[gi]] = np.degrees(matrix_to_euler(R, order, reference=ref))
-        return clamp_limits(out, self.bound.limits)
 
 
 def _limit_arrays(skeleton: Skeleton, columns: np.ndarray, limits) -> tuple[np.ndarray, np.ndarray]:

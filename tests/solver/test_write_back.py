@@ -1,5 +1,5 @@
 """The compiled write-back (kernels.write_back, Problem.channels) gives what the numpy and scipy
-write-back gives (Problem.channels_numpy), to rounding: Euler angles of every order, at and
+write-back gives (`numpy_channels`, here), to rounding: Euler angles of every order, at and
 near gimbal lock, continuous with the reference."""
 
 from __future__ import annotations
@@ -8,15 +8,47 @@ import itertools
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from benchmarks.bench_solver import reference_set
 from solver.files.bvh import read_bvh
 from solver.ik import kernels as kn
 from solver.ik.edit import prepare_edit
+from solver.ik.problem import clamp_limits
 from solver.rotations import AXIS_INDEX, euler_to_matrix, matrix_to_euler
 from solver.sets.binding import bind_constraint_set
 from solver.sets.io import constraint_set_from_dict, load_constraint_set
 from tests.conftest import REPO, SHARED_BVH
+
+
+def numpy_channels(pb, frames: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """`Problem.channels` in numpy and scipy: the reference the kernel is held to."""
+    sk = pb.clip.skeleton
+    plan = pb.plan
+    cols = plan.columns
+    out = clamp_limits(pb.clip.channels[frames], pb.bound.limits)
+    original = out.copy()
+    rot = sk.channel_is_rotation[cols]
+    values = np.where(rot, np.degrees(theta), theta)
+    values = np.where(theta == pb.theta0[frames], out[:, cols], values)
+    out[:, cols] = values
+    # Free rows, grouped by rotation order: one conversion per order for every frame.
+    free = np.flatnonzero(plan.free_rot)
+    orders = {sk.rotation_order[int(plan.joints[r])] for r in free}
+    for order in sorted(orders):
+        rows = [r for r in free if sk.rotation_order[int(plan.joints[r])] == order]
+        jc = np.array([sk.rotation_columns[int(plan.joints[r])] for r in rows])  # (g, 3)
+        w = theta[:, plan.free_idx[rows]]  # (k, g, 3)
+        moved = np.any(w != 0.0, axis=2)  # (k, g): exactly the original where not turned
+        out[:, jc] = original[:, jc]
+        if not moved.any():
+            continue
+        fi, gi = np.nonzero(moved)
+        ref = np.radians(original[fi[:, None], jc[gi]])  # (N, 3)
+        R = Rotation.from_rotvec(w[fi, gi]).as_matrix() @ euler_to_matrix(ref, order)
+        out[fi[:, None], jc[gi]] = np.degrees(matrix_to_euler(R, order, reference=ref))
+    return clamp_limits(out, pb.bound.limits)
+
 
 ORDERS = ["".join(p) for p in itertools.permutations("XYZ")]
 
@@ -60,6 +92,6 @@ def test_write_back_matches_numpy(case):
     theta[::3] = pb.theta0[fr[::3]]  # frames left at their start: the original exactly
     theta[1::3, : pb.n // 2] = pb.theta0[fr[1::3], : pb.n // 2]
     got = pb.channels(fr, theta)
-    want = pb.channels_numpy(fr, theta)
+    want = numpy_channels(pb, fr, theta)
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
     np.testing.assert_array_equal(got[::3], want[::3])
