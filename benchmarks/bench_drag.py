@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -123,7 +124,8 @@ class DrawLog:
 
 def open_window(app: QApplication, clip, cset) -> tuple[MainWindow, float]:
     t = time.perf_counter()
-    w = MainWindow(Settings("/tmp/defmove-bench-drag.ini"))
+    # A fresh settings file: a layout saved by an earlier run would change the view's size.
+    w = MainWindow(Settings(str(Path(tempfile.mkdtemp(prefix="defmove-bench-drag-")) / "s.ini")))
     w.resize(1280, 800)
     w.show()
     wait_until(app, lambda: w.view.isVisible() and w.solver.is_ready, timeout=600)

@@ -48,6 +48,10 @@ Qt = QtCore.Qt
 
 PICK_RADIUS_PX = 9.0  # beyond a joint's drawn sphere: how far off a click may land
 FRAME_FILL = 0.8  # F: the character's share of the view's height
+# During a goal drag a move's repaint waits up to this long for the pose the move asks for: the
+# preview thread solves the frame in a few ms, while a frame of this view takes about 25 ms
+# under software GL, so painting the moved marker at once put the new pose a frame later.
+POSE_WAIT_MS = 15
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,6 +139,32 @@ class SkeletonView(gl.GLViewWidget):
         self._v2 = V2Layers(self, _OVERLAY)
         self._v2_data: tuple = ((), ())
         self._right_press: tuple[float, float] | None = None
+        self._pose_wait = QtCore.QTimer(self)
+        self._pose_wait.setSingleShot(True)
+        self._pose_wait.setInterval(POSE_WAIT_MS)
+        self._pose_wait.timeout.connect(self._end_pose_wait)
+        self._paint_held = False  # a repaint was asked for while waiting for the pose
+
+    # ------------------------------------------------------------ repaint during a drag
+    def update(self, *args) -> None:
+        """Qt's update(), held while a goal drag's move waits for its pose (`_wait_for_pose`)."""
+        wait = getattr(self, "_pose_wait", None)  # pyqtgraph's __init__ updates before ours
+        if wait is not None and wait.isActive() and not args:
+            self._paint_held = True
+            return
+        super().update(*args)
+
+    def _wait_for_pose(self) -> None:
+        """Hold repaints until the next pose arrives (`set_pose`) or POSE_WAIT_MS pass, so that
+        a drag's move and the pose solved for it are drawn in one frame."""
+        if not self._pose_wait.isActive():
+            self._pose_wait.start()
+
+    def _end_pose_wait(self) -> None:
+        self._pose_wait.stop()
+        if self._paint_held:
+            self._paint_held = False
+            super().update()
 
     # ------------------------------------------------------------ frames
     def _to_display(self, p: np.ndarray) -> np.ndarray:
@@ -165,6 +195,7 @@ class SkeletonView(gl.GLViewWidget):
         self._selected = -1
         self._drag = None
         self._ring_drag = None
+        self._end_pose_wait()
         self.set_rotate_gizmo(None)
         self.set_v2(None, None)
         self._frame_on_next_pose = True
@@ -189,6 +220,7 @@ class SkeletonView(gl.GLViewWidget):
             d = pose[0] - self._pose[0]
             self.opts["center"] = QtGui.QVector3D(c.x() + d[0], c.y() + d[1], c.z() + d[2])
         self._pose, self._ends = pose, ends
+        self._end_pose_wait()
         self._update_skeleton()
         if self._frame_on_next_pose and len(pose):
             self._frame_on_next_pose = False
@@ -535,6 +567,7 @@ class SkeletonView(gl.GLViewWidget):
                     return
                 d.started = True
                 self.goalDragStarted.emit(d.constraint, d.goal)
+            self._wait_for_pose()
             self._move_drag(d, self._drag_position(d, xy, ev.modifiers()))
             self.goalDragMoved.emit(d.constraint, d.goal, self._to_clip(d.current_display))
         elif self._nav is not None:

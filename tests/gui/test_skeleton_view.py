@@ -443,3 +443,32 @@ def test_shift_reuses_the_last_axis_and_y_keeps_to_the_clip_up_axis(view, qtbot)
     drag(view, start, [(3, 2), (30, -10), (60, -15)], mods=Qt.KeyboardModifier.ShiftModifier)
     end = got["finished"][0][2]
     np.testing.assert_allclose(end[[0, 2]], goal[[0, 2]], atol=1e-9)
+
+
+def test_a_drag_move_is_drawn_with_the_pose_solved_for_it_in_one_frame(view, qtbot):
+    """A goal drag's move does not repaint the view by itself: the repaint waits for the next
+    pose (the preview solved for the move) or POSE_WAIT_MS, so the moved marker and its pose
+    reach the screen in one frame instead of two."""
+    from defmove_gui.viewport.skeleton_view import POSE_WAIT_MS
+
+    _, p, ends = stick_figure()
+    _goal, _got, start = hand_goal(view)
+    swapped = []
+    view.frameSwapped.connect(lambda: swapped.append(1))
+    qtbot.wait(50)  # the figure and the marker drawn
+    mouse(view, "press", start)
+    for dx, dy in STEPS[:3]:
+        mouse(view, "move", (start[0] + dx, start[1] + dy))
+    swapped.clear()
+    QtWidgets.QApplication.processEvents()
+    assert not swapped, "the move repainted before its pose arrived"
+    view.set_pose(p + np.array([5.0, 0.0, 0.0]), ends)  # the preview's pose
+    qtbot.waitUntil(lambda: bool(swapped), timeout=2000)
+    # With no pose coming, the move is drawn anyway once the wait is over.
+    mouse(view, "move", (start[0] + 50, start[1] - 30))
+    swapped.clear()
+    QtWidgets.QApplication.processEvents()
+    assert not swapped
+    qtbot.wait(POSE_WAIT_MS + 30)
+    assert swapped
+    mouse(view, "release", (start[0] + 50, start[1] - 30))
