@@ -64,17 +64,21 @@ def local_rotations(
     return R
 
 
+def chains_mask(skeleton: Skeleton, joints: Iterable[int]) -> np.ndarray:
+    """(J,) bool: `joints` and every ancestor of them (the joints FK must compute for them)."""
+    wanted = np.zeros(skeleton.n_joints, dtype=bool)
+    for j in joints:
+        wanted[list(skeleton.chain(int(j)))] = True
+    return wanted
+
+
 def forward_kinematics(
     skeleton: Skeleton, channels: np.ndarray, joints: Iterable[int] | None = None
 ) -> Pose:
     """World rotations (F, J, 3, 3) and positions (F, J, 3) for channels (F, C). With `joints`,
     only those joints and their ancestors are computed (the others are NaN): what a caller
     needs of a few chains costs those chains."""
-    wanted = None
-    if joints is not None:
-        wanted = np.zeros(skeleton.n_joints, dtype=bool)
-        for j in joints:
-            wanted[list(skeleton.chain(int(j)))] = True
+    wanted = None if joints is None else chains_mask(skeleton, joints)
     R_local = local_rotations(skeleton, channels, wanted)
     t_local = local_translations(skeleton, channels)
     R_world = np.full_like(R_local, np.nan) if wanted is not None else np.empty_like(R_local)

@@ -25,7 +25,7 @@ from scipy.spatial.transform import Rotation
 
 from solver.clip import Clip
 from solver.files.units import skeleton_size
-from solver.kinematics import Pose, forward_kinematics, point_in_joint
+from solver.kinematics import Pose, chains_mask, forward_kinematics, point_in_joint
 from solver.rotations import AXIS_INDEX, euler_to_matrix
 from solver.sets.goals import WORLD, AimTrack, OrientationTrack, activity, goal_track, goal_tracks
 from solver.sets.model import BoundConstraint, BoundSet
@@ -149,6 +149,20 @@ def solver_values(skeleton: Skeleton, channels_deg: np.ndarray) -> np.ndarray:
     return out
 
 
+def rotation_slots(
+    skeleton: Skeleton, joints: np.ndarray, none: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each of `joints`' (M,) rotation slots in its channel order: the clip column (M, 3)
+    (`none` where the joint has fewer rotation channels) and the axis 0/1/2 (M, 3)."""
+    rot_col = np.full((len(joints), 3), none, dtype=np.int64)
+    rot_axis = np.zeros((len(joints), 3), dtype=np.int64)
+    for r, j in enumerate(joints):
+        order, cols = skeleton.rotation_order[j], skeleton.rotation_columns[j]
+        for s, (letter, col) in enumerate(zip(order, cols, strict=True)):
+            rot_col[r, s], rot_axis[r, s] = col, AXIS_INDEX[letter]
+    return rot_col, rot_axis
+
+
 @dataclass(frozen=True, eq=False)
 class FKPlan:
     """FK of the joints that matter, in topological order (see solver.ik.kernels), and the
@@ -186,19 +200,12 @@ class FKPlan:
         is_rot = skeleton.channel_is_rotation[columns]
         if np.any(~is_rot & (skeleton.parents[dof_joint] >= 0)):
             raise ValueError("only root position channels can be unknowns")
-        need = np.zeros(skeleton.n_joints, dtype=bool)
-        for j in {*needed, *map(int, dof_joint)}:
-            need[list(skeleton.chain(j))] = True
+        need = chains_mask(skeleton, {*needed, *map(int, dof_joint)})
         joints = np.flatnonzero(need)  # topological: parents come first
         row = np.full(skeleton.n_joints, -1, dtype=np.int64)
         row[joints] = np.arange(joints.size)
         M = joints.size
-        rot_col = np.full((M, 3), pad, dtype=np.int64)
-        rot_axis = np.zeros((M, 3), dtype=np.int64)
-        for r, j in enumerate(joints):
-            order, cols = skeleton.rotation_order[j], skeleton.rotation_columns[j]
-            for s, (letter, col) in enumerate(zip(order, cols, strict=True)):
-                rot_col[r, s], rot_axis[r, s] = col, AXIS_INDEX[letter]
+        rot_col, rot_axis = rotation_slots(skeleton, joints, pad)
         parents = skeleton.parents[joints]
         dof_slot = np.empty(columns.size, dtype=np.int64)
         for i, (c, a) in enumerate(zip(columns, dof_joint, strict=True)):
@@ -485,18 +492,8 @@ def compiled_pose(skeleton: Skeleton, channels: np.ndarray, joints: set[int] | N
     transforms to rounding, a few times faster): of `joints` and their chains only where given,
     the other joints NaN."""
     J = skeleton.n_joints
-    wanted = np.ones(J, dtype=bool)
-    if joints is not None:
-        wanted[:] = False
-        for j in joints:
-            wanted[list(skeleton.chain(int(j)))] = True
-    rot_col = np.full((J, 3), -1, dtype=np.int64)
-    rot_axis = np.zeros((J, 3), dtype=np.int64)
-    for j in range(J):
-        for s, (letter, c) in enumerate(
-            zip(skeleton.rotation_order[j], skeleton.rotation_columns[j], strict=True)
-        ):
-            rot_col[j, s], rot_axis[j, s] = c, AXIS_INDEX[letter]
+    wanted = np.ones(J, dtype=bool) if joints is None else chains_mask(skeleton, joints)
+    rot_col, rot_axis = rotation_slots(skeleton, np.arange(J), -1)
     channels = np.ascontiguousarray(channels, dtype=float)
     F = channels.shape[0]
     fill = np.empty if joints is None else lambda shape: np.full(shape, np.nan)

@@ -207,6 +207,12 @@ def press_escape(qtbot, window, widget) -> None:
     QApplication.processEvents()
 
 
+def farthest_from(points: np.ndarray, others: np.ndarray) -> int:
+    """Index of the point of `points` (N, 2) farthest from every point of `others` (M, 2):
+    where a press on a drawn curve cannot land on a neighbouring one."""
+    return int(np.argmax([np.min(np.linalg.norm(others - p, axis=1)) for p in points]))
+
+
 def drop_files(window, paths) -> bool:
     """Drag `paths` onto the window and drop them; True when the drop was accepted."""
     from PySide6.QtCore import QMimeData, QPointF, QUrl

@@ -22,7 +22,7 @@ from solver.kinematics import forward_kinematics
 from solver.sets.binding import bind_constraint_set
 from solver.sets.io import load_constraint_set, round_timings, save_constraint_set
 from solver.sets.model import Constraint, ConstraintSet, Goal
-from tests.gui.conftest import mouse, wait_solved
+from tests.gui.conftest import farthest_from, mouse, wait_solved
 
 
 def v2_set(clip_path) -> ConstraintSet:
@@ -264,8 +264,7 @@ def test_dragging_a_gizmo_ring_turns_the_goal_about_that_axis_as_one_undo_step(v
     # grab ring 1 (about the goal's own y) where it is far from the other rings on screen
     px = view.project_clip_points(rings[1])
     others = np.concatenate([view.project_clip_points(r) for r in (rings[0], rings[2])])
-    far = [np.min(np.linalg.norm(others - p, axis=1)) for p in px]
-    i = int(np.argmax(far))
+    i = farthest_from(px, others)
     grab = px[i]
     tangent = px[(i + 1) % (len(px) - 1)] - px[i]
     tangent = 30.0 * tangent / np.linalg.norm(tangent)
@@ -393,7 +392,7 @@ def test_escape_puts_a_ring_drag_back_and_rotation_goals_share_their_frame(v2_wi
     rings = w.view.gizmo_rings
     px = w.view.project_clip_points(rings[2])
     others = np.concatenate([w.view.project_clip_points(r) for r in rings[:2]])
-    i = int(np.argmax([np.min(np.linalg.norm(others - p, axis=1)) for p in px]))
+    i = farthest_from(px, others)
     step = px[(i + 1) % (len(px) - 1)] - px[i]
     start_drag(w.view, px[i], 8.0 * step / np.linalg.norm(step))
     assert doc.cset != before  # shown live
@@ -496,7 +495,7 @@ def test_hovering_a_ring_brightens_it_and_the_centre_of_mass_paths_are_drawn(v2_
     rings = w.view.gizmo_rings
     px = w.view.project_clip_points(rings[0])
     others = np.concatenate([w.view.project_clip_points(r) for r in rings[1:]])
-    i = int(np.argmax([np.min(np.linalg.norm(others - p, axis=1)) for p in px]))
+    i = farthest_from(px, others)
     mouse(w.view, "move", px[i], buttons=Qt.MouseButton.NoButton)
     assert w.view._gizmo_hover == 0
     colours = w.view._gizmo.item.color

@@ -7,11 +7,13 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from defmove_gui import commands as cmd
+from defmove_gui.viewport import picking
 from defmove_gui.viewport import rotate_gizmo as rg
 from defmove_gui.widgets.error_plot import angle_tolerance_deg, is_angle
 from defmove_gui.widgets.rotation_field import EULER_ORDERS, euler_degrees, quaternion
 from solver.sets.io import constraint_set_to_dict, dump_constraint_set, parse_constraint_set
 from solver.sets.model import Constraint, ConstraintSet, Goal
+from tests.gui.conftest import farthest_from
 
 
 def test_adding_each_kind_writes_version_2_and_reads_back():
@@ -78,6 +80,23 @@ def test_turning_about_an_own_axis_is_a_right_product(axis):
     )
 
 
+def _camera() -> tuple[np.ndarray, np.ndarray, tuple[float, float, float, float]]:
+    """(view, projection, viewport) of a 45° perspective camera looking down -z at the
+    origin from z = 20, on a 400 x 400 viewport."""
+    view = np.eye(4)
+    view[2, 3] = -20.0
+    f, n, fa = 1.0 / np.tan(np.radians(22.5)), 0.1, 100.0
+    proj = np.array(
+        [
+            [f, 0, 0, 0],
+            [0, f, 0, 0],
+            [0, 0, (fa + n) / (n - fa), 2 * fa * n / (n - fa)],
+            [0, 0, -1, 0],
+        ]
+    )
+    return view, proj, (0.0, 0.0, 400.0, 400.0)
+
+
 def test_rings_lie_about_their_axes_and_a_press_on_one_picks_it():
     axes = Rotation.from_euler("xyz", [10, 20, 30], degrees=True).as_matrix()
     centre = np.array([1.0, 2.0, 3.0])
@@ -85,46 +104,20 @@ def test_rings_lie_about_their_axes_and_a_press_on_one_picks_it():
     for i, ring in enumerate(rings):
         np.testing.assert_allclose((ring - centre) @ axes[:, i], 0.0, atol=1e-12)
         np.testing.assert_allclose(np.linalg.norm(ring - centre, axis=1), 2.0)
-    # an orthographic-like camera looking down -z at the rings from z = 20
-    view = np.eye(4)
-    view[2, 3] = -20.0
-    f, n, fa = 1.0 / np.tan(np.radians(22.5)), 0.1, 100.0
-    proj = np.array(
-        [
-            [f, 0, 0, 0],
-            [0, f, 0, 0],
-            [0, 0, (fa + n) / (n - fa), 2 * fa * n / (n - fa)],
-            [0, 0, -1, 0],
-        ]
-    )
-    vp = (0.0, 0.0, 400.0, 400.0)
-    from defmove_gui.viewport import picking
+    view, proj, vp = _camera()
 
     for i in range(3):
         px, _ = picking.project(rings[i], view, proj, vp)
         others = np.concatenate(
             [picking.project(rings[j], view, proj, vp)[0] for j in range(3) if j != i]
         )
-        far = [np.min(np.linalg.norm(others - p, axis=1)) for p in px]
-        p = px[int(np.argmax(far))]
+        p = px[farthest_from(px, others)]
         assert rg.pick_ring(rings, p, view, proj, vp) == i
     assert rg.pick_ring(rings, (2.0, 2.0), view, proj, vp) == -1
 
 
 def test_a_ring_drag_measures_the_angle_turned_on_its_plane():
-    view = np.eye(4)
-    view[2, 3] = -20.0
-    f, n, fa = 1.0 / np.tan(np.radians(22.5)), 0.1, 100.0
-    proj = np.array(
-        [
-            [f, 0, 0, 0],
-            [0, f, 0, 0],
-            [0, 0, (fa + n) / (n - fa), 2 * fa * n / (n - fa)],
-            [0, 0, -1, 0],
-        ]
-    )
-    vp = (0.0, 0.0, 400.0, 400.0)
-    from defmove_gui.viewport import picking
+    view, proj, vp = _camera()
 
     axes = np.eye(3)
     rings = rg.ring_points(np.zeros(3), axes, 3.0)
