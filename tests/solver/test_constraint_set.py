@@ -29,6 +29,7 @@ from solver.sets.io import (
 )
 from solver.sets.model import Constraint, ConstraintSet, Goal
 from tests.conftest import SHARED_SPECS, TEST_DATA
+from tests.solver.json_asserts import assert_contains
 
 SETS = TEST_DATA / "sets"
 VALID = sorted(SETS.glob("valid_*.json"))
@@ -71,25 +72,6 @@ INVALID = {
 
 def _doc(path: Path) -> Any:
     return json.loads(path.read_text(encoding="utf-8"))
-
-
-def _contains(inp: Any, out: Any, where: str = "") -> None:
-    """Every field and value of `inp` is in `out` (numbers compared by value)."""
-    if isinstance(inp, dict):
-        assert isinstance(out, dict), where
-        for k, v in inp.items():
-            assert k in out, f"{where}.{k} lost"
-            _contains(v, out[k], f"{where}.{k}")
-    elif isinstance(inp, list):
-        assert isinstance(out, list) and len(out) == len(inp), where
-        for i, (a, b) in enumerate(zip(inp, out, strict=True)):
-            _contains(a, b, f"{where}[{i}]")
-    else:
-        assert type(inp) is type(out) or (
-            isinstance(inp, int | float) and isinstance(out, int | float)
-        ), where
-        assert inp == out, f"{where}: {inp!r} != {out!r}"
-        assert isinstance(inp, bool) == isinstance(out, bool), where
 
 
 # ------------------------------------------------------------------------ valid files
@@ -136,7 +118,7 @@ def test_round_trip_is_lossless_and_a_fixed_point(path, tmp_path):
     original = _doc(path)
     cset = load_constraint_set(path)
     text = dump_constraint_set(cset)
-    _contains(original, json.loads(text))
+    assert_contains(original, json.loads(text))
     again = parse_constraint_set(text)
     assert again == cset
     assert dump_constraint_set(again) == text

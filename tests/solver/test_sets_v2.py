@@ -27,6 +27,7 @@ from solver.sets.io import (
 )
 from solver.sets.model import Constraint, ConstraintSet, Goal
 from tests.conftest import TEST_DATA
+from tests.solver.json_asserts import assert_contains
 
 SETS = TEST_DATA / "sets"
 V2 = SETS / "v2"
@@ -43,21 +44,6 @@ def _refused(doc: Any) -> ConstraintSetError:
     with pytest.raises(ConstraintSetError) as info:
         constraint_set_from_dict(doc, "set.json")
     return info.value
-
-
-def _contains(inp: Any, out: Any, where: str = "") -> None:
-    """Every field and value of `inp` is in `out` (numbers compared by value)."""
-    if isinstance(inp, dict):
-        assert isinstance(out, dict), where
-        for k, v in inp.items():
-            assert k in out, f"{where}.{k} lost"
-            _contains(v, out[k], f"{where}.{k}")
-    elif isinstance(inp, list):
-        assert isinstance(out, list) and len(out) == len(inp), where
-        for i, (a, b) in enumerate(zip(inp, out, strict=True)):
-            _contains(a, b, f"{where}[{i}]")
-    else:
-        assert inp == out and isinstance(inp, bool) == isinstance(out, bool), where
 
 
 # ------------------------------------------------------------------------ reading
@@ -106,7 +92,7 @@ def test_v2_round_trip_is_lossless(path):
     expected = copy.deepcopy(original)
     if required_version(cset) == 1:
         expected["version"] = 1  # no field of version 2: written as version 1
-    _contains(expected, out)
+    assert_contains(expected, out)
 
 
 def test_version_written_is_1_without_v2_fields_and_2_with_any():
@@ -225,7 +211,7 @@ def test_property_v2_load_save_load_is_identical(doc):
     assert out["version"] == required_version(cset)
     expected = copy.deepcopy(doc)
     expected["version"] = out["version"]
-    _contains(expected, out)
+    assert_contains(expected, out)
 
 
 # ------------------------------------------------------------------------ refusals
