@@ -24,7 +24,7 @@ import pytest
 
 from solver.files.bvh import read_bvh
 from tests.conftest import SHARED_BVH
-from tests.solver.test_signals import group_members  # live processes of a group
+from tests.solver.processes import group_members, proc_file, process_stats
 
 needs_dask = pytest.mark.skipif(  # found, not imported: the batch's processes import it
     importlib.util.find_spec("distributed") is None,
@@ -123,18 +123,11 @@ def start(log: Path, *args: object) -> subprocess.Popen:
 def worker_processes(parent: int) -> list[int]:
     """The LocalCluster's worker processes: `parent`'s children started by multiprocessing's
     spawn (not its resource tracker)."""
-    found = []
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            stat = Path(f"/proc/{entry}/stat").read_text()
-            cmdline = Path(f"/proc/{entry}/cmdline").read_bytes()
-        except OSError:
-            continue
-        if int(stat[stat.rindex(")") + 2 :].split()[1]) == parent and b"spawn_main" in cmdline:
-            found.append(int(entry))
-    return found
+    return [
+        pid
+        for pid, fields in process_stats()
+        if int(fields[1]) == parent and b"spawn_main" in proc_file(pid, "cmdline")
+    ]
 
 
 # ------------------------------------------------------------------------------ fixtures

@@ -29,6 +29,7 @@ import pytest
 
 from solver.files.bvh import read_bvh
 from tests.conftest import SHARED_BVH
+from tests.solver.processes import group_members
 
 DEFMOVE = Path(sys.executable).parent / "defmove"
 REPO = Path(__file__).resolve().parents[2]
@@ -44,23 +45,6 @@ def rng(salt: str) -> random.Random:
 
 
 # ------------------------------------------------------------------------------ processes
-def group_members(pgid: int) -> list[str]:
-    """Processes of the group `pgid` that are still alive (zombies are not: nobody may reap them
-    in a container whose init does not)."""
-    alive = []
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            stat = Path(f"/proc/{entry}/stat").read_text()
-        except OSError:
-            continue
-        fields = stat[stat.rindex(")") + 2 :].split()
-        if int(fields[2]) == pgid and fields[0] != "Z":
-            alive.append(f"{entry} ({fields[0]})")
-    return alive
-
-
 def wait_group_gone(pgid: int, timeout: float) -> list[str]:
     """Wait up to `timeout` s for the group to be empty; return who is left."""
     end = time.monotonic() + timeout
