@@ -56,6 +56,16 @@ def timeline_names(w) -> set[str]:
     return {cs[k].name for k, _g in w.timeline.rows}
 
 
+def undo_and_redo_the_plant(w, qtbot, start: ConstraintSet, planted: ConstraintSet) -> None:
+    """Once the planted set is solved, Undo puts the set back to `start` (the timeline down to
+    its one row) and Redo brings `planted` back."""
+    wait_solved(qtbot, w)
+    w.menus.undo_action.trigger()
+    assert w.doc.cset == start and len(w.timeline.rows) == 1
+    w.menus.redo_action.trigger()
+    assert w.doc.cset == planted
+
+
 def test_plant_feet_is_in_the_edit_menu(walk_window):
     edit = next(a.menu() for a in walk_window.menuBar().actions() if a.text() == "&Edit")
     assert walk_window.menus.plant_feet_action in edit.actions()
@@ -85,11 +95,7 @@ def test_preview_follows_the_thresholds_and_ok_is_one_undo_step(walk_window, qtb
     planted = w.doc.cset
     dialog.accept()
     assert w.undo_stack.count() == 1 and w.doc.cset == planted
-    wait_solved(qtbot, w)
-    w.menus.undo_action.trigger()
-    assert w.doc.cset == start and len(w.timeline.rows) == 1
-    w.menus.redo_action.trigger()
-    assert w.doc.cset == planted
+    undo_and_redo_the_plant(w, qtbot, start, planted)
     wait_solved(qtbot, w)
 
 

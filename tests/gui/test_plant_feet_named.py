@@ -20,7 +20,13 @@ from solver.sets.io import load_constraint_set, save_constraint_set
 from solver.sets.model import Constraint, Goal
 from tests.conftest import SHARED_BVH
 from tests.gui.conftest import wait_solved
-from tests.gui.test_plant_feet import lane_labels, lanes_of, open_dialog, window_with_a_lift
+from tests.gui.test_plant_feet import (
+    lane_labels,
+    lanes_of,
+    open_dialog,
+    undo_and_redo_the_plant,
+    window_with_a_lift,
+)
 
 # The Bandai walk's feet renamed so that no H-Anim name finds them (Foot_L is l_talocrural).
 RENAMED = {"Foot_": "Hoof_", "Toes_": "HoofTip_"}
@@ -110,11 +116,7 @@ def test_typed_feet_are_detected_previewed_and_planted_in_one_undo_step(hoof_win
     assert not dialog.isVisible()
     assert w.undo_stack.count() == 1 and w.doc.cset == planted
     check_rows(w, FEET)
-    wait_solved(qtbot, w)
-    w.menus.undo_action.trigger()
-    assert w.doc.cset == start and len(w.timeline.rows) == 1
-    w.menus.redo_action.trigger()
-    assert w.doc.cset == planted
+    undo_and_redo_the_plant(w, qtbot, start, planted)
     check_rows(w, FEET)
     wait_solved(qtbot, w)
 

@@ -77,6 +77,15 @@ def joint(w, name: str) -> int:
     return list(w.doc.clip.skeleton.names).index(name)
 
 
+def select_palm_goal(w) -> int:
+    """Select the first goal of the v2 set's "left palm" (orientation) and redraw the view, so
+    that its rotate gizmo's rings are up; returns the palm's constraint index."""
+    palm = [c.name for c in w.doc.cset.constraints].index("left palm")
+    w.doc.select(constraint=palm, goal=0)
+    w.view_link.refresh_view()
+    return palm
+
+
 def click(qtbot, widget) -> None:
     qtbot.mouseClick(widget, Qt.MouseButton.LeftButton)
     QApplication.processEvents()
@@ -251,9 +260,7 @@ def test_dragging_a_gizmo_ring_turns_the_goal_about_that_axis_as_one_undo_step(v
     w = v2_window
     doc = w.doc
     view = w.view
-    palm = [c.name for c in doc.cset.constraints].index("left palm")
-    doc.select(constraint=palm, goal=0)
-    w.view_link.refresh_view()
+    palm = select_palm_goal(w)
     rings = view.gizmo_rings
     assert len(rings) == 3
     hand = joint(w, "lHand")
@@ -385,9 +392,7 @@ def test_escape_puts_a_ring_drag_back_and_rotation_goals_share_their_frame(v2_wi
 
     w = v2_window
     doc = w.doc
-    palm = [c.name for c in doc.cset.constraints].index("left palm")
-    doc.select(constraint=palm, goal=0)
-    w.view_link.refresh_view()
+    palm = select_palm_goal(w)
     before = doc.cset
     rings = w.view.gizmo_rings
     px = w.view.project_clip_points(rings[2])
@@ -489,9 +494,7 @@ def test_hovering_a_ring_brightens_it_and_the_centre_of_mass_paths_are_drawn(v2_
 
     w = v2_window
     doc = w.doc
-    palm = [c.name for c in doc.cset.constraints].index("left palm")
-    doc.select(constraint=palm, goal=0)
-    w.view_link.refresh_view()
+    select_palm_goal(w)
     rings = w.view.gizmo_rings
     px = w.view.project_clip_points(rings[0])
     others = np.concatenate([w.view.project_clip_points(r) for r in rings[1:]])
