@@ -3,6 +3,7 @@ tasks, rotation goals, masses by name, on real clips of several naming families.
 
 from __future__ import annotations
 
+import copy
 import logging
 
 import numpy as np
@@ -41,8 +42,9 @@ def _set(*constraints, **fields):
     return constraint_set_from_dict({**doc, **fields}, "set.json")
 
 
-def _orientation(**fields):
-    return {
+# One constraint of each v2 kind, as a set file holds it (`_constraint` copies one).
+CONSTRAINTS = {
+    "orientation": {
         "name": "palm",
         "effector": "l_wrist",
         "priority": 1,
@@ -51,35 +53,32 @@ def _orientation(**fields):
             {"kind": "orientation", "rotation": [0, 0, 0.6, 0.8], "timing": [0, 0, 1, 1]},
             {"kind": "turn", "rotation": [0, 0, 0, 1.0009], "timing": [1, 1, 2, 2]},
         ],
-        **fields,
-    }
-
-
-def _aim(**fields):
-    return {
+    },
+    "aim": {
         "name": "look",
         "effector": "skullbase",
         "priority": 2,
         "constrain": {"aim": [0, 0, 3]},
         "goals": [{"kind": "position", "target": [0, 1, 2], "timing": [0, 0, 1, 1]}],
-        **fields,
-    }
-
-
-def _com(**fields):
-    return {
+    },
+    "centre of mass": {
         "name": "balance",
         "effector": "centre_of_mass",
         "priority": 1,
         "constrain": {"line": [0, 1, 0]},
-        **fields,
-    }
+    },
+}
+
+
+def _constraint(kind: str, **fields) -> dict:
+    """A fresh copy of the JSON object of `CONSTRAINTS[kind]`, `fields` added or replaced."""
+    return {**copy.deepcopy(CONSTRAINTS[kind]), **fields}
 
 
 # ------------------------------------------------------------------------ orientation
 def test_orientation_binds_identity_rows_and_unit_quaternions(clip):
     skel = clip.skeleton
-    (c,) = bind_constraint_set(_set(_orientation(offset=[1, 2, 3])), clip).constraints
+    (c,) = bind_constraint_set(_set(_constraint("orientation", offset=[1, 2, 3])), clip).constraints
     wrist = hanim_names(skel.names).index("l_radiocarpal")
     assert c.task == "orientation" and c.effector == wrist
     assert np.array_equal(c.rows, np.eye(3)) and not c.offset.any()
@@ -95,9 +94,11 @@ def test_orientation_binds_identity_rows_and_unit_quaternions(clip):
 def test_orientation_recruit_n_includes_the_effector():
     clip = read_bvh(SHARED_BVH / CLIPS["cmu"])
     skel = clip.skeleton
-    (c,) = bind_constraint_set(_set(_orientation(recruit=2)), clip).constraints
+    (c,) = bind_constraint_set(_set(_constraint("orientation", recruit=2)), clip).constraints
     assert c.recruit_joints == tuple(sorted((c.effector, *skel.ancestors(c.effector)[:2])))
-    (c,) = bind_constraint_set(_set(_orientation(recruit=["LeftArm"])), clip).constraints
+    (c,) = bind_constraint_set(
+        _set(_constraint("orientation", recruit=["LeftArm"])), clip
+    ).constraints
     assert c.recruit_joints == (skel.names.index("LeftArm"),)  # a list is exactly that
     # The point task keeps v1's rule: a zero-offset effector is not recruited.
     point = recruited_joints(skel, c.effector, (0, 0, 0), 2)
@@ -106,16 +107,16 @@ def test_orientation_recruit_n_includes_the_effector():
 
 def test_orientation_goals_in_a_mobile_frame_resolve_the_frame():
     clip = read_bvh(SHARED_BVH / CLIPS["mixamo"])
-    goals = _orientation()["goals"]
+    goals = _constraint("orientation")["goals"]
     for g in goals:
         g["frame"] = "humanoid_root"
-    (c,) = bind_constraint_set(_set(_orientation(goals=goals)), clip).constraints
+    (c,) = bind_constraint_set(_set(_constraint("orientation", goals=goals)), clip).constraints
     assert {g.frame for g in c.goals} == {clip.skeleton.names.index("mixamorig:Hips")}
 
 
 # ------------------------------------------------------------------------ aim
 def test_aim_binds_a_unit_axis_and_zero_rows(clip):
-    (c,) = bind_constraint_set(_set(_aim(offset=[0, 0.5, 0])), clip).constraints
+    (c,) = bind_constraint_set(_set(_constraint("aim", offset=[0, 0.5, 0])), clip).constraints
     assert c.task == "aim" and c.rows.shape == (2, 3) and not c.rows.any()
     assert c.aim_axis == pytest.approx([0, 0, 1]) and not c.aim_axis.flags.writeable
     assert c.offset == pytest.approx([0, 0.5, 0])  # the effector point, clip units
@@ -125,7 +126,7 @@ def test_aim_binds_a_unit_axis_and_zero_rows(clip):
 
 def test_aim_lengths_are_converted_to_clip_units():
     clip = read_bvh(SHARED_BVH / CLIPS["cmu"])  # CMU units
-    bound = bind_constraint_set(_set(_aim(offset=[0, 0.1, 0]), units="m"), clip)
+    bound = bind_constraint_set(_set(_constraint("aim", offset=[0, 0.1, 0]), units="m"), clip)
     (c,) = bound.constraints
     assert c.offset[1] == pytest.approx(0.1 * bound.set_to_clip)
     assert c.goals[0].value == pytest.approx(np.array([0, 1, 2]) * bound.set_to_clip)
@@ -135,7 +136,7 @@ def test_aim_lengths_are_converted_to_clip_units():
 # ------------------------------------------------------------------------ centre of mass
 def test_centre_of_mass_binds_to_the_root_with_weights_summing_to_one(clip):
     skel = clip.skeleton
-    (c,) = bind_constraint_set(_set(_com()), clip).constraints
+    (c,) = bind_constraint_set(_set(_constraint("centre of mass")), clip).constraints
     assert c.task == "com" and c.effector == skel.roots[0] and not c.offset.any()
     assert c.rows.shape == (2, 3)  # a line: as in v1
     assert c.com_weights.sum() == pytest.approx(1.0, abs=1e-12) and (c.com_weights > 0).all()
@@ -148,7 +149,11 @@ def test_centre_of_mass_binds_to_the_root_with_weights_summing_to_one(clip):
 def test_centre_of_mass_recruit_list_and_other_spelling():
     clip = read_bvh(SHARED_BVH / CLIPS["poser"])
     skel = clip.skeleton
-    cset = _set(_com(effector="center_of_mass", recruit=["l_hip", "hip"], constrain="point"))
+    cset = _set(
+        _constraint(
+            "centre of mass", effector="center_of_mass", recruit=["l_hip", "hip"], constrain="point"
+        )
+    )
     (c,) = bind_constraint_set(cset, clip).constraints
     assert c.recruit_joints == tuple(sorted((skel.names.index("lThigh"), skel.names.index("hip"))))
     assert np.array_equal(c.rows, np.eye(3))
@@ -157,7 +162,7 @@ def test_centre_of_mass_recruit_list_and_other_spelling():
 def test_masses_override_binds_midpoints_and_matches_fk():
     clip = read_bvh(SHARED_BVH / CLIPS["cmu"])
     skel = clip.skeleton
-    cset = _set(_com(), masses={"l_hip": 3.0, "LeftLeg": 1.0})
+    cset = _set(_constraint("centre of mass"), masses={"l_hip": 3.0, "LeftLeg": 1.0})
     (c,) = bind_constraint_set(cset, clip).constraints
     thigh, shin = skel.names.index("LeftUpLeg"), skel.names.index("LeftLeg")
     assert c.com_joints == (thigh, shin) and c.com_weights == pytest.approx([0.75, 0.25])
@@ -176,7 +181,9 @@ def test_masses_override_binds_midpoints_and_matches_fk():
 def test_an_unknown_mass_joint_is_refused_with_the_closest_names():
     clip = read_bvh(SHARED_BVH / CLIPS["cmu"])
     with pytest.raises(ConstraintSetError) as info:
-        bind_constraint_set(_set(_com(), masses={"l_hip": 1, "LeftUpLegg": 2}), clip)
+        bind_constraint_set(
+            _set(_constraint("centre of mass"), masses={"l_hip": 1, "LeftUpLegg": 2}), clip
+        )
     assert info.value.json_path == "masses.LeftUpLegg"
     assert "LeftUpLeg" in info.value.suggestions
     with pytest.raises(ConstraintSetError) as info:
@@ -200,16 +207,20 @@ def _unnamed_clip() -> Clip:
 def test_skeleton_without_hanim_names_binds_with_a_warning_once(caplog):
     clip = _unnamed_clip()
     with caplog.at_level(logging.WARNING):
-        (c,) = bind_constraint_set(_set(_com()), clip).constraints
-        bind_constraint_set(_set(_com()), clip)
+        (c,) = bind_constraint_set(_set(_constraint("centre of mass")), clip).constraints
+        bind_constraint_set(_set(_constraint("centre of mass")), clip)
     warnings = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
     assert len(warnings) == 1 and warnings[0].startswith("unnamed.bvh: ")
     assert "bone length" in warnings[0]
     assert c.com_weights == pytest.approx([3 / 9, 4 / 9, 2 / 9])
     caplog.clear()
     with caplog.at_level(logging.WARNING):
-        bind_constraint_set(_set(_com(), masses={"alpha": 1}), _unnamed_clip())
-        bind_constraint_set(_set(_aim(effector="gamma")), _unnamed_clip())  # no com: no word
+        bind_constraint_set(
+            _set(_constraint("centre of mass"), masses={"alpha": 1}), _unnamed_clip()
+        )
+        bind_constraint_set(
+            _set(_constraint("aim", effector="gamma")), _unnamed_clip()
+        )  # no com: no word
     assert not caplog.records
 
 
@@ -245,7 +256,7 @@ def test_property_any_non_zero_aim_axis_binds_to_a_unit_vector(axis, exponent):
     scaled = [x * 10.0**exponent for x in axis]
     if not any(scaled) or not all(np.isfinite(scaled)):
         return
-    cset = _set(_aim(effector="gamma", constrain={"aim": scaled}))
+    cset = _set(_constraint("aim", effector="gamma", constrain={"aim": scaled}))
     (c,) = bind_constraint_set(cset, clip).constraints
     assert np.linalg.norm(c.aim_axis) == pytest.approx(1.0, abs=1e-12)
     assert c.aim_axis @ np.asarray(axis) > 0
