@@ -29,6 +29,19 @@ from solver.skeleton import Joint, Skeleton
 HERE = Path(__file__).resolve().parent
 FRAMES, FRAME_TIME = 24, 1 / 30
 
+Bone = tuple[str, str | None, tuple[float, float, float]]  # (name, parent, world rest position)
+
+
+def both_sides(left: list[Bone]) -> list[Bone]:
+    """The joints of `left` (named "Left...", parents on that side or in the middle), then their
+    mirror images: "Right" for "Left" in the names and parents, x negated."""
+    right = [
+        (name.replace("Left", "Right"), parent and parent.replace("Left", "Right"), (-x, y, z))
+        for name, parent, (x, y, z) in left
+    ]
+    return [*left, *right]
+
+
 # (name, parent, world rest position in cm, Y-up), a standing figure 175 cm tall, arms in a T.
 BODY = [
     ("Hips", None, (0, 95, 0)),
@@ -37,22 +50,22 @@ BODY = [
     ("Spine2", "Spine1", (0, 130, 0)),
     ("Neck", "Spine2", (0, 145, 0)),
     ("Head", "Neck", (0, 155, 0)),
-    ("LeftShoulder", "Spine2", (5, 140, 0)),
-    ("LeftArm", "LeftShoulder", (18, 140, 0)),
-    ("LeftForeArm", "LeftArm", (46, 140, 0)),
-    ("LeftHand", "LeftForeArm", (72, 140, 0)),
-    ("RightShoulder", "Spine2", (-5, 140, 0)),
-    ("RightArm", "RightShoulder", (-18, 140, 0)),
-    ("RightForeArm", "RightArm", (-46, 140, 0)),
-    ("RightHand", "RightForeArm", (-72, 140, 0)),
-    ("LeftUpLeg", "Hips", (9, 90, 0)),
-    ("LeftLeg", "LeftUpLeg", (9, 50, 0)),
-    ("LeftFoot", "LeftLeg", (9, 9, 0)),
-    ("LeftToeBase", "LeftFoot", (9, 2, 12)),
-    ("RightUpLeg", "Hips", (-9, 90, 0)),
-    ("RightLeg", "RightUpLeg", (-9, 50, 0)),
-    ("RightFoot", "RightLeg", (-9, 9, 0)),
-    ("RightToeBase", "RightFoot", (-9, 2, 12)),
+    *both_sides(
+        [
+            ("LeftShoulder", "Spine2", (5, 140, 0)),
+            ("LeftArm", "LeftShoulder", (18, 140, 0)),
+            ("LeftForeArm", "LeftArm", (46, 140, 0)),
+            ("LeftHand", "LeftForeArm", (72, 140, 0)),
+        ]
+    ),
+    *both_sides(
+        [
+            ("LeftUpLeg", "Hips", (9, 90, 0)),
+            ("LeftLeg", "LeftUpLeg", (9, 50, 0)),
+            ("LeftFoot", "LeftLeg", (9, 9, 0)),
+            ("LeftToeBase", "LeftFoot", (9, 2, 12)),
+        ]
+    ),
 ]
 HEAD_TOP = (0, 175, 2)
 
@@ -61,17 +74,16 @@ FINGERS = [("Thumb", 3, 4), ("Index", 4, 2.5), ("Middle", 4, 0.5), ("Ring", 4, -
 FINGERS.append(("Pinky", 4, -3))
 
 
-def fingers() -> list[tuple[str, str, tuple[float, float, float]]]:
+def fingers() -> list[Bone]:
     """38 finger joints: a thumb of 3 and four fingers of 4 on each hand."""
-    out = []
-    for side, s in (("Left", 1), ("Right", -1)):
-        for f, (name, n, z) in enumerate(FINGERS):
-            parent = f"{side}Hand"
-            for k in range(1, n + 1):
-                x = 72 + 4 + 2.5 * k if f else 72 + 2 + 2 * k
-                out.append((f"{side}Hand{name}{k}", parent, (s * x, 140 - (1 if f else 2), z)))
-                parent = f"{side}Hand{name}{k}"
-    return out
+    left = []
+    for f, (name, n, z) in enumerate(FINGERS):
+        parent = "LeftHand"
+        for k in range(1, n + 1):
+            x = 72 + 4 + 2.5 * k if f else 72 + 2 + 2 * k
+            left.append((f"LeftHand{name}{k}", parent, (x, 140 - (1 if f else 2), z)))
+            parent = f"LeftHand{name}{k}"
+    return both_sides(left)
 
 
 def walk(n_joints: int, names: list[str]) -> np.ndarray:
