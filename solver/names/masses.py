@@ -57,8 +57,8 @@ _FROM_DISTAL = frozenset(("head", "trunk"))
 _UNSIDED = frozenset(("head", "trunk"))
 # Limb segments taken by the nearest segment above them when the skeleton lacks them.
 _MERGE_INTO = {"hand": "forearm", "foot": "shank"}
-# Table segments the H-Anim mapping must provide for the table to be used.
-_REQUIRED = ("trunk", "head", "upper_arm", "forearm", "thigh", "shank")
+# Table segments the H-Anim mapping must provide for the table to be used (in the order the
+# message names the missing ones), each with the H-Anim joint that message names.
 _REQUIRED_JOINTS = {
     "trunk": "humanoid_root",
     "head": "skullbase",
@@ -202,11 +202,10 @@ def default_segments(skel: Skeleton, channels: np.ndarray | None = None) -> Segm
         groups.append(own if own is not None else (groups[p] if p >= 0 else None))
     present = {g for g in groups if g is not None}
     missing = []
-    for name in _REQUIRED:
+    for name, joint in _REQUIRED_JOINTS.items():
         sides = ("",) if name in _UNSIDED else ("l", "r")
         for side in sides:
             if (name, side) not in present:
-                joint = _REQUIRED_JOINTS[name]
                 missing.append(f"{side}_{joint}" if side else joint)
     if missing:
         names = ", ".join(missing)
