@@ -15,6 +15,7 @@ from typing import Protocol
 
 from defmove_gui.document import Document, Selection
 from solver.sets.model import Constraint, ConstraintSet, Goal, Recruit, Timing, Vec3
+from solver.unused_name import unused_name
 
 
 class Command(Protocol):
@@ -127,13 +128,7 @@ def _with_constraint(cset: ConstraintSet, index: int, c: Constraint) -> Constrai
 
 def unique_name(cset: ConstraintSet, base: str) -> str:
     """`base`, or `base 2`, `base 3`... whichever no constraint of the set uses yet."""
-    names = {c.name for c in cset.constraints}
-    if base not in names:
-        return base
-    n = 2
-    while f"{base} {n}" in names:
-        n += 1
-    return f"{base} {n}"
+    return unused_name(base, {c.name for c in cset.constraints}, " ", 2)
 
 
 def add_constraint_edit(

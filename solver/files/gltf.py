@@ -36,6 +36,7 @@ from solver.files.atomic import atomic_write_bytes
 from solver.files.units import ClipUnits, check_axis, clip_units
 from solver.kinematics import local_rotations, local_translations
 from solver.rotations import matrix_to_quat_xyzw
+from solver.unused_name import unused_name
 
 GLTF_SUFFIXES = (".glb", ".gltf")
 GENERATOR = "DefMove glTF export"
@@ -94,7 +95,7 @@ def gltf_document(clip: Clip, units: ClipUnits | None = None, name: str | None =
         )
         for j in range(J)
     ]
-    arma_name = _unique(name or _default_name(clip), set(skel.names))
+    arma_name = unused_name(name or _default_name(clip), set(skel.names), ".", 1)
     arma = len(nodes)
     nodes.append(g.Node(name=arma_name, children=list(skel.roots)))
 
@@ -228,15 +229,6 @@ def _floats(v: np.ndarray) -> list[float]:
 
 def _default_name(clip: Clip) -> str:
     return Path(clip.source).stem if clip.source else "clip"
-
-
-def _unique(name: str, taken: set[str]) -> str:
-    if name not in taken:
-        return name
-    k = 1
-    while f"{name}.{k}" in taken:
-        k += 1
-    return f"{name}.{k}"
 
 
 # --------------------------------------------------------------------------- bytes and files
