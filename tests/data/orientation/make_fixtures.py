@@ -32,14 +32,17 @@ FRAMES, FRAME_TIME = 24, 1 / 30
 Bone = tuple[str, str | None, tuple[float, float, float]]  # (name, parent, world rest position)
 
 
-def both_sides(left: list[Bone]) -> list[Bone]:
-    """The joints of `left` (named "Left...", parents on that side or in the middle), then their
-    mirror images: "Right" for "Left" in the names and parents, x negated."""
-    right = [
-        (name.replace("Left", "Right"), parent and parent.replace("Left", "Right"), (-x, y, z))
-        for name, parent, (x, y, z) in left
-    ]
-    return [*left, *right]
+def both_sides(*left_limbs: list[Bone]) -> list[Bone]:
+    """Each of `left_limbs` (joints named "Left...", parents on that side or in the middle), then
+    its mirror image: "Right" for "Left" in the names and parents, x negated."""
+    out = []
+    for limb in left_limbs:
+        out += limb
+        out += [
+            (name.replace("Left", "Right"), parent and parent.replace("Left", "Right"), (-x, y, z))
+            for name, parent, (x, y, z) in limb
+        ]
+    return out
 
 
 # (name, parent, world rest position in cm, Y-up), a standing figure 175 cm tall, arms in a T.
@@ -56,15 +59,13 @@ BODY = [
             ("LeftArm", "LeftShoulder", (18, 140, 0)),
             ("LeftForeArm", "LeftArm", (46, 140, 0)),
             ("LeftHand", "LeftForeArm", (72, 140, 0)),
-        ]
-    ),
-    *both_sides(
+        ],
         [
             ("LeftUpLeg", "Hips", (9, 90, 0)),
             ("LeftLeg", "LeftUpLeg", (9, 50, 0)),
             ("LeftFoot", "LeftLeg", (9, 9, 0)),
             ("LeftToeBase", "LeftFoot", (9, 2, 12)),
-        ]
+        ],
     ),
 ]
 HEAD_TOP = (0, 175, 2)
