@@ -73,6 +73,19 @@ class NonFiniteOutputError(InputError):
     JSON path; `path` the clip (or the report). An input within the limits (docs/limits.md)
     should never get here: the message says so, to be reported."""
 
+    @classmethod
+    def of_solve(
+        cls, gives: str, clip_path: object, set_path: object, frame: int
+    ) -> NonFiniteOutputError:
+        """The refusal of an edited clip: "the solve (with `set_path`, when named) gives
+        `gives`", at `frame` of the clip file `clip_path` (None: in memory)."""
+        with_set = f" with {set_path}" if set_path else ""
+        return cls(
+            f"the solve{with_set} gives {gives}",
+            None if clip_path is None else str(clip_path),
+            f"frame {frame}",
+        )
+
 
 class UnitsError(InputError):
     """An unknown unit name, or units that cannot be detected."""

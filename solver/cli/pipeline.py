@@ -205,11 +205,12 @@ def check_readable_values(clip, clip_path=None, set_path=None) -> None:
     joint = int(sk.channel_joint[column])
     name = f"{sk.names[joint]}.{sk.channel_names(joint)[column - sk.columns(joint).start]}"
     value = clip.channels[frame, column]
-    raise NonFiniteOutputError(
-        f"the solve{f' with {set_path}' if set_path else ''} gives {name} the value {value:.6g}, "
-        f"beyond the ±{limits.MAX_ABS_BVH_NUMBER:g} a BVH file may hold: nothing written",
-        None if clip_path is None else str(clip_path),
-        f"frame {frame}",
+    raise NonFiniteOutputError.of_solve(
+        f"{name} the value {value:.6g}, beyond the ±{limits.MAX_ABS_BVH_NUMBER:g} a BVH file "
+        "may hold: nothing written",
+        clip_path,
+        set_path,
+        frame,
     )
 
 

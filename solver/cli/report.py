@@ -120,12 +120,11 @@ def check_finite_result(
         bad &= ~(np.isnan(errors) & aims[None, :])
     if errors.size and bad.any():
         f, k = (int(i) for i in np.argwhere(bad)[0])
-        with_set = f" with {set_path}" if set_path else ""
-        raise NonFiniteOutputError(
-            f"the solve{with_set} gives constraint {k} the non-finite error {errors[f, k]}; "
-            f"{_TO_REPORT}",
-            None if clip_path is None else str(clip_path),
-            f"frame {f}",
+        raise NonFiniteOutputError.of_solve(
+            f"constraint {k} the non-finite error {errors[f, k]}; {_TO_REPORT}",
+            clip_path,
+            set_path,
+            f,
         )
 
 
@@ -138,12 +137,11 @@ def check_finite_clip(clip: Clip, clip_path: Any = None, set_path: Any = None) -
     skel = clip.skeleton
     j = int(skel.channel_joint[c])
     channel = skel.joints[j].channels[c - int(skel.channel_start[j])]
-    with_set = f" with {set_path}" if set_path else ""
-    raise NonFiniteOutputError(
-        f"the solve{with_set} gives {skel.names[j]}.{channel} the non-finite value "
-        f"{channels[f, c]}; {_TO_REPORT}",
-        None if clip_path is None else str(clip_path),
-        f"frame {f}",
+    raise NonFiniteOutputError.of_solve(
+        f"{skel.names[j]}.{channel} the non-finite value {channels[f, c]}; {_TO_REPORT}",
+        clip_path,
+        set_path,
+        f,
     )
 
 
