@@ -29,7 +29,6 @@ import os
 import re
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from typing import BinaryIO
 
 import numpy as np
 
@@ -105,8 +104,7 @@ def read_bvh_bytes(path: str | os.PathLike[str]) -> bytes:
     one over the size limit (what `batch` on a cluster sends to a worker)."""
     name = os.fspath(path)
     try:
-        with open(name, "rb") as f:
-            data = read_limited(f, limits.MAX_BVH_BYTES)
+        data = read_limited(name, limits.MAX_BVH_BYTES)
     except OSError as e:
         raise BVHError(f"cannot read file: {e.strerror or e}", name) from None
     if data is None:
@@ -124,20 +122,22 @@ def parse_bvh_bytes(
     return _parse([data], path, progress)
 
 
-def read_limited(f: BinaryIO, limit: int) -> bytes | None:
-    """The whole of binary file `f`, or None as soon as it is known to exceed `limit` bytes
-    (its size first; a pipe, or a file that grows while read, in chunks of 1 MiB)."""
-    size = os.fstat(f.fileno()).st_size
-    if size > limit:
-        return None
-    chunks = [f.read(size + 1)] if size else []
-    total = sum(map(len, chunks))
-    while total <= limit:
-        more = f.read(1 << 20)
-        if not more:
-            return chunks[0] if len(chunks) == 1 else b"".join(chunks)
-        chunks.append(more)
-        total += len(more)
+def read_limited(path: str | os.PathLike[str], limit: int) -> bytes | None:
+    """The whole of the file `path`, or None as soon as it is known to exceed `limit` bytes
+    (its size first; a pipe, or a file that grows while read, in chunks of 1 MiB). Raises
+    `OSError` where the file cannot be opened or read."""
+    with open(path, "rb") as f:
+        size = os.fstat(f.fileno()).st_size
+        if size > limit:
+            return None
+        chunks = [f.read(size + 1)] if size else []
+        total = sum(map(len, chunks))
+        while total <= limit:
+            more = f.read(1 << 20)
+            if not more:
+                return chunks[0] if len(chunks) == 1 else b"".join(chunks)
+            chunks.append(more)
+            total += len(more)
     return None
 
 

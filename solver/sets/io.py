@@ -99,8 +99,7 @@ def load_constraint_set(path: str | os.PathLike[str]) -> ConstraintSet:
     """Read, validate and return the constraint set in file `path` (UTF-8, BOM tolerated)."""
     name = str(path)
     try:
-        with open(path, "rb") as f:
-            data = read_limited(f, limits.MAX_JSON_BYTES)
+        data = read_limited(path, limits.MAX_JSON_BYTES)
     except OSError as exc:
         raise ConstraintSetError(f"cannot read the file: {exc.strerror or exc}", name) from None
     if data is None:
