@@ -144,23 +144,17 @@ def cluster_job(
     needs Dask only, not DefMove. The set's bytes are decoded as `load_constraint_set` decodes
     them; `plant` is `PlantOptions`' fields (None: no --plant-feet)."""
     from solver.cli.commands import job_failure
-    from solver.cli.pipeline import edit_clip_bytes
+    from solver.cli.pipeline import EditOptions, edit_clip_bytes
     from solver.contacts.cli import PlantOptions
     from solver.sets.io import parse_constraint_set
 
     try:
         cset = parse_constraint_set(set_data.decode("utf-8-sig"), set_path)
-        edited = edit_clip_bytes(
-            data,
-            clip,
-            cset,
-            output,
-            report,
-            units,
-            set_path=set_path,
-            up=up,
-            plant_feet=False if plant is None else PlantOptions(**plant),
+        plant_feet = False if plant is None else PlantOptions(**plant)
+        options = EditOptions(
+            output, report, units, set_path=set_path, up=up, plant_feet=plant_feet
         )
+        edited = edit_clip_bytes(data, clip, cset, options)
         return "ok", (edited.output, edited.report)
     except Exception as exc:
         return job_failure(clip, exc)

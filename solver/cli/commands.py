@@ -75,7 +75,7 @@ def run_info(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------- apply
 def run_apply(args: argparse.Namespace) -> int:
-    from solver.cli.pipeline import apply_files
+    from solver.cli.pipeline import EditOptions, apply_files
     from solver.contacts.cli import plant_options
 
     plant = plant_options(args)  # thresholds refused before anything is read
@@ -83,16 +83,15 @@ def run_apply(args: argparse.Namespace) -> int:
     show = getattr(args, "progress", None)
     progress = PhaseProgress() if (show is None and _stderr_is_tty()) or show else None
     try:
-        summary = apply_files(
-            args.clip,
-            args.set,
+        options = EditOptions(
             args.output,
             args.report,
             args.clip_units,
+            set_path=args.set,
             up=args.up,
             plant_feet=plant or False,
-            progress=progress,
         )
+        summary = apply_files(args.clip, options, progress)
     finally:
         if progress is not None:
             progress.close()
@@ -151,14 +150,15 @@ def _batch_job(
     plant_feet: bool | PlantOptions = False,
 ):
     """Runs in a worker process: returns ("ok", summary) or ("bad"/"internal", message)."""
-    from solver.cli.pipeline import apply_set
+    from solver.cli.pipeline import EditOptions, apply_set
     from solver.sets.io import load_constraint_set
 
     try:
         cset = load_constraint_set(set_path)
-        return "ok", apply_set(
-            clip, cset, output, report, units, set_path=set_path, up=up, plant_feet=plant_feet
+        options = EditOptions(
+            output, report, units, set_path=set_path, up=up, plant_feet=plant_feet
         )
+        return "ok", apply_set(clip, cset, options)
     except Exception as exc:
         return job_failure(clip, exc)
 

@@ -224,25 +224,35 @@ class EditedClip:
     summary: ApplySummary
 
 
+@dataclass(frozen=True)
+class EditOptions:
+    """What one clip's edit writes and how, the same for `apply_set`, `edit_clip_bytes` and
+    `apply_files`: the `output` (its extension gives the format) and the `report` (None: none).
+
+    `clip_units` and `up` override the clip's detected unit and up axis ("auto" or None:
+    detect); the up axis decides the height the unit is judged by. `set_path` names the set in
+    messages (None: the set's own source; `apply_files` reads the set from it). `plant_feet`:
+    the clip's foot contacts are detected (with its thresholds when it is a `PlantOptions`) and
+    planted at priority 1 above the set (`solver.contacts`); the report then gains
+    `"foot_drift"`."""
+
+    output: str | Path
+    report: str | Path | None = None
+    clip_units: str | None = None
+    set_path: str | None = None
+    up: str | None = None
+    plant_feet: bool | PlantOptions = False
+
+
 def apply_set(
     clip_path: str | Path,
     cset: ConstraintSet,
-    output: str | Path,
-    report: str | Path | None = None,
-    clip_units: str | None = None,
-    set_path: str | None = None,
-    up: str | None = None,
-    plant_feet: bool | PlantOptions = False,
+    options: EditOptions,
     progress: Progress | None = None,
 ) -> ApplySummary:
-    """Read `clip_path`, apply `cset`, write the edited clip (and the report) atomically.
-
-    `clip_units` and `up` override the clip's detected unit and up axis ("auto" or None:
-    detect); the up axis decides the height the unit is judged by. `plant_feet`: the clip's
-    foot contacts are detected (with its thresholds when it is a `PlantOptions`) and planted
-    at priority 1 above the set (`solver.contacts`); the report then gains `"foot_drift"`.
-    `progress(phase, done, total)`, when given, hears how the solve and the writing advance
-    (`Progress`).
+    """Read `clip_path`, apply `cset`, write the edited clip (and the report) atomically, as
+    `options` say. `progress(phase, done, total)`, when given, hears how the solve and the
+    writing advance (`Progress`).
 
     Memory: the clip, the edited clip and the solver's working arrays; a BVH output's text is
     formatted a chunk at a time into the atomic file, never held whole (docs/limits.md). The
@@ -250,23 +260,14 @@ def apply_set(
     from solver.files.bvh import read_bvh
     from solver.files.formats import output_format
 
-    check_output_paths([clip_path, set_path or cset.source], [output, report])
+    output, report = options.output, options.report
+    check_output_paths([clip_path, options.set_path or cset.source], [output, report])
     output_format(output)  # an unknown extension is refused before anything is read
     reading = None if progress is None else (lambda done, total: progress("reading", done, total))
     clip = read_bvh(clip_path, progress=reading)
-    result, report_text, summary = _solve(
-        clip,
-        str(clip_path),
-        cset,
-        output=output,
-        report=report,
-        clip_units=clip_units,
-        set_path=set_path,
-        up=up,
-        plant_feet=plant_feet,
-        progress=progress,
-    )
-    _write_clip(output, result.clip, _output_units(clip, output, clip_units, up), progress)
+    result, report_text, summary = _solve(clip, str(clip_path), cset, options, progress)
+    units = _output_units(clip, output, options.clip_units, options.up)
+    _write_clip(output, result.clip, units, progress)
     if report_text is not None:
         _write(report, report_text)
     return summary
@@ -282,44 +283,24 @@ def write_edited(
 
 
 def edit_clip_bytes(
-    data: bytes,
-    clip_name: str,
-    cset: ConstraintSet,
-    output: str | Path,
-    report: str | Path | None = None,
-    clip_units: str | None = None,
-    set_path: str | None = None,
-    up: str | None = None,
-    plant_feet: bool | PlantOptions = False,
+    data: bytes, clip_name: str, cset: ConstraintSet, options: EditOptions
 ) -> EditedClip:
     """The edit of one clip, from the bytes of its BVH file to the output's bytes (and the
     report's): each task on a Dask cluster (solver.cli.cluster). Reads and writes no file:
-    `clip_name` names the clip in messages, `output` and `report` only give the format (by
-    extension) and the glTF's name. Options as `apply_set`'s, whose output is the same."""
+    `clip_name` names the clip in messages, the options' `output` and `report` only give the
+    format (by extension) and the glTF's name. The output is `apply_set`'s."""
     from solver.files.bvh import parse_bvh_bytes
     from solver.files.formats import encode_clip
 
     clip = parse_bvh_bytes(data, clip_name)
     del data  # the caller's copy aside, the bytes are no longer needed
-    result, report_text, summary = _solve(
-        clip,
-        clip_name,
-        cset,
-        output=output,
-        report=report,
-        clip_units=clip_units,
-        set_path=set_path,
-        up=up,
-        plant_feet=plant_feet,
-        progress=None,
-    )
-    out = encode_clip(result.clip, output, _output_units(clip, output, clip_units, up))
+    result, report_text, summary = _solve(clip, clip_name, cset, options, None)
+    units = _output_units(clip, options.output, options.clip_units, options.up)
+    out = encode_clip(result.clip, options.output, units)
     return EditedClip(out, None if report_text is None else report_text.encode("utf-8"), summary)
 
 
-def _solve(
-    clip, clip_name, cset, *, output, report, clip_units, set_path, up, plant_feet, progress
-):
+def _solve(clip, clip_name: str, cset: ConstraintSet, options: EditOptions, progress):
     """`apply_set`'s and `edit_clip_bytes`'s common part: the plant set if asked, the binding,
     the solve, the checks that nothing unwritable comes out, the report's text (None without
     one) and the summary. Returns (EditResult, report text, ApplySummary)."""
@@ -331,28 +312,32 @@ def _solve(
     from solver.sets.binding import bind_constraint_set
 
     detection = None
-    if plant_feet:
+    if options.plant_feet:
         from solver.contacts.cli import planted_set
 
         cset, detection = planted_set(
-            cset, clip, units_override(clip_units), units_override(up), options=plant_feet
+            cset,
+            clip,
+            units_override(options.clip_units),
+            units_override(options.up),
+            options=options.plant_feet,
         )
     bound = bind_constraint_set(
         cset,
         clip,
-        clip_units=units_override(clip_units),
-        path=set_path,
-        clip_up=units_override(up),
+        clip_units=units_override(options.clip_units),
+        path=options.set_path,
+        clip_up=units_override(options.up),
     )
     # Load (or on a fresh install, compile) the kernels first: solve_seconds is the solve.
     kernels.warm_up()
     solving = None if progress is None else (lambda done, total: progress("solving", done, total))
     result = edit_clip(clip, bound, progress=solving)
     # Nothing written if not finite (an aim's NaN, no direction on that frame, is let through).
-    check_finite_result(result, clip_name, set_path or cset.source, bound)
-    check_readable_values(result.clip, clip_name, set_path or cset.source)
+    check_finite_result(result, clip_name, options.set_path or cset.source, bound)
+    check_readable_values(result.clip, clip_name, options.set_path or cset.source)
     report_text = None
-    if report is not None:
+    if options.report is not None:
         doc = edit_report(
             clip, result.clip, bound, result.errors, result.solve_seconds, units=cset.units
         )
@@ -360,14 +345,14 @@ def _solve(
             from solver.contacts.plant import drift_report
 
             doc["foot_drift"] = drift_report(detection, clip, result.clip)
-        report_text = dump_report(doc, report)
+        report_text = dump_report(doc, options.report)
     maxima = {  # fmax: an aim's NaN frames (no direction) do not count
         c.name: float(np.fmax.reduce(result.errors[:, k], initial=0.0))
         for k, c in enumerate(bound.constraints)
     }
     summary = ApplySummary(
         clip=clip_name,
-        output=str(output),
+        output=str(options.output),
         frames=clip.n_frames,
         solved_frames=int(result.solved.sum()),
         solve_seconds=result.solve_seconds,
@@ -377,32 +362,19 @@ def _solve(
 
 
 def apply_files(
-    clip_path: str | Path,
-    set_path: str | Path,
-    output: str | Path,
-    report: str | Path | None = None,
-    clip_units: str | None = None,
-    up: str | None = None,
-    plant_feet: bool | PlantOptions = False,
-    progress: Progress | None = None,
+    clip_path: str | Path, options: EditOptions, progress: Progress | None = None
 ) -> ApplySummary:
+    """`defmove apply`: `apply_set` with the set read from the file `options.set_path`."""
     from solver.files.formats import output_format
     from solver.sets.io import load_constraint_set
 
-    check_output_paths([clip_path, set_path], [output, report])  # before anything is read
-    output_format(output)
-    cset = load_constraint_set(set_path)
-    return apply_set(
-        clip_path,
-        cset,
-        output,
-        report,
-        clip_units,
-        set_path=str(set_path),
-        up=up,
-        plant_feet=plant_feet,
-        progress=progress,
-    )
+    set_path = options.set_path
+    if set_path is None:
+        raise ValueError("apply_files reads the set from options.set_path: none given")
+    # before anything is read
+    check_output_paths([clip_path, set_path], [options.output, options.report])
+    output_format(options.output)
+    return apply_set(clip_path, load_constraint_set(set_path), options, progress)
 
 
 def _output_units(clip, output, clip_units: str | None, up: str | None):
