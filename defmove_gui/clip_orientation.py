@@ -16,6 +16,7 @@ from PySide6.QtCore import QObject
 from PySide6.QtGui import QAction, QActionGroup
 from PySide6.QtWidgets import QMenu
 
+from defmove_gui.menus import window_menu
 from solver.errors import InputError
 from solver.files.units import UNIT_METRES, UP_AXES, ClipUnits, clip_units
 from solver.skeleton import Skeleton
@@ -72,10 +73,7 @@ class ClipOrientation(QObject):
             "Units", ["auto", *UNIT_METRES], self._unit_text, self.set_units
         )
         window.status.units_label.setMenu(self.menu)
-        view_menu = next(
-            (a.menu() for a in window.menuBar().actions() if a.text().replace("&", "") == "View"),
-            None,
-        )
+        view_menu = window_menu(window, "View")
         if view_menu is not None:
             view_menu.addSeparator()
             self.view_menu_action = view_menu.addMenu(self.menu)

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 
 from PySide6.QtCore import Qt
 from PySide6.QtGui import QAction, QKeySequence
-from PySide6.QtWidgets import QMenu, QToolBar
+from PySide6.QtWidgets import QMainWindow, QMenu, QToolBar
 
 from defmove_gui.plant_feet import open_plant_feet
 from defmove_gui.view_actions import ViewActions
@@ -262,6 +262,13 @@ def build_menus(w: MainWindow, a: WindowActions) -> QMenu:
         ),
     )
     return recent
+
+
+def window_menu(w: QMainWindow, title: str) -> QMenu | None:
+    """The menu of `w`'s menu bar titled `title` (its & mnemonic aside), None if it has none."""
+    return next(
+        (a.menu() for a in w.menuBar().actions() if a.text().replace("&", "") == title), None
+    )
 
 
 def _fill(target: QMenu | QToolBar, items: Iterable[QAction | None]) -> None:

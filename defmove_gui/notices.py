@@ -11,6 +11,7 @@ from PySide6.QtCore import QObject
 from PySide6.QtGui import QAction
 
 from defmove_gui.first_edit import HOLD_FEET_LABEL, FirstEditActions
+from defmove_gui.menus import window_menu
 from defmove_gui.notice_bar import NoticeBar
 
 if TYPE_CHECKING:
@@ -33,10 +34,7 @@ class WindowNotices(QObject):
         self.hold_feet_action.setToolTip(tip)
         self.hold_feet_action.setStatusTip(tip)
         self.hold_feet_action.triggered.connect(self.hold_feet)
-        edit_menu = next(
-            (a.menu() for a in window.menuBar().actions() if a.text().replace("&", "") == "Edit"),
-            None,
-        )
+        edit_menu = window_menu(window, "Edit")
         if edit_menu is not None:
             edit_menu.addSeparator()
             edit_menu.addAction(self.hold_feet_action)
