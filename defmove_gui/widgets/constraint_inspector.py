@@ -22,7 +22,7 @@ from defmove_gui.commands import CONSTRAINT_KINDS, constraint_kind
 from defmove_gui.document import Document
 from defmove_gui.first_edit import goals_framed_in_own_chain
 from defmove_gui.widgets.add_kind_buttons import AddKindButtons
-from defmove_gui.widgets.inspector_parts import hint
+from defmove_gui.widgets.inspector_parts import choice, hint
 from defmove_gui.widgets.vector_field import VectorField
 from solver.names.limbs import limb_recruit
 from solver.sets.model import Constraint
@@ -53,13 +53,13 @@ class ConstraintInspector(QGroupBox):
         self.name_edit.setToolTip("A name for this constraint, unique in the set")
         self.name_edit.editingFinished.connect(self._name_edited)
         form.addRow("name", self.name_edit)
-        self.kind_combo = QComboBox(self)
-        self.kind_combo.addItems(list(CONSTRAINT_KINDS))
-        self.kind_combo.setToolTip(
+        self.kind_combo = choice(
+            CONSTRAINT_KINDS,
             "point: move the joint to positions (or keep it on a line or plane); orientation: "
             "turn the joint; aim: point one of its axes at a target; centre of mass: the whole "
             "body's balance point. Goals the new kind cannot take are dropped (undo brings "
-            "them back)"
+            "them back)",
+            self,
         )
         self.kind_combo.activated.connect(self._kind_edited)
         form.addRow("kind", self.kind_combo)
@@ -89,12 +89,12 @@ class ConstraintInspector(QGroupBox):
         )
         form.addRow("priority", self.priority_spin)
         recruit_row = QHBoxLayout()
-        self.recruit_combo = QComboBox(self)
-        self.recruit_combo.addItems(["up to the root", "N nearest joints", "ticked joints"])
-        self.recruit_combo.setToolTip(
+        self.recruit_combo = choice(
+            ["up to the root", "N nearest joints", "ticked joints"],
             "Which joints may move to reach the goal: the whole chain up to the root (hips "
             "included), the N joints nearest the effector, or the joints ticked in the "
-            "skeleton tree"
+            "skeleton tree",
+            self,
         )
         self.recruit_combo.activated.connect(self._recruit_edited)
         self.recruit_spin = QSpinBox(self)
@@ -122,11 +122,11 @@ class ConstraintInspector(QGroupBox):
         )
         self.frame_warning.setVisible(False)
         form.addRow("", self.frame_warning)
-        self.constrain_combo = QComboBox(self)
-        self.constrain_combo.addItems(list(CONSTRAIN_MODES))
-        self.constrain_combo.setToolTip(
+        self.constrain_combo = choice(
+            CONSTRAIN_MODES,
             "point: reach the goal exactly; line: stay on the line through the goal along the "
-            "direction; plane: only the height along the direction (normal) counts"
+            "direction; plane: only the height along the direction (normal) counts",
+            self,
         )
         self.constrain_combo.activated.connect(self._constrain_edited)
         form.addRow("constrain", self.constrain_combo)

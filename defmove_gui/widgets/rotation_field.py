@@ -14,8 +14,10 @@ from collections.abc import Sequence
 
 import numpy as np
 from PySide6.QtCore import QSignalBlocker, Signal
-from PySide6.QtWidgets import QComboBox, QDoubleSpinBox, QHBoxLayout, QWidget
+from PySide6.QtWidgets import QDoubleSpinBox, QHBoxLayout, QWidget
 from scipy.spatial.transform import Rotation
+
+from defmove_gui.widgets.inspector_parts import choice
 
 EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 
@@ -48,12 +50,12 @@ class RotationField(QWidget):
         layout = QHBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
         layout.setSpacing(2)
-        self.order_combo = QComboBox(self)
-        self.order_combo.addItems(list(EULER_ORDERS))
-        self.order_combo.setToolTip(
+        self.order_combo = choice(
+            EULER_ORDERS,
             "The order of the three turns: with ZXY the joint turns about Z first, then about "
             "its turned X, then its turned Y (as a BVH channel list reads). Changing the order "
-            "shows the same orientation in other angles"
+            "shows the same orientation in other angles",
+            self,
         )
         self.order_combo.currentIndexChanged.connect(lambda _i: self._show())
         # the animator picked an order (kept); until then the effector's own order is shown
