@@ -439,9 +439,8 @@ class EditActions:
         self._live = None
         if self.doc.cset == before:
             return
-        self.push(
-            cmd.set_edit(self.doc, label, self.doc.cset, before=before, selection_before=sel_before)
-        )
+        doc = self.doc
+        self.push(cmd.SetEdit(doc, label, before, doc.cset, sel_before, doc.selection))
 
     def cancel_live(self) -> None:
         if self._live is not None:

@@ -68,16 +68,15 @@ def set_edit(
     *,
     selection: Selection | None = None,
     merge_key: str | None = None,
-    before: ConstraintSet | None = None,
-    selection_before: Selection | None = None,
 ) -> SetEdit:
-    """A command from the document's current set (or an explicit `before`) to `after`."""
+    """A command from the document's current set and selection to `after` and `selection`
+    (default: the selection kept)."""
     return SetEdit(
         doc=doc,
         label=label,
-        before=doc.cset if before is None else before,
+        before=doc.cset,
         after=after,
-        selection_before=doc.selection if selection_before is None else selection_before,
+        selection_before=doc.selection,
         selection_after=doc.selection if selection is None else selection,
         merge_key=merge_key,
     )
