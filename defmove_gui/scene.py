@@ -167,23 +167,18 @@ def effector_point(doc: Document, k: int, pose: Pose) -> np.ndarray:
     return effector_trajectory(bc, pose)
 
 
-def goal_world(
-    doc: Document,
-    k: int,
-    g: int,
-    frame: int | None = None,
-    *,
-    edited: Pose | None = None,
-    original: Pose | None = None,
-) -> np.ndarray:
-    """(3,) clip-world position of goal g of constraint k on `frame` (default: the current one).
-    `edited` / `original` are that frame's poses when the caller has them already."""
-    frame = doc.frame if frame is None else frame
+def goal_world(doc: Document, k: int, g: int) -> np.ndarray:
+    """(3,) clip-world position of goal g of constraint k on the current frame."""
+    f = doc.frame
+    return position_goal_world(doc, k, g, doc.edited_pose_at(f), doc.original_pose_at(f))
+
+
+def position_goal_world(doc: Document, k: int, g: int, edited: Pose, original: Pose) -> np.ndarray:
+    """(3,) clip-world position of (position or offset) goal g of constraint k on the frame of
+    the 1-frame poses `edited` / `original` (the twin of `rotation_goal_world`)."""
     goal = doc.bound.constraints[k].goals[g]  # type: ignore[union-attr]
     value = np.asarray(goal.value, dtype=float)  # clip units
     fi = goal.frame
-    edited = doc.edited_pose_at(frame) if edited is None else edited
-    original = doc.original_pose_at(frame) if original is None else original
     p0 = effector_point(doc, k, original)  # (1, 3)
     if fi < 0:
         world = value if goal.kind == "position" else p0[0] + value
@@ -241,7 +236,7 @@ def view_state(doc: Document) -> ViewState:
         if bc.task == "orientation":  # no position to mark: the rotate gizmo (v2_state)
             continue
         for g, a in enumerate(a_goals):
-            pos = goal_world(doc, k, g, f, edited=edited, original=original)
+            pos = position_goal_world(doc, k, g, edited, original)
             markers.append(MarkerState(k, g, pos, a, eff))
         if bc.task == "aim":
             continue  # its pull is a direction: AimState.wanted
