@@ -259,129 +259,120 @@ def _goal(doc, i, **fields):
 
 
 C = "constraints"
+
+
+def _goal_refused(i: int, field: str, words: str, **goal):
+    """A refusal (edit, JSON path, words of the message): constraint i's first goal replaced by
+    `goal` (on timing 0 0 1 1), refused at that goal's `field`."""
+    return (lambda d: _goal(d, i, **goal), f"constraints[{i}].goals[0].{field}", words)
+
+
+def _constraint_refused(i: int, where: str, words: str, **fields):
+    """A refusal (edit, JSON path, words of the message): constraint i given `fields`, refused at
+    `where` in it."""
+    return (lambda d: d[C][i].update(fields), f"constraints[{i}].{where}", words)
+
+
+def _document_refused(where: str, words: str, **fields):
+    """A refusal (edit, JSON path, words of the message): the document given `fields`, refused
+    at `where`."""
+    return (lambda d: d.update(fields), where, words)
+
+
 REFUSALS = {
-    "orientation goal on a point": (
-        lambda d: d[C][0].update(
-            goals=[{"kind": "orientation", "rotation": [0, 0, 0, 1], "timing": [0, 0, 1, 1]}]
-        ),
-        "constraints[0].goals[0].kind",
+    "orientation goal on a point": _constraint_refused(
+        0,
+        "goals[0].kind",
         '"constrain": "orientation"',
+        goals=[{"kind": "orientation", "rotation": [0, 0, 0, 1], "timing": [0, 0, 1, 1]}],
     ),
-    "turn goal on a plane": (
-        lambda d: d[C][0].update(
-            constrain={"plane": [0, 1, 0]},
-            goals=[{"kind": "turn", "rotation": [0, 0, 0, 1], "timing": [0, 0, 1, 1]}],
-        ),
-        "constraints[0].goals[0].kind",
+    "turn goal on a plane": _constraint_refused(
+        0,
+        "goals[0].kind",
         "turn goal",
+        constrain={"plane": [0, 1, 0]},
+        goals=[{"kind": "turn", "rotation": [0, 0, 0, 1], "timing": [0, 0, 1, 1]}],
     ),
-    "turn goal on a line": (
-        lambda d: d[C][0].update(
-            constrain={"line": [0, 1, 0]},
-            goals=[{"kind": "turn", "rotation": [0, 0, 0, 1], "timing": [0, 0, 1, 1]}],
-        ),
-        "constraints[0].goals[0].kind",
+    "turn goal on a line": _constraint_refused(
+        0,
+        "goals[0].kind",
         "line constraint",
+        constrain={"line": [0, 1, 0]},
+        goals=[{"kind": "turn", "rotation": [0, 0, 0, 1], "timing": [0, 0, 1, 1]}],
     ),
-    "orientation goal on an aim": (
-        lambda d: _goal(d, 2, kind="orientation", rotation=[0, 0, 0, 1]),
-        "constraints[2].goals[0].kind",
-        "aim constraint",
+    "orientation goal on an aim": _goal_refused(
+        2, "kind", "aim constraint", kind="orientation", rotation=[0, 0, 0, 1]
     ),
-    "orientation goal on the centre of mass": (
-        lambda d: _goal(d, 3, kind="orientation", rotation=[0, 0, 0, 1]),
-        "constraints[3].goals[0].kind",
-        "centre of mass",
+    "orientation goal on the centre of mass": _goal_refused(
+        3, "kind", "centre of mass", kind="orientation", rotation=[0, 0, 0, 1]
     ),
-    "position goal on an orientation": (
-        lambda d: _goal(d, 1, kind="position", target=[0, 1, 0]),
-        "constraints[1].goals[0].kind",
+    "position goal on an orientation": _goal_refused(
+        1,
+        "kind",
         "position goal cannot drive an orientation constraint",
+        kind="position",
+        target=[0, 1, 0],
     ),
-    "offset goal on an orientation": (
-        lambda d: _goal(d, 1, kind="offset", offset=[0, 1, 0]),
-        "constraints[1].goals[0].kind",
+    "offset goal on an orientation": _goal_refused(
+        1,
+        "kind",
         "offset goal cannot drive an orientation constraint",
+        kind="offset",
+        offset=[0, 1, 0],
     ),
-    "offset goal on an aim": (
-        lambda d: _goal(d, 2, kind="offset", offset=[0, 1, 0]),
-        "constraints[2].goals[0].kind",
-        "offset goal cannot drive an aim",
+    "offset goal on an aim": _goal_refused(
+        2, "kind", "offset goal cannot drive an aim", kind="offset", offset=[0, 1, 0]
     ),
-    "quaternion too long": (
-        lambda d: _goal(d, 1, kind="orientation", rotation=[0, 0, 0, 1.0011]),
-        "constraints[1].goals[0].rotation",
-        "norm 1.0011",
+    "quaternion too long": _goal_refused(
+        1, "rotation", "norm 1.0011", kind="orientation", rotation=[0, 0, 0, 1.0011]
     ),
-    "quaternion too short": (
-        lambda d: _goal(d, 1, kind="turn", rotation=[0, 0, 0, 0.998]),
-        "constraints[1].goals[0].rotation",
-        "unit quaternion",
+    "quaternion too short": _goal_refused(
+        1, "rotation", "unit quaternion", kind="turn", rotation=[0, 0, 0, 0.998]
     ),
-    "zero quaternion": (
-        lambda d: _goal(d, 1, kind="turn", rotation=[0, 0, 0, 0]),
-        "constraints[1].goals[0].rotation",
-        "norm 0",
+    "zero quaternion": _goal_refused(1, "rotation", "norm 0", kind="turn", rotation=[0, 0, 0, 0]),
+    "quaternion of three numbers": _goal_refused(
+        1, "rotation", "exactly 4 items", kind="orientation", rotation=[0, 0, 1]
     ),
-    "quaternion of three numbers": (
-        lambda d: _goal(d, 1, kind="orientation", rotation=[0, 0, 1]),
-        "constraints[1].goals[0].rotation",
-        "exactly 4 items",
+    "orientation goal without rotation": _goal_refused(
+        1, "rotation", "required field is missing", kind="orientation", target=[0, 0, 1]
     ),
-    "orientation goal without rotation": (
-        lambda d: _goal(d, 1, kind="orientation", target=[0, 0, 1]),
-        "constraints[1].goals[0].rotation",
-        "required field is missing",
-    ),
-    "orientation goal with a target too": (
-        lambda d: _goal(d, 1, kind="orientation", rotation=[0, 0, 0, 1], target=[0, 0, 1]),
-        "constraints[1].goals[0].target",
+    "orientation goal with a target too": _goal_refused(
+        1,
+        "target",
         "orientation goal has no 'target'",
+        kind="orientation",
+        rotation=[0, 0, 0, 1],
+        target=[0, 0, 1],
     ),
-    "position goal with a rotation": (
-        lambda d: _goal(d, 2, kind="position", target=[0, 0, 1], rotation=[0, 0, 0, 1]),
-        "constraints[2].goals[0].rotation",
+    "position goal with a rotation": _goal_refused(
+        2,
+        "rotation",
         "position goal has no 'rotation'",
+        kind="position",
+        target=[0, 0, 1],
+        rotation=[0, 0, 0, 1],
     ),
-    "zero aim axis": (
-        lambda d: d[C][2].update(constrain={"aim": [0, 0.0, 0]}),
-        "constraints[2].constrain.aim",
-        "aim axis has zero length",
+    "zero aim axis": _constraint_refused(
+        2, "constrain.aim", "aim axis has zero length", constrain={"aim": [0, 0.0, 0]}
     ),
-    "aim axis of two numbers": (
-        lambda d: d[C][2].update(constrain={"aim": [0, 1]}),
-        "constraints[2].constrain.aim",
-        "exactly 3 items",
+    "aim axis of two numbers": _constraint_refused(
+        2, "constrain.aim", "exactly 3 items", constrain={"aim": [0, 1]}
     ),
-    "aim axis not numbers": (
-        lambda d: d[C][2].update(constrain={"aim": [0, "1", 0]}),
-        "constraints[2].constrain.aim[1]",
-        "must be a number",
+    "aim axis not numbers": _constraint_refused(
+        2, "constrain.aim[1]", "must be a number", constrain={"aim": [0, "1", 0]}
     ),
-    "unknown constrain": (
-        lambda d: d[C][2].update(constrain="orient"),
-        "constraints[2].constrain",
-        '"orientation"',
+    "unknown constrain": _constraint_refused(2, "constrain", '"orientation"', constrain="orient"),
+    "offset on the centre of mass": _constraint_refused(
+        3, "offset", "centre of mass has no offset", offset=[0, 0.5, 0]
     ),
-    "offset on the centre of mass": (
-        lambda d: d[C][3].update(offset=[0, 0.5, 0]),
-        "constraints[3].offset",
-        "centre of mass has no offset",
+    "integer recruit on the centre of mass": _constraint_refused(
+        3, "recruit", "not a number of ancestors", recruit=2
     ),
-    "integer recruit on the centre of mass": (
-        lambda d: d[C][3].update(recruit=2),
-        "constraints[3].recruit",
-        "not a number of ancestors",
+    "orientation of the centre of mass": _constraint_refused(
+        3, "constrain", "centre of mass is a point", constrain="orientation", goals=[]
     ),
-    "orientation of the centre of mass": (
-        lambda d: d[C][3].update(constrain="orientation", goals=[]),
-        "constraints[3].constrain",
-        "centre of mass is a point",
-    ),
-    "aim of the centre of mass": (
-        lambda d: d[C][3].update(constrain={"aim": [0, 0, 1]}, goals=[]),
-        "constraints[3].constrain",
-        "centre of mass is a point",
+    "aim of the centre of mass": _constraint_refused(
+        3, "constrain", "centre of mass is a point", constrain={"aim": [0, 0, 1]}, goals=[]
     ),
     "mixed frames in one orientation constraint": (
         lambda d: d[C][1]["goals"].append(
@@ -390,37 +381,23 @@ REFUSALS = {
         "constraints[1].goals[1].frame",
         "share one frame",
     ),
-    "zero mass": (
-        lambda d: d.update(masses={"l_hip": 1, "l_knee": 0}),
-        "masses.l_knee",
-        "greater than 0",
+    "zero mass": _document_refused(
+        "masses.l_knee", "greater than 0", masses={"l_hip": 1, "l_knee": 0}
     ),
-    "negative mass": (
-        lambda d: d.update(masses={"l_hip": -1}),
-        "masses.l_hip",
-        "greater than 0",
+    "negative mass": _document_refused("masses.l_hip", "greater than 0", masses={"l_hip": -1}),
+    "mass not a number": _document_refused(
+        "masses.l_hip", "must be a number", masses={"l_hip": "3"}
     ),
-    "mass not a number": (
-        lambda d: d.update(masses={"l_hip": "3"}),
-        "masses.l_hip",
-        "must be a number",
+    "mass true": _document_refused("masses.l_hip", "must be a number", masses={"l_hip": True}),
+    "mass too large": _document_refused(
+        "masses.l_hip", "positive finite number", masses={"l_hip": 1e300}
     ),
-    "mass true": (
-        lambda d: d.update(masses={"l_hip": True}),
-        "masses.l_hip",
-        "must be a number",
-    ),
-    "mass too large": (
-        lambda d: d.update(masses={"l_hip": 1e300}),
-        "masses.l_hip",
-        "positive finite number",
-    ),
-    "masses empty": (lambda d: d.update(masses={}), "masses", "must not be empty"),
-    "masses not an object": (lambda d: d.update(masses=[1, 2]), "masses", "must be an object"),
-    "mass of an empty name": (lambda d: d.update(masses={"": 1}), "masses", ""),
-    "version 2.0": (lambda d: d.update(version=2.0), "version", "JSON integer 2"),
-    "version 3": (lambda d: d.update(version=3), "version", "versions 1 and 2"),
-    "version '2'": (lambda d: d.update(version="2"), "version", "unsupported version"),
+    "masses empty": _document_refused("masses", "must not be empty", masses={}),
+    "masses not an object": _document_refused("masses", "must be an object", masses=[1, 2]),
+    "mass of an empty name": _document_refused("masses", "", masses={"": 1}),
+    "version 2.0": _document_refused("version", "JSON integer 2", version=2.0),
+    "version 3": _document_refused("version", "versions 1 and 2", version=3),
+    "version '2'": _document_refused("version", "unsupported version", version="2"),
 }
 
 
@@ -515,18 +492,16 @@ def test_v2_fixture_refusals():
     assert info.value.json_path == "constraints[0].goals[1].rotation"
 
 
-def test_code_made_sets_are_held_to_the_same_rules():
-    bad = ConstraintSet(
-        constraints=(
-            Constraint(
-                "o",
-                "r_wrist",
-                1,
-                constrain="orientation",
-                goals=(Goal("orientation", (0.0, 0.0, 0.0, 2.0), (0, 0, 1, 1)),),
-            ),
-        )
+def _one_orientation(goal: Goal) -> ConstraintSet:
+    """A set made in code: one orientation constraint, "o" on r_wrist at priority 1, holding
+    `goal` alone."""
+    return ConstraintSet(
+        constraints=(Constraint("o", "r_wrist", 1, constrain="orientation", goals=(goal,)),)
     )
+
+
+def test_code_made_sets_are_held_to_the_same_rules():
+    bad = _one_orientation(Goal("orientation", (0.0, 0.0, 0.0, 2.0), (0, 0, 1, 1)))
     with pytest.raises(ConstraintSetError) as info:
         dump_constraint_set(bad)
     assert info.value.json_path == "constraints[0].goals[0].rotation"
@@ -616,17 +591,7 @@ def test_v2_schema_names_the_v2_fields():
 
 
 def test_unknown_goal_kind_in_code_is_named_as_unknown():
-    bad = ConstraintSet(
-        constraints=(
-            Constraint(
-                "o",
-                "r_wrist",
-                1,
-                constrain="orientation",
-                goals=(Goal("spin", (0, 0, 0, 1), (0, 0, 1, 1)),),
-            ),
-        )
-    )
+    bad = _one_orientation(Goal("spin", (0, 0, 0, 1), (0, 0, 1, 1)))
     with pytest.raises(ConstraintSetError) as info:
         dump_constraint_set(bad)
     assert info.value.json_path == "constraints[0].goals[0].kind" and "unknown" in str(info.value)
