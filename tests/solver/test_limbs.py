@@ -9,52 +9,52 @@ from solver.names.limbs import ankles, limb_recruit
 from solver.sets.binding import recruited_joints
 from tests.conftest import SHARED_BVH
 
-# clip: {effector: (limb, highest recruited joint or None for the root)}
+# clip: [(limb, its highest recruited joint or None for the root, effectors recruiting up to it)]
 FAMILIES = {
-    "cmu_01_01_jump.bvh": {  # CMU / cgspeed: LeftShoulder is the clavicle, LHipJoint unnamed
-        "LeftForeArm": ("arm", "LeftShoulder"),
-        "RightHand": ("arm", "RightShoulder"),
-        "LThumb": ("arm", "LeftShoulder"),
-        "LeftFoot": ("leg", "LeftUpLeg"),
-        "RightToeBase": ("leg", "RightUpLeg"),
-        "Head": ("body", None),
-        "Spine1": ("body", None),
-        "Hips": ("body", None),
-    },
-    "mixamo_style_fingers_freebvh.bvh": {  # Mixamo: namespaced names, fingers
-        "mixamorig:LeftForeArm": ("arm", "mixamorig:LeftShoulder"),
-        "mixamorig:RightHandIndex2": ("arm", "mixamorig:RightShoulder"),
-        "mixamorig:LeftLeg": ("leg", "mixamorig:LeftUpLeg"),
-        "mixamorig:Neck": ("body", None),
-    },
-    "bandai_walk_normal_001.bvh": {  # Bandai-Namco: Side suffixes, a trajectory root
-        "LowerArm_L": ("arm", "Shoulder_L"),
-        "Hand_R": ("arm", "Shoulder_R"),
-        "Foot_R": ("leg", "UpperLeg_R"),
-        "Toes_L": ("leg", "UpperLeg_L"),
-        "Head": ("body", None),
-        "joint_Root": ("body", None),
-    },
-    "cmu_05_11_dance_pirouette.bvh": {  # Poser: rCollar is the clavicle
-        "rForeArm": ("arm", "rCollar"),
-        "lHand": ("arm", "lCollar"),
-        "rFoot": ("leg", "rThigh"),
-        "neck": ("body", None),
-    },
-    "mocapbank_19joints_crlf.bvh": {  # Biovision: LeftCollar the clavicle, LeftShoulder not
-        "LeftElbow": ("arm", "LeftCollar"),
-        "LeftWrist": ("arm", "LeftCollar"),
-        "RightAnkle": ("leg", "RightHip"),
-    },
+    "cmu_01_01_jump.bvh": [  # CMU / cgspeed: LeftShoulder is the clavicle, LHipJoint unnamed
+        ("arm", "LeftShoulder", "LeftForeArm", "LThumb"),
+        ("arm", "RightShoulder", "RightHand"),
+        ("leg", "LeftUpLeg", "LeftFoot"),
+        ("leg", "RightUpLeg", "RightToeBase"),
+        ("body", None, "Head", "Spine1", "Hips"),
+    ],
+    "mixamo_style_fingers_freebvh.bvh": [  # Mixamo: namespaced names, fingers
+        ("arm", "mixamorig:LeftShoulder", "mixamorig:LeftForeArm"),
+        ("arm", "mixamorig:RightShoulder", "mixamorig:RightHandIndex2"),
+        ("leg", "mixamorig:LeftUpLeg", "mixamorig:LeftLeg"),
+        ("body", None, "mixamorig:Neck"),
+    ],
+    "bandai_walk_normal_001.bvh": [  # Bandai-Namco: Side suffixes, a trajectory root
+        ("arm", "Shoulder_L", "LowerArm_L"),
+        ("arm", "Shoulder_R", "Hand_R"),
+        ("leg", "UpperLeg_R", "Foot_R"),
+        ("leg", "UpperLeg_L", "Toes_L"),
+        ("body", None, "Head", "joint_Root"),
+    ],
+    "cmu_05_11_dance_pirouette.bvh": [  # Poser: rCollar is the clavicle
+        ("arm", "rCollar", "rForeArm"),
+        ("arm", "lCollar", "lHand"),
+        ("leg", "rThigh", "rFoot"),
+        ("body", None, "neck"),
+    ],
+    "mocapbank_19joints_crlf.bvh": [  # Biovision: LeftCollar the clavicle, LeftShoulder not
+        ("arm", "LeftCollar", "LeftElbow", "LeftWrist"),
+        ("leg", "RightHip", "RightAnkle"),
+    ],
+}
+# (clip, effector) -> (limb, its highest recruited joint or None for the root)
+EXPECTED = {
+    (clip, effector): (limb, top)
+    for clip, groups in FAMILIES.items()
+    for limb, top, *effectors in groups
+    for effector in effectors
 }
 
 
-@pytest.mark.parametrize(
-    ("clip", "joint"), [(c, j) for c, joints in FAMILIES.items() for j in joints], ids=str
-)
+@pytest.mark.parametrize(("clip", "joint"), sorted(EXPECTED), ids=str)
 def test_a_new_constraint_recruits_its_limb(clip: str, joint: str):
     skel = read_bvh(SHARED_BVH / clip).skeleton
-    limb, top = FAMILIES[clip][joint]
+    limb, top = EXPECTED[clip, joint]
     j = skel.names.index(joint)
     got = limb_recruit(skel, j)
     assert got.limb == limb
