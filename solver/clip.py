@@ -31,7 +31,9 @@ class Clip:
     warnings: tuple[str, ...] = field(default=())
 
     def __post_init__(self):
-        ch = np.array(self.channels, dtype=float, copy=True)
+        ch = self.channels
+        if not _owned_readonly(ch):  # a caller's array is copied: the clip must not change
+            ch = np.array(ch, dtype=float, copy=True)
         if ch.ndim != 2 or ch.shape[1] != self.skeleton.n_channels:
             raise ValueError(f"channels must be (F, {self.skeleton.n_channels}), got {ch.shape}")
         ch.setflags(write=False)
@@ -56,6 +58,17 @@ class Clip:
     def with_channels(self, channels: np.ndarray) -> Clip:
         """The same clip (skeleton, timing, formatting hints) with new channel values (F', C)."""
         return replace(self, channels=channels, warnings=())
+
+
+def _owned_readonly(a) -> bool:
+    """True for a float64 array that owns its data and is read-only: nobody can change it, so
+    a clip may hold it uncopied (the solver's results; another clip's channels)."""
+    return (
+        isinstance(a, np.ndarray)
+        and a.dtype == np.float64
+        and a.base is None
+        and not a.flags.writeable
+    )
 
 
 _WARNED: weakref.WeakKeyDictionary[Clip, set[str]] = weakref.WeakKeyDictionary()

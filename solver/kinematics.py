@@ -67,8 +67,12 @@ def local_rotations(
 def chains_mask(skeleton: Skeleton, joints: Iterable[int]) -> np.ndarray:
     """(J,) bool: `joints` and every ancestor of them (the joints FK must compute for them)."""
     wanted = np.zeros(skeleton.n_joints, dtype=bool)
+    parents = skeleton.parents
     for j in joints:
-        wanted[list(skeleton.chain(int(j)))] = True
+        j = int(j)
+        while j >= 0 and not wanted[j]:  # up the chain until a joint already marked
+            wanted[j] = True
+            j = int(parents[j])
     return wanted
 
 

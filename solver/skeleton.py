@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -114,6 +115,30 @@ class Skeleton:
         set_(self, "rotation_order", tuple(orders))
         set_(self, "rotation_columns", tuple(rot_cols))
         set_(self, "position_columns", _frozen(pos_cols))
+
+    @cached_property
+    def lineage(self) -> np.ndarray:
+        """(J, J) bool, read-only: [j, a] is True where a is j or an ancestor of j (the joints
+        whose channels move j). Built on first use (J² entries)."""
+        out = np.zeros((self.n_joints, self.n_joints), dtype=bool)
+        for j, parent in enumerate(self.parents):
+            if parent >= 0:
+                out[j] = out[parent]
+            out[j, j] = True
+        return _frozen(out)
+
+    @cached_property
+    def rotation_slots(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each joint's rotation slots in its channel order, read-only: the column (J, 3), -1
+        where the joint has fewer rotation channels, and the axis 0/1/2 (J, 3) (0 there)."""
+        cols = np.full((self.n_joints, 3), -1, dtype=np.int64)
+        axes = np.zeros((self.n_joints, 3), dtype=np.int64)
+        for j, (order, columns) in enumerate(
+            zip(self.rotation_order, self.rotation_columns, strict=True)
+        ):
+            for slot, (letter, col) in enumerate(zip(order, columns, strict=True)):
+                cols[j, slot], axes[j, slot] = col, "XYZ".index(letter)
+        return _frozen(cols), _frozen(axes)
 
     # ----------------------------------------------------------------- sizes and lookups
     @property

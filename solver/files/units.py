@@ -19,6 +19,7 @@ from __future__ import annotations
 import functools
 import logging
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -124,12 +125,20 @@ def rest_points(skeleton: Skeleton, channels: np.ndarray | None = None) -> np.nd
     return np.vstack([p, *sites]) if sites else p
 
 
+# Skeletons are immutable: each one's size is computed once (binding, the solver's problem,
+# the smoothness metric and the editor all ask for it).
+_SIZES: weakref.WeakKeyDictionary[Skeleton, float] = weakref.WeakKeyDictionary()
+
+
 def skeleton_size(skeleton: Skeleton) -> float:
     """Largest extent of the rest pose (offsets only, End Sites included), clip units: the
     length that tolerances and clamps are relative to (a standing figure's height)."""
-    pts = rest_points(skeleton)
-    extent = float((pts.max(axis=0) - pts.min(axis=0)).max())
-    return extent if extent > 0 else 1.0
+    size = _SIZES.get(skeleton)
+    if size is None:
+        pts = rest_points(skeleton)
+        extent = float((pts.max(axis=0) - pts.min(axis=0)).max())
+        size = _SIZES[skeleton] = extent if extent > 0 else 1.0
+    return size
 
 
 def figure_reach(clip: Clip) -> float:

@@ -78,6 +78,12 @@ class EditResult:
     solve_seconds: float
 
 
+def _frozen(a: np.ndarray) -> np.ndarray:
+    """`a`, read-only: a result array handed to a Clip, which then needs no copy of it."""
+    a.setflags(write=False)
+    return a
+
+
 def default_threads() -> int:
     """Worker threads by default: the CPUs this process may run on, at most 2."""
     try:
@@ -223,7 +229,8 @@ class PreparedEdit:
         wanted = np.zeros(F, dtype=bool)
         wanted[sel] = True
         out = np.array(src.channels, copy=True)
-        out[sel] = clip.channels[sel]
+        if base is not None:
+            out[sel] = clip.channels[sel]
         errors = np.zeros((F, K))
         iterations = np.zeros(F, dtype=np.int64)
         solved = np.zeros(F, dtype=bool)
@@ -235,7 +242,11 @@ class PreparedEdit:
             if progress is not None:
                 progress(0, 0)
             return EditResult(
-                clip.with_channels(out), errors, iterations, solved, time.perf_counter() - t_start
+                clip.with_channels(_frozen(out)),
+                errors,
+                iterations,
+                solved,
+                time.perf_counter() - t_start,
             )
         stop = threading.Event()
         results: queue.Queue = queue.Queue()
@@ -340,7 +351,11 @@ class PreparedEdit:
         iterations[unwanted] = 0
         solved &= wanted
         return EditResult(
-            clip.with_channels(out), errors, iterations, solved, time.perf_counter() - t_start
+            clip.with_channels(_frozen(out)),
+            errors,
+            iterations,
+            solved,
+            time.perf_counter() - t_start,
         )
 
     def solve_frame(

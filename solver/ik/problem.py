@@ -128,7 +128,7 @@ def recruited_columns(skeleton: Skeleton, constraint: BoundConstraint) -> np.nda
         cols.extend(skeleton.rotation_columns[j])
         if skeleton.parents[j] < 0:
             cols.extend(int(c) for c in skeleton.position_columns[j] if c >= 0)
-    return np.unique(np.array(cols, dtype=np.int64))
+    return np.array(sorted(set(cols)), dtype=np.int64)
 
 
 def clamp_limits(channels: np.ndarray, limits) -> np.ndarray:
@@ -154,13 +154,9 @@ def rotation_slots(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Each of `joints`' (M,) rotation slots in its channel order: the clip column (M, 3)
     (`none` where the joint has fewer rotation channels) and the axis 0/1/2 (M, 3)."""
-    rot_col = np.full((len(joints), 3), none, dtype=np.int64)
-    rot_axis = np.zeros((len(joints), 3), dtype=np.int64)
-    for r, j in enumerate(joints):
-        order, cols = skeleton.rotation_order[j], skeleton.rotation_columns[j]
-        for s, (letter, col) in enumerate(zip(order, cols, strict=True)):
-            rot_col[r, s], rot_axis[r, s] = col, AXIS_INDEX[letter]
-    return rot_col, rot_axis
+    cols, axes = skeleton.rotation_slots
+    joints = np.asarray(joints, dtype=np.int64)
+    return np.where(cols[joints] < 0, none, cols[joints]), np.ascontiguousarray(axes[joints])
 
 
 @dataclass(frozen=True, eq=False)
@@ -228,14 +224,8 @@ class FKPlan:
                 for a, c in enumerate(cols):
                     free_idx[r, a] = position[c]
                     dof_slot[position[c]] = 6 + a
-        # moves[r, i]: unknown i's joint is row r's joint or one of its ancestors. in_chain
-        # (J, J) [j, a]: a is j or an ancestor of j, row by row in topological order.
-        in_chain = np.zeros((skeleton.n_joints, skeleton.n_joints), dtype=bool)
-        for j, par in enumerate(skeleton.parents):
-            if par >= 0:
-                in_chain[j] = in_chain[par]
-            in_chain[j, j] = True
-        moves = np.ascontiguousarray(in_chain[np.ix_(joints, dof_joint)])
+        # moves[r, i]: unknown i's joint is row r's joint or one of its ancestors.
+        moves = np.ascontiguousarray(skeleton.lineage[np.ix_(joints, dof_joint)])
         return FKPlan(
             columns=columns,
             joints=joints,
@@ -583,8 +573,11 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
     ).reshape(K)
     level_recruit = np.zeros((len(priorities), plan.columns.size), dtype=bool)
     rows = np.zeros((K, 3, 3))
+    recruits = np.zeros(sk.n_channels, dtype=bool)
     for k, c in enumerate(bound.constraints):
-        level_recruit[task_level[k]] |= np.isin(plan.columns, recruited[k])
+        recruits[:] = False
+        recruits[recruited[k]] = True
+        level_recruit[task_level[k]] |= recruits[plan.columns]
         # An aim's rows are its local basis b1, b2, a (the kernels build its 2 rows from it).
         r = aim_basis(c.aim_axis) if c.task == "aim" else np.asarray(c.rows, float).reshape(-1, 3)
         rows[k, : r.shape[0]] = r
