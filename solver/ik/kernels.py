@@ -586,15 +586,59 @@ def task_rows(f, R, p, axis, pivot, moves, dof_slot, tasks, e, J) -> None:
                     g[a] += w * y[a]
                 if w != 0.0:
                     _add_point_jacobian(moves, dof_slot, axis, pivot, term_row[t], y, -w, J3)
+        for a in range(3):
+            y[a] = g[a] - x[a]  # the error in the world
+        fr = _goal_frame(f, k, term_start, term_row, term_weight) if m == 3 else -1
+        if fr >= 0:
+            _to_goal_frame(fr, R, axis, moves, dof_slot, y, J3)
         for q in range(m):
             acc = 0.0
             for a in range(3):
-                acc += rows[k, q, a] * (g[a] - x[a])
+                acc += rows[k, q, a] * y[a]
             e[r0 + q] = acc
             for i in range(n):
                 J[r0 + q, i] = (
                     rows[k, q, 0] * J3[0, i] + rows[k, q, 1] * J3[1, i] + rows[k, q, 2] * J3[2, i]
                 )
+
+
+@njit(**_INLINE)
+def _goal_frame(f, k, term_start, term_row, term_weight) -> int:
+    """The row of the one moving frame that holds all of task k's goal weight on frame f, or
+    -1 (some weight in the world, or in two frames)."""
+    fr = -1
+    for t in range(term_start[k], term_start[k + 1]):
+        if term_weight[f, t] != 0.0:
+            if term_row[t] < 0 or (fr >= 0 and term_row[t] != fr):
+                return -1
+            fr = term_row[t]
+    return fr
+
+
+@njit(**_INLINE)
+def _to_goal_frame(fr, R, axis, moves, dof_slot, d, J3) -> None:
+    """A point task's world error d (3,) and Jacobian J3 (3, n) (of the error's negative) in
+    the axes of the goal's frame, row fr: d <- R_frᵀ d, J3 <- R_frᵀ (J3 + a_i × d) for each
+    rotation unknown i (world axis a_i) that turns the frame.
+
+    A goal in a moving frame (the root's, say) and its effector turn together with that frame,
+    so turning it changes what the task achieves in no way; in world axes it would still turn
+    the error vector, which for an unmet goal (a conflicting level) makes that turn a task
+    direction, not a null-space one: preservation could then not bring the frame back to the
+    original (jump's hips stalled and caught up in steps). Rotation keeps every norm, so the
+    task's error and its least-squares steps are what they were."""
+    for i in range(dof_slot.shape[0]):
+        if moves[fr, i] and (dof_slot[i] < 3 or dof_slot[i] >= 6):
+            J3[0, i] += axis[i, 1] * d[2] - axis[i, 2] * d[1]
+            J3[1, i] += axis[i, 2] * d[0] - axis[i, 0] * d[2]
+            J3[2, i] += axis[i, 0] * d[1] - axis[i, 1] * d[0]
+    d0, d1, d2 = d[0], d[1], d[2]
+    for a in range(3):
+        d[a] = R[fr, 0, a] * d0 + R[fr, 1, a] * d1 + R[fr, 2, a] * d2
+    for i in range(dof_slot.shape[0]):
+        c0, c1, c2 = J3[0, i], J3[1, i], J3[2, i]
+        for a in range(3):
+            J3[a, i] = R[fr, 0, a] * c0 + R[fr, 1, a] * c1 + R[fr, 2, a] * c2
 
 
 @njit(**_JIT)

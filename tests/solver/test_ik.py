@@ -345,3 +345,24 @@ def test_mobile_frame_goal_holds_while_the_frame_moves():
     # In the world the hand follows the edited head, not the original one.
     in_orig_head = point_in_joint(orig, head, np.broadcast_to(target, (clip.n_frames, 3)))
     assert np.linalg.norm(edited.p_world[plateau, hand] - in_orig_head[plateau], axis=1).min() > 1
+
+
+def test_an_unreachable_goal_in_the_roots_frame_leaves_the_root_as_it_was():
+    """The benchmark's reference set on CMU jump: the feet held (P1), the elbow (P2) and the
+    wrist (P3, out of reach) at points in the root's frame. Turning or moving the root carries
+    those goals and effectors along, so nothing asks the edit to move it and preservation keeps
+    it original. (With the error in world axes the unmet wrist claimed the root's turn as a task
+    direction: the hips turned by up to 9.9°, median 7.3°, over these frames.)"""
+    from benchmarks.bench_solver import reference_set
+    from solver.kinematics import local_rotations
+
+    clip = read_bvh(SHARED_BVH / "cmu_01_01_jump.bvh")
+    clip = clip.with_channels(clip.channels[900:1000])
+    res = edit_clip(clip, _bind(reference_set(clip), clip))
+    assert res.solved.all() and res.errors[:, 3].min() > 0.3  # the wrist is out of reach
+    sk = clip.skeleton
+    R0, R1 = (local_rotations(sk, c.channels)[:, 0] for c in (clip, res.clip))
+    cos = (np.trace(np.swapaxes(R0, 1, 2) @ R1, axis1=1, axis2=2) - 1) / 2
+    assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 1e-4
+    np.testing.assert_allclose(res.clip.channels[:, :3], clip.channels[:, :3], atol=1e-9)
+    assert np.abs(res.clip.channels - clip.channels).max() > 10  # the arm did move

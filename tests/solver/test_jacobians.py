@@ -196,3 +196,35 @@ def test_task_jacobian_point_line_plane_and_mobile_frame(constrain):
         # The mobile terms contribute: without them the Jacobian differs.
         _, J_plain = task_error_jacobian(world_only, f, world_only.base_values[f])
         assert np.abs(J - J_plain).max() > 1.0
+
+
+@pytest.mark.parametrize("frame_joint", ["chest", "hip"])
+def test_a_goal_wholly_in_one_moving_frame_has_its_error_in_that_frames_axes(frame_joint):
+    """A point goal whose whole weight is in one moving frame: error R_Fᵀ (g - x) and its
+    Jacobian against central differences; the unknowns that turn the frame, the goal and the
+    effector together (the root's rotation) do not move that error at all."""
+    clip, sk = _load("cmu_05_11_dance_pirouette.bvh")
+    hand, head, F = sk.index("lHand"), sk.index("head"), sk.index(frame_joint)
+    always = (0.0, 0.0, clip.duration, clip.duration)
+    goals = (BoundGoal("position", np.array([-6.0, 2.0, 9.0]), always, F),)
+    problem = build_problem(clip, _goal_set(sk, hand, head, F, np.eye(3), goals))
+    plan = problem.plan
+    root_turns = [
+        i for i in range(plan.columns.size) if plan.dof_row[i] == 0 and plan.dof_slot[i] >= 6
+    ]
+    assert len(root_turns) == 3  # the hips turn by a free rotation increment
+    for f in (10, 300, 500):
+        values = problem.base_values[f]
+        e, J = task_error_jacobian(problem, f, values)
+        pose = forward_kinematics(sk, clip.channels[f : f + 1])
+        x = point_in_joint(pose, hand, np.array([1.0, -2.0, 0.5]))[0]
+        g = pose.p_world[0, F] + pose.R_world[0, F] @ goals[0].value
+        np.testing.assert_allclose(e, pose.R_world[0, F].T @ (g - x), atol=1e-9)
+        J_fd = np.zeros_like(J)
+        for i in range(plan.columns.size):
+            ep, _ = task_error_jacobian(problem, f, *_shifted(plan, values, i, H))
+            em, _ = task_error_jacobian(problem, f, *_shifted(plan, values, i, -H))
+            J_fd[:, i] = -(ep - em) / (2 * H)
+        np.testing.assert_allclose(J, J_fd, atol=1e-5, rtol=1e-6)
+        assert np.abs(J[:, root_turns]).max() < 1e-9
+        assert np.abs(e).max() > 1.0  # an error the world's axes would have turned

@@ -300,15 +300,17 @@ def describe(s: Smoothness) -> str:
     )
 
 
-# Cases the rule does not hold on yet, with what was measured (the default settings, 2026-12-16).
+# Cases the rule does not hold on yet, with what was measured (the default settings, 2026-12-24).
 KNOWN_FAILURES = {
-    "reference cmu_01_01_jump.bvh": "12 joint-frames of 2751 beyond the bound and the original's "
-    "jerk: single-frame 1.9-2.8° bumps of the hips and lower back where one frame halts later "
-    "than its neighbours (1110-1117: beside the original's own 9-11° glitches)",
-    "reach fair1_jumping_zup.bvh": "79° at frame 288: the hand (P2) is met with the elbow bent "
-    "25-43°, the conflicting elbow-down level (P3) runs to the iteration cap on every frame of "
-    "278-297 and the point where each frame stops moves from frame to frame (the elbow's bend "
-    "31.9° -> 25.0° -> 32.4° at 287-289); without Levenberg-Marquardt damping P2 oscillates",
+    "reference cmu_01_01_jump.bvh": "6 joint-frames of 2751 beyond the bound and the original's "
+    "jerk, all at the original's own left-arm glitch (LeftArm 3.6-18.9° at 1109-1116): the lower "
+    "back, spine and shoulder (1.9-2.8° at 1110, 1116, 1117) share the compensation that holding "
+    "the elbow demands, and the allowance counts the glitches of a joint's own chain only",
+    "reach fair1_jumping_zup.bvh": "79° at frame 288: the raised hand (P2) is at full "
+    "extension and frames 279-299 run to the iteration cap; on 288 the iteration diverges after "
+    "about 20 steps (the elbow-down level's pushes, P3, drift the near-singular P2 faster than "
+    "its damped step corrects it; P1 and P2 errors grow tenfold) and the polish leaves P2 1e-2 "
+    "off; halving the lower levels' steps where a higher level's error grows did not help",
     "reach bandai_walk_normal_001.bvh": "37° on LowerArm_L at frame 140 (bound 16.7° at 30 fps) "
     "where the conflict between hand and elbow grows fast",
     "reach mixamo_style_fingers_freebvh.bvh": "25° on the left forearm at frame 49 (bound "
