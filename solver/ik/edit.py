@@ -238,16 +238,15 @@ class PreparedEdit:
         # the whole run).
         spans = [(s, e) for s, e in self.runs if wanted[s:e].any()]
         total = sum(e - s for s, e in spans)
+
+        def result() -> EditResult:
+            seconds = time.perf_counter() - t_start
+            return EditResult(clip.with_channels(_frozen(out)), errors, iterations, solved, seconds)
+
         if total == 0:
             if progress is not None:
                 progress(0, 0)
-            return EditResult(
-                clip.with_channels(_frozen(out)),
-                errors,
-                iterations,
-                solved,
-                time.perf_counter() - t_start,
-            )
+            return result()
         stop = threading.Event()
         results: queue.Queue = queue.Queue()
 
@@ -350,13 +349,7 @@ class PreparedEdit:
         errors[unwanted] = 0.0
         iterations[unwanted] = 0
         solved &= wanted
-        return EditResult(
-            clip.with_channels(_frozen(out)),
-            errors,
-            iterations,
-            solved,
-            time.perf_counter() - t_start,
-        )
+        return result()
 
     def solve_frame(
         self, frame: int, start: np.ndarray | None = None
