@@ -3,14 +3,15 @@
     xvfb-run -a -s "-screen 0 1280x1024x24" env QT_QPA_PLATFORM=xcb \\
         .venv/bin/python benchmarks/bench_compose.py [--sizes 1280x800,700x500] [--repeats 40]
 
-The editor's 3D view is a `QOpenGLWidget` (pyqtgraph's `GLViewWidget`): Qt then composes the
-whole top-level window with OpenGL on every frame of the view, and under software GL (Mesa's
-llvmpipe, as on Xvfb) that composition grows with the window's size. The other way is a
-`QOpenGLWindow` (the same pyqtgraph mixin, `GLViewMixin`) put in the window by
-`QWidget.createWindowContainer`: a native child window that swaps on its own, the rest of the
-window staying raster. This script builds both in a window like the editor's (a list, the view,
-a text panel side by side; a grid, 40 points and lines in the view), asks the view for 40 new
-frames, and prints the median and least time from `update()` to the view's `frameSwapped`.
+A `QOpenGLWidget` (pyqtgraph's `GLViewWidget`, the editor's 3D view until issue 7) makes Qt
+compose the whole top-level window with OpenGL on every frame of the view, and under software
+GL (Mesa's llvmpipe, as on Xvfb) that composition grows with the window's size. The other way,
+the editor's now (`SkeletonView`), is a `QOpenGLWindow` (the same pyqtgraph mixin,
+`GLViewMixin`) put in the window by `QWidget.createWindowContainer`: a native child window that
+swaps on its own, the rest of the window staying raster. This script builds both in a window
+like the editor's (a list, the view, a text panel side by side; a grid, 40 points and lines in
+the view), asks the view for 40 new frames, and prints the median and least time from
+`update()` to the view's `frameSwapped`.
 """
 
 from __future__ import annotations

@@ -21,6 +21,7 @@ from PySide6.QtWidgets import (
     QMainWindow,
     QMessageBox,
     QSplitter,
+    QVBoxLayout,
     QWidget,
 )
 
@@ -77,14 +78,22 @@ class MainWindow(QMainWindow):
 
         self.setAcceptDrops(True)
         self.resize(1400, 860)
-        self.view = SkeletonView(self)
-        self.setCentralWidget(self.view)
+        # The 3D view is a native GL window in `view.widget`; the column holds it and, above
+        # it, the notice bar (nothing can be laid over a native window).
+        self.view = SkeletonView()
+        self.view_column = QVBoxLayout()
+        self.view_column.setContentsMargins(0, 0, 0, 0)
+        self.view_column.setSpacing(0)
+        self.view_column.addWidget(self.view.widget)
+        centre = QWidget(self)
+        centre.setLayout(self.view_column)
+        self.setCentralWidget(centre)
         self.view_link = ViewLink(self.doc, self.view, self.actions, self.solver)
         self._build_docks()
         self.menus = WindowActions(self)
         self.files.recent_menu = build_menus(self, self.menus)
         self.files.rebuild_recent_menu()
-        self.field_keys = FieldKeys(self, self.view)  # menu shortcuts work from every field
+        self.field_keys = FieldKeys(self, self.view.widget)  # menu shortcuts work in every field
         self._connect()
         self.orientation, self.notices = ClipOrientation(self), WindowNotices(self)
         self._restore_layout()

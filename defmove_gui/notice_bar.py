@@ -1,8 +1,8 @@
 """A dismissable bar across the top of the 3D view: detection warnings and offers.
 
 Each notice is one row: its text, optional buttons, and × to dismiss it. The newest notice is
-on top; the bar hides itself when it has none. It is a child of the view, laid over its top
-edge (the view's framebuffer is untouched), and follows the view's width.
+on top; the bar hides itself when it has none. It sits in a layout right above the view, as
+wide as it (the view is a native GL window: a widget laid over it would be hidden under it).
 """
 
 from __future__ import annotations
@@ -10,7 +10,6 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from PySide6.QtCore import QEvent, QObject
 from PySide6.QtWidgets import (
     QFrame,
     QHBoxLayout,
@@ -38,31 +37,16 @@ class Notice:
 
 
 class NoticeBar(QFrame):
-    """Notices over the top of `view` (see the module docstring)."""
+    """Notices over the top of the view (see the module docstring); put it in a layout."""
 
-    def __init__(self, view: QWidget):
-        super().__init__(view)
+    def __init__(self, parent: QWidget | None = None):
+        super().__init__(parent)
         self.setObjectName("notice_bar")
         self._layout = QVBoxLayout(self)
         self._layout.setContentsMargins(0, 0, 0, 0)
         self._layout.setSpacing(1)
         self.notices: list[Notice] = []  # newest first
-        view.installEventFilter(self)
         self.setVisible(False)
-
-    def eventFilter(self, watched: QObject, event: QEvent) -> bool:  # noqa: N802 - Qt API
-        if watched is self.parent() and event.type() == QEvent.Type.Resize:
-            self._place()
-        return False
-
-    def _place(self) -> None:
-        parent = self.parentWidget()
-        if parent is None:
-            return
-        self.setFixedWidth(parent.width())
-        self.adjustSize()
-        self.move(0, 0)
-        self.raise_()
 
     # ------------------------------------------------------------------ notices
     def add(
@@ -124,4 +108,3 @@ class NoticeBar(QFrame):
 
     def _changed(self) -> None:
         self.setVisible(bool(self.notices))
-        self._place()

@@ -27,7 +27,8 @@ class WindowNotices(QObject):
     def __init__(self, window: MainWindow):
         super().__init__(window)
         self.w, self.doc = window, window.doc
-        self.bar = NoticeBar(window.view)
+        self.bar = NoticeBar(window)
+        window.view_column.insertWidget(0, self.bar)  # right above the 3D view
         self.hold_feet_action = QAction(f"{HOLD_FEET_LABEL}", window)
         tip = "Both feet keep their original paths while you edit the rest (a clip with no set)"
         self.hold_feet_action.setToolTip(tip)

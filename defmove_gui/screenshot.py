@@ -46,6 +46,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from defmove_gui import app as editor
     from defmove_gui import scene
     from defmove_gui.settings import Settings
+    from defmove_gui.viewport.skeleton_view import grab_window
 
     with tempfile.TemporaryDirectory() as tmp:
         # a fresh settings file: the default layout, not the user's
@@ -77,7 +78,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 QTimer.singleShot(200, shoot)
                 return
             frame_view()
-            QTimer.singleShot(500, lambda: (w.grab().save(args.output), app.quit()))
+            QTimer.singleShot(500, lambda: (grab_window(w, w.view).save(args.output), app.quit()))
 
         QTimer.singleShot(800, shoot)
         app.exec()

@@ -45,6 +45,7 @@ def drawn_share(image: QImage) -> tuple[float, int]:
 def run(app: QApplication, args: argparse.Namespace) -> int:
     from defmove_gui import app as editor
     from defmove_gui.settings import Settings
+    from defmove_gui.viewport.skeleton_view import grab_window
 
     out = Path(args.smoke_test)
     args.no_play = True
@@ -74,7 +75,7 @@ def run(app: QApplication, args: argparse.Namespace) -> int:
         def grab() -> None:
             result["solved_s"] = time.monotonic() - start
             result["view"] = w.view.grabFramebuffer()
-            result["saved"] = w.grab().save(str(out))
+            result["saved"] = grab_window(w, w.view).save(str(out))
             app.quit()
 
         QTimer.singleShot(300, shoot)

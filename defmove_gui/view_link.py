@@ -185,7 +185,7 @@ class ViewLink(QObject):
             doc.select(joint=joint)
         name = doc.clip.skeleton.names[joint] if joint >= 0 else None
         add = self.actions.add_kind_constraint
-        self.context_menu = constraint_menu(self.view, joint, name, add)
+        self.context_menu = constraint_menu(self.view.widget, joint, name, add)
         show_menu(self.context_menu, global_pos)
         return self.context_menu
 

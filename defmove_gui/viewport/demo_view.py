@@ -45,9 +45,9 @@ def main(argv: list[str] | None = None) -> int:
     F = len(p)
 
     view = SkeletonView()
-    view.resize(1100, 760)
+    view.widget.resize(1100, 760)
     view.set_skeleton(clip.skeleton, args.up, height)
-    view.setWindowTitle(f"SkeletonView - {args.clip}")
+    view.widget.setWindowTitle(f"SkeletonView - {args.clip}")
 
     def show(f: int) -> None:
         a = 0.5 - 0.5 * np.cos(2 * np.pi * f / max(F, 1))
@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
         view.set_trajectories(p[:, wrists[0]], p[:, wrists[0]] + lift * 0.3)
         view.set_selected_joint(wrists[0])
 
-    view.show()
+    view.widget.show()
     if args.shot:
         show(args.frame if args.frame is not None else F // 3)
         app.processEvents()

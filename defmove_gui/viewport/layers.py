@@ -20,7 +20,8 @@ import numpy as np
 import pyqtgraph.opengl as gl
 from OpenGL import GL
 from pyqtgraph.opengl import shaders
-from pyqtgraph.Qt import QtCore, QtGui, QtWidgets
+from pyqtgraph.opengl.GLViewWidget import GLViewMixin
+from pyqtgraph.Qt import QtCore, QtGui
 
 from defmove_gui import colors
 from defmove_gui.viewport import bone_mesh, camera
@@ -114,7 +115,7 @@ def rgba_qcolor(c: tuple[float, float, float, float]) -> QtGui.QColor:
 class SceneLayers:
     """The GL items of one view; every setter takes display-frame points."""
 
-    def __init__(self, view: gl.GLViewWidget):
+    def __init__(self, view: GLViewMixin):
         def add(item: gl.GLGraphicsItem) -> gl.GLGraphicsItem:
             item.setDepthValue(len(view.items))
             view.addItem(item)
@@ -282,7 +283,7 @@ class SceneLayers:
         self._update_paths()
 
 
-def paint_axis_gizmo(widget: QtWidgets.QWidget, eye_from_clip: np.ndarray) -> None:
+def paint_axis_gizmo(widget: QtGui.QPaintDevice, eye_from_clip: np.ndarray) -> None:
     """Clip-world axes (X red, Y green, Z blue, as in every DCC tool) in the bottom-left corner
     of `widget`, turning with the camera; `eye_from_clip` (3, 3) maps clip axes to eye space."""
     origin = QtCore.QPointF(42.0, widget.height() - 42.0)

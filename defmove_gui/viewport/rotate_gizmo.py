@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pyqtgraph.opengl as gl
+from pyqtgraph.opengl.GLViewWidget import GLViewMixin
 from scipy.spatial.transform import Rotation
 
 from defmove_gui import colors
@@ -182,7 +183,7 @@ def ring_colours(active: int, n: int = RING_SEGMENTS) -> np.ndarray:
 class GizmoLayer:
     """The rings' GL item (segments, per-vertex colours, drawn over everything)."""
 
-    def __init__(self, view: gl.GLViewWidget, glOptions) -> None:
+    def __init__(self, view: GLViewMixin, glOptions) -> None:
         self.item = gl.GLLinePlotItem(mode="lines", width=2.5, glOptions=glOptions)
         self.item.setDepthValue(len(view.items) + 10)
         view.addItem(self.item)

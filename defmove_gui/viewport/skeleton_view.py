@@ -16,6 +16,16 @@ the joint whose drawn sphere is nearest the mouse, so the large joints (a wrist)
 small ones crowded round them (the fingers).
 
 The floor grid lies at the character's feet (`set_ground`), not at up = 0.
+
+The view is a `QOpenGLWindow` (pyqtgraph's `GLViewMixin`), a native child window put among
+widgets by `QWidget.createWindowContainer`: `view.widget` is that container, what layouts, docks
+and focus hold. It swaps on its own, the rest of the window staying raster; as a
+`QOpenGLWidget` every frame of the view made Qt compose the whole top-level window with GL
+(about 10 ms a frame under software GL: benchmarks/bench_compose.py). So nothing can be laid
+over it: widgets that sit on the view go beside it (the notice bar is above it), text on it is
+painted in `paintGL` (the joint name, the axis gizmo), and `QWidget.grab()` of the window
+leaves the view blank (`grab_window` puts the framebuffer in). Drag-and-drop events that reach
+the view are handed to the nearest widget holding it that accepts drops (the main window).
 """
 
 from __future__ import annotations
@@ -24,8 +34,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pyqtgraph.opengl as gl
+from OpenGL import GL
+from pyqtgraph.opengl.GLViewWidget import GLViewMixin
 from pyqtgraph.Qt import QtCore, QtGui, QtWidgets
+from PySide6.QtOpenGL import QOpenGLWindow
 
 from defmove_gui import colors
 from defmove_gui.viewport import bone_mesh, camera, picking
@@ -52,6 +64,12 @@ FRAME_FILL = 0.8  # F: the character's share of the view's height
 # preview thread solves the frame in a few ms, while a frame of this view takes about 25 ms
 # under software GL, so painting the moved marker at once put the new pose a frame later.
 POSE_WAIT_MS = 15
+_DRAG_EVENTS = {  # a drag over the view's window, handed to the widgets (`_pass_drag`)
+    QtCore.QEvent.Type.DragEnter: QtGui.QDragEnterEvent,
+    QtCore.QEvent.Type.DragMove: QtGui.QDragMoveEvent,
+    QtCore.QEvent.Type.DragLeave: QtGui.QDragLeaveEvent,
+    QtCore.QEvent.Type.Drop: QtGui.QDropEvent,
+}
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,8 +86,11 @@ class GoalMarker:
     effector_position: np.ndarray
 
 
-class SkeletonView(gl.GLViewWidget):
+class SkeletonView(GLViewMixin, QOpenGLWindow):
     """Interactive 3D view of one skeleton (see the module docstring for mouse and keys).
+
+    A `QOpenGLWindow`; `widget` is the QWidget that holds it (give that to a layout, a dock or
+    `setCentralWidget`; `parent` is its parent). `setFocus` and `hasFocus` are the widget's.
 
     Signals: `jointClicked(joint)` on a left click (-1 for empty space); `effectorClicked(k)`
     when the click also hits effector ring k (an index into `set_effectors`' points);
@@ -94,17 +115,29 @@ class SkeletonView(gl.GLViewWidget):
     jointContextMenu = QtCore.Signal(int, object)  # noqa: N815
 
     def __init__(self, parent: QtWidgets.QWidget | None = None):
-        super().__init__(parent)
+        super().__init__()
         # 4x multisampling: smooth lines that stay joined (GL_LINE_SMOOTH leaves gaps at the
-        # joints of wide line strips on Mesa)
+        # joints of wide line strips on Mesa); a depth buffer (a QOpenGLWidget's has one, a
+        # window's only when asked). Before the native window exists.
         fmt = self.format()
         fmt.setSamples(4)
+        fmt.setDepthBufferSize(24)
+        fmt.setStencilBufferSize(8)
         self.setFormat(fmt)
+        self.widget = QtWidgets.QWidget.createWindowContainer(self, parent)
+        # The container owns the window (its QObject parent is the container's holder window)
+        # and deletes it with itself. PySide does not know: it would delete the window itself
+        # when this object is collected or at exit, before the container, and Qt then crashes
+        # destroying the container (QWindowContainer::toplevelAboutToBeDestroyed). Tell it,
+        # through QObject's parent() (QWindow.parent() would make the holder our child: a
+        # cycle PySide then loops on).
+        QtCore.QObject.setParent(self, QtCore.QObject.parent(self))
+        self.widget.setObjectName("skeleton_view")
+        self.widget.setMinimumSize(200, 150)
+        self.widget.setFocusPolicy(Qt.FocusPolicy.ClickFocus)  # as a GLViewWidget's
         self.setBackgroundColor(rgba_qcolor(colors.BACKGROUND))
-        self.setMinimumSize(200, 150)
         self.setCameraPosition(distance=400.0, elevation=12.0, azimuth=-60.0)
         self.opts["fov"] = 45.0
-        self.setMouseTracking(True)  # the joint under the mouse is named
 
         self._R = np.eye(3)  # clip -> display
         self._skeleton: Skeleton | None = None
@@ -144,6 +177,27 @@ class SkeletonView(gl.GLViewWidget):
         self._pose_wait.setInterval(POSE_WAIT_MS)
         self._pose_wait.timeout.connect(self._end_pose_wait)
         self._paint_held = False  # a repaint was asked for while waiting for the pose
+
+    # ------------------------------------------------------------ the widget's side
+    def setFocus(self, reason: Qt.FocusReason = Qt.FocusReason.OtherFocusReason) -> None:  # noqa: N802
+        """Give the keyboard focus to the view (its container widget passes it on)."""
+        self.widget.setFocus(reason)
+
+    def hasFocus(self) -> bool:  # noqa: N802
+        """True when the view's window has the keyboard focus (its keys come here)."""
+        return QtGui.QGuiApplication.focusWindow() is self
+
+    def grabFramebuffer(self) -> QtGui.QImage:  # noqa: N802
+        """The view as it is now, drawn afresh (as a QOpenGLWidget's grab does: a
+        QOpenGLWindow's only reads the back buffer, which holds the last frame drawn, or nothing
+        after a swap). Draws into the back buffer without swapping; an empty image when the
+        window has no GL context yet (not shown)."""
+        if not self.isValid():
+            return QtGui.QImage()
+        self.makeCurrent()
+        GL.glViewport(0, 0, self.deviceWidth(), self.deviceHeight())
+        self.paintGL()
+        return super().grabFramebuffer()
 
     # ------------------------------------------------------------ repaint during a drag
     def update(self, *args) -> None:
@@ -503,6 +557,8 @@ class SkeletonView(gl.GLViewWidget):
 
     # ----------------------------------------------------------------- mouse
     def mousePressEvent(self, ev: QtGui.QMouseEvent) -> None:  # noqa: N802
+        if not self.hasFocus():
+            self.setFocus(Qt.FocusReason.MouseFocusReason)  # click focus, as a widget's
         xy = (ev.position().x(), ev.position().y())
         self._last_xy = xy
         alt = bool(ev.modifiers() & Qt.KeyboardModifier.AltModifier)
@@ -581,10 +637,6 @@ class SkeletonView(gl.GLViewWidget):
             self._hover = joint
             self._update_hover()
             self.update()
-
-    def leaveEvent(self, ev: QtCore.QEvent) -> None:  # noqa: N802
-        self._set_hover(-1)
-        super().leaveEvent(ev)
 
     def _navigate(self, dx: float, dy: float) -> None:
         self._keep_framed = False
@@ -721,14 +773,60 @@ class SkeletonView(gl.GLViewWidget):
         self._axis_keys.clear()  # a key released elsewhere must not stick
         super().focusOutEvent(ev)
 
-    def changeEvent(self, ev: QtCore.QEvent) -> None:  # noqa: N802
-        if ev.type() == QtCore.QEvent.Type.DevicePixelRatioChange:
+    def event(self, ev: QtCore.QEvent) -> bool:
+        t = ev.type()
+        if t == QtCore.QEvent.Type.Leave:
+            self._set_hover(-1)
+        elif t == QtCore.QEvent.Type.DevicePixelRatioChange:
             self._layers.set_pixel_ratio(self.devicePixelRatioF())
-        super().changeEvent(ev)
+        elif t in _DRAG_EVENTS:
+            return self._pass_drag(ev)
+        return super().event(ev)
+
+    # --------------------------------------------------------------- drops
+    def _pass_drag(self, ev: QtCore.QEvent) -> bool:
+        """A drag over the view (or a drop on it) as if over its widget: handed to the nearest
+        widget holding the view that accepts drops, at the same place; refused with none. (The
+        container itself accepts drops only to hand them to this window: Qt's window
+        container forwards every drag over it to the embedded window, where they would stop.)"""
+        target = self.widget.parentWidget()
+        while target is not None and not target.acceptDrops():
+            target = target.parentWidget()
+        if target is None:
+            ev.ignore()
+            return True
+        if ev.type() == QtCore.QEvent.Type.DragLeave:
+            QtWidgets.QApplication.sendEvent(target, QtGui.QDragLeaveEvent())
+            return True
+        pos = QtCore.QPointF(self.widget.mapTo(target, ev.position().toPoint()))
+        kind = _DRAG_EVENTS[ev.type()]
+        passed = kind(pos, ev.possibleActions(), ev.mimeData(), ev.buttons(), ev.modifiers())
+        QtWidgets.QApplication.sendEvent(target, passed)
+        ev.setDropAction(passed.dropAction())
+        ev.setAccepted(passed.isAccepted())
+        return True
 
 
-def paint_label(widget: QtWidgets.QWidget, xy: np.ndarray, text: str) -> None:
-    """`text` in a small dark box just above and right of widget pixel `xy`."""
+def grab_window(window: QtWidgets.QWidget, view: SkeletonView) -> QtGui.QPixmap:
+    """What `window` shows, `view` included: `QWidget.grab()` leaves a native GL window blank,
+    so the view's framebuffer is drawn in where its widget is."""
+    pixmap = window.grab()
+    picture = view.grabFramebuffer()
+    if picture.isNull():
+        return pixmap
+    at = view.widget.mapTo(window, QtCore.QPoint(0, 0))
+    painter = QtGui.QPainter(pixmap)
+    try:
+        painter.drawImage(
+            QtCore.QRectF(QtCore.QPointF(at), QtCore.QSizeF(view.widget.size())), picture
+        )
+    finally:
+        painter.end()
+    return pixmap
+
+
+def paint_label(widget: QtGui.QPaintDevice, xy: np.ndarray, text: str) -> None:
+    """`text` in a small dark box just above and right of pixel `xy` of `widget` (a view)."""
     painter = QtGui.QPainter(widget)
     try:
         painter.setRenderHint(QtGui.QPainter.RenderHint.Antialiasing)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 import pyqtgraph.opengl as gl
+from pyqtgraph.opengl.GLViewWidget import GLViewMixin
 
 from defmove_gui import colors
 from defmove_gui.viewport.items import DiscItem, RingItem
@@ -34,7 +35,7 @@ def _f32(a) -> np.ndarray:
 class V2Layers:
     """The GL items of aims and centres of mass (drawn over the skeleton, like handles)."""
 
-    def __init__(self, view: gl.GLViewWidget, glOptions) -> None:
+    def __init__(self, view: GLViewMixin, glOptions) -> None:
         def add(item):
             item.setDepthValue(len(view.items))
             view.addItem(item)

@@ -149,6 +149,20 @@ def undo_all(qtbot, w, steps: int, start: ConstraintSet) -> None:
     wait_solved(qtbot, w)
 
 
+def show_view(qtbot, width: int, height: int):
+    """A SkeletonView alone in its widget, `width` x `height`, shown and its GL window exposed
+    (a native child window: it is mapped after the widget), closed at the end of the test."""
+    from defmove_gui.viewport.skeleton_view import SkeletonView
+
+    v = SkeletonView()
+    qtbot.addWidget(v.widget)
+    v.widget.resize(width, height)
+    v.widget.show()
+    qtbot.waitExposed(v.widget)
+    qtbot.waitUntil(lambda: v.isExposed() and (v.width(), v.height()) == (width, height))
+    return v
+
+
 def mouse(widget, kind: str, xy, button=None, buttons=None, mods=None) -> None:
     """Send one real mouse event at widget pixel `xy` ("press", "move", "release", "double");
     QTest's mouseMove does not carry held buttons, so drags are built from these."""

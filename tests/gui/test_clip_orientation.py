@@ -141,7 +141,9 @@ def test_detection_warnings_show_in_a_dismissable_bar(make_window, qtbot, clip_p
     assert bar.isVisible()
     warnings = [t for t in bar.texts() if "Frames" in t]
     assert len(warnings) == 1 and warnings[0].startswith("short count.bvh: ")
+    # right above the view, as wide as it (the view is a native window: nothing can lie on it)
     assert bar.geometry().top() == 0 and bar.width() == w.view.width()
+    qtbot.waitUntil(lambda: bar.geometry().bottom() < w.view.widget.geometry().top())
     notice = next(n for n in bar.notices if "Frames" in n.text)
     (fix,) = notice.buttons  # opens the up axis and units menu, where the fix is
     assert fix.text() == "Up axis and units…"

@@ -19,7 +19,7 @@ from defmove_gui.viewport.skeleton_view import GoalMarker, SkeletonView
 from solver.files.bvh import read_bvh
 from solver.kinematics import end_site_positions, forward_kinematics
 from solver.skeleton import Joint, Skeleton
-from tests.gui.conftest import mouse
+from tests.gui.conftest import mouse, show_view
 
 Qt = QtCore.Qt
 W, H = 640, 480
@@ -56,11 +56,7 @@ def stick_figure(up: str = "y") -> tuple[Skeleton, np.ndarray, np.ndarray]:
 
 @pytest.fixture
 def view(qtbot):
-    v = SkeletonView()
-    qtbot.addWidget(v)
-    v.resize(W, H)
-    v.show()
-    qtbot.waitExposed(v)
+    v = show_view(qtbot, W, H)
     sk, p, ends = stick_figure()
     v.set_skeleton(sk, "y", 180.0)
     v.set_pose(p, ends)
@@ -412,14 +408,14 @@ def test_trajectories_are_drawn_original_dim_and_edited_bright(view):
 
 def test_framing_survives_a_resize_until_the_user_moves_the_camera(view, qtbot):
     _, p, _ = stick_figure()
-    view.resize(300, 480)  # narrower: the arms would be cut off without re-framing
-    qtbot.wait(10)
+    view.widget.resize(300, 480)  # narrower: the arms would be cut off without re-framing
+    qtbot.waitUntil(lambda: view.width() == 300)
     px = view.project_clip_points(p)
     assert np.all((px > 0) & (px < (300, 480)))
     nav_drag(view, Qt.MouseButton.RightButton, (30.0, 0.0))
     before = view.project_clip_points(p)
-    view.resize(320, 480)
-    qtbot.wait(10)
+    view.widget.resize(320, 480)
+    qtbot.waitUntil(lambda: view.width() == 320)
     # the user's camera is left alone (only the aspect changed, so the centre stays put)
     assert abs(view.project_clip_points(p)[0, 1] - before[0, 1]) < 1.0
 

@@ -14,12 +14,11 @@ from PySide6.QtWidgets import QApplication
 
 from defmove_gui import colors
 from defmove_gui.viewport import bone_mesh, camera, picking
-from defmove_gui.viewport.skeleton_view import SkeletonView
 from solver.files.bvh import read_bvh
 from solver.kinematics import end_site_positions, forward_kinematics
 from solver.names.hanim import hanim_names
 from tests.conftest import SHARED_BVH
-from tests.gui.conftest import mouse
+from tests.gui.conftest import mouse, show_view
 from tests.gui.test_skeleton_view import frame_rgb, is_bone, stick_figure
 
 FINGERS = SHARED_BVH / "mixamo_style_fingers_freebvh.bvh"
@@ -108,11 +107,7 @@ def test_fit_to_view_fills_the_height_at_any_camera_angle():
 
 @pytest.fixture
 def view(qtbot):
-    v = SkeletonView()
-    qtbot.addWidget(v)
-    v.resize(640, 480)
-    v.show()
-    qtbot.waitExposed(v)
+    v = show_view(qtbot, 640, 480)
     sk, p, ends = stick_figure()
     v.set_skeleton(sk, "y", 180.0)
     v.set_pose(p, ends)
@@ -182,11 +177,7 @@ def hand_view(qtbot, request):
     690 x 460 view (the size the issue reported picking a thumb for the wrist at)."""
     clip = read_bvh(SHARED_BVH / request.param)
     sk = clip.skeleton
-    v = SkeletonView()
-    qtbot.addWidget(v)
-    v.resize(690, 460)
-    v.show()
-    qtbot.waitExposed(v)
+    v = show_view(qtbot, 690, 460)
     from solver.files.units import clip_units
 
     units = clip_units(clip)
