@@ -190,13 +190,34 @@ def mouse(widget, kind: str, xy, button=None, buttons=None, mods=None) -> None:
     QApplication.sendEvent(widget, ev)
 
 
+def _paced_moves():
+    """Call after each move of a drag: runs the event loop and keeps the moves at most
+    pyqtgraph's `mouseRateLimit` a second (100), as a hand makes them. pyqtgraph's plots drop
+    moves that come sooner than that after the last one, so a drag sent faster (an event loop
+    with little to draw) would never start on the timeline."""
+    import time
+
+    import pyqtgraph as pg
+
+    gap = 1.0 / max(float(pg.getConfigOption("mouseRateLimit")), 1.0) + 0.001
+    last = time.perf_counter()
+    while True:
+        QApplication.processEvents()
+        while time.perf_counter() - last < gap:
+            QApplication.processEvents()
+            time.sleep(0.001)
+        last = time.perf_counter()
+        yield
+
+
 def drag(widget, start, end, steps: int = 6) -> None:
     """Press at `start`, move in `steps` to `end` with the left button held, release."""
     start, end = np.asarray(start, float), np.asarray(end, float)
     mouse(widget, "press", start)
+    pace = _paced_moves()
     for s in range(1, steps + 1):
         mouse(widget, "move", start + (end - start) * s / steps)
-        QApplication.processEvents()
+        next(pace)
     mouse(widget, "release", end)
     QApplication.processEvents()
 
@@ -206,9 +227,10 @@ def start_drag(widget, start, step, steps: int = 4) -> None:
     left in progress, to be finished or cancelled by the test)."""
     start = np.asarray(start, float)
     mouse(widget, "press", start)
+    pace = _paced_moves()
     for s in range(1, steps + 1):
         mouse(widget, "move", start + np.asarray(step, float) * s)
-        QApplication.processEvents()
+        next(pace)
 
 
 def press_escape(qtbot, window, widget) -> None:
