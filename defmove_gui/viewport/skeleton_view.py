@@ -1,9 +1,10 @@
 """The 3D view of the editor: the edited skeleton, its ghost, effectors, goals and trajectories.
 
-`SkeletonView` is a pyqtgraph `GLViewWidget` with one batched GL item per role (bones, joints,
-ghost, goal markers, ...), each fed an (N, 3) float32 array, never one item per bone. Everything
-passed in is in clip/world coordinates and clip units; the view turns Z-up or Y-up clips upright
-for display itself (`camera.display_rotation`) and undoes that in every position it reports.
+`SkeletonView` is a pyqtgraph GL view (a native GL window: see below) with one batched GL item
+per role (bones, joints, ghost, goal markers, ...), each fed an (N, 3) float32 array, never one
+item per bone. Everything passed in is in clip/world coordinates and clip units; the view turns
+Z-up or Y-up clips upright for display itself (`camera.display_rotation`) and undoes that in
+every position it reports.
 
 Mouse (Maya conventions, plus right-drag orbit for laptop users): left selects a goal marker,
 an effector or a joint and drags goals; Alt+left or right orbits; middle or Alt+middle pans;
@@ -61,7 +62,7 @@ Qt = QtCore.Qt
 PICK_RADIUS_PX = 9.0  # beyond a joint's drawn sphere: how far off a click may land
 FRAME_FILL = 0.8  # F: the character's share of the view's height
 # During a goal drag a move's repaint waits up to this long for the pose the move asks for: the
-# preview thread solves the frame in a few ms, while a frame of this view takes about 25 ms
+# preview thread solves the frame in a few ms, while a frame of this view takes about 20 ms
 # under software GL, so painting the moved marker at once put the new pose a frame later.
 POSE_WAIT_MS = 15
 _DRAG_EVENTS = {  # a drag over the view's window, handed to the widgets (`_pass_drag`)
