@@ -61,8 +61,9 @@ class Clip:
 
 
 def _owned_readonly(a) -> bool:
-    """True for a float64 array that owns its data and is read-only: nobody can change it, so
-    a clip may hold it uncopied (the solver's results; another clip's channels)."""
+    """True for a float64 array that owns its data and is read-only: whoever made it so has
+    handed it over (the solver's results; another clip's channels), and a clip may hold it
+    uncopied."""
     return (
         isinstance(a, np.ndarray)
         and a.dtype == np.float64

@@ -13,6 +13,8 @@ from functools import cached_property
 
 import numpy as np
 
+from solver.readonly import readonly
+
 ROTATION_CHANNELS = ("Xrotation", "Yrotation", "Zrotation")
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
 CHANNEL_NAMES = POSITION_CHANNELS + ROTATION_CHANNELS
@@ -31,11 +33,6 @@ class Joint:
     offset: tuple[float, float, float]
     channels: tuple[str, ...] = ()
     end_sites: tuple[tuple[float, float, float], ...] = ()
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True, eq=False)
@@ -106,15 +103,15 @@ class Skeleton:
         set_ = object.__setattr__
         set_(self, "joints", joints)
         set_(self, "names", names)
-        set_(self, "parents", _frozen(parents))
-        set_(self, "offsets", _frozen(np.array([j.offset for j in joints], dtype=float)))
-        set_(self, "channel_start", _frozen(np.array(starts, dtype=np.int64)))
-        set_(self, "channel_joint", _frozen(np.array(ch_joint, dtype=np.int64)))
-        set_(self, "channel_is_rotation", _frozen(np.array(ch_rot, dtype=bool)))
-        set_(self, "channel_axis", _frozen(np.array(ch_axis, dtype=np.int64)))
+        set_(self, "parents", readonly(parents))
+        set_(self, "offsets", readonly(np.array([j.offset for j in joints], dtype=float)))
+        set_(self, "channel_start", readonly(np.array(starts, dtype=np.int64)))
+        set_(self, "channel_joint", readonly(np.array(ch_joint, dtype=np.int64)))
+        set_(self, "channel_is_rotation", readonly(np.array(ch_rot, dtype=bool)))
+        set_(self, "channel_axis", readonly(np.array(ch_axis, dtype=np.int64)))
         set_(self, "rotation_order", tuple(orders))
         set_(self, "rotation_columns", tuple(rot_cols))
-        set_(self, "position_columns", _frozen(pos_cols))
+        set_(self, "position_columns", readonly(pos_cols))
 
     @cached_property
     def lineage(self) -> np.ndarray:
@@ -125,7 +122,7 @@ class Skeleton:
             if parent >= 0:
                 out[j] = out[parent]
             out[j, j] = True
-        return _frozen(out)
+        return readonly(out)
 
     @cached_property
     def rotation_slots(self) -> tuple[np.ndarray, np.ndarray]:
@@ -138,7 +135,7 @@ class Skeleton:
         ):
             for slot, (letter, col) in enumerate(zip(order, columns, strict=True)):
                 cols[j, slot], axes[j, slot] = col, "XYZ".index(letter)
-        return _frozen(cols), _frozen(axes)
+        return readonly(cols), readonly(axes)
 
     # ----------------------------------------------------------------- sizes and lookups
     @property

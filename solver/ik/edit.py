@@ -35,6 +35,7 @@ from scipy.ndimage import gaussian_filter1d
 
 from solver.clip import Clip
 from solver.errors import SolveCancelledError
+from solver.readonly import readonly
 from solver.sets.model import BoundSet
 
 from . import kernels
@@ -76,12 +77,6 @@ class EditResult:
     iterations: np.ndarray
     solved: np.ndarray
     solve_seconds: float
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    """`a`, read-only: a result array handed to a Clip, which then needs no copy of it."""
-    a.setflags(write=False)
-    return a
 
 
 def default_threads() -> int:
@@ -241,7 +236,10 @@ class PreparedEdit:
 
         def result() -> EditResult:
             seconds = time.perf_counter() - t_start
-            return EditResult(clip.with_channels(_frozen(out)), errors, iterations, solved, seconds)
+            # read-only and owned: the Clip keeps `out` without copying it
+            return EditResult(
+                clip.with_channels(readonly(out)), errors, iterations, solved, seconds
+            )
 
         if total == 0:
             if progress is not None:

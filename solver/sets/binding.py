@@ -52,6 +52,7 @@ from solver.files.units import UNIT_METRES, figure_reach
 from solver.files.units import clip_units as detect_clip_units
 from solver.names.hanim import canonical_hanim, hanim_names, normalize_name, resolve_joint
 from solver.names.masses import Segments, default_segments, override_segments
+from solver.readonly import readonly
 from solver.sets.io import check_constraint_set, json_path
 from solver.sets.model import (
     BoundConstraint,
@@ -65,11 +66,6 @@ from solver.skeleton import Skeleton
 Parts = Sequence[str | int]
 
 log = logging.getLogger(__name__)
-
-
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a.setflags(write=False)
-    return a
 
 
 def _resolve(skel: Skeleton, name: str, path: str | None, parts: Parts) -> int:
@@ -248,11 +244,11 @@ def _bind_constraint(
         if g.frame != "world":
             frame = resolve(g.frame, path, [*base, "goals", k, "frame"])
         if g.kind in ("orientation", "turn"):
-            value = _readonly(_normalised(g.value))
+            value = readonly(_normalised(g.value))
         else:
             field = "target" if g.kind == "position" else "offset"
             _check_length(g.value, factor, bound, units, path, [*base, "goals", k, field])
-            value = _readonly(np.asarray(g.value, dtype=float) * factor)
+            value = readonly(np.asarray(g.value, dtype=float) * factor)
         goals.append(BoundGoal(g.kind, value, tuple(float(t) for t in g.timing), frame))
     offset = np.zeros(3) if task in ("orientation", "com") else np.asarray(c.offset) * factor
     extra: dict = {}
@@ -260,7 +256,7 @@ def _bind_constraint(
         rows = np.eye(3)
     elif task == "aim":
         rows = np.zeros((2, 3))
-        extra["aim_axis"] = _readonly(_normalised(c.direction or ()))
+        extra["aim_axis"] = readonly(_normalised(c.direction or ()))
     else:
         rows = constraint_rows(c.constrain, c.direction)
     if task == "com":
@@ -276,9 +272,9 @@ def _bind_constraint(
         name=c.name,
         priority=c.priority,
         effector=effector,
-        offset=_readonly(np.asarray(offset, dtype=float)),
+        offset=readonly(np.asarray(offset, dtype=float)),
         recruit_joints=recruit_joints,
-        rows=_readonly(rows),
+        rows=readonly(rows),
         hold_when_inactive=c.hold_when_inactive,
         goals=tuple(goals),
         task=task,

@@ -25,6 +25,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from solver.kinematics import Pose, point_in_joint, to_joint_frame
+from solver.readonly import readonly
 from solver.sets.model import BoundConstraint, BoundSet
 
 WORLD = -1
@@ -104,11 +105,6 @@ class GoalTrack:
         )
 
 
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a.setflags(write=False)
-    return a
-
-
 def _activities(constraint: BoundConstraint, times: np.ndarray) -> tuple[np.ndarray, ...]:
     """(a (G, F) activities, S (F,) their sum, constrained (F,), goal_active (F,)) of
     `constraint`'s goals at `times` (F,): constrained where S > 0 or hold_when_inactive, or on
@@ -136,8 +132,8 @@ def goal_track(constraint: BoundConstraint, times: np.ndarray, original_pose: Po
     a, S, constrained, active = _activities(constraint, times)  # a (n, F)
     if not constraint.goals:
         # The implicit goal: hold the original trajectory everywhere.
-        term = GoalTerm(WORLD, _readonly(np.ones(F)), _readonly(p0))
-        return GoalTrack(_readonly(constrained), _readonly(active), (term,))
+        term = GoalTerm(WORLD, readonly(np.ones(F)), readonly(p0))
+        return GoalTrack(readonly(constrained), readonly(active), (term,))
 
     a_norm = a / np.maximum(1.0, S)  # ã_i
     keep = np.maximum(0.0, 1.0 - S)  # 1 - sum ã: weight left to the original trajectory
@@ -169,8 +165,8 @@ def goal_track(constraint: BoundConstraint, times: np.ndarray, original_pose: Po
         # frame) keeps it finite and smooth.
         fallback = p0 if frame == WORLD else to_joint_frame(original_pose, frame, p0)
         local = np.where(w[:, None] > 0, moment[frame] / np.where(w > 0, w, 1.0)[:, None], fallback)
-        terms.append(GoalTerm(frame, _readonly(w), _readonly(local)))
-    return GoalTrack(_readonly(constrained), _readonly(active), tuple(terms))
+        terms.append(GoalTerm(frame, readonly(w), readonly(local)))
+    return GoalTrack(readonly(constrained), readonly(active), tuple(terms))
 
 
 def effector_trajectory(constraint: BoundConstraint, pose: Pose) -> np.ndarray:
@@ -256,7 +252,7 @@ def orientation_track(
     rotations = np.array([g.value for g in constraint.goals], dtype=float).reshape(-1, 4)
     target = orientation_blend(q0, kinds, rotations, a)
     return OrientationTrack(
-        _readonly(constrained), _readonly(active), frame, _readonly(np.ascontiguousarray(target))
+        readonly(constrained), readonly(active), frame, readonly(np.ascontiguousarray(target))
     )
 
 
@@ -285,12 +281,12 @@ def aim_track(constraint: BoundConstraint, times: np.ndarray, original_pose: Pos
     terms = tuple(
         GoalTerm(
             g.frame,
-            _readonly(np.ascontiguousarray(share[i])),
-            _readonly(np.ascontiguousarray(np.broadcast_to(np.asarray(g.value, float), (F, 3)))),
+            readonly(np.ascontiguousarray(share[i])),
+            readonly(np.ascontiguousarray(np.broadcast_to(np.asarray(g.value, float), (F, 3)))),
         )
         for i, g in enumerate(constraint.goals)
     )
-    return AimTrack(_readonly(constrained), _readonly(active), _readonly(d0), terms)
+    return AimTrack(readonly(constrained), readonly(active), readonly(d0), terms)
 
 
 def instantaneous_goal(track: GoalTrack, pose: Pose) -> np.ndarray:
