@@ -88,6 +88,16 @@ def set_refused(text: str, where: str, *words: str) -> ConstraintSetError:
     return err
 
 
+def set_budget(text: str) -> float:
+    """Seconds a set's parse may take: "a few seconds" (SECONDS), or on a machine shown to be
+    loaded, 25 times what `json.loads` takes on the same text in the same moment. Parsing is one
+    `json.loads` and one walk of the tree (4-11 times it, measured); a quadratic walk, the bug
+    these tests guard against, takes hundreds of times it on 50,000 entries."""
+    t0 = time.perf_counter()
+    json.loads(text)
+    return max(SECONDS, 25 * (time.perf_counter() - t0))
+
+
 def timed(fn, *args):
     t0 = time.perf_counter()
     try:
@@ -371,14 +381,16 @@ def _limits_doc(n: int, channel: str = "Xrotation") -> str:
 
 def test_50000_joint_limits_validate_in_linear_time():
     # `defmove validate` took 48 s on 50,000 unknown joints; the error order was quadratic.
-    seconds, err = timed(parse_constraint_set, _limits_doc(50_000, "Qrotation"), "set.json")
-    assert isinstance(err, ConstraintSetError) and seconds < SECONDS
+    text = _limits_doc(50_000, "Qrotation")
+    seconds, err = timed(parse_constraint_set, text, "set.json")
+    assert isinstance(err, ConstraintSetError) and seconds < set_budget(text)
     assert err.json_path == "joint_limits.unknown0.Qrotation"
-    seconds, err = timed(parse_constraint_set, _limits_doc(50_000), "set.json")
-    assert err is None and seconds < SECONDS
-    cset = parse_constraint_set(_limits_doc(50_000), "set.json")
+    text = _limits_doc(50_000)
+    seconds, err = timed(parse_constraint_set, text, "set.json")
+    assert err is None and seconds < set_budget(text)
+    cset = parse_constraint_set(text, "set.json")
     seconds, err = timed(bind_constraint_set, cset, read_bvh(DEMO))
-    assert isinstance(err, ConstraintSetError) and seconds < SECONDS
+    assert isinstance(err, ConstraintSetError) and seconds < set_budget(text)
     assert err.json_path == "joint_limits.unknown0" and "unknown joint" in str(err)
 
 
@@ -394,7 +406,7 @@ def test_a_10_megabyte_set_is_handled_within_seconds(bad):
     text = text.replace('"goals":[', '"goals":[' + ",".join(map(json.dumps, goals)) + ",", 1)
     assert len(text) > 9_000_000
     seconds, err = timed(parse_constraint_set, text, "set.json")
-    assert seconds < SECONDS
+    assert seconds < set_budget(text)
     if where is None:
         assert err is None
     else:
