@@ -102,13 +102,13 @@ def forward_kinematics(
 def point_in_joint(pose: Pose, joint: int, offset: np.ndarray) -> np.ndarray:
     """World trajectory (F, 3) of a point fixed in `joint`'s frame at `offset` ((3,) or (F, 3))."""
     offset = np.broadcast_to(np.asarray(offset, dtype=float), (pose.n_frames, 3))
-    return pose.p_world[:, joint] + np.einsum("fab,fb->fa", pose.R_world[:, joint], offset)
+    return pose.p_world[:, joint] + (pose.R_world[:, joint] @ offset[:, :, None])[:, :, 0]
 
 
 def to_joint_frame(pose: Pose, joint: int, points: np.ndarray) -> np.ndarray:
     """World points (F, 3) expressed in `joint`'s frame on each frame -> (F, 3)."""
     d = np.asarray(points, dtype=float) - pose.p_world[:, joint]
-    return np.einsum("fba,fb->fa", pose.R_world[:, joint], d)
+    return (d[:, None, :] @ pose.R_world[:, joint])[:, 0, :]  # Rᵀ d, row by row
 
 
 def end_site_positions(skeleton: Skeleton, pose: Pose) -> tuple[np.ndarray, np.ndarray]:

@@ -46,7 +46,9 @@ class Skeleton:
     - `channel_joint` (C,) joint of each column, `channel_is_rotation` (C,) bool,
       `channel_axis` (C,) 0/1/2 for X/Y/Z;
     - `rotation_order[j]` e.g. "ZXY", `rotation_columns[j]` its columns in that order;
-    - `position_columns[j]` (3,) column of X/Y/Z position or -1 where the joint has none.
+    - `position_columns[j]` (3,) column of X/Y/Z position or -1 where the joint has none;
+    - `rotation_slots`: each joint's rotation slots in its channel order, the column (J, 3), -1
+      where the joint has fewer rotation channels, and the axis 0/1/2 (J, 3) (0 there).
     """
 
     joints: tuple[Joint, ...]
@@ -60,6 +62,7 @@ class Skeleton:
     rotation_order: tuple[str, ...] = field(init=False)
     rotation_columns: tuple[tuple[int, ...], ...] = field(init=False)
     position_columns: np.ndarray = field(init=False)
+    rotation_slots: tuple[np.ndarray, np.ndarray] = field(init=False)
 
     def __init__(self, joints: Sequence[Joint]):
         joints = tuple(joints)
@@ -75,7 +78,7 @@ class Skeleton:
                 raise ValueError(f"joint {names[i]!r}: parent {p} is not an earlier joint")
         starts = [0]
         ch_joint, ch_rot, ch_axis = [], [], []
-        orders, rot_cols = [], []
+        orders, rot_cols, slot_cols, slot_axes = [], [], [], []
         pos_cols = np.full((len(joints), 3), -1, dtype=np.int64)
         for i, j in enumerate(joints):
             order, cols = "", []
@@ -100,6 +103,8 @@ class Skeleton:
             starts.append(starts[-1] + len(j.channels))
             orders.append(order)
             rot_cols.append(tuple(cols))
+            slot_cols.append([*cols, -1, -1, -1][:3])
+            slot_axes.append([*("XYZ".index(a) for a in order), 0, 0, 0][:3])
         set_ = object.__setattr__
         set_(self, "joints", joints)
         set_(self, "names", names)
@@ -112,6 +117,8 @@ class Skeleton:
         set_(self, "rotation_order", tuple(orders))
         set_(self, "rotation_columns", tuple(rot_cols))
         set_(self, "position_columns", readonly(pos_cols))
+        slots = np.array(slot_cols, dtype=np.int64), np.array(slot_axes, dtype=np.int64)
+        set_(self, "rotation_slots", (readonly(slots[0]), readonly(slots[1])))
 
     @cached_property
     def lineage(self) -> np.ndarray:
@@ -123,19 +130,6 @@ class Skeleton:
                 out[j] = out[parent]
             out[j, j] = True
         return readonly(out)
-
-    @cached_property
-    def rotation_slots(self) -> tuple[np.ndarray, np.ndarray]:
-        """Each joint's rotation slots in its channel order, read-only: the column (J, 3), -1
-        where the joint has fewer rotation channels, and the axis 0/1/2 (J, 3) (0 there)."""
-        cols = np.full((self.n_joints, 3), -1, dtype=np.int64)
-        axes = np.zeros((self.n_joints, 3), dtype=np.int64)
-        for j, (order, columns) in enumerate(
-            zip(self.rotation_order, self.rotation_columns, strict=True)
-        ):
-            for slot, (letter, col) in enumerate(zip(order, columns, strict=True)):
-                cols[j, slot], axes[j, slot] = col, "XYZ".index(letter)
-        return readonly(cols), readonly(axes)
 
     # ----------------------------------------------------------------- sizes and lookups
     @property

@@ -26,7 +26,7 @@ from scipy.spatial.transform import Rotation
 from solver.clip import Clip
 from solver.files.units import skeleton_size
 from solver.kinematics import Pose, chains_mask, forward_kinematics, point_in_joint
-from solver.rotations import AXIS_INDEX, euler_to_matrix
+from solver.rotations import euler_to_matrix
 from solver.sets.goals import WORLD, AimTrack, OrientationTrack, activity, goal_track, goal_tracks
 from solver.sets.model import BoundConstraint, BoundSet
 from solver.skeleton import Skeleton
@@ -183,6 +183,7 @@ class FKPlan:
     moves: np.ndarray
     free_rot: np.ndarray
     free_idx: np.ndarray
+    joint_row: np.ndarray  # (J,) each skeleton joint's row, -1 where not evaluated
 
     @staticmethod
     def build(
@@ -200,30 +201,29 @@ class FKPlan:
         joints = np.flatnonzero(need)  # topological: parents come first
         row = np.full(skeleton.n_joints, -1, dtype=np.int64)
         row[joints] = np.arange(joints.size)
-        M = joints.size
         rot_col, rot_axis = rotation_slots(skeleton, joints, pad)
         parents = skeleton.parents[joints]
-        dof_slot = np.empty(columns.size, dtype=np.int64)
-        for i, (c, a) in enumerate(zip(columns, dof_joint, strict=True)):
-            if is_rot[i]:
-                dof_slot[i] = skeleton.rotation_columns[a].index(int(c))
-            else:
-                dof_slot[i] = 3 + skeleton.channel_axis[c]
-        free_rot = np.zeros(M, dtype=bool)
-        free_idx = np.zeros((M, 3), dtype=np.int64)
-        position = {int(c): i for i, c in enumerate(columns)}
-        for r, j in enumerate(joints):
-            cols = skeleton.rotation_columns[j]
-            if (
-                len(cols) == 3
-                and len(set(skeleton.rotation_order[j])) == 3
-                and all(c in position for c in cols)
-                and not any(c in limited for c in cols)
-            ):
-                free_rot[r] = True
-                for a, c in enumerate(cols):
-                    free_idx[r, a] = position[c]
-                    dof_slot[position[c]] = 6 + a
+        # A rotation unknown's slot is its place in its joint's rotation order (0-2); a root
+        # position unknown's is 3 + its axis.
+        slot_cols = skeleton.rotation_slots[0][dof_joint]  # (n, 3)
+        dof_slot = np.where(
+            is_rot,
+            np.argmax(slot_cols == columns[:, None], axis=1),
+            3 + skeleton.channel_axis[columns],
+        )
+        # Free rows: three rotation channels, all unknowns, none limited (a skeleton's rotation
+        # letters are distinct).
+        position = np.full(pad + 1, -1, dtype=np.int64)  # clip column -> unknown, -1: none
+        position[columns] = np.arange(columns.size)
+        joint_cols = skeleton.rotation_slots[0][joints]  # (M, 3), -1 where fewer
+        free_idx = np.where(joint_cols >= 0, position[joint_cols], -1)
+        free_rot = np.all(free_idx >= 0, axis=1)
+        if limited:
+            is_limited = np.zeros(pad + 1, dtype=bool)
+            is_limited[list(limited)] = True
+            free_rot &= ~is_limited[joint_cols].any(axis=1)
+        free_idx = np.where(free_rot[:, None], free_idx, 0)
+        dof_slot[free_idx[free_rot].ravel()] = np.tile([6, 7, 8], int(free_rot.sum()))
         # moves[r, i]: unknown i's joint is row r's joint or one of its ancestors.
         moves = np.ascontiguousarray(skeleton.lineage[np.ix_(joints, dof_joint)])
         return FKPlan(
@@ -240,13 +240,15 @@ class FKPlan:
             moves=moves,
             free_rot=free_rot,
             free_idx=free_idx,
+            joint_row=row,
         )
 
     def row(self, joint: int) -> int:
-        r = np.flatnonzero(self.joints == joint)
-        if r.size == 0:
+        """The plan's row of `joint` (an index into `joints`); KeyError if it is not evaluated."""
+        r = int(self.joint_row[joint]) if 0 <= joint < self.joint_row.size else -1
+        if r < 0:
             raise KeyError(f"joint {joint} is not evaluated by this plan")
-        return int(r[0])
+        return r
 
     def fk_args(self) -> tuple:
         return (self.parent, self.offset, self.rot_col, self.rot_axis, self.pos_col)
@@ -380,20 +382,20 @@ class Problem:
         free_idx, free_axes, lower, upper."""
         sk = self.clip.skeleton
         plan = self.plan
-        free = np.flatnonzero(plan.free_rot)
-        joints = [int(plan.joints[r]) for r in free]
-        free_cols = np.array([sk.rotation_columns[j] for j in joints], dtype=np.int64)
-        axes = [[AXIS_INDEX[a] for a in sk.rotation_order[j]] for j in joints]
+        slot_cols, slot_axes = sk.rotation_slots
+        free_joints = plan.joints[plan.free_rot]  # free rows have three rotation channels
         lower = np.full(sk.n_channels, -np.inf)
         upper = np.full(sk.n_channels, np.inf)
-        for c, (lo, hi) in self.bound.limits.items():
-            lower[c], upper[c] = lo, hi
+        if self.bound.limits:
+            limited = np.fromiter(self.bound.limits, dtype=np.int64)
+            ranges = np.array(list(self.bound.limits.values()), dtype=float).reshape(-1, 2)
+            lower[limited], upper[limited] = ranges[:, 0], ranges[:, 1]
         return (
             plan.columns,
             np.ascontiguousarray(sk.channel_is_rotation[plan.columns], dtype=np.bool_),
-            free_cols.reshape(-1, 3),
-            np.ascontiguousarray(plan.free_idx[free], dtype=np.int64).reshape(-1, 3),
-            np.array(axes, dtype=np.int64).reshape(-1, 3),
+            np.ascontiguousarray(slot_cols[free_joints]),
+            np.ascontiguousarray(plan.free_idx[plan.free_rot], dtype=np.int64).reshape(-1, 3),
+            np.ascontiguousarray(slot_axes[free_joints]),
             lower,
             upper,
         )
