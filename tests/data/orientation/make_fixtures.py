@@ -145,6 +145,10 @@ def write_clip(
         if name == "Head":
             site = np.asarray(HEAD_TOP, dtype=float) @ to_world.T - rest[j]
             sites = (tuple(float(v) for v in orient[j].T @ site),)
+        # Rounded: a bone-local offset's zero components come out of a matrix product as
+        # ±4e-16 noise whose last digit varies with the BLAS kernel, and the files must reproduce.
+        offset = np.round(offset, 9) + 0.0  # + 0.0: no "-0"
+        sites = tuple(tuple(float(v) for v in np.round(s, 9) + 0.0) for s in sites)
         joints.append(Joint(name, p, tuple(float(v) for v in offset), channels, sites))
         columns.append((p, offset, world_offset))
     rows = []
