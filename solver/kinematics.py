@@ -101,8 +101,10 @@ def forward_kinematics(
 
 def point_in_joint(pose: Pose, joint: int, offset: np.ndarray) -> np.ndarray:
     """World trajectory (F, 3) of a point fixed in `joint`'s frame at `offset` ((3,) or (F, 3))."""
-    offset = np.broadcast_to(np.asarray(offset, dtype=float), (pose.n_frames, 3))
-    return pose.p_world[:, joint] + (pose.R_world[:, joint] @ offset[:, :, None])[:, :, 0]
+    offset = np.asarray(offset, dtype=float)
+    R = pose.R_world[:, joint]
+    turned = R @ offset if offset.ndim == 1 else (R @ offset[:, :, None])[:, :, 0]
+    return pose.p_world[:, joint] + turned
 
 
 def to_joint_frame(pose: Pose, joint: int, points: np.ndarray) -> np.ndarray:

@@ -145,7 +145,7 @@ def goal_track(constraint: BoundConstraint, times: np.ndarray, original_pose: Po
     for i, g in enumerate(constraint.goals):
         p0_local = p0 if g.frame == WORLD else to_joint_frame(original_pose, g.frame, p0)
         value = np.asarray(g.value, dtype=float)
-        G_local = np.broadcast_to(value, (F, 3)) if g.kind == "position" else p0_local + value
+        G_local = value if g.kind == "position" else p0_local + value  # (3,) or (F, 3)
         w_hold = keep * share[i]
         weight.setdefault(g.frame, np.zeros(F))
         moment.setdefault(g.frame, np.zeros((F, 3)))
