@@ -550,7 +550,7 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
     base_values[idx] = solver_values(sk, clamp_limits(clip.channels[idx], bound.limits))
     theta0 = np.zeros((F, plan.columns.size))
     theta0[idx] = np.clip(base_values[idx][:, plan.columns], lower, upper)
-    theta0[:, plan.dof_slot >= 6] = 0.0  # a free row's unknowns: its rotation increment
+    theta0[np.ix_(idx, plan.dof_slot >= 6)] = 0.0  # a free row's unknowns: its increment
     rot = sk.channel_is_rotation[plan.columns]
     vs = np.where(rot, 1.0, st.translation_scale * size)
     step_scale = np.where(rot, 1.0, size) / vs
@@ -667,9 +667,11 @@ def _kind_arrays(bound: BoundSet, tracks, plan: FKPlan, idx, F: int, angle_lengt
     kind_slot = np.full(K, -1, dtype=np.int64)
     n_rot = int(np.sum(kind == kn.KIND_ORIENTATION))
     n_aim = int(np.sum(kind == kn.KIND_AIM))
-    rot_target = np.broadcast_to(np.eye(3), (F, max(1, n_rot), 3, 3)).copy()
+    # Defined on the active frames (the only ones solved), zero elsewhere like the rest.
+    rot_target = np.zeros((F, max(1, n_rot), 3, 3))
+    rot_target[idx] = np.eye(3)
     aim_d0 = np.zeros((F, max(1, n_aim), 3))
-    aim_d0[..., 0] = 1.0
+    aim_d0[idx, :, 0] = 1.0
     n_r = n_a = 0
     for k, (c, t) in enumerate(zip(bound.constraints, tracks, strict=True)):
         if c.task == "com":
