@@ -74,13 +74,7 @@ def pick_nearest(
         return -1
     px, depth = project(p, view, proj, viewport)
     d = np.hypot(px[:, 0] - mouse_xy[0], px[:, 1] - mouse_xy[1])
-    d = np.where(np.isnan(d), np.inf, d)
-    inside = d <= radius_px
-    if not inside.any():
-        return -1
-    tied = inside & (d <= d[inside].min() + 1.0)
-    candidates = np.flatnonzero(tied)
-    return int(candidates[np.argmin(depth[candidates])])
+    return _best_within(d, depth, radius_px, tie=1.0)
 
 
 def pick_sphere(
@@ -113,11 +107,20 @@ def pick_sphere(
     right = _as_matrix(view, "view")[0, :3]
     edge, _ = project(c + r[:, None] * right[None, :], view, proj, viewport)
     r_px = np.hypot(edge[:, 0] - px[:, 0], edge[:, 1] - px[:, 1])
-    score = np.where(np.isnan(d) | np.isnan(r_px), np.inf, d - np.nan_to_num(r_px))
-    inside = score <= slack_px
+    return _best_within(d - r_px, depth, slack_px, tie=0.25)  # NaN (behind the camera): never
+
+
+def _best_within(score: np.ndarray, depth: np.ndarray, limit: float, tie: float) -> int:
+    """Index of the lowest `score` (N,) if it is at most `limit`, else -1; a NaN score never wins.
+
+    Scores within `tie` of the lowest count as equal, and of those the one with the least window
+    `depth` (N,) wins: what is drawn in front is what the user clicked.
+    """
+    score = np.where(np.isnan(score), np.inf, score)
+    inside = score <= limit
     if not inside.any():
         return -1
-    tied = inside & (score <= score[inside].min() + 0.25)
+    tied = inside & (score <= score[inside].min() + tie)
     candidates = np.flatnonzero(tied)
     return int(candidates[np.argmin(depth[candidates])])
 
