@@ -29,7 +29,18 @@ from solver.skeleton import Joint, Skeleton
 HERE = Path(__file__).resolve().parent
 FRAMES, FRAME_TIME = 24, 1 / 30
 
-Bone = tuple[str, str | None, tuple[float, float, float]]  # (name, parent, world rest position)
+Point = tuple[float, float, float]
+Bone = tuple[str, str | None, Point]  # (name, parent, world rest position)
+
+
+def chain(parent: str | None, names: tuple[str, ...], points: list[Point]) -> list[Bone]:
+    """The joints `names` at `points`, each the child of the one before it, the first `parent`'s
+    (a spine, a limb: its parents need not be written out)."""
+    out = []
+    for name, p in zip(names, points, strict=True):
+        out.append((name, parent, p))
+        parent = name
+    return out
 
 
 def both_sides(*left_limbs: list[Bone]) -> list[Bone]:
@@ -47,25 +58,22 @@ def both_sides(*left_limbs: list[Bone]) -> list[Bone]:
 
 # (name, parent, world rest position in cm, Y-up), a standing figure 175 cm tall, arms in a T.
 BODY = [
-    ("Hips", None, (0, 95, 0)),
-    ("Spine", "Hips", (0, 105, 0)),
-    ("Spine1", "Spine", (0, 117, 0)),
-    ("Spine2", "Spine1", (0, 130, 0)),
-    ("Neck", "Spine2", (0, 145, 0)),
-    ("Head", "Neck", (0, 155, 0)),
+    *chain(
+        None,
+        ("Hips", "Spine", "Spine1", "Spine2", "Neck", "Head"),
+        [(0, 95, 0), (0, 105, 0), (0, 117, 0), (0, 130, 0), (0, 145, 0), (0, 155, 0)],
+    ),
     *both_sides(
-        [
-            ("LeftShoulder", "Spine2", (5, 140, 0)),
-            ("LeftArm", "LeftShoulder", (18, 140, 0)),
-            ("LeftForeArm", "LeftArm", (46, 140, 0)),
-            ("LeftHand", "LeftForeArm", (72, 140, 0)),
-        ],
-        [
-            ("LeftUpLeg", "Hips", (9, 90, 0)),
-            ("LeftLeg", "LeftUpLeg", (9, 50, 0)),
-            ("LeftFoot", "LeftLeg", (9, 9, 0)),
-            ("LeftToeBase", "LeftFoot", (9, 2, 12)),
-        ],
+        chain(
+            "Spine2",
+            ("LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand"),
+            [(5, 140, 0), (18, 140, 0), (46, 140, 0), (72, 140, 0)],
+        ),
+        chain(
+            "Hips",
+            ("LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase"),
+            [(9, 90, 0), (9, 50, 0), (9, 9, 0), (9, 2, 12)],
+        ),
     ),
 ]
 HEAD_TOP = (0, 175, 2)
@@ -79,11 +87,12 @@ def fingers() -> list[Bone]:
     """38 finger joints: a thumb of 3 and four fingers of 4 on each hand."""
     left = []
     for f, (name, n, z) in enumerate(FINGERS):
-        parent = "LeftHand"
-        for k in range(1, n + 1):
-            x = 72 + 4 + 2.5 * k if f else 72 + 2 + 2 * k
-            left.append((f"LeftHand{name}{k}", parent, (x, 140 - (1 if f else 2), z)))
-            parent = f"LeftHand{name}{k}"
+        joints = range(1, n + 1)
+        left += chain(
+            "LeftHand",
+            tuple(f"LeftHand{name}{k}" for k in joints),
+            [(72 + 4 + 2.5 * k if f else 72 + 2 + 2 * k, 140 - (1 if f else 2), z) for k in joints],
+        )
     return both_sides(left)
 
 
