@@ -267,6 +267,13 @@ def _goal_refused(i: int, field: str, words: str, **goal):
     return (lambda d: _goal(d, i, **goal), f"constraints[{i}].goals[0].{field}", words)
 
 
+def _kind_refused(i: int, constrain: str, kind: str, **value):
+    """A refusal: constraint i (a `constrain` one) given a first goal of a `kind` it cannot take,
+    refused at that goal's kind by a message that names both."""
+    words = f"{kind} goal cannot drive an {constrain} constraint"
+    return _goal_refused(i, "kind", words, kind=kind, **value)
+
+
 def _constraint_refused(i: int, where: str, words: str, **fields):
     """A refusal (edit, JSON path, words of the message): constraint i given `fields`, refused at
     `where` in it."""
@@ -306,23 +313,11 @@ REFUSALS = {
     "orientation goal on the centre of mass": _goal_refused(
         3, "kind", "centre of mass", kind="orientation", rotation=[0, 0, 0, 1]
     ),
-    "position goal on an orientation": _goal_refused(
-        1,
-        "kind",
-        "position goal cannot drive an orientation constraint",
-        kind="position",
-        target=[0, 1, 0],
+    "position goal on an orientation": _kind_refused(
+        1, "orientation", "position", target=[0, 1, 0]
     ),
-    "offset goal on an orientation": _goal_refused(
-        1,
-        "kind",
-        "offset goal cannot drive an orientation constraint",
-        kind="offset",
-        offset=[0, 1, 0],
-    ),
-    "offset goal on an aim": _goal_refused(
-        2, "kind", "offset goal cannot drive an aim", kind="offset", offset=[0, 1, 0]
-    ),
+    "offset goal on an orientation": _kind_refused(1, "orientation", "offset", offset=[0, 1, 0]),
+    "offset goal on an aim": _kind_refused(2, "aim", "offset", offset=[0, 1, 0]),
     "quaternion too long": _goal_refused(
         1, "rotation", "norm 1.0011", kind="orientation", rotation=[0, 0, 0, 1.0011]
     ),
