@@ -7,13 +7,10 @@ from PySide6.QtCore import QSignalBlocker
 from PySide6.QtWidgets import (
     QCheckBox,
     QComboBox,
-    QFormLayout,
-    QGroupBox,
     QHBoxLayout,
     QLabel,
     QLineEdit,
     QSpinBox,
-    QVBoxLayout,
     QWidget,
 )
 
@@ -22,7 +19,7 @@ from defmove_gui.commands import CONSTRAINT_KINDS, constraint_kind
 from defmove_gui.document import Document
 from defmove_gui.first_edit import goals_framed_in_own_chain
 from defmove_gui.widgets.add_kind_buttons import AddKindButtons
-from defmove_gui.widgets.inspector_parts import choice, hint
+from defmove_gui.widgets.inspector_parts import Inspector, choice, hint
 from defmove_gui.widgets.vector_field import VectorField
 from solver.names.limbs import limb_recruit
 from solver.sets.model import Constraint
@@ -34,21 +31,14 @@ EMPTY_HINT = (
 )
 
 
-class ConstraintInspector(QGroupBox):
+class ConstraintInspector(Inspector):
     """Fields of `doc`'s selected constraint (a hint instead when none is selected)."""
 
     def __init__(self, doc: Document, actions: EditActions, parent: QWidget | None = None):
-        super().__init__("Constraint", parent)
-        self.doc, self.actions = doc, actions
-        outer = QVBoxLayout(self)
+        super().__init__("Constraint", doc, actions, parent)
         self.add_buttons = AddKindButtons(doc, actions, self)  # v2: add any kind
-        outer.addWidget(self.add_buttons)
-        self.empty_hint = hint(EMPTY_HINT, self)
-        outer.addWidget(self.empty_hint)
-        self.fields = QWidget(self)
-        outer.addWidget(self.fields)
-        form = QFormLayout(self.fields)
-        form.setContentsMargins(0, 0, 0, 0)
+        self.column.addWidget(self.add_buttons)
+        form = self.hint_and_fields(EMPTY_HINT)
         self.name_edit = QLineEdit(self)
         self.name_edit.setToolTip("A name for this constraint, unique in the set")
         self.name_edit.editingFinished.connect(self._name_edited)

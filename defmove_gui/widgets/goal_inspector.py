@@ -10,18 +10,16 @@ from PySide6.QtWidgets import (
     QDoubleSpinBox,
     QFormLayout,
     QGridLayout,
-    QGroupBox,
     QHBoxLayout,
     QLabel,
     QListWidget,
     QPushButton,
-    QVBoxLayout,
     QWidget,
 )
 
 from defmove_gui.actions import EditActions
 from defmove_gui.document import Document
-from defmove_gui.widgets.inspector_parts import HINT_STYLE, button, hint
+from defmove_gui.widgets.inspector_parts import HINT_STYLE, Inspector, button
 from defmove_gui.widgets.rotation_field import RotationField
 from defmove_gui.widgets.vector_field import VectorField
 
@@ -39,17 +37,15 @@ NO_GOAL_HINT = (
 )
 
 
-class GoalInspector(QGroupBox):
+class GoalInspector(Inspector):
     """The selected constraint's goal list and the selected goal's fields."""
 
     def __init__(self, doc: Document, actions: EditActions, parent: QWidget | None = None):
-        super().__init__("Goals", parent)
-        self.doc, self.actions = doc, actions
-        layout = QVBoxLayout(self)
+        super().__init__("Goals", doc, actions, parent)
         self.goal_list = QListWidget(self)
         self.goal_list.setToolTip("Goals of the selected constraint. Click one to edit it.")
         self.goal_list.currentRowChanged.connect(self._goal_row_changed)
-        layout.addWidget(self.goal_list)
+        self.column.addWidget(self.goal_list)
         row = QHBoxLayout()
         self.add_position_button = self._add_button(
             "position",
@@ -67,15 +63,10 @@ class GoalInspector(QGroupBox):
         )
         for b in (self.add_position_button, self.add_offset_button, self.remove_goal_button):
             row.addWidget(b)
-        layout.addLayout(row)
-        self.empty_hint = hint(NO_GOAL_HINT, self)
-        layout.addWidget(self.empty_hint)
-        self.fields = QWidget(self)
-        layout.addWidget(self.fields)
-        self._build_fields(QFormLayout(self.fields))
+        self.column.addLayout(row)
+        self._build_fields(self.hint_and_fields(NO_GOAL_HINT))
 
     def _build_fields(self, form: QFormLayout) -> None:
-        form.setContentsMargins(0, 0, 0, 0)
         self.kind_combo = self._combo(
             "position: reach a target point; offset: move by an amount from the original motion. "
             "Switching keeps the goal where it is on this frame.",

@@ -6,31 +6,28 @@ from __future__ import annotations
 from PySide6.QtCore import QSignalBlocker, Qt
 from PySide6.QtWidgets import (
     QCheckBox,
-    QGroupBox,
     QHBoxLayout,
     QHeaderView,
     QLabel,
     QTableWidget,
     QTableWidgetItem,
-    QVBoxLayout,
     QWidget,
 )
 
 from defmove_gui.actions import EditActions
 from defmove_gui.document import Document
-from defmove_gui.widgets.inspector_parts import button
+from defmove_gui.widgets.inspector_parts import Inspector, button
 
 ROTATIONS = ("Xrotation", "Yrotation", "Zrotation")
 Limits = dict[str, dict[str, tuple[float, float]]]
 
 
-class SetOptions(QGroupBox):
+class SetOptions(Inspector):
     """The set-wide options and joint limits (degrees) of `doc`'s constraint set."""
 
     def __init__(self, doc: Document, actions: EditActions, parent: QWidget | None = None):
-        super().__init__("Whole set", parent)
-        self.doc, self.actions = doc, actions
-        layout = QVBoxLayout(self)
+        super().__init__("Whole set", doc, actions, parent)
+        layout = self.column
         self.preserve_check = QCheckBox("preserve joint angles", self)
         self.preserve_check.setToolTip(
             "Keep every joint as close to its original angle as the goals allow, so the "
