@@ -70,6 +70,7 @@ class DrawLog:
         self.previewed: list[tuple[float, int]] = []
         self.painted: list[tuple[float, int]] = []
         self.drawn: list[tuple[float, int]] = []
+        self.paint_begun: list[tuple[float, int]] = []
         self.preview_ms: list[tuple[float, float]] = []  # (prepare, solve_frame) per preview
         w.doc.subscribe(self._on_doc)
         view = w.view
@@ -81,11 +82,13 @@ class DrawLog:
 
         def paint_gl():
             posed = self.posed
+            self.paint_begun.append((time.perf_counter(), posed))
             real_paint()
             self.painted.append((time.perf_counter(), posed))
 
         view.set_pose, view.paintGL = set_pose, paint_gl
         view.frameSwapped.connect(lambda: self.drawn.append((time.perf_counter(), self.posed)))
+        self.stages = Stages(w, self)
 
     def _on_doc(self, event: str) -> None:
         now = time.perf_counter()
@@ -122,6 +125,131 @@ class DrawLog:
         return out
 
 
+class Stages:
+    """Timestamps of the steps between a move and its frame on screen (the breakdown):
+    the move event handled by the view (in, out), the preview asked of the preview thread
+    (queued), its solve on that thread (start, end), the preview taken in by the document on
+    the UI thread (in, out: every listener run), the pose handed to the view's GL items (the
+    view link's refresh: first and last setter), the view's paint begun and ended, the frame
+    swapped. Each is a list of perf_counter times."""
+
+    NAMES = (
+        "move_in", "move_out", "queued", "solve_start", "solve_end", "preview_in",
+        "preview_out", "refresh_start", "refresh_end",
+    )  # fmt: skip
+
+    def __init__(self, w: MainWindow, log: DrawLog):
+        self.t: dict[str, list[float]] = {n: [] for n in self.NAMES}
+        self.log = log
+        view, solver, doc = w.view, w.solver, w.doc
+
+        def stamp(name: str, real):
+            def wrapped(*args, **kwargs):
+                self.t[name + "_in" if name in ("move", "preview") else name + "_start"].append(
+                    time.perf_counter()
+                )
+                try:
+                    return real(*args, **kwargs)
+                finally:
+                    self.t[name + "_out" if name in ("move", "preview") else name + "_end"].append(
+                        time.perf_counter()
+                    )
+
+            return wrapped
+
+        view.mouseMoveEvent = stamp("move", view.mouseMoveEvent)
+        doc.show_preview = stamp("preview", doc.show_preview)
+        solver.previews._work = stamp("solve", solver.previews._work)
+        real_request, real_set_planted = solver.previews.request, view.set_planted
+
+        def request(req):
+            self.t["queued"].append(time.perf_counter())
+            real_request(req)
+
+        def set_planted(*args, **kwargs):
+            real_set_planted(*args, **kwargs)
+            self.t["refresh_end"].append(time.perf_counter())
+
+        solver.previews.request, view.set_planted = request, set_planted
+        real_set_pose = view.set_pose  # DrawLog's wrapper, set before this
+
+        def set_pose(*args, **kwargs):
+            self.t["refresh_start"].append(time.perf_counter())
+            real_set_pose(*args, **kwargs)
+
+        view.set_pose = set_pose
+        # each document listener's time per event, during the paced drag (`listener_ms`)
+        self.listener_ms: dict[tuple[str, str], list[float]] = {}
+        self.timing_listeners = False
+        doc._listeners[:] = [self._timed(cb) for cb in doc._listeners]
+
+    def _timed(self, callback):
+        owner = getattr(callback, "__self__", None)
+        name = type(owner).__name__ if owner is not None else callback.__qualname__
+
+        def timed(event: str) -> None:
+            if not self.timing_listeners:
+                callback(event)
+                return
+            t = time.perf_counter()
+            callback(event)
+            self.listener_ms.setdefault((event, name), []).append(1e3 * (time.perf_counter() - t))
+
+        return timed
+
+    def first(self, name: str, after: float, before: float) -> float | None:
+        return next((t for t in self.t[name] if after <= t < before), None)
+
+    def breakdown(self, sent: list[float]) -> dict[str, list[float]]:
+        """Per paced move (each drawn before the next is sent): ms of each step, from the
+        previous step's end. The paint is the first whose pose is the move's revision."""
+        steps = {
+            "move sent -> view's mouseMoveEvent": [],
+            "mouseMoveEvent -> preview queued": [],
+            "preview queued -> mouseMoveEvent returns": [],
+            "preview queued -> solve starts (thread)": [],
+            "solve (prepare + solve_frame, thread)": [],
+            "solve done -> document takes it (UI)": [],
+            "document's preview listeners": [],
+            "preview taken -> pose refresh begins": [],
+            "pose refresh (GL items set)": [],
+            "refresh done -> paintGL begins": [],
+            "paintGL": [],
+            "paintGL done -> swapped": [],
+            "total: move sent -> swapped": [],
+        }
+        log = self.log
+        ends = [*sent[1:], float("inf")]
+        for t0, t1 in zip(sent, ends, strict=True):
+            rev = log.revision_of_move(t0)
+            if rev is None:
+                continue
+            f = {n: self.first(n, t0, t1) for n in self.NAMES}
+            sw = log.first(log.drawn, rev, t0)
+            pe = log.first(log.painted, rev, t0)
+            pb = next(
+                (t for t, r in reversed(log.paint_begun) if r >= rev and t <= (pe or 0)), None
+            )
+            # the preview of this move: the last one before its paint
+            pin = max((t for t in self.t["preview_in"] if t0 <= t < (pb or t1)), default=None)
+            pout = next((t for t in self.t["preview_out"] if pin is not None and t >= pin), None)
+            sst = max((t for t in self.t["solve_start"] if t0 <= t < (pin or t1)), default=None)
+            sen = next((t for t in self.t["solve_end"] if sst is not None and t >= sst), None)
+            rs = next((t for t in self.t["refresh_start"] if pout is not None and t >= pout), None)
+            re = next((t for t in self.t["refresh_end"] if rs is not None and t >= rs), None)
+            if None in (f["move_in"], f["queued"], f["move_out"], sst, sen, pin, pout, rs, re,
+                        pb, pe, sw):  # fmt: skip
+                continue
+            vals = [
+                f["move_in"] - t0, f["queued"] - f["move_in"], f["move_out"] - f["queued"],
+                sst - f["queued"], sen - sst, pin - sen, pout - pin, rs - pout, re - rs,
+                pb - re, pe - pb, sw - pe, sw - t0,
+            ]  # fmt: skip
+            for k, v in zip(steps, vals, strict=True):
+                steps[k].append(1e3 * v)
+        return steps
+
+
 def open_window(app: QApplication, clip, cset) -> tuple[MainWindow, float]:
     t = time.perf_counter()
     # A fresh settings file: a layout saved by an earlier run would change the view's size.
@@ -148,7 +276,10 @@ def circle(start: np.ndarray, n: int) -> list[np.ndarray]:
     return [start + RADIUS_PX * np.array([np.cos(x) - 1.0, np.sin(x)]) for x in a]
 
 
-def drag_paced(app, w: MainWindow, log: DrawLog, moves: int) -> dict[str, list[float]]:
+def drag_paced(
+    app, w: MainWindow, log: DrawLog, moves: int
+) -> tuple[dict[str, list[float]], list[float]]:
+    """Paced moves; returns their timings (`DrawLog.timings`) and when each was sent."""
     view = w.view
     start = grab_elbow(app, w, log)
     left = Qt.MouseButton.LeftButton
@@ -161,7 +292,7 @@ def drag_paced(app, w: MainWindow, log: DrawLog, moves: int) -> dict[str, list[f
         rev = w.doc.revision
         wait_until(app, lambda r=rev, t=sent[-1]: log.first_drawn(r, t) is not None, 10)
     release(app, w, xy)
-    return log.timings(sent)
+    return log.timings(sent), sent
 
 
 def drag_streamed(
@@ -300,7 +431,19 @@ def main() -> int:
     floor, composed = frame_cost(app, w, log)
     print(f"  a frame with nothing new, update -> on screen: {stats(floor)}")
     print(f"    of which paintGL done -> swapped (composition): {stats(composed)}")
-    print_drag("paced (the next once drawn)", drag_paced(app, w, log, args.moves))
+    log.stages.timing_listeners = True
+    paced, sent = drag_paced(app, w, log, args.moves)
+    log.stages.timing_listeners = False
+    print_drag("paced (the next once drawn)", paced)
+    print("    breakdown of a paced move (medians of each step; steps on the preview thread")
+    print("    overlap the rest of the move's handling on the UI thread):")
+    for name, v in log.stages.breakdown(sent).items():
+        if v:
+            print(f"      {name + ':':44s} {np.median(v):5.1f} ms  (n={len(v)})")
+    print("    the document's listeners during it (median ms per event, UI thread):")
+    for (event, name), v in sorted(log.stages.listener_ms.items()):
+        if event in ("set", "preview"):
+            print(f"      {event:8s} {name:24s} {np.median(v):5.2f} ms  (n={len(v)})")
     streamed, solved = drag_streamed(app, w, log, args.moves)
     print_drag("at 60 Hz", streamed)
     print(f"  release -> range re-solved: {1e3 * solved:.0f} ms")
