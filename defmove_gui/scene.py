@@ -16,7 +16,7 @@ points with their goal's activity, which the view draws as a square in the activ
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -24,7 +24,7 @@ from defmove_gui.document import Document
 from solver.contacts.detect import NoFootError, foot_points
 from solver.kinematics import Pose, end_site_positions, point_in_joint, to_joint_frame
 from solver.sets.goals import activity, effector_trajectory, goal_track, instantaneous_goal
-from solver.sets.model import BoundSet, Constraint
+from solver.sets.model import BoundSet, Constraint, ConstraintSet
 from solver.skeleton import Skeleton
 
 
@@ -138,6 +138,28 @@ def is_contact_constraint(c: Constraint) -> bool:
         and bool(c.goals)
         and all(g.kind == "position" and g.frame == "world" for g in c.goals)
     )
+
+
+_CONSTRAINT_FIELDS = tuple(f.name for f in fields(Constraint) if f.name != "goals")
+
+
+def only_goal_values_differ(a: ConstraintSet | None, b: ConstraintSet | None) -> bool:
+    """True when set `b` is set `a` with at most some goals' values changed (a goal dragged in
+    the view or typed in): the same constraints, the same goals with the same kinds, timings
+    and frames. What lists constraints and goals (not their values) can keep what it shows."""
+    if a is None or b is None or len(a.constraints) != len(b.constraints):
+        return False
+    for ca, cb in zip(a.constraints, b.constraints, strict=True):
+        if ca is cb:
+            continue
+        if len(ca.goals) != len(cb.goals):
+            return False
+        for ga, gb in zip(ca.goals, cb.goals, strict=True):
+            if (ga.kind, ga.timing, ga.frame, ga.extra) != (gb.kind, gb.timing, gb.frame, gb.extra):
+                return False
+        if any(getattr(ca, f) != getattr(cb, f) for f in _CONSTRAINT_FIELDS):
+            return False
+    return True
 
 
 def foot_constraints(doc: Document) -> list[int]:

@@ -50,6 +50,7 @@ class ConstraintPanel(QWidget):
         self.body.setContentsMargins(6, 6, 6, 6)
         scroll.setWidget(body)
         outer.addWidget(scroll)
+        self._entries: list[tuple[int, str, str]] = []  # (constraint, label, tip) listed
         self._build_list()
         self.constraint = ConstraintInspector(doc, actions, self)
         self.goals = GoalInspector(doc, actions, self)
@@ -96,19 +97,28 @@ class ConstraintPanel(QWidget):
         doc = self.doc
         names = list(doc.clip.skeleton.names) if doc.clip is not None else []
         cs = doc.cset.constraints
+        entries = [
+            (
+                k,
+                f"{cs[k].name} · P{cs[k].priority}",
+                f"{cs[k].name}: effector {cs[k].effector}, priority {cs[k].priority}, "
+                f"{len(cs[k].goals)} goal(s)",
+            )
+            for k in sorted(range(len(cs)), key=lambda k: (cs[k].priority, k))
+        ]
         with QSignalBlocker(self.list):
-            self.list.clear()
-            for k in sorted(range(len(cs)), key=lambda k: (cs[k].priority, k)):
-                c = cs[k]
-                item = QListWidgetItem(f"{c.name} · P{c.priority}")
-                item.setData(INDEX_ROLE, k)
-                item.setToolTip(
-                    f"{c.name}: effector {c.effector}, priority {c.priority}, "
-                    f"{len(c.goals)} goal(s)"
-                )
-                self.list.addItem(item)
-                if k == doc.selection.constraint:
-                    self.list.setCurrentItem(item)
+            if entries != self._entries:  # else (a goal's value changed) the list stays
+                self._entries = entries
+                self.list.clear()
+                for k, text, tip in entries:
+                    item = QListWidgetItem(text)
+                    item.setData(INDEX_ROLE, k)
+                    item.setToolTip(tip)
+                    self.list.addItem(item)
+            rows = [k for k, _text, _tip in entries]
+            row = rows.index(doc.selection.constraint) if doc.selection.constraint in rows else -1
+            if row != self.list.currentRow():
+                self.list.setCurrentRow(row)
         self.list.setVisible(bool(cs))
         self.empty_hint.setVisible(not cs)
         selected = doc.constraint() is not None

@@ -118,12 +118,14 @@ class SkeletonTree(QWidget):
             recruited = set(doc.bound.constraints[k].recruit_joints)
             effector = int(doc.bound.constraints[k].effector)
             name = doc.cset.constraints[k].name
-            self.legend.setText(
+            legend = (
                 f"✓ ticked: the {len(recruited)} joints “{name}” may move to reach its goals "
                 "(tick or untick to choose them)."
             )
         else:
-            self.legend.setText("✓ ticks show the joints the selected constraint may move.")
+            legend = "✓ ticks show the joints the selected constraint may move."
+        if legend != self.legend.text():
+            self.legend.setText(legend)
         with QSignalBlocker(self.tree):
             for j, item in enumerate(self.items):
                 state = Qt.CheckState.Checked if j in recruited else Qt.CheckState.Unchecked
@@ -138,9 +140,12 @@ class SkeletonTree(QWidget):
             else:
                 j = last_shown  # nothing new selected (an edit): keep what is shown
             self._shown = (k, joint, j)
-            if 0 <= j < len(self.items):
-                self.tree.setCurrentItem(self.items[j])
-                self.tree.scrollToItem(self.items[j])
+            current = self.items[j] if 0 <= j < len(self.items) else None
+            if current is not None and self.tree.currentItem() is current:
+                pass  # shown already (an edit that selects nothing new): no scroll, no repaint
+            elif current is not None:
+                self.tree.setCurrentItem(current)
+                self.tree.scrollToItem(current)
             else:
                 self.tree.setCurrentItem(None)  # type: ignore[arg-type]
 

@@ -37,7 +37,7 @@ from PySide6.QtWidgets import (
 from defmove_gui.colors import activity_rgba, activity_words
 from defmove_gui.commands import ordered_timing
 from defmove_gui.document import Document
-from defmove_gui.scene import foot_constraints
+from defmove_gui.scene import foot_constraints, only_goal_values_differ
 from defmove_gui.widgets.timeline_items import FrameAxis, GoalBar, ScrubViewBox, TimingHandle
 from defmove_gui.widgets.transport import Transport
 from solver.ik.smoothness import edit_smoothness
@@ -75,6 +75,7 @@ class Timeline(QWidget):
         self._handles: list[list[TimingHandle]] = []
         self._drag: tuple[int, int, tuple[float, float, float, float]] | None = None
         self._shown_duration = -1.0
+        self._rows_drawn: tuple = (None, None)  # (clip, set) the rows were last drawn for
         self._drag_timing: tuple[float, float, float, float] | None = None
         self._bar_drag: tuple[int, float] | None = None  # (row, time pressed)
         self.jumps: dict[int, list[tuple[str, float]]] = {}  # frame -> [(joint, degrees)]
@@ -157,7 +158,12 @@ class Timeline(QWidget):
             self.refresh_all()
             self.set_jumps({})
         elif event == "set":
-            self.refresh_rows()
+            clip, cset = self._rows_drawn
+            if clip is self.doc.clip and only_goal_values_differ(cset, self.doc.cset):
+                # only goals' values changed (a goal dragged in the view): the rows show none
+                self._rows_drawn = (clip, self.doc.cset)
+            else:
+                self.refresh_rows()
         elif event == "solution":
             if not self.doc.pending.any():
                 self._smooth_timer.start()
@@ -205,6 +211,7 @@ class Timeline(QWidget):
         """Rows for the set's goals. When the rows are the same goals as before (a value or a
         timing changed), the items are updated in place, so a handle being dragged survives."""
         doc = self.doc
+        self._rows_drawn = (doc.clip, doc.cset)
         rows = self.row_order() if doc.has_clip else []
         lanes, shared = self.lane_order(rows)
         times = doc.clip.times if doc.clip is not None else np.zeros(0)
