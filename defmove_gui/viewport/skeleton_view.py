@@ -38,7 +38,12 @@ import numpy as np
 from OpenGL import GL
 from pyqtgraph.opengl.GLViewWidget import GLViewMixin
 from pyqtgraph.Qt import QtCore, QtGui, QtWidgets
-from PySide6.QtOpenGL import QOpenGLWindow
+from PySide6.QtOpenGL import (
+    QOpenGLFramebufferObject,
+    QOpenGLFramebufferObjectFormat,
+    QOpenGLPaintDevice,
+    QOpenGLWindow,
+)
 
 from defmove_gui import colors
 from defmove_gui.viewport import bone_mesh, camera, picking
@@ -65,6 +70,9 @@ FRAME_FILL = 0.8  # F: the character's share of the view's height
 # preview thread solves the frame in a few ms, while a frame of this view takes about 20 ms
 # under software GL, so painting the moved marker at once put the new pose a frame later.
 POSE_WAIT_MS = 15
+SAMPLES = 4  # multisampling of a still frame: smooth lines that stay joined (GL_LINE_SMOOTH
+# leaves gaps at the joints of wide line strips on Mesa)
+STILL_MS = 250  # a drag's mouse at rest this long: the frame is drawn anti-aliased again
 _DRAG_EVENTS = {  # a drag over the view's window, handed to the widgets (`_pass_drag`)
     QtCore.QEvent.Type.DragEnter: QtGui.QDragEnterEvent,
     QtCore.QEvent.Type.DragMove: QtGui.QDragMoveEvent,
@@ -117,11 +125,12 @@ class SkeletonView(GLViewMixin, QOpenGLWindow):
 
     def __init__(self, parent: QtWidgets.QWidget | None = None):
         super().__init__()
-        # 4x multisampling: smooth lines that stay joined (GL_LINE_SMOOTH leaves gaps at the
-        # joints of wide line strips on Mesa); a depth buffer (a QOpenGLWidget's has one, a
-        # window's only when asked). Before the native window exists.
+        # A depth buffer (a QOpenGLWidget's has one, a window's only when asked), no
+        # multisampling in the window itself: a still frame is drawn multisampled into a
+        # framebuffer of the view's own (`_antialiased_target`), a frame during a drag straight
+        # into the window. Before the native window exists.
         fmt = self.format()
-        fmt.setSamples(4)
+        fmt.setSamples(0)
         fmt.setDepthBufferSize(24)
         fmt.setStencilBufferSize(8)
         self.setFormat(fmt)
@@ -178,6 +187,17 @@ class SkeletonView(GLViewMixin, QOpenGLWindow):
         self._pose_wait.setInterval(POSE_WAIT_MS)
         self._pose_wait.timeout.connect(self._end_pose_wait)
         self._paint_held = False  # a repaint was asked for while waiting for the pose
+        # Anti-aliasing only when still: while a drag (of a goal, a gizmo ring or the camera)
+        # is live, frames skip the multisampling, whose resolve is most of a frame's swap
+        # under software GL; the frame after the release, or once the mouse has rested
+        # STILL_MS, is multisampled again.
+        self._live = False
+        self._still = QtCore.QTimer(self)
+        self._still.setSingleShot(True)
+        self._still.setInterval(STILL_MS)
+        self._still.timeout.connect(self._end_live)
+        self._msaa: QOpenGLFramebufferObject | None = None
+        self.last_frame_samples = 0  # samples per pixel of the last frame drawn (tests)
 
     # ------------------------------------------------------------ the widget's side
     def setFocus(self, reason: Qt.FocusReason = Qt.FocusReason.OtherFocusReason) -> None:  # noqa: N802
@@ -197,8 +217,44 @@ class SkeletonView(GLViewMixin, QOpenGLWindow):
             return QtGui.QImage()
         self.makeCurrent()
         GL.glViewport(0, 0, self.deviceWidth(), self.deviceHeight())
-        self.paintGL()
+        live, self._live = self._live, False  # a picture is always anti-aliased
+        try:
+            self.paintGL()
+        finally:
+            self._live = live
         return super().grabFramebuffer()
+
+    # ------------------------------------------------------------ anti-aliasing when still
+    @property
+    def antialiasing(self) -> bool:
+        """True when the next frame is drawn multisampled (no drag live)."""
+        return not self._live
+
+    def _begin_live(self) -> None:
+        """A drag's move: draw without multisampling until the release or a rest."""
+        self._live = True
+        self._still.start()
+
+    def _end_live(self) -> None:
+        """The drag released or resting: the next frame is anti-aliased again."""
+        self._still.stop()
+        if self._live:
+            self._live = False
+            self.update()
+
+    def _antialiased_target(self) -> QOpenGLFramebufferObject | None:
+        """The multisampled framebuffer of the view's size (made when needed), or None when
+        this GL cannot make one (then frames are drawn without anti-aliasing)."""
+        size = QtCore.QSize(self.deviceWidth(), self.deviceHeight())
+        if self._msaa is None or self._msaa.size() != size:
+            self._msaa = None
+            fmt = QOpenGLFramebufferObjectFormat()
+            fmt.setAttachment(QOpenGLFramebufferObject.Attachment.CombinedDepthStencil)
+            fmt.setSamples(SAMPLES)
+            fbo = QOpenGLFramebufferObject(size, fmt)
+            if fbo.isValid():
+                self._msaa = fbo
+        return self._msaa
 
     # ------------------------------------------------------------ repaint during a drag
     def update(self, *args) -> None:
@@ -518,13 +574,24 @@ class SkeletonView(GLViewMixin, QOpenGLWindow):
         self._layers.set_goals(self._marker_pos, act, eff)
 
     def paintGL(self) -> None:  # noqa: N802 (Qt's name)
+        target = None if self._live else self._antialiased_target()
+        device: QtGui.QPaintDevice = self
+        if target is not None:
+            target.bind()
+            GL.glViewport(0, 0, target.width(), target.height())
+            device = _TargetPaintDevice(self, target)
         super().paintGL()
         view = np.array(self.viewMatrix().copyDataTo(), dtype=np.float64).reshape(4, 4)
-        paint_axis_gizmo(self, view[:3, :3] @ self._R)
+        paint_axis_gizmo(device, view[:3, :3] @ self._R)
         if 0 <= self._hover < len(self._pose) and self._skeleton is not None:
             xy = self.project_clip_points(self._to_clip(self._pose[self._hover]))[0]
             if np.isfinite(xy).all():
-                paint_label(self, xy, self._skeleton.names[self._hover])
+                paint_label(device, xy, self._skeleton.names[self._hover])
+        if target is not None:
+            # resolve the samples into the window's framebuffer
+            QOpenGLFramebufferObject.blitFramebuffer(None, target)
+            QOpenGLFramebufferObject.bindDefault()
+        self.last_frame_samples = 0 if target is None else target.format().samples()
 
     # --------------------------------------------------------------- picking
     def _marker_index(self, constraint: int, goal: int) -> int:
@@ -625,6 +692,7 @@ class SkeletonView(GLViewMixin, QOpenGLWindow):
                 d.started = True
                 self.goalDragStarted.emit(d.constraint, d.goal)
             self._wait_for_pose()
+            self._begin_live()
             self._move_drag(d, self._drag_position(d, xy, ev.modifiers()))
             self.goalDragMoved.emit(d.constraint, d.goal, self._to_clip(d.current_display))
         elif self._nav is not None:
@@ -641,6 +709,7 @@ class SkeletonView(GLViewMixin, QOpenGLWindow):
 
     def _navigate(self, dx: float, dy: float) -> None:
         self._keep_framed = False
+        self._begin_live()
         if self._nav == "orbit":
             self.orbit(-dx * 0.5, dy * 0.5)
         elif self._nav == "pan":
@@ -675,6 +744,7 @@ class SkeletonView(GLViewMixin, QOpenGLWindow):
                 self.goalDragFinished.emit(d.constraint, d.goal, self._to_clip(p))
         if not ev.buttons():
             self._nav = None
+            self._end_live()
         ev.accept()
 
     def cancel_drag(self) -> None:
@@ -682,6 +752,7 @@ class SkeletonView(GLViewMixin, QOpenGLWindow):
         receiver puts the goal back; the next `set_goal_markers` draws it there)."""
         self._drag = None
         self._ring_drag = None
+        self._end_live()
 
     # ------------------------------------------------------------ gizmo mouse
     def _pick_gizmo(self, xy: tuple[float, float]) -> int:
@@ -728,6 +799,7 @@ class SkeletonView(GLViewMixin, QOpenGLWindow):
             d.started = True
             self.gizmoDragStarted.emit(d.constraint, d.goal, d.axis)
         d.angle = self._ring_angle(xy)
+        self._begin_live()
         self.gizmoDragMoved.emit(d.constraint, d.goal, d.axis, float(d.angle))
 
     def _gizmo_release(self, xy: tuple[float, float]) -> None:
@@ -806,6 +878,23 @@ class SkeletonView(GLViewMixin, QOpenGLWindow):
         ev.setDropAction(passed.dropAction())
         ev.setAccepted(passed.isAccepted())
         return True
+
+
+class _TargetPaintDevice(QOpenGLPaintDevice):
+    """A QPainter's device for `view`'s multisampled framebuffer `target` (bound): it paints
+    into whatever framebuffer is bound, and measures in logical pixels as the view does."""
+
+    def __init__(self, view: SkeletonView, target: QOpenGLFramebufferObject):
+        super().__init__(target.size())
+        self.setDevicePixelRatio(view.devicePixelRatioF())
+        self._logical = (view.width(), view.height())
+
+    def metric(self, m: QtGui.QPaintDevice.PaintDeviceMetric) -> int:
+        if m == QtGui.QPaintDevice.PaintDeviceMetric.PdmWidth:
+            return self._logical[0]
+        if m == QtGui.QPaintDevice.PaintDeviceMetric.PdmHeight:
+            return self._logical[1]
+        return super().metric(m)
 
 
 def grab_window(window: QtWidgets.QWidget, view: SkeletonView) -> QtGui.QPixmap:

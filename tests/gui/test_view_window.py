@@ -3,18 +3,21 @@ window container, not a widget. What that could break, driven on the real window
 the window's shortcuts with the view focused, a click giving it the focus, a file dropped on
 the view, a framebuffer grab that shows the view as it is now, the window's picture with the
 view in it, the context menu where the click was, the notice bar beside (not under) the view,
-and the view going away with its window."""
+the view going away with its window, and its frames multisampled when still but not while a
+drag is live."""
 
 from __future__ import annotations
 
 import numpy as np
 from PySide6.QtCore import QCoreApplication, QEvent, QMimeData, QPoint, QPointF, Qt, QUrl
 from PySide6.QtGui import QDragEnterEvent, QDropEvent, QGuiApplication, QImage
+from PySide6.QtOpenGL import QOpenGLWindow
 from PySide6.QtTest import QTest
 from PySide6.QtWidgets import QApplication
 from shiboken6 import Shiboken
 
-from defmove_gui.viewport.skeleton_view import SkeletonView, grab_window
+from defmove_gui import scene
+from defmove_gui.viewport.skeleton_view import SAMPLES, STILL_MS, SkeletonView, grab_window
 from tests.gui.conftest import mouse, short_dance, wait_solved
 
 Mod = Qt.KeyboardModifier
@@ -46,7 +49,7 @@ def test_the_view_is_a_gl_window_in_a_container(window):
     w = window
     assert isinstance(w.view, SkeletonView)
     assert w.centralWidget().isAncestorOf(w.view.widget)
-    assert w.view.isExposed() and w.view.format().samples() == 4
+    assert w.view.isExposed()
     assert (w.view.width(), w.view.height()) == (w.view.widget.width(), w.view.widget.height())
 
 
@@ -185,3 +188,61 @@ def test_the_view_goes_away_with_its_window(qtbot, settings):
     w.deleteLater()
     QCoreApplication.sendPostedEvents(None, QEvent.Type.DeferredDelete)
     assert not Shiboken.isValid(view)  # the container deleted the GL window with itself
+
+
+def drawn(qtbot, view: SkeletonView, samples: int) -> None:
+    """Until the view has drawn a frame with `samples` samples per pixel."""
+    view.update()
+    qtbot.waitUntil(lambda: view.last_frame_samples == samples, timeout=3000)
+
+
+def test_frames_are_multisampled_when_still_and_not_while_a_drag_is_live(window, qtbot):
+    w, view = window, window.view
+    w.doc.set_frame(w.doc.n_frames // 2)  # the arm set's goals fully on
+    qtbot.wait(50)
+    assert view.antialiasing
+    drawn(qtbot, view, SAMPLES)  # a still frame: anti-aliased
+    assert view.format().samples() <= 1  # by the view's own framebuffer, not the window's
+    at = view.project_clip_points(scene.goal_world(w.doc, 1, 0)[None])[0]  # the wrist goal
+    mouse(view, "press", at)
+    assert view.antialiasing  # a press alone changes nothing
+    for i in range(1, 4):
+        mouse(view, "move", at + i * np.array([9.0, -6.0]))
+    assert not view.antialiasing  # the drag is live: frames skip the multisampling
+    drawn(qtbot, view, 0)
+    qtbot.waitUntil(lambda: view.antialiasing, timeout=STILL_MS + 2000)  # the mouse at rest
+    drawn(qtbot, view, SAMPLES)
+    mouse(view, "move", at + np.array([40.0, -20.0]))
+    assert not view.antialiasing
+    mouse(view, "release", at + np.array([40.0, -20.0]))
+    assert view.antialiasing  # the frame after the release is anti-aliased again
+    drawn(qtbot, view, SAMPLES)
+    # a picture taken during a drag is anti-aliased all the same
+    mouse(view, "press", at + np.array([40.0, -20.0]))
+    mouse(view, "move", at + np.array([60.0, -20.0]))
+    assert not view.antialiasing
+    view.grabFramebuffer()
+    assert view.last_frame_samples == SAMPLES and not view.antialiasing
+    mouse(view, "release", at + np.array([60.0, -20.0]))
+    wait_solved(qtbot, w)
+
+
+def test_the_still_frame_has_smooth_edges_and_the_live_one_hard_edges(window, qtbot):
+    """What the multisampling is for: pixels between a bone's colour and the background."""
+    w, view = window, window.view
+    w.doc.set_frame(w.doc.n_frames // 2)
+    qtbot.wait(50)
+    still = rgb(view.grabFramebuffer())
+    view._live = True  # as during a drag: the frame drawn into the window directly
+    try:
+        view.makeCurrent()
+        view.paintGL()
+        live = rgb(QOpenGLWindow.grabFramebuffer(view))
+    finally:
+        view._live = False
+    assert still.shape == live.shape
+
+    def colours(img: np.ndarray) -> int:
+        return len(np.unique(img.reshape(-1, 3), axis=0))
+
+    assert colours(still) > 1.5 * colours(live), (colours(still), colours(live))
