@@ -217,6 +217,7 @@ class Stages:
             "paintGL": [],
             "paintGL done -> swapped": [],
             "total: move sent -> swapped": [],
+            "paints per move (the last with its pose)": [],
         }
         log = self.log
         ends = [*sent[1:], float("inf")]
@@ -245,8 +246,10 @@ class Stages:
                 sst - f["queued"], sen - sst, pin - sen, pout - pin, rs - pout, re - rs,
                 pb - re, pe - pb, sw - pe, sw - t0,
             ]  # fmt: skip
+            vals = [1e3 * v for v in vals]
+            vals.append(sum(1 for t, _r in log.paint_begun if t0 <= t <= pb))
             for k, v in zip(steps, vals, strict=True):
-                steps[k].append(1e3 * v)
+                steps[k].append(v)
         return steps
 
 
@@ -439,7 +442,10 @@ def main() -> int:
     print("    overlap the rest of the move's handling on the UI thread):")
     for name, v in log.stages.breakdown(sent).items():
         if v:
-            print(f"      {name + ':':44s} {np.median(v):5.1f} ms  (n={len(v)})")
+            if name.startswith("paints"):
+                print(f"      {name + ':':44s} mean {np.mean(v):.2f}  (n={len(v)})")
+            else:
+                print(f"      {name + ':':44s} {np.median(v):5.1f} ms  (n={len(v)})")
     print("    the document's listeners during it (median ms per event, UI thread):")
     for (event, name), v in sorted(log.stages.listener_ms.items()):
         if event in ("set", "preview"):
