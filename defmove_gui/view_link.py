@@ -89,6 +89,10 @@ class ViewLink(QObject):
             self._on_new_clip()
         if event == "set" and self._preview_coming():
             pass  # the preview's redraw shows this set: one frame drawn per move, not two
+        elif event == "preview" and self.solver is not None and self.solver.dragging:
+            # a drag's pose, which the view's paint is waiting for: handed over at once
+            self._view_timer.stop()
+            self.refresh_view()
         elif event in ("clip", "set", "frame", "selection", "solution", "preview"):
             self._view_timer.start()
         if event in ("clip", "selection"):
