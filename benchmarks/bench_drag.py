@@ -87,6 +87,18 @@ class DrawLog:
             self.painted.append((time.perf_counter(), posed))
 
         view.set_pose, view.paintGL = set_pose, paint_gl
+        real_show_preview = w.doc.show_preview
+
+        def show_preview(frame, channels):
+            # the preview's revision known before any listener draws it (the view may)
+            shown = self.shown
+            self.shown = self.w.solver.last_preview.request.revision
+            if not real_show_preview(frame, channels):
+                self.shown = shown
+                return False
+            return True
+
+        w.doc.show_preview = show_preview
         view.frameSwapped.connect(lambda: self.drawn.append((time.perf_counter(), self.posed)))
         self.stages = Stages(w, self)
 
@@ -94,8 +106,7 @@ class DrawLog:
         now = time.perf_counter()
         if event == "preview":
             preview = self.w.solver.last_preview
-            self.shown = preview.request.revision
-            self.previewed.append((now, self.shown))
+            self.previewed.append((now, preview.request.revision))
             self.preview_ms.append((1e3 * preview.prepare_seconds, 1e3 * preview.solve_seconds))
         elif event == "set":
             self.applied.append((now, self.w.doc.revision))
@@ -159,7 +170,7 @@ class Stages:
 
         view.mouseMoveEvent = stamp("move", view.mouseMoveEvent)
         doc.show_preview = stamp("preview", doc.show_preview)
-        solver.previews._work = stamp("solve", solver.previews._work)
+        solver.previews._work = stamp("solve", self._cpu_timed(solver.previews._work))
         real_request, real_set_planted = solver.previews.request, view.set_planted
 
         def request(req):
@@ -182,6 +193,17 @@ class Stages:
         self.listener_ms: dict[tuple[str, str], list[float]] = {}
         self.timing_listeners = False
         doc._listeners[:] = [self._timed(cb) for cb in doc._listeners]
+
+    def _cpu_timed(self, work):
+        """`work` recording the CPU time its thread spent in it (`solve_cpu_ms`)."""
+        self.solve_cpu_ms: list[float] = []
+
+        def timed(req) -> None:
+            t = time.thread_time()
+            work(req)
+            self.solve_cpu_ms.append(1e3 * (time.thread_time() - t))
+
+        return timed
 
     def _timed(self, callback):
         owner = getattr(callback, "__self__", None)
@@ -446,6 +468,8 @@ def main() -> int:
                 print(f"      {name + ':':44s} mean {np.mean(v):.2f}  (n={len(v)})")
             else:
                 print(f"      {name + ':':44s} {np.median(v):5.1f} ms  (n={len(v)})")
+    cpu = log.stages.solve_cpu_ms
+    print(f"    the preview thread's CPU time per solve: {stats(cpu)}")
     print("    the document's listeners during it (median ms per event, UI thread):")
     for (event, name), v in sorted(log.stages.listener_ms.items()):
         if event in ("set", "preview"):
