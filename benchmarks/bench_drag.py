@@ -232,7 +232,6 @@ class Stages:
             "preview queued -> solve starts (thread)": [],
             "solve (prepare + solve_frame, thread)": [],
             "solve done -> document takes it (UI)": [],
-            "document's preview listeners": [],
             "preview taken -> pose refresh begins": [],
             "pose refresh (GL items set)": [],
             "refresh done -> paintGL begins": [],
@@ -255,17 +254,17 @@ class Stages:
             )
             # the preview of this move: the last one before its paint
             pin = max((t for t in self.t["preview_in"] if t0 <= t < (pb or t1)), default=None)
-            pout = next((t for t in self.t["preview_out"] if pin is not None and t >= pin), None)
             sst = max((t for t in self.t["solve_start"] if t0 <= t < (pin or t1)), default=None)
             sen = next((t for t in self.t["solve_end"] if sst is not None and t >= sst), None)
-            rs = next((t for t in self.t["refresh_start"] if pout is not None and t >= pout), None)
+            # the refresh: in the preview's listeners (the view link's drag path) or after them
+            rs = next((t for t in self.t["refresh_start"] if pin is not None and t >= pin), None)
             re = next((t for t in self.t["refresh_end"] if rs is not None and t >= rs), None)
-            if None in (f["move_in"], f["queued"], f["move_out"], sst, sen, pin, pout, rs, re,
-                        pb, pe, sw):  # fmt: skip
+            if None in (f["move_in"], f["queued"], f["move_out"], sst, sen, pin, rs, re, pb, pe,
+                        sw):  # fmt: skip
                 continue
             vals = [
                 f["move_in"] - t0, f["queued"] - f["move_in"], f["move_out"] - f["queued"],
-                sst - f["queued"], sen - sst, pin - sen, pout - pin, rs - pout, re - rs,
+                sst - f["queued"], sen - sst, pin - sen, rs - pin, re - rs,
                 pb - re, pe - pb, sw - pe, sw - t0,
             ]  # fmt: skip
             vals = [1e3 * v for v in vals]
