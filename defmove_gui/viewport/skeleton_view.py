@@ -27,6 +27,12 @@ over it: widgets that sit on the view go beside it (the notice bar is above it),
 painted in `paintGL` (the joint name, the axis gizmo), and `QWidget.grab()` of the window
 leaves the view blank (`grab_window` puts the framebuffer in). Drag-and-drop events that reach
 the view are handed to the nearest widget holding it that accepts drops (the main window).
+
+Anti-aliasing only when still: a still frame is drawn into a 4× multisampled framebuffer of the
+view's own and resolved into the window; while a drag (of a goal, a gizmo ring or the camera) is
+live, frames go straight into the window without multisampling (the resolve was most of a
+frame's swap under software GL), until the release or the mouse has rested `STILL_MS`. Grabs
+(`grabFramebuffer`, screenshots) are always multisampled.
 """
 
 from __future__ import annotations
