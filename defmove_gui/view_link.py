@@ -92,7 +92,8 @@ class ViewLink(QObject):
         elif event == "preview" and self.solver is not None and self.solver.dragging:
             # a drag's pose, which the view's paint is waiting for: handed over at once
             self._view_timer.stop()
-            self.refresh_view()
+            with self.view.painting_at_once():
+                self.refresh_view()
         elif event in ("clip", "set", "frame", "selection", "solution", "preview"):
             self._view_timer.start()
         if event in ("clip", "selection"):

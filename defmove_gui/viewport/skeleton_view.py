@@ -37,6 +37,7 @@ frame's swap under software GL), until the release or the mouse has rested `STIL
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 
@@ -193,6 +194,7 @@ class SkeletonView(GLViewMixin, QOpenGLWindow):
         self._pose_wait.setInterval(POSE_WAIT_MS)
         self._pose_wait.timeout.connect(self._end_pose_wait)
         self._paint_held = False  # a repaint was asked for while waiting for the pose
+        self._at_once = False  # a frame being set for `painting_at_once`
         # Anti-aliasing only when still: while a drag (of a goal, a gizmo ring or the camera)
         # is live, frames skip the multisampling, whose resolve is most of a frame's swap
         # under software GL; the frame after the release, or once the mouse has rested
@@ -264,12 +266,40 @@ class SkeletonView(GLViewMixin, QOpenGLWindow):
 
     # ------------------------------------------------------------ repaint during a drag
     def update(self, *args) -> None:
-        """Qt's update(), held while a goal drag's move waits for its pose (`_wait_for_pose`)."""
+        """Qt's update(), held while a goal drag's move waits for its pose (`_wait_for_pose`)
+        or while a frame is set for `painting_at_once`."""
         wait = getattr(self, "_pose_wait", None)  # pyqtgraph's __init__ updates before ours
-        if wait is not None and wait.isActive() and not args:
+        if not args and (
+            getattr(self, "_at_once", False) or (wait is not None and wait.isActive())
+        ):
             self._paint_held = True
             return
         super().update(*args)
+
+    @contextlib.contextmanager
+    def painting_at_once(self):
+        """Set a frame inside the block; it is drawn and swapped as the block ends, not after
+        Qt's requestUpdate() wait (QT_QPA_UPDATE_IDLE_TIME, 5 ms): for the pose a drag's move
+        waited for. Repaints asked for inside the block are that frame."""
+        self._at_once = True
+        try:
+            yield
+        finally:
+            self._at_once = False
+            self._pose_wait.stop()
+            if self._paint_held:
+                self._paint_held = False
+                self._paint_now()
+
+    def _paint_now(self) -> None:
+        if not (self.isExposed() and self.isValid()):
+            super().update()
+            return
+        self.makeCurrent()
+        GL.glViewport(0, 0, self.deviceWidth(), self.deviceHeight())
+        self.paintGL()
+        self.context().swapBuffers(self)
+        self.frameSwapped.emit()
 
     def _wait_for_pose(self) -> None:
         """Hold repaints until the next pose arrives (`set_pose`) or POSE_WAIT_MS pass, so that
@@ -278,6 +308,8 @@ class SkeletonView(GLViewMixin, QOpenGLWindow):
             self._pose_wait.start()
 
     def _end_pose_wait(self) -> None:
+        if self._at_once:
+            return  # the block's end draws the frame
         self._pose_wait.stop()
         if self._paint_held:
             self._paint_held = False
