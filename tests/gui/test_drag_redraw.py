@@ -1,7 +1,8 @@
 """What a goal drag's move redraws (issue 7): only what shows the goal's value. The timeline's
 rows, the constraint list and the skeleton tree's current joint stay as they are when only a
-goal's value changed, and are redrawn for anything else; a drag's preview reaches the view at
-once, inside the document's event, not an event-loop turn later."""
+goal's value changed, and are redrawn for anything else; a drag's preview reaches the view and
+is drawn on screen at once, inside the document's event, not an event-loop turn and Qt's update
+timer later."""
 
 from __future__ import annotations
 
@@ -72,16 +73,27 @@ def test_a_drag_preview_reaches_the_view_inside_the_documents_event(window, qtbo
     for i in range(1, 3):
         mouse(view, "move", at + i * np.array([9.0, -6.0]))
     assert w.solver.dragging
-    qtbot.waitUntil(lambda: w.solver.last_preview is not None, timeout=10_000)
-    poses = []
+    newest = doc.revision
+    qtbot.waitUntil(
+        lambda: (
+            w.solver.last_preview is not None and w.solver.last_preview.request.revision == newest
+        ),
+        timeout=10_000,
+    )
+    qtbot.wait(50)  # the moves' frames drawn
+    poses, swapped = [], []
     real = view.set_pose
     view.set_pose = lambda *a, **k: poses.append(a[0]) or real(*a, **k)
+    view.frameSwapped.connect(lambda: swapped.append(view.last_frame_samples))
     channels = np.array(doc.edited_channels[doc.frame])
     channels[3:] += 5.0  # a pose visibly different
     assert doc.show_preview(doc.frame, channels)
-    assert len(poses) == 1  # set on the view before the event loop has run
+    # set on the view, drawn (live: no multisampling) and swapped before the event loop has run
+    assert len(poses) == 1 and swapped == [0]
     expected = scene.view_state(doc).pose
     assert np.allclose(poses[0], expected)
+    qtbot.wait(30)  # ... and not drawn a second time once Qt's update timer would have fired
+    assert swapped == [0]
     mouse(view, "release", at + 2 * np.array([9.0, -6.0]))
     del view.set_pose
     wait_solved(qtbot, w)
