@@ -92,9 +92,15 @@ class DrawLog:
         def show_preview(frame, channels):
             # the preview's revision known before any listener draws it (the view may)
             shown = self.shown
-            self.shown = self.w.solver.last_preview.request.revision
+            preview = self.w.solver.last_preview
+            self.shown = preview.request.revision
+            # handed to the document (its listeners, which may draw it, come after)
+            self.previewed.append((time.perf_counter(), self.shown))
+            self.preview_ms.append((1e3 * preview.prepare_seconds, 1e3 * preview.solve_seconds))
             if not real_show_preview(frame, channels):
                 self.shown = shown
+                self.previewed.pop()
+                self.preview_ms.pop()
                 return False
             return True
 
@@ -104,11 +110,7 @@ class DrawLog:
 
     def _on_doc(self, event: str) -> None:
         now = time.perf_counter()
-        if event == "preview":
-            preview = self.w.solver.last_preview
-            self.previewed.append((now, preview.request.revision))
-            self.preview_ms.append((1e3 * preview.prepare_seconds, 1e3 * preview.solve_seconds))
-        elif event == "set":
+        if event == "set":
             self.applied.append((now, self.w.doc.revision))
 
     @staticmethod
