@@ -151,6 +151,7 @@ class PreparedEdit:
         frames: np.ndarray,
         carry: np.ndarray,
         lm: np.ndarray,
+        hold: np.ndarray,
         target: np.ndarray,
         first_pass: bool = False,
     ) -> tuple[np.ndarray, ...]:
@@ -163,7 +164,7 @@ class PreparedEdit:
         err = np.empty((k, K))
         its = np.empty(k, dtype=np.int64)
         args = pb.kernel_args(first_pass)
-        kernels.solve_span(frames, carry, lm, target, *args, theta, err, its)
+        kernels.solve_span(frames, carry, lm, hold, target, *args, theta, err, its)
         return theta, err, its
 
     @property
@@ -255,12 +256,14 @@ class PreparedEdit:
         def first_pass(s: int, e: int, first: np.ndarray, done1: list, ready: threading.Condition):
             """The run [s, e)'s first pass (preservation towards the original), in pieces;
             `done1[0]` the frames done so far, announced on `ready`."""
-            carry, lm = np.zeros(pb.n), np.zeros(pb.n_levels)
+            carry, lm, hold = np.zeros(pb.n), np.zeros(pb.n_levels), np.zeros(pb.n)
             for a, b in _pieces(s, e, min(chunk, _FIRST_PASS_PIECE), lead + radius):
                 if stop.is_set():
                     return
                 fr = np.arange(a, b)
-                first[a - s : a - s + fr.size] = self._span(fr, carry, lm, pb.theta0[fr], True)[0]
+                first[a - s : a - s + fr.size] = self._span(
+                    fr, carry, lm, hold, pb.theta0[fr], True
+                )[0]
                 with ready:
                     done1[0] = a - s + fr.size
                     ready.notify_all()
@@ -269,7 +272,7 @@ class PreparedEdit:
             """The run's final pass, in pieces of at most `chunk` frames, each as soon as the
             first pass has solved the frames its smoothed target reads, and as long as that
             allows (the two passes of a run run side by side)."""
-            carry, lm = np.zeros(pb.n), np.zeros(pb.n_levels)
+            carry, lm, hold = np.zeros(pb.n), np.zeros(pb.n_levels), np.zeros(pb.n)
 
             def available() -> int:  # frames [s, available) whose smoothed target is known
                 return e if done1[0] >= e - s else s + done1[0] - radius
@@ -291,7 +294,7 @@ class PreparedEdit:
                         carry = first[0] - pb.theta0[s]
                 else:
                     target = pb.theta0[fr]
-                results.put((fr, *self._span(fr, carry, lm, target)))
+                results.put((fr, *self._span(fr, carry, lm, hold, target)))
                 a = b
 
         tasks = []
@@ -370,7 +373,9 @@ class PreparedEdit:
             carry = pb.unknowns(f, start) - pb.theta0[f]
         fr = np.array([f])
         # Preservation holds the start's edit: the preview follows the change only.
-        theta, err, _ = self._span(fr, carry, np.zeros(pb.n_levels), (pb.theta0[f] + carry)[None])
+        theta, err, _ = self._span(
+            fr, carry, np.zeros(pb.n_levels), np.zeros(pb.n), (pb.theta0[f] + carry)[None]
+        )
         channels = pb.channels(fr, theta)
         err = np.where(directionless_aims(pb, fr, channels), np.nan, err / pb.error_unit)
         return channels[0], err[0]

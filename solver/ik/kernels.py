@@ -59,7 +59,8 @@ _INLINE = {**_JIT, "inline": "always"}
 S_MAX_IT, S_POLISH, S_TOL, S_VTOL, S_PTOL, S_CLAMP = 0, 1, 2, 3, 4, 5
 S_RTOL, S_ATOL, S_EPS, S_LAM, S_ALPHA, S_MAX_STEP, S_MAX_PSTEP = 6, 7, 8, 9, 10, 11, 12
 S_LIMIT_LOOPS, S_PRESERVE, S_SIZE, S_LM = 13, 14, 15, 16
-N_SETTINGS = 17
+S_HOLD = 17
+N_SETTINGS = 18
 
 # Task kinds (`task_kind`): the effector point(s), the effector's orientation, its aim axis,
 # the centre of mass (weighted effector points, like a point).
@@ -1261,7 +1262,7 @@ def workspace(M, n, m_total, K, L):
 
 
 @njit(**_JIT)
-def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, err, ws, probe) -> int:
+def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, hold, err, ws, probe) -> int:
     """Iterate frame f from theta (n,) (updated in place) to the solution; err (K,) the final
     errors (clip units). `bounds`, `plan` and `tasks` are the tuples of arrays described in the
     module docstring (`Problem.kernel_args`). `values` (V,) the frame's solver values (scratch:
@@ -1299,6 +1300,7 @@ def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, err, ws, 
     max_it, n_polish = int(st[S_MAX_IT]), int(st[S_POLISH])
     last = max_it + n_polish
     preserve = st[S_PRESERVE] > 0.0
+    hold_gain = st[S_HOLD]
     R, p, R_par, ax_local, axis, pivot, e, J, N, pe, d = ws[:11]
     prev, steady, level_norm, prev_level, R0, R_free, R_goal, T, X, w = ws[11:]
     pe[:] = 0.0
@@ -1348,6 +1350,10 @@ def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, err, ws, 
         fin = (met and settled) or (polish and (stalled or polish_left < 0)) or it == last
         fin = fin or (not polish and stop and n_polish == 0)
         if fin or n == 0:
+            if hold_gain > 0.0 and preserve and n > 0:
+                _held_offset(
+                    theta, target, vs, M, free_rot, free_idx, R_free, R_goal, J, N, st, hold, X, w
+                )
             for r in range(M):  # theta's ω of the free rows: exactly 0 where never turned
                 if free_rot[r]:
                     _rotation_between(R0[r], R_free[r], True, free_idx[r], theta, X, w)
@@ -1394,6 +1400,9 @@ def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, err, ws, 
             for r in range(M):  # the increment that turns R_free onto R_goal
                 if free_rot[r]:
                     _rotation_between(R_free[r], R_goal[r], False, free_idx[r], pe, X, w)
+            if hold_gain > 0.0:  # the frame before's normal offset (_held_offset)
+                for i in range(n):
+                    pe[i] += hold[i]
         pres_size = _clamped_step(
             theta, bounds, J, e, level_start, level_recruit, lm, pe, use_pe, st, N, d
         )
@@ -1420,10 +1429,39 @@ def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, err, ws, 
 
 
 @njit(**_JIT)
+def _held_offset(theta, target, vs, M, free_rot, free_idx, R_free, R_goal, J, N, st, hold, X, w):
+    """hold (n,) = -S_HOLD x the normal part of the frame's final preservation error: of
+    pe = target - theta (scaled unknowns; a free row's the increment turning R_free onto R_goal)
+    the part in the span of the task rows J (m_total, n) (unscaled on entry, scaled here in
+    place), which no preservation step can reduce. The next frame of the span adds it to its
+    preservation error at every iteration (see solve_span)."""
+    n = theta.shape[0]
+    m_total = J.shape[0]
+    v = np.empty(n)
+    for i in range(n):
+        v[i] = (target[i] - theta[i]) / vs[i]
+    for r in range(M):
+        if free_rot[r]:
+            _rotation_between(R_free[r], R_goal[r], False, free_idx[r], v, X, w)
+    for q in range(m_total):
+        for i in range(n):
+            J[q, i] *= vs[i]
+    u = v.copy()  # its part in the null space of every row
+    atol = st[S_ATOL]
+    if not _null_part_gram(J, u, _GRAM_FLOOR, atol):
+        count = _basis(J, 0, m_total, N, st[S_RTOL], atol, 0)
+        _project_out(N, count, u)
+    gain = st[S_HOLD]
+    for i in range(n):
+        hold[i] = -gain * (v[i] - u[i])
+
+
+@njit(**_JIT)
 def solve_span(
     frames,
     carry,
     lm,
+    hold,
     target,
     base_values,
     theta0,
@@ -1455,8 +1493,10 @@ def solve_span(
     st_eval = st.copy()
     st_eval[S_MAX_IT] = 0.0
     st_eval[S_POLISH] = 0.0
+    st_eval[S_HOLD] = 0.0
     zero_target = np.zeros(n)
     lm_eval = np.zeros(L)
+    hold_eval = np.zeros(n)
     warm_err = np.zeros(L)
     cold_err = np.zeros(L)
     margin = 0.05 * st[S_SIZE]
@@ -1474,13 +1514,27 @@ def solve_span(
         _start(theta, theta0[f], carry, lower, upper)
         values[:] = base_values[f]
         probe = margin if warm else 0.0
-        it = solve_frame(f, theta, values, target[j], bounds, plan, tasks, st, lm, err, ws, probe)
+        it = solve_frame(
+            f, theta, values, target[j], bounds, plan, tasks, st, lm, hold, err, ws, probe
+        )
         if it < 0:  # the warm start misses by the margin: compare the original pose's fit
             _level_max(err, task_level, warm_err)
             _start(theta, theta0[f], zero_target, lower, upper)
             values[:] = base_values[f]
             solve_frame(
-                f, theta, values, zero_target, bounds, plan, tasks, st_eval, lm_eval, err, ws, 0.0
+                f,
+                theta,
+                values,
+                zero_target,
+                bounds,
+                plan,
+                tasks,
+                st_eval,
+                lm_eval,
+                hold_eval,
+                err,
+                ws,
+                0.0,
             )
             _level_max(err, task_level, cold_err)
             cold = False
@@ -1491,9 +1545,12 @@ def solve_span(
                 above_ok = above_ok and cold_err[lv] <= warm_err[lv] + tol
             if cold:
                 carry[:] = 0.0
+                hold[:] = 0.0
             _start(theta, theta0[f], carry, lower, upper)
             values[:] = base_values[f]
-            it = solve_frame(f, theta, values, target[j], bounds, plan, tasks, st, lm, err, ws, 0.0)
+            it = solve_frame(
+                f, theta, values, target[j], bounds, plan, tasks, st, lm, hold, err, ws, 0.0
+            )
         for i in range(n):
             out_theta[j, i] = theta[i]
             carry[i] = theta[i] - theta0[f, i]

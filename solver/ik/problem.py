@@ -53,7 +53,11 @@ class SolverSettings:
     grows (solver.ik.kernels); `angle_length` the length (fraction of the size) that one radian
     of an orientation or aim error weighs like: the rows of angle tasks are angles times it,
     so that tolerances, clamping and a level's compromise between a point and an angle are in
-    one unit (0.1: a hand's length on a human figure).
+    one unit (0.1: a hand's length on a human figure); `preservation_hold` the share of a
+    frame's normal preservation offset (the part of target - theta in the span of the task
+    rows, which no preservation step can reduce) that the next frame of the run subtracts from
+    its own preservation error (1: all of it; 0: none, the solve as before 2026-12-24; see
+    docs/solver.md).
     """
 
     max_iterations: int = 40
@@ -73,6 +77,7 @@ class SolverSettings:
     smoothing_seconds: float = 0.05
     error_damping: float = 0.5
     angle_length: float = 0.1
+    preservation_hold: float = 1.0
 
 
 def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarray:
@@ -95,6 +100,7 @@ def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarr
     v[kn.S_PRESERVE] = 1.0 if preserve else 0.0
     v[kn.S_SIZE] = size
     v[kn.S_LM] = st.error_damping
+    v[kn.S_HOLD] = st.preservation_hold
     return v
 
 

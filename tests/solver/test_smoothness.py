@@ -300,32 +300,35 @@ def describe(s: Smoothness) -> str:
     )
 
 
-# Cases the rule does not hold on yet, with what was measured (the default settings, 2026-12-24).
+# Cases the rule does not hold on yet, with what was measured (the default settings, 2026-12-24,
+# with preservation's normal offset carried).
 KNOWN_FAILURES = {
     "reference cmu_01_01_jump.bvh": "6 joint-frames of 2751 beyond the bound and the original's "
     "jerk, all at the original's own left-arm glitch (LeftArm 3.6-18.9° at 1109-1116): the lower "
     "back, spine and shoulder (1.9-2.8° at 1110, 1116, 1117) share the compensation that holding "
     "the elbow demands, and the allowance counts the glitches of a joint's own chain only",
-    "reach fair1_jumping_zup.bvh": "79° at frame 288: the raised hand (P2) is at full "
-    "extension and frames 279-299 run to the iteration cap; on 288 the iteration diverges after "
-    "about 20 steps (the elbow-down level's pushes, P3, drift the near-singular P2 faster than "
-    "its damped step corrects it; P1 and P2 errors grow tenfold) and the polish leaves P2 1e-2 "
-    "off; halving the lower levels' steps where a higher level's error grows did not help",
-    "reach bandai_walk_normal_001.bvh": "37° on LowerArm_L at frame 140 (bound 16.7° at 30 fps) "
-    "where the conflict between hand and elbow grows fast",
-    "reach mixamo_style_fingers_freebvh.bvh": "25° on the left forearm at frame 49 (bound "
-    "16.7° at 30 fps)",
+    "reach fair1_jumping_zup.bvh": "19.7° on LeftForeArm at frame 299, 102 joint-frames beyond "
+    "(79° at frame 288, 74, before the normal offset was carried: docs/solver.md). The first pass "
+    "itself switches branch (the forearm's edit jumps by about 40° between frames 286 and 287); "
+    "what is left are kinks where frames switch between stalling in 10-15 iterations and running "
+    "to the cap (295-301, 469-475): the conflicting elbow level (P3) is held still by its "
+    "Levenberg-Marquardt factor (10, re-triggered every frame) and crawls for 40 iterations on a "
+    "capped frame, for 10 on a stalled one",
+    "reach mixamo_style_fingers_freebvh.bvh": "20.4° on Spine / LeftForeArm at frames 48-49 "
+    "(bound 16.7° at 30 fps; 25° before the normal offset was carried): in the 14-frame ease-out "
+    "the arm straightens from a 72° bend to 13° and its bend direction turns over (the elbow "
+    "passes the shoulder-wrist line); the first pass's own edit jumps there",
     # Foot contacts (issue 11, docs/contacts.md): at 120 fps the plant's goals switching on and
     # off move the legs faster than the rule allows, mostly where one point of a foot lifts or
     # lands while the other stays planted (a step: a ramp would pull the planted point off its
     # plateau). docs/contacts.md's "Known failure" has every variant tried and why it fails.
-    "plant feet pymo_av_8walk_xyz.bvh": "227 joint-frames beyond the bound and the original's "
-    "jerk, worst 13.5° on Hips at frame 638 (bound 1.5° at 120 fps): heel releases with the "
+    "plant feet pymo_av_8walk_xyz.bvh": "243 joint-frames beyond the bound and the original's "
+    "jerk, worst 12.3° on Hips at frame 228 (bound 1.5° at 120 fps): heel releases with the "
     "toe planted, heel and toe goals switching on",
-    "plant feet cmu_05_11_dance_pirouette.bvh": "41 joint-frames, worst 12.9° on lFoot at "
-    "frame 344: the toe releases with the heel planted",
-    "plant feet cmu_131_03_hop_meters.bvh": "159 joint-frames, worst 14.5° on LeftKnee at "
-    "frame 355: heel releases with the toe planted, goals switching on",
+    "plant feet cmu_05_11_dance_pirouette.bvh": "40 joint-frames, worst 10.0° on lFoot at "
+    "frame 345: the toe releases with the heel planted",
+    "plant feet cmu_131_03_hop_meters.bvh": "139 joint-frames, worst 9.2° on LeftKnee at "
+    "frame 356: heel releases with the toe planted, goals switching on",
 }
 
 

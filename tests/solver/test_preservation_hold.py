@@ -1,0 +1,97 @@
+"""The normal offset carried from frame to frame by preservation (kernels._held_offset,
+docs/solver.md "Preservation's normal offset").
+
+A frame's preservation error, target - theta, has a part in the span of the task rows that no
+preservation step can reduce (the target is off the constraint manifold). On a curved manifold a
+far normal offset turns into a tangential pull (the target lies beyond the manifold's focal
+distance: the nearest point stops being a minimum) and the iteration drifts to another branch.
+The next frame of a run subtracts that normal part, so its target is where the frame before
+left it in the normal directions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from benchmarks.smoothness_cases import REACH_CASES
+from solver.ik import kernels as kn
+from solver.ik.edit import edit_clip, prepare_edit
+from solver.ik.problem import SolverSettings
+from solver.ik.smoothness import edit_smoothness
+
+
+def _held(J: np.ndarray, theta: np.ndarray, target: np.ndarray, vs: np.ndarray, gain: float):
+    n = theta.size
+    st = np.zeros(kn.N_SETTINGS)
+    st[kn.S_ATOL], st[kn.S_RTOL], st[kn.S_HOLD] = 1e-12, 1e-6, gain
+    hold = np.full(n, np.nan)
+    kn._held_offset(
+        theta,
+        target,
+        vs,
+        0,
+        np.zeros(0, dtype=np.bool_),
+        np.zeros((0, 3), dtype=np.int64),
+        np.zeros((0, 3, 3)),
+        np.zeros((0, 3, 3)),
+        J.copy(),
+        np.empty_like(J),
+        st,
+        hold,
+        np.empty((3, 3)),
+        np.empty(3),
+    )
+    return hold
+
+
+@pytest.mark.parametrize("dependent", [False, True])
+@pytest.mark.parametrize("gain", [1.0, 0.5])
+def test_the_held_offset_is_the_row_space_part_of_the_preservation_error(dependent, gain):
+    rng = np.random.default_rng(7)
+    m, n = 6, 11
+    J = rng.normal(size=(m, n))
+    if dependent:  # dependent rows: the Gram matrix is singular, Gram-Schmidt decides the rank
+        J[4] = J[1] - 2.0 * J[2]
+        J[5] = 0.0
+    vs = rng.uniform(0.5, 2.0, n)
+    theta, target = rng.normal(size=n), rng.normal(size=n)
+    hold = _held(J, theta, target, vs, gain)
+    Js = J * vs  # the solver's scaled unknowns: theta / vs
+    v = (target - theta) / vs
+    row_part = np.linalg.pinv(Js) @ (Js @ v)
+    np.testing.assert_allclose(hold, -gain * row_part, atol=1e-12)
+    # In the row space (a combination of the rows), and v + hold / gain has no row-space part.
+    y = np.linalg.lstsq(Js.T, hold, rcond=None)[0]
+    np.testing.assert_allclose(Js.T @ y, hold, atol=1e-12)
+    np.testing.assert_allclose(Js @ (v + hold / gain), 0.0, atol=1e-11)
+
+
+def _bandai_reach():
+    case = next(c for c in REACH_CASES if "bandai_walk" in c.name)
+    return case.load()
+
+
+def test_the_bandai_reach_holds_the_rule_only_with_the_normal_offset_carried():
+    # Without it, 37° on LowerArm_L at frame 140 (bound 16.7° at 30 fps): the smoothed target
+    # is far off the constraint manifold there, and its normal offset pulls the arm across.
+    clip, bound = _bandai_reach()
+    off = edit_smoothness(
+        clip, edit_clip(clip, bound, settings=SolverSettings(preservation_hold=0.0)).clip
+    )
+    on = edit_smoothness(clip, edit_clip(clip, bound).clip)
+    assert not off.holds_beyond_original and off.worst_rotation().value > 30.0
+    assert on.holds_beyond_original and on.worst_rotation().value < off.rotation_bound_deg
+
+
+def test_a_frame_solved_alone_does_not_see_it():
+    # The drag preview (one frame, its own start) and a run's first frame carry no offset.
+    clip, bound = _bandai_reach()
+    with_hold = prepare_edit(clip, bound)
+    without = prepare_edit(clip, bound, SolverSettings(preservation_hold=0.0))
+    f = int(with_hold.runs[0][0]) + 40
+    for start in (None, clip.channels[f] + 0.5):
+        a = with_hold.solve_frame(f, start)
+        b = without.solve_frame(f, start)
+        np.testing.assert_array_equal(a[0], b[0])
+        np.testing.assert_array_equal(a[1], b[1])
