@@ -1652,6 +1652,23 @@ def _euler_from_matrix(R, i, j, k, ref, out) -> None:
 
 
 @njit(**_JIT)
+def free_row_offsets(start_values, original_values, rot_col, rot_axis, free_rot, free_idx, theta):
+    """theta[free_idx[r]] (in place) = ω of each free row r of a pose: log(R R0ᵀ), R the local
+    rotation of its channels in `start_values` (V,) and R0 in `original_values` (V,), both
+    solver values (radians, the pad last); rot_col / rot_axis (M, 3) the rows' rotation slots.
+    Exactly 0 where the two rotations are equal. The inverse of write_back's free rows."""
+    R = np.empty((3, 3))
+    R0 = np.empty((3, 3))
+    X = np.empty((3, 3))
+    w = np.empty(3)
+    for r in range(free_rot.shape[0]):
+        if free_rot[r]:
+            channel_rotation(start_values, rot_col[r], rot_axis[r], R)
+            channel_rotation(original_values, rot_col[r], rot_axis[r], R0)
+            _rotation_between(R0, R, True, free_idx[r], theta, X, w)
+
+
+@njit(**_JIT)
 def write_back(theta, theta0, cols, is_rot, free_cols, free_idx, free_axes, lower, upper, out):
     """The clip channels of solved frames, in place of out (k, C): on entry the frames'
     original channels (limits clamped), on return the solution. theta, theta0 (k, n) the solved

@@ -21,12 +21,10 @@ from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from solver.clip import Clip
 from solver.files.units import skeleton_size
 from solver.kinematics import Pose, chains_mask, forward_kinematics, point_in_joint
-from solver.rotations import euler_to_matrix
 from solver.sets.goals import WORLD, AimTrack, OrientationTrack, activity, goal_track, goal_tracks
 from solver.sets.model import BoundConstraint, BoundSet
 from solver.skeleton import Skeleton
@@ -362,13 +360,16 @@ class Problem:
         cols = plan.columns
         rot = sk.channel_is_rotation[cols]
         theta = np.where(rot, np.radians(channels[cols]), channels[cols])
-        original = clamp_limits(self.clip.channels[frame : frame + 1], self.bound.limits)[0]
-        for r in np.flatnonzero(plan.free_rot):
-            j = int(plan.joints[r])
-            jc, order = list(sk.rotation_columns[j]), sk.rotation_order[j]
-            R = euler_to_matrix(np.radians(channels[jc]), order)
-            R0 = euler_to_matrix(np.radians(original[jc]), order)
-            theta[plan.free_idx[r]] = Rotation.from_matrix(R @ R0.T).as_rotvec()
+        original = clamp_limits(self.clip.channels[frame : frame + 1], self.bound.limits)
+        kn.free_row_offsets(
+            solver_values(sk, channels[None])[0],
+            solver_values(sk, original)[0],
+            plan.rot_col,
+            plan.rot_axis,
+            plan.free_rot,
+            plan.free_idx,
+            theta,
+        )
         return theta
 
     def channels(self, frames: np.ndarray, theta: np.ndarray) -> np.ndarray:

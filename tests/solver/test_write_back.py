@@ -1,6 +1,7 @@
 """The compiled write-back (kernels.write_back, Problem.channels) gives what the numpy and scipy
 write-back gives (`numpy_channels`, here), to rounding: Euler angles of every order, at and
-near gimbal lock, continuous with the reference."""
+near gimbal lock, continuous with the reference. Its inverse (`Problem.unknowns`, the drag's
+start: compiled kernels.free_row_offsets) gives back the unknowns and scipy's rotation vectors."""
 
 from __future__ import annotations
 
@@ -95,3 +96,33 @@ def test_write_back_matches_numpy(case):
     want = numpy_channels(pb, fr, theta)
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
     np.testing.assert_array_equal(got[::3], want[::3])
+
+
+@pytest.mark.parametrize("case", list(_cases()), ids=["hop", "demo", "demo_v2"])
+def test_unknowns_invert_the_write_back(case):
+    clip, cset = case
+    pb = prepare_edit(clip, bind_constraint_set(cset, clip)).problem
+    fr = np.flatnonzero(pb.active)[::5]
+    rng = np.random.default_rng(5)
+    theta = pb.theta0[fr] + rng.normal(size=(fr.size, pb.n)) * 0.5
+    channels = pb.channels(fr, theta)
+    sk, plan = clip.skeleton, pb.plan
+    free = plan.dof_slot >= 6
+    for i, f in enumerate(fr):
+        got = pb.unknowns(int(f), channels[i])
+        # theta inside the limits and ω below π come back (up to the Euler round trip).
+        want = np.clip(theta[i], pb.lower, pb.upper)
+        assert np.all(np.abs(want[free]) < np.pi)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+        # The free rows' ω is scipy's rotation vector of R R0ᵀ.
+        original = clamp_limits(clip.channels[f : f + 1], pb.bound.limits)[0]
+        for r in np.flatnonzero(plan.free_rot):
+            j = int(plan.joints[r])
+            cols, order = list(sk.rotation_columns[j]), sk.rotation_order[j]
+            R = euler_to_matrix(np.radians(channels[i, cols]), order)
+            R0 = euler_to_matrix(np.radians(original[cols]), order)
+            np.testing.assert_allclose(
+                got[plan.free_idx[r]], Rotation.from_matrix(R @ R0.T).as_rotvec(), atol=1e-12
+            )
+        # The original pose is exactly no offset.
+        assert not pb.unknowns(int(f), original)[free].any()
