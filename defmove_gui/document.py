@@ -26,8 +26,8 @@ import numpy as np
 from solver.clip import Clip
 from solver.files.units import ClipUnits, clip_units
 from solver.ik.edit import runs
-from solver.ik.problem import original_pose
-from solver.kinematics import Pose, forward_kinematics
+from solver.ik.problem import compiled_pose, original_pose
+from solver.kinematics import Pose
 from solver.sets.binding import bind_constraint_set
 from solver.sets.model import BoundSet, Constraint, ConstraintSet, Goal
 
@@ -111,10 +111,11 @@ class Document:
         return self.clip.with_channels(self.edited_channels)
 
     def edited_pose_at(self, frame: int) -> Pose:
-        """World pose of one frame of the edited motion (a 1-frame `Pose`)."""
+        """World pose of one frame of the edited motion (a 1-frame `Pose`; compiled FK: the view
+        asks for it on every move of a drag)."""
         if self.clip is None:
             raise RuntimeError("no clip is open")
-        return forward_kinematics(self.clip.skeleton, self.edited_channels[frame : frame + 1])
+        return compiled_pose(self.clip.skeleton, self.edited_channels[frame : frame + 1])
 
     def original_pose_at(self, frame: int) -> Pose:
         if self.original_pose is None:

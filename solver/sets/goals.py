@@ -173,11 +173,14 @@ def effector_trajectory(constraint: BoundConstraint, pose: Pose) -> np.ndarray:
     """(F, 3) world positions of a point or centre-of-mass constraint's effector in `pose`: the
     effector point, or the mass-weighted mean of the segment centres."""
     if constraint.task == "com":
+        joints = np.asarray(constraint.com_joints, dtype=np.int64)
+        centres = np.asarray(constraint.com_points, dtype=float).reshape(-1, 3, 1)
+        weights = np.asarray(constraint.com_weights, dtype=float)
+        # Every segment's centre at once (F, S, 3), then summed in segment order.
+        points = pose.p_world[:, joints] + (pose.R_world[:, joints] @ centres)[..., 0]
         x = np.zeros((pose.n_frames, 3))
-        for j, c, w in zip(
-            constraint.com_joints, constraint.com_points, constraint.com_weights, strict=True
-        ):
-            x += w * point_in_joint(pose, int(j), c)
+        for s, w in enumerate(weights):
+            x += w * points[:, s]
         return x
     return point_in_joint(pose, constraint.effector, constraint.offset)
 
