@@ -223,14 +223,18 @@ class SkeletonView(GLViewMixin, QOpenGLWindow):
         window has no GL context yet (not shown)."""
         if not self.isValid():
             return QtGui.QImage()
-        self.makeCurrent()
-        GL.glViewport(0, 0, self.deviceWidth(), self.deviceHeight())
         live, self._live = self._live, False  # a picture is always anti-aliased
         try:
-            self.paintGL()
+            self._draw()
         finally:
             self._live = live
         return super().grabFramebuffer()
+
+    def _draw(self) -> None:
+        """Draw a frame into the window's back buffer now (no swap): outside Qt's paint."""
+        self.makeCurrent()
+        GL.glViewport(0, 0, self.deviceWidth(), self.deviceHeight())
+        self.paintGL()
 
     # ------------------------------------------------------------ anti-aliasing when still
     @property
@@ -295,9 +299,7 @@ class SkeletonView(GLViewMixin, QOpenGLWindow):
         if not (self.isExposed() and self.isValid()):
             super().update()
             return
-        self.makeCurrent()
-        GL.glViewport(0, 0, self.deviceWidth(), self.deviceHeight())
-        self.paintGL()
+        self._draw()
         self.context().swapBuffers(self)
         self.frameSwapped.emit()
 

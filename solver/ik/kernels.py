@@ -1294,7 +1294,6 @@ def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, hold, err
     n = theta.shape[0]
     K = task_row.shape[0]
     L = level_start.shape[0] - 1
-    m_total = level_start[L]
     size = st[S_SIZE]
     tol, vtol, ptol = st[S_TOL] * size, st[S_VTOL] * size, st[S_PTOL]
     max_it, n_polish = int(st[S_MAX_IT]), int(st[S_POLISH])
@@ -1352,7 +1351,7 @@ def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, hold, err
         if fin or n == 0:
             if hold_gain > 0.0 and preserve and n > 0:
                 _held_offset(
-                    theta, target, vs, M, free_rot, free_idx, R_free, R_goal, J, N, st, hold, X, w
+                    theta, target, vs, free_rot, free_idx, R_free, R_goal, J, N, st, hold, X, w
                 )
             for r in range(M):  # theta's ω of the free rows: exactly 0 where never turned
                 if free_rot[r]:
@@ -1390,16 +1389,10 @@ def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, hold, err
                 e[q] *= factor
             above_met = above_met and norm <= tol
         # Scaled unknowns: radians, and root translation in units of vs (see Problem).
-        for q in range(m_total):
-            for i in range(n):
-                J[q, i] *= vs[i]
+        _scale_columns(J, vs)
         use_pe = preserve and not polish
         if use_pe:
-            for i in range(n):
-                pe[i] = (target[i] - theta[i]) / vs[i]
-            for r in range(M):  # the increment that turns R_free onto R_goal
-                if free_rot[r]:
-                    _rotation_between(R_free[r], R_goal[r], False, free_idx[r], pe, X, w)
+            _preservation_error(theta, target, vs, free_rot, free_idx, R_free, R_goal, pe, X, w)
             if hold_gain > 0.0:  # the frame before's normal offset (_held_offset)
                 for i in range(n):
                     pe[i] += hold[i]
@@ -1428,8 +1421,27 @@ def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, hold, err
         it += 1
 
 
+@njit(**_INLINE)
+def _scale_columns(J, vs) -> None:
+    """J (m, n) in scaled unknowns: each column i times vs[i]."""
+    for q in range(J.shape[0]):
+        for i in range(J.shape[1]):
+            J[q, i] *= vs[i]
+
+
+@njit(**_INLINE)
+def _preservation_error(theta, target, vs, free_rot, free_idx, R_free, R_goal, out, X, w) -> None:
+    """out (n,) = what preservation pulls by, in scaled unknowns: (target - theta) / vs, and for
+    a free row the increment that turns R_free onto R_goal."""
+    for i in range(theta.shape[0]):
+        out[i] = (target[i] - theta[i]) / vs[i]
+    for r in range(free_rot.shape[0]):
+        if free_rot[r]:
+            _rotation_between(R_free[r], R_goal[r], False, free_idx[r], out, X, w)
+
+
 @njit(**_JIT)
-def _held_offset(theta, target, vs, M, free_rot, free_idx, R_free, R_goal, J, N, st, hold, X, w):
+def _held_offset(theta, target, vs, free_rot, free_idx, R_free, R_goal, J, N, st, hold, X, w):
     """hold (n,) = -S_HOLD x the normal part of the frame's final preservation error: of
     pe = target - theta (scaled unknowns; a free row's the increment turning R_free onto R_goal)
     the part in the span of the task rows J (m_total, n) (unscaled on entry, scaled here in
@@ -1438,14 +1450,8 @@ def _held_offset(theta, target, vs, M, free_rot, free_idx, R_free, R_goal, J, N,
     n = theta.shape[0]
     m_total = J.shape[0]
     v = np.empty(n)
-    for i in range(n):
-        v[i] = (target[i] - theta[i]) / vs[i]
-    for r in range(M):
-        if free_rot[r]:
-            _rotation_between(R_free[r], R_goal[r], False, free_idx[r], v, X, w)
-    for q in range(m_total):
-        for i in range(n):
-            J[q, i] *= vs[i]
+    _preservation_error(theta, target, vs, free_rot, free_idx, R_free, R_goal, v, X, w)
+    _scale_columns(J, vs)
     u = v.copy()  # its part in the null space of every row
     atol = st[S_ATOL]
     if not _null_part_gram(J, u, _GRAM_FLOOR, atol):

@@ -391,12 +391,7 @@ class Problem:
         plan = self.plan
         slot_cols, slot_axes = sk.rotation_slots
         free_joints = plan.joints[plan.free_rot]  # free rows have three rotation channels
-        lower = np.full(sk.n_channels, -np.inf)
-        upper = np.full(sk.n_channels, np.inf)
-        if self.bound.limits:
-            limited = np.fromiter(self.bound.limits, dtype=np.int64)
-            ranges = np.array(list(self.bound.limits.values()), dtype=float).reshape(-1, 2)
-            lower[limited], upper[limited] = ranges[:, 0], ranges[:, 1]
+        lower, upper = channel_limits(sk.n_channels, self.bound.limits)
         return (
             plan.columns,
             np.ascontiguousarray(sk.channel_is_rotation[plan.columns], dtype=np.bool_),
@@ -408,16 +403,25 @@ class Problem:
         )
 
 
+def channel_limits(n_channels: int, limits) -> tuple[np.ndarray, np.ndarray]:
+    """Each clip column's range (C,) in clip values (degrees / clip units; ±inf: none)."""
+    lower = np.full(n_channels, -np.inf)
+    upper = np.full(n_channels, np.inf)
+    if limits:
+        limited = np.fromiter(limits, dtype=np.int64)
+        ranges = np.array(list(limits.values()), dtype=float).reshape(-1, 2)
+        lower[limited], upper[limited] = ranges[:, 0], ranges[:, 1]
+    return lower, upper
+
+
 def _limit_arrays(skeleton: Skeleton, columns: np.ndarray, limits) -> tuple[np.ndarray, np.ndarray]:
     """Solver-unit bounds (n,) for the unknown `columns` (radians for rotations, ±inf: none)."""
-    lower = np.full(columns.size, -np.inf)
-    upper = np.full(columns.size, np.inf)
-    for i, c in enumerate(columns):
-        if int(c) in limits:
-            lo, hi = limits[int(c)]
-            f = np.radians if skeleton.channel_is_rotation[c] else float
-            lower[i], upper[i] = f(lo), f(hi)
-    return lower, upper
+    lower, upper = channel_limits(skeleton.n_channels, limits)
+    rot = skeleton.channel_is_rotation[columns]
+    return (
+        np.where(rot, np.radians(lower[columns]), lower[columns]),
+        np.where(rot, np.radians(upper[columns]), upper[columns]),
+    )
 
 
 _POSES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
