@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 from pathlib import Path
 
 import pytest
@@ -14,6 +15,13 @@ from hypothesis import settings
 settings.register_profile("ci", derandomize=True, print_blob=True)
 if os.environ.get("CI"):
     settings.load_profile("ci")
+
+# The signal tests send SIGINT to `defmove` as a terminal's Ctrl-C would. A runner started as a
+# background job of a non-interactive shell inherits SIGINT ignored; an ignored signal stays
+# ignored across exec, and defmove keeps it so (as `nohup` asks), so its batch would run on to
+# the end. The children are to start as from a terminal: SIGINT at its default.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_BVH = REPO.parent / "shared" / "data" / "bvh"

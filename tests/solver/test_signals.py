@@ -9,7 +9,8 @@
   written over is the old file or the new complete one, no temporary file anywhere.
 - SIGKILL in the middle of an output's write (apply, and the atomic write itself): old or new
   complete, never partial, nothing left behind.
-- SIGINT and SIGTERM during `batch`: it stops within 0.5 s and says which clips were written.
+- SIGINT and SIGTERM during `batch`: it stops within 0.5 s and says which clips were written;
+  a SIGINT its caller ignores (`nohup`, a background job) stays ignored.
 
 Trials use a fresh random draw on every run; a failure names the draw (seed and delay).
 """
@@ -413,6 +414,25 @@ def test_interrupted_batch_stops_at_once_and_says_what_was_written(
     assert listing(out_dir) == sorted(written), stderr  # no temporary file, nothing partial
     for name in written:
         assert (out_dir / name).read_bytes() == expected_edit, name
+
+
+def test_a_batch_started_with_sigint_ignored_keeps_it_ignored(tmp_path: Path, expected_edit):
+    """As `nohup` and a shell's background jobs ask: SIGINT inherited ignored is not Ctrl-C."""
+    clips = demo_clips(tmp_path / "clips", 3)
+    out_dir = tmp_path / "out"
+    proc = start(
+        ["batch", DEMO_SET, *clips, "-o", out_dir, "--jobs", "1"],
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
+    )
+    first = proc.stderr.readline().decode()
+    assert " ok" in first, first
+    proc.send_signal(signal.SIGINT)
+    code, _, stderr = finish(proc)
+    assert code == 0, first + stderr
+    assert "interrupted" not in stderr
+    assert listing(out_dir) == [c.name for c in clips], stderr
+    for clip in clips:
+        assert (out_dir / clip.name).read_bytes() == expected_edit, clip.name
 
 
 # ------------------------------------------------------------------------------ the handler
