@@ -11,6 +11,11 @@
 
 `benchmarks/smoothness_report.py` runs them on whole clips; `tests/solver/test_smoothness.py`
 runs them through the same builders.
+
+`HELD_OUT_CASES` are the reach edit on the shared clips that no reach case uses (not the
+2-frame LaFAN1 pose): nothing in the solver was tuned on them and no test runs them (a test
+would make them tuned-to); `smoothness_report.py --held-out` reports them, to see whether what
+holds on the cases holds elsewhere.
 """
 
 from __future__ import annotations
@@ -143,3 +148,17 @@ PLANT_CASES = tuple(
     for name in PLANT_CLIPS
 )
 ALL_CASES = DEMO_CASES + REFERENCE_CASES + REACH_CASES + PLANT_CASES
+
+HELD_OUT_CLIPS = (
+    "bandai_dance-short_normal_001.bvh",  # Bandai-Namco, 30 fps, 63 s: fast arm moves
+    "bandai2_raise-up-right-hand_normal_001.bvh",  # Bandai-Namco (second set), 30 fps, 2 s
+    "bandai_run_normal_001.bvh",  # Bandai-Namco, 30 fps, 0.8 s
+    "pfnn_hierarchy_meters_crlf.bvh",  # PFNN rig, metres, 30 fps, 2 s
+    "pybvh_test2_yxz_crlf.bvh",  # YXZ order, 120 fps, 0.5 s
+    "cmu_01_01_jump.bvh",  # the reference clips, under the reach edit instead
+    "cmu_131_03_hop_meters.bvh",
+)
+HELD_OUT_CASES = tuple(
+    SmoothnessCase(f"held-out reach {name}", SHARED_BVH / name, make_set=reach_set)
+    for name in HELD_OUT_CLIPS
+)

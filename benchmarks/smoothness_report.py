@@ -1,12 +1,13 @@
 """How smooth the solver's edits are: issue 7's rule on every case of `smoothness_cases`.
 
-    .venv/bin/python benchmarks/smoothness_report.py [NAME_PART ...] [--json]
+    .venv/bin/python benchmarks/smoothness_report.py [NAME_PART ...] [--held-out] [--json]
 
 Solves each case on its whole clip (or only the cases whose name contains one of the given
 parts) and prints the largest |u_{t+1} − u_t| (degrees) with its joint and frame, how many
 joint-frames and frames exceed the bound, the largest added root-translation second difference
 (fraction of the figure's size per frame²) and the bounds in force at the clip's frame rate
-(`solver.ik.smoothness`). The rule holds where both "over" counts are 0.
+(`solver.ik.smoothness`). The rule holds where both "over" counts are 0. `--held-out` runs the
+held-out cases instead (`smoothness_cases.HELD_OUT_CASES`: clips nothing was tuned on).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # `benchmarks` run as a script
 
-from benchmarks.smoothness_cases import ALL_CASES, SmoothnessCase
+from benchmarks.smoothness_cases import ALL_CASES, HELD_OUT_CASES, SmoothnessCase
 from solver.ik.edit import edit_clip
 from solver.ik.smoothness import edit_smoothness
 
@@ -59,8 +60,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("names", nargs="*", help="run only cases whose name contains one of these")
     ap.add_argument("--json", action="store_true", help="print the figures as JSON lines")
+    ap.add_argument("--held-out", action="store_true", help="the held-out cases instead")
     args = ap.parse_args()
-    cases = [c for c in ALL_CASES if not args.names or any(n in c.name for n in args.names)]
+    pool = HELD_OUT_CASES if args.held_out else ALL_CASES
+    cases = [c for c in pool if not args.names or any(n in c.name for n in args.names)]
     for case in cases:
         f = measure(case)
         if args.json:
