@@ -216,7 +216,9 @@ class Eased:
             tasks[TERM_POINT] = term_point
         args[4] = tuple(tasks)
         lm = np.zeros(pb.n_levels)
-        kernels.solve_span(fr, carry.copy(), lm, np.zeros(pb.n), target, *args, theta, err, its)
+        kernels.solve_span(
+            fr, carry.copy(), lm, np.zeros(pb.n), target, 0.0, *args, theta, err, its
+        )
         return theta
 
     def keep(self, fr) -> dict[int, np.ndarray]:

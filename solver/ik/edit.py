@@ -154,17 +154,19 @@ class PreparedEdit:
         hold: np.ndarray,
         target: np.ndarray,
         first_pass: bool = False,
+        follow: float = 0.0,
     ) -> tuple[np.ndarray, ...]:
         """Solve `frames` (consecutive, in order) by continuation from `carry` (n,) and the
         damping state `lm` (L,), both updated, with preservation pulling towards `target`
-        (k, n); with the first pass's looser settings if `first_pass`."""
+        (k, n); with the first pass's looser settings if `first_pass`; `carry` relative to
+        the target with `follow` 1, to the original pose with 0 (kernels.solve_span)."""
         pb = self.problem
         k, K = frames.size, len(pb.bound.constraints)
         theta = np.empty((k, pb.n))
         err = np.empty((k, K))
         its = np.empty(k, dtype=np.int64)
         args = pb.kernel_args(first_pass)
-        kernels.solve_span(frames, carry, lm, hold, target, *args, theta, err, its)
+        kernels.solve_span(frames, carry, lm, hold, target, follow, *args, theta, err, its)
         return theta, err, its
 
     @property
@@ -288,13 +290,16 @@ class PreparedEdit:
                 if stop.is_set():
                     return
                 fr = np.arange(a, b)
+                follow = 0.0
                 if smooth:
                     target = self._smoothed_target(s, e, a, b, first)
+                    # The carried edit follows the smoothed target (docs/solver.md).
+                    follow = pb.settings.follow_target
                     if a == s:  # the run's first frame starts from the first pass's solution
-                        carry = first[0] - pb.theta0[s]
+                        carry = first[0] - pb.theta0[s] - follow * (target[0] - pb.theta0[s])
                 else:
                     target = pb.theta0[fr]
-                results.put((fr, *self._span(fr, carry, lm, hold, target)))
+                results.put((fr, *self._span(fr, carry, lm, hold, target, follow=follow)))
                 a = b
 
         tasks = []

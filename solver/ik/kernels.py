@@ -1469,6 +1469,7 @@ def solve_span(
     lm,
     hold,
     target,
+    follow,
     base_values,
     theta0,
     bounds,
@@ -1479,12 +1480,14 @@ def solve_span(
     out_err,
     out_iter,
 ) -> None:
-    """Solve `frames` (k,) in order by continuation: frame f starts from θ_orig[f] + carry
-    (clipped into the limits), carry (n,) being what the edit added to the frame before
-    (zeros at a run's first frame: the original pose); carry is updated in place, and so is
+    """Solve `frames` (k,) in order by continuation: frame f starts from its base + carry
+    (clipped into the limits), carry (n,) being what the frame before added to its own base
+    (zeros at a run's first frame: the base itself); carry is updated in place, and so is
     `lm` (L,), each level's Levenberg-Marquardt factor (× 0.9 at each frame). `target`
-    (k, n) the preservation target of each frame. Results in out_theta (k, n), out_err (k, K),
-    out_iter (k,)."""
+    (k, n) the preservation target of each frame; a frame's base is θ_orig[f] + follow ×
+    (target - θ_orig[f]): with `follow` 1 (the final pass) the carried edit is relative to the
+    smoothed target, so the start moves with it; with 0 relative to the original pose. Results
+    in out_theta (k, n), out_err (k, K), out_iter (k,)."""
     lower, upper = bounds[0], bounds[1]
     task_row, task_level, level_start = tasks[0], tasks[5], tasks[6]
     n = theta0.shape[1]
@@ -1507,6 +1510,7 @@ def solve_span(
     cold_err = np.zeros(L)
     margin = 0.05 * st[S_SIZE]
     tol = st[S_TOL] * st[S_SIZE]
+    base = np.empty(n)
     for j in range(frames.shape[0]):
         f = frames[j]
         lm *= 0.9  # decays over ~10 frames: 0.5 let jump's hips bump where it re-triggered
@@ -1514,18 +1518,20 @@ def solve_span(
         for i in range(n):
             warm = warm or carry[i] != 0.0
         # Continuation: the frame starts from the edit carried from the frame before, unless
-        # that start misses some task by more than the margin (the probe) and the original
-        # pose fits this frame far better (a cut in the clip, or frames far apart): then the
-        # frame starts from its original pose, as a run's first frame does.
-        _start(theta, theta0[f], carry, lower, upper)
+        # that start misses some task by more than the margin (the probe) and the base pose
+        # fits this frame far better (a cut in the clip, or frames far apart): then the frame
+        # starts from its base, as a run's first frame does.
+        for i in range(n):
+            base[i] = theta0[f, i] + follow * (target[j, i] - theta0[f, i])
+        _start(theta, base, carry, lower, upper)
         values[:] = base_values[f]
         probe = margin if warm else 0.0
         it = solve_frame(
             f, theta, values, target[j], bounds, plan, tasks, st, lm, hold, err, ws, probe
         )
-        if it < 0:  # the warm start misses by the margin: compare the original pose's fit
+        if it < 0:  # the warm start misses by the margin: compare the base pose's fit
             _level_max(err, task_level, warm_err)
-            _start(theta, theta0[f], zero_target, lower, upper)
+            _start(theta, base, zero_target, lower, upper)
             values[:] = base_values[f]
             solve_frame(
                 f,
@@ -1552,14 +1558,14 @@ def solve_span(
             if cold:
                 carry[:] = 0.0
                 hold[:] = 0.0
-            _start(theta, theta0[f], carry, lower, upper)
+            _start(theta, base, carry, lower, upper)
             values[:] = base_values[f]
             it = solve_frame(
                 f, theta, values, target[j], bounds, plan, tasks, st, lm, hold, err, ws, 0.0
             )
         for i in range(n):
             out_theta[j, i] = theta[i]
-            carry[i] = theta[i] - theta0[f, i]
+            carry[i] = theta[i] - base[i]
         out_err[j] = err
         out_iter[j] = it
 

@@ -55,7 +55,10 @@ class SolverSettings:
     frame's normal preservation offset (the part of target - theta in the span of the task
     rows, which no preservation step can reduce) that the next frame of the run subtracts from
     its own preservation error (1: all of it; 0: none, the solve as before 2026-12-24; see
-    docs/solver.md).
+    docs/solver.md); `follow_target` how much of the smoothed target's motion the final pass's
+    continuation follows: a frame starts from its target plus what the frame before added to
+    its own target (1), or from its original pose plus the frame before's edit (0: the solve
+    as before 2026-12-24 22:00; see docs/solver.md).
     """
 
     max_iterations: int = 40
@@ -76,6 +79,7 @@ class SolverSettings:
     error_damping: float = 0.5
     angle_length: float = 0.1
     preservation_hold: float = 1.0
+    follow_target: float = 1.0
 
 
 def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarray:

@@ -72,14 +72,16 @@ def _bandai_reach():
 
 
 def test_the_bandai_reach_holds_the_rule_only_with_the_normal_offset_carried():
-    # Without it, 37° on LowerArm_L at frame 140 (bound 16.7° at 30 fps): the smoothed target
-    # is far off the constraint manifold there, and its normal offset pulls the arm across.
+    # Without it, 24.9° on Spine at frame 75 (bound 16.7° at 30 fps; 37° on LowerArm_L at
+    # frame 140 before the final pass's start followed its target, test_follow_target.py): the
+    # smoothed target is far off the constraint manifold there, and its normal offset pulls the
+    # arm across.
     clip, bound = _bandai_reach()
     off = edit_smoothness(
         clip, edit_clip(clip, bound, settings=SolverSettings(preservation_hold=0.0)).clip
     )
     on = edit_smoothness(clip, edit_clip(clip, bound).clip)
-    assert not off.holds_beyond_original and off.worst_rotation().value > 30.0
+    assert not off.holds_beyond_original and off.worst_rotation().value > 20.0
     assert on.holds_beyond_original and on.worst_rotation().value < off.rotation_bound_deg
 
 

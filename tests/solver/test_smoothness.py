@@ -307,25 +307,23 @@ KNOWN_FAILURES = {
     "jerk, all at the original's own left-arm glitch (LeftArm 3.6-18.9° at 1109-1116): the lower "
     "back, spine and shoulder (1.9-2.8° at 1110, 1116, 1117) share the compensation that holding "
     "the elbow demands, and the allowance counts the glitches of a joint's own chain only",
-    "reach fair1_jumping_zup.bvh": "19.7° on LeftForeArm at frame 299, 102 joint-frames beyond "
-    "(79° at frame 288, 74, before the normal offset was carried: docs/solver.md). The first pass "
-    "itself switches branch (the forearm's edit jumps by about 40° between frames 286 and 287); "
-    "what is left are kinks where frames switch between stalling in 10-15 iterations and running "
-    "to the cap (295-301, 469-475): the conflicting elbow level (P3) is held still by its "
-    "Levenberg-Marquardt factor (10, re-triggered every frame) and crawls for 40 iterations on a "
-    "capped frame, for 10 on a stalled one",
-    "reach mixamo_style_fingers_freebvh.bvh": "20.4° on Spine / LeftForeArm at frames 48-49 "
-    "(bound 16.7° at 30 fps; 25° before the normal offset was carried): in the 14-frame ease-out "
-    "the arm straightens from a 72° bend to 13° and its bend direction turns over (the elbow "
-    "passes the shoulder-wrist line); the first pass's own edit jumps there",
+    "reach fair1_jumping_zup.bvh": "24.5° on LeftForeArm at frame 297, 99 joint-frames beyond "
+    "(19.7° at frame 299, 102, before the final pass's start followed its smoothed target; 79° at "
+    "frame 288, 74, before the normal offset was carried: docs/solver.md). The first pass itself "
+    "switches branch (the forearm's edit turns by about 40° over frames 292-295, LeftArm's by "
+    "about 30° over 468-470); what is left are kinks where the final pass follows the old branch "
+    "and frames switch between stalling and running to the cap (295-300: 46, 46, 22, 23, 46 "
+    "iterations; 469-475): the conflicting elbow level (P3) is held still by its "
+    "Levenberg-Marquardt factor (10, re-triggered every frame) and crawls. Given 200 iterations "
+    "a frame (2 frames still capped) the worst was 17.8° (before the start followed the target)",
     # Foot contacts (issue 11, docs/contacts.md): at 120 fps the plant's goals switching on and
     # off move the legs faster than the rule allows, mostly where one point of a foot lifts or
     # lands while the other stays planted (a step: a ramp would pull the planted point off its
     # plateau). docs/contacts.md's "Known failure" has every variant tried and why it fails.
-    "plant feet pymo_av_8walk_xyz.bvh": "243 joint-frames beyond the bound and the original's "
+    "plant feet pymo_av_8walk_xyz.bvh": "244 joint-frames beyond the bound and the original's "
     "jerk, worst 12.3° on Hips at frame 228 (bound 1.5° at 120 fps): heel releases with the "
     "toe planted, heel and toe goals switching on",
-    "plant feet cmu_05_11_dance_pirouette.bvh": "40 joint-frames, worst 10.0° on lFoot at "
+    "plant feet cmu_05_11_dance_pirouette.bvh": "40 joint-frames, worst 9.9° on lFoot at "
     "frame 345: the toe releases with the heel planted",
     "plant feet cmu_131_03_hop_meters.bvh": "139 joint-frames, worst 9.2° on LeftKnee at "
     "frame 356: heel releases with the toe planted, goals switching on",
