@@ -216,8 +216,9 @@ class Eased:
             tasks[TERM_POINT] = term_point
         args[4] = tuple(tasks)
         lm = np.zeros(pb.n_levels)
+        follow = 0.0 if first_pass else pb.settings.follow_target  # as PreparedEdit.solve
         kernels.solve_span(
-            fr, carry.copy(), lm, np.zeros(pb.n), target, 0.0, *args, theta, err, its
+            fr, carry.copy(), lm, np.zeros(pb.n), target, follow, *args, theta, err, its
         )
         return theta
 
@@ -301,7 +302,8 @@ class Eased:
                 w = np.clip(w, 0.0, 1.0)
                 w = w * w * (3.0 - 2.0 * w)
                 target = pb.theta0[fr] + w[:, None] * (target - pb.theta0[fr])
-            carry = first[0] - pb.theta0[s]
+            follow = pb.settings.follow_target  # the final pass's carry is relative to target
+            carry = first[0] - pb.theta0[s] - follow * (target[0] - pb.theta0[s])
             keep = self.keep(fr)
             tp = np.array(pb.task_args[TERM_POINT], copy=True)
             if variant == "target":
