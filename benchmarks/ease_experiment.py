@@ -216,7 +216,8 @@ class Eased:
             tasks[TERM_POINT] = term_point
         args[4] = tuple(tasks)
         lm = np.zeros(pb.n_levels)
-        kernels.solve_span(fr, carry.copy(), lm, np.zeros(pb.n), target, *args, theta, err, its)
+        rows = pb.rows(fr)
+        kernels.solve_span(rows, carry.copy(), lm, np.zeros(pb.n), target, *args, theta, err, its)
         return theta
 
     def keep(self, fr) -> dict[int, np.ndarray]:
@@ -243,8 +244,8 @@ class Eased:
             assert term_start[k + 1] - term_start[k] == 1, "one world term"
             pe_k, p0 = effector_trajectory(c, pose), effector_trajectory(c, original)
             t = int(term_start[k])
-            g = pb.task_args[TERM_POINT][fr, t]
-            tp[fr, t] = g + keep[k][:, None] * (pe_k - p0)
+            g = pb.task_args[TERM_POINT][pb.rows(fr), t]
+            tp[pb.rows(fr), t] = g + keep[k][:, None] * (pe_k - p0)
             if self.arc:
                 self.arc_about_pivot(tp, fr, k, keep, pe_k, p0, g)
 
@@ -263,13 +264,13 @@ class Eased:
                 continue
             if cq.name.split()[0] != leg or q not in keep:
                 continue
-            on = pb.task_args[CONSTRAINED][fr, q] & (keep[q] == 0)
+            on = pb.task_args[CONSTRAINED][pb.rows(fr), q] & (keep[q] == 0)
             rows = np.flatnonzero((keep[k] > 0) & (keep[k] < 1) & on)
             if rows.size == 0:
                 continue
             S = 1.0 - keep[k][rows]
             G = (g[rows] - keep[k][rows, None] * p0[rows]) / S[:, None]
-            qg = tp[fr[rows], int(term_start[q])]
+            qg = tp[pb.rows(fr[rows]), int(term_start[q])]
             u, v = pe_k[rows] - qg, G - qg
             nu, nv = np.linalg.norm(u, axis=1), np.linalg.norm(v, axis=1)
             axis = np.cross(u, v)
@@ -280,7 +281,7 @@ class Eased:
             R = Rotation.from_rotvec(axis * angle[:, None]).as_matrix()
             direction = np.einsum("ijk,ik->ij", R, u / nu[:, None])
             length = (1.0 - S) * nu + S * nv
-            tp[fr[rows], t] = qg + direction * length[:, None]
+            tp[pb.rows(fr[rows]), t] = qg + direction * length[:, None]
 
     def solve(self, variant: str) -> Clip:
         pe, pb = self.pe, self.pe.problem
@@ -288,7 +289,8 @@ class Eased:
         levels = sorted({pb.bound.constraints[k].priority for k in self.eased})
         for s, e in pe.runs:
             fr = np.arange(s, e)
-            first = self.span(fr, np.zeros(pb.n), pb.theta0[fr], first_pass=True)
+            at = pb.rows(fr)  # the run's rows in the problem's per-frame arrays
+            first = self.span(fr, np.zeros(pb.n), pb.theta0[at], first_pass=True)
             target = pe._smoothed_target(s, e, s, e, first)
             if self.edge > 0:  # the low-passed edit eased to 0 at a run's edges inside the clip
                 w = np.ones(fr.size)
@@ -298,8 +300,8 @@ class Eased:
                     w = np.minimum(w, (e - fr) / self.edge)
                 w = np.clip(w, 0.0, 1.0)
                 w = w * w * (3.0 - 2.0 * w)
-                target = pb.theta0[fr] + w[:, None] * (target - pb.theta0[fr])
-            carry = first[0] - pb.theta0[s]
+                target = pb.theta0[at] + w[:, None] * (target - pb.theta0[at])
+            carry = first[0] - pb.theta0[at[0]]
             keep = self.keep(fr)
             tp = np.array(pb.task_args[TERM_POINT], copy=True)
             if variant == "target":
@@ -314,7 +316,7 @@ class Eased:
                     for k in self.eased:
                         lv = pb.bound.constraints[k].priority
                         if lv == L or (lv > L and not again):
-                            con[fr[keep[k] > 0], k] = False
+                            con[at[keep[k] > 0], k] = False
                     free = self.span(fr, carry, target, constrained=con, term_point=tp)
                     which = [
                         k
@@ -327,7 +329,7 @@ class Eased:
                     for _ in range(self.sweeps):
                         for k in order:
                             con = np.array(pb.task_args[CONSTRAINED], copy=True)
-                            con[fr[keep[k] > 0], k] = False
+                            con[at[keep[k] > 0], k] = False
                             free = self.span(fr, carry, target, constrained=con, term_point=tp)
                             self.set_displacement(tp, fr, free, keep, [k])
             elif variant != "contract":

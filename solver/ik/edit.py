@@ -155,16 +155,16 @@ class PreparedEdit:
         target: np.ndarray,
         first_pass: bool = False,
     ) -> tuple[np.ndarray, ...]:
-        """Solve `frames` (consecutive, in order) by continuation from `carry` (n,) and the
-        damping state `lm` (L,), both updated, with preservation pulling towards `target`
-        (k, n); with the first pass's looser settings if `first_pass`."""
+        """Solve `frames` (k,) (consecutive active frames, in order) by continuation from
+        `carry` (n,) and the damping state `lm` (L,), both updated, with preservation pulling
+        towards `target` (k, n); with the first pass's looser settings if `first_pass`."""
         pb = self.problem
         k, K = frames.size, len(pb.bound.constraints)
         theta = np.empty((k, pb.n))
         err = np.empty((k, K))
         its = np.empty(k, dtype=np.int64)
         args = pb.kernel_args(first_pass)
-        kernels.solve_span(frames, carry, lm, hold, target, *args, theta, err, its)
+        kernels.solve_span(pb.rows(frames), carry, lm, hold, target, *args, theta, err, its)
         return theta, err, its
 
     @property
@@ -183,7 +183,7 @@ class PreparedEdit:
         pb = self.problem
         r = self.smoothing_radius
         lo, hi = max(s, a - r), min(e, b + r)
-        theta0 = pb.theta0[lo:hi]
+        theta0 = pb.theta0[pb.row(lo) : pb.row(lo) + hi - lo]  # a run's rows are consecutive
         sigma = pb.settings.smoothing_seconds / pb.clip.frame_time
         delta = gaussian_filter1d(
             first[lo - s : hi - s] - theta0, sigma, axis=0, mode="constant", truncate=_TRUNCATE
@@ -262,7 +262,7 @@ class PreparedEdit:
                     return
                 fr = np.arange(a, b)
                 first[a - s : a - s + fr.size] = self._span(
-                    fr, carry, lm, hold, pb.theta0[fr], True
+                    fr, carry, lm, hold, pb.theta0[pb.rows(fr)], True
                 )[0]
                 with ready:
                     done1[0] = a - s + fr.size
@@ -291,9 +291,9 @@ class PreparedEdit:
                 if smooth:
                     target = self._smoothed_target(s, e, a, b, first)
                     if a == s:  # the run's first frame starts from the first pass's solution
-                        carry = first[0] - pb.theta0[s]
+                        carry = first[0] - pb.theta0[pb.row(s)]
                 else:
-                    target = pb.theta0[fr]
+                    target = pb.theta0[pb.rows(fr)]
                 results.put((fr, *self._span(fr, carry, lm, hold, target)))
                 a = b
 
@@ -368,13 +368,14 @@ class PreparedEdit:
         K = len(pb.bound.constraints)
         if not pb.active[f]:
             return np.array(pb.clip.channels[f]), np.zeros(K)
+        theta0 = pb.theta0[pb.row(f)]
         carry = np.zeros(pb.n)
         if start is not None:
-            carry = pb.unknowns(f, start) - pb.theta0[f]
+            carry = pb.unknowns(f, start) - theta0
         fr = np.array([f])
         # Preservation holds the start's edit: the preview follows the change only.
         theta, err, _ = self._span(
-            fr, carry, np.zeros(pb.n_levels), np.zeros(pb.n), (pb.theta0[f] + carry)[None]
+            fr, carry, np.zeros(pb.n_levels), np.zeros(pb.n), (theta0 + carry)[None]
         )
         channels = pb.channels(fr, theta)
         err = np.where(directionless_aims(pb, fr, channels), np.nan, err / pb.error_unit)

@@ -260,12 +260,15 @@ class FKPlan:
 
 @dataclass(frozen=True, eq=False)
 class Problem:
-    """A bound set on a clip as kernel arrays, over all F frames of the clip.
+    """A bound set on a clip as kernel arrays, over the clip's active frames only.
 
-    `active` (F,) bool: frames where some goal is active (the frames to solve); `base_values`
-    (F, V) the original frames as solver values with every limited channel clamped into its
-    range; `theta0` (F, n) their unknowns (the start and the preservation target); both are
-    filled on the active frames only (zero elsewhere: never solved nor read);
+    `active` (F,) bool: frames where some goal is active (the frames to solve); `frames` (A,)
+    int64 those frames in order and `row_of` (F,) int64 each frame's row among them (-1 where
+    not active): every per-frame array has one row per active frame, and the kernels' frame
+    index (`f` in solver.ik.kernels, where the arrays are described as (F, ...)) is that row
+    (`rows`), so that a short edit of a long clip costs what the edit covers. `base_values`
+    (A, V) the original frames as solver values with every limited channel clamped into its
+    range; `theta0` (A, n) their unknowns (the start and the preservation target);
     `active_pose` the FK of the original on the active frames (what the goal tracks are made
     from, kept for `retarget`); the rest is described in solver.ik.kernels.
     """
@@ -276,12 +279,26 @@ class Problem:
     size: float
     plan: FKPlan
     active: np.ndarray
+    frames: np.ndarray
+    row_of: np.ndarray
     base_values: np.ndarray
     theta0: np.ndarray
     bounds: tuple
     task_args: tuple
     st: np.ndarray
     active_pose: Pose
+
+    def rows(self, frames: np.ndarray) -> np.ndarray:
+        """The rows (k,) of active `frames` (k,) in the per-frame arrays (ValueError if one is
+        not active)."""
+        rows = self.row_of[np.asarray(frames, dtype=np.int64)]
+        if np.any(rows < 0):
+            raise ValueError(f"frames {np.asarray(frames)[rows < 0].tolist()} are not active")
+        return rows
+
+    def row(self, frame: int) -> int:
+        """The row of one active `frame` (see `rows`)."""
+        return int(self.rows(np.array([frame]))[0])
 
     @property
     def lower(self) -> np.ndarray:
@@ -337,16 +354,15 @@ class Problem:
             return replace(self, bound=bound)
         if any(bound.constraints[k].task not in ("point", "com") for k in changed):
             return None  # an orientation's target or an aim's terms: build anew
-        idx = np.flatnonzero(self.active)
         pose = self.active_pose
         term_start, term_point = self.task_args[8], self.task_args[11].copy()
         for k in changed:
-            track = goal_track(bound.constraints[k], self.clip.times[idx], pose)
+            track = goal_track(bound.constraints[k], self.clip.times[self.frames], pose)
             t0 = int(term_start[k])
             if len(track.terms) != int(term_start[k + 1]) - t0:
                 return None  # the terms' layout changed after all: build anew
             for t, term in enumerate(track.terms):
-                term_point[idx, t0 + t] = term.local_point
+                term_point[:, t0 + t] = term.local_point
         task_args = (*self.task_args[:11], term_point, *self.task_args[12:])
         return replace(self, bound=bound, task_args=task_args)
 
@@ -373,14 +389,14 @@ class Problem:
         return theta
 
     def channels(self, frames: np.ndarray, theta: np.ndarray) -> np.ndarray:
-        """Clip channels (k, C) of `frames` with solved unknowns `theta` (k, n): the original
-        (limits clamped) elsewhere; a channel the solve left exactly at its start keeps its
-        exact original text (no degree-radian round trip). A free row's rotation exp([ω]x) R0
-        is written back as Euler angles in its own order, continuous with the original
-        (kernels.write_back, which releases the GIL)."""
+        """Clip channels (k, C) of active `frames` (k,) with solved unknowns `theta` (k, n):
+        the original (limits clamped) elsewhere; a channel the solve left exactly at its start
+        keeps its exact original text (no degree-radian round trip). A free row's rotation
+        exp([ω]x) R0 is written back as Euler angles in its own order, continuous with the
+        original (kernels.write_back, which releases the GIL)."""
         out = clamp_limits(self.clip.channels[frames], self.bound.limits)
         theta = np.ascontiguousarray(theta, dtype=float)
-        kn.write_back(theta, self.theta0[frames], *self._write_back_args, out)
+        kn.write_back(theta, self.theta0[self.rows(frames)], *self._write_back_args, out)
         return out
 
     @cached_property
@@ -535,15 +551,17 @@ def active_frames(bound: BoundSet, times: np.ndarray) -> np.ndarray:
 
 
 def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None = None) -> Problem:
-    """The kernel arrays of `bound` on every frame of `clip` (the ORIGINAL motion: the goals'
-    original trajectories and the preservation target)."""
+    """The kernel arrays of `bound` on the active frames of `clip` (the ORIGINAL motion: the
+    goals' original trajectories and the preservation target)."""
     st = settings or SolverSettings()
     sk = clip.skeleton
     F, K = clip.n_frames, len(bound.constraints)
-    # Goal tracks (and the FK of the original they need) on the active frames only: the other
-    # frames are never solved, and a short edit of a long clip costs what the edit covers.
+    # Everything on the active frames only (one row each): the other frames are never solved.
     active = active_frames(bound, clip.times)
     idx = np.flatnonzero(active)
+    A = idx.size
+    row_of = np.full(F, -1, dtype=np.int64)
+    row_of[idx] = np.arange(A)
     active_pose = original_pose(clip, idx, track_joints(bound))
     tracks = goal_tracks(bound, clip.times[idx], active_pose) if K else ()
     recruited = [recruited_columns(sk, c) for c in bound.constraints]
@@ -555,13 +573,11 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
     plan = FKPlan.build(sk, columns, needed, frozenset(int(c) for c in bound.limits))
     size = skeleton_size(sk)
     lower, upper = _limit_arrays(sk, plan.columns, bound.limits)
-    # The original frames as solver values and unknowns, filled on the active frames only (the
-    # only ones solved or read; zero elsewhere): a short edit of a long clip costs what it covers.
-    base_values = np.zeros((F, sk.n_channels + 1))
-    base_values[idx] = solver_values(sk, clamp_limits(clip.channels[idx], bound.limits))
-    theta0 = np.zeros((F, plan.columns.size))
-    theta0[idx] = np.clip(base_values[idx][:, plan.columns], lower, upper)
-    theta0[np.ix_(idx, plan.dof_slot >= 6)] = 0.0  # a free row's unknowns: its increment
+    # The original active frames as solver values (A, V) and unknowns (A, n). Every array the
+    # kernels read is C-ordered (a column selection is not): the types warm_up compiles.
+    base_values = solver_values(sk, clamp_limits(clip.channels[idx], bound.limits))
+    theta0 = np.ascontiguousarray(np.clip(base_values[:, plan.columns], lower, upper))
+    theta0[:, plan.dof_slot >= 6] = 0.0  # a free row's unknowns: its increment
     rot = sk.channel_is_rotation[plan.columns]
     vs = np.where(rot, 1.0, st.translation_scale * size)
     step_scale = np.where(rot, 1.0, size) / vs
@@ -602,16 +618,13 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
             weights.append(term.weight)
             points.append(term.local_point)
         term_start[k + 1] = len(term_row)
-    T = len(term_row)
-    # Per frame of the clip (zero weight and unconstrained on the frames never solved).
-    term_weight = np.zeros((F, T))
-    term_point = np.zeros((F, T, 3))
-    constrained = np.zeros((F, K), dtype=bool)
-    if T:
-        term_weight[idx] = np.stack(weights, axis=1)
-        term_point[idx] = np.stack(points, axis=1)
+    # Per active frame: (A, T), (A, T, 3), (A, K).
+    term_weight = np.stack(weights, axis=1) if weights else np.zeros((A, 0))
+    term_point = np.stack(points, axis=1) if points else np.zeros((A, 0, 3))
     if K:
-        constrained[idx] = np.stack([t.constrained for t in tracks], axis=1)
+        constrained = np.stack([t.constrained for t in tracks], axis=1)
+    else:
+        constrained = np.zeros((A, 0), dtype=bool)
     task_args = (
         np.array([plan.row(c.effector) for c in bound.constraints], dtype=np.int64).reshape(K),
         np.array([c.offset for c in bound.constraints], dtype=float).reshape(K, 3),
@@ -626,7 +639,7 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
         term_weight,
         term_point,
         constrained,
-        *_kind_arrays(bound, tracks, plan, idx, F, st.angle_length * size),
+        *_kind_arrays(bound, tracks, plan, A, st.angle_length * size),
     )
     # The unknowns' limits (radians / clip units, ±inf: none) and scales (see the module
     # docstring): the kernels' `bounds` tuple.
@@ -639,6 +652,8 @@ def build_problem(clip: Clip, bound: BoundSet, settings: SolverSettings | None =
         size,
         plan,
         active,
+        idx,
+        row_of,
         base_values,
         theta0,
         bounds,
@@ -663,9 +678,10 @@ def aim_basis(axis: np.ndarray) -> np.ndarray:
     return np.array([b1, np.cross(a, b1), a])
 
 
-def _kind_arrays(bound: BoundSet, tracks, plan: FKPlan, idx, F: int, angle_length: float):
+def _kind_arrays(bound: BoundSet, tracks, plan: FKPlan, A: int, angle_length: float):
     """The tasks tuple's entries after `constrained` (solver.ik.kernels): task_kind, task_scale,
-    eff_start, eff_row, eff_point, eff_weight, rot_frame, kind_slot, rot_target, aim_d0."""
+    eff_start, eff_row, eff_point, eff_weight, rot_frame, kind_slot, rot_target, aim_d0 (the
+    last two with one row per active frame, `tracks` being on the A active frames)."""
     K = len(bound.constraints)
     kind = np.array([_KIND[c.task] for c in bound.constraints], dtype=np.int64).reshape(K)
     angle = (kind == kn.KIND_ORIENTATION) | (kind == kn.KIND_AIM)
@@ -678,11 +694,10 @@ def _kind_arrays(bound: BoundSet, tracks, plan: FKPlan, idx, F: int, angle_lengt
     kind_slot = np.full(K, -1, dtype=np.int64)
     n_rot = int(np.sum(kind == kn.KIND_ORIENTATION))
     n_aim = int(np.sum(kind == kn.KIND_AIM))
-    # Defined on the active frames (the only ones solved), zero elsewhere like the rest.
-    rot_target = np.zeros((F, max(1, n_rot), 3, 3))
-    rot_target[idx] = np.eye(3)
-    aim_d0 = np.zeros((F, max(1, n_aim), 3))
-    aim_d0[idx, :, 0] = 1.0
+    rot_target = np.zeros((A, max(1, n_rot), 3, 3))
+    rot_target[:] = np.eye(3)
+    aim_d0 = np.zeros((A, max(1, n_aim), 3))
+    aim_d0[:, :, 0] = 1.0
     n_r = n_a = 0
     for k, (c, t) in enumerate(zip(bound.constraints, tracks, strict=True)):
         if c.task == "com":
@@ -697,11 +712,11 @@ def _kind_arrays(bound: BoundSet, tracks, plan: FKPlan, idx, F: int, angle_lengt
         elif isinstance(t, OrientationTrack):
             rot_frame[k] = -1 if t.frame == WORLD else plan.row(t.frame)
             kind_slot[k] = n_r
-            rot_target[idx, n_r] = t.target
+            rot_target[:, n_r] = t.target
             n_r += 1
         elif isinstance(t, AimTrack):
             kind_slot[k] = n_a
-            aim_d0[idx, n_a] = t.d0
+            aim_d0[:, n_a] = t.d0
             n_a += 1
         eff_start[k + 1] = len(eff_row)
     return (
@@ -735,15 +750,16 @@ def directionless_aims(problem: Problem, frames: np.ndarray, channels: np.ndarra
     needed |= {int(joints[r]) for r in rows if r >= 0}  # the aims' chains only
     pose = forward_kinematics(problem.clip.skeleton, channels, needed)
     term_weight, term_point = problem.task_args[10], problem.task_args[11]
+    at = problem.rows(frames)
     for k in aims:
         c = problem.bound.constraints[k]
         x = point_in_joint(pose, c.effector, c.offset)
         for t in range(int(term_start[k]), int(term_start[k + 1])):
-            local = term_point[frames, t]
+            local = term_point[at, t]
             r = int(term_row[t])
             y = local if r < 0 else point_in_joint(pose, int(joints[r]), local)
             near = np.linalg.norm(y - x, axis=1) < kn.AIM_MIN_DISTANCE * problem.task_args[14][k]
-            out[:, k] |= near & (term_weight[frames, t] > 0)
+            out[:, k] |= near & (term_weight[at, t] > 0)
     return out
 
 
@@ -784,5 +800,6 @@ def task_error_jacobian(
     R, p, axis, pivot = frame_kinematics(plan, values, R_free)
     m_total = int(problem.task_args[6][-1])
     e, J = np.empty(m_total), np.empty((m_total, plan.columns.size))
-    kn.task_rows(int(frame), R, p, axis, pivot, plan.moves, plan.dof_slot, problem.task_args, e, J)
+    row = problem.row(frame)
+    kn.task_rows(row, R, p, axis, pivot, plan.moves, plan.dof_slot, problem.task_args, e, J)
     return e, J

@@ -184,7 +184,7 @@ def test_task_jacobian_point_line_plane_and_mobile_frame(constrain):
     world_only = build_problem(clip, _goal_set(sk, hand, head, chest, rows, goals[:1]))
     cols = problem.plan.columns
     for f in (10, 300, 500):
-        values = problem.base_values[f]
+        values = problem.base_values[problem.row(f)]
         _, J = task_error_jacobian(problem, f, values)
         assert J.shape == (rows.shape[0], cols.size)
         J_fd = np.zeros_like(J)
@@ -194,7 +194,7 @@ def test_task_jacobian_point_line_plane_and_mobile_frame(constrain):
             J_fd[:, i] = -(ep - em) / (2 * H)  # the Jacobian of x - g is minus de/dθ
         np.testing.assert_allclose(J, J_fd, atol=1e-5, rtol=1e-6)
         # The mobile terms contribute: without them the Jacobian differs.
-        _, J_plain = task_error_jacobian(world_only, f, world_only.base_values[f])
+        _, J_plain = task_error_jacobian(world_only, f, world_only.base_values[world_only.row(f)])
         assert np.abs(J - J_plain).max() > 1.0
 
 
@@ -214,7 +214,7 @@ def test_a_goal_wholly_in_one_moving_frame_has_its_error_in_that_frames_axes(fra
     ]
     assert len(root_turns) == 3  # the hips turn by a free rotation increment
     for f in (10, 300, 500):
-        values = problem.base_values[f]
+        values = problem.base_values[problem.row(f)]
         e, J = task_error_jacobian(problem, f, values)
         pose = forward_kinematics(sk, clip.channels[f : f + 1])
         x = point_in_joint(pose, hand, np.array([1.0, -2.0, 0.5]))[0]

@@ -120,7 +120,7 @@ def _fd_check(problem, frames):
     """The kernels' task Jacobian equals minus the central difference of their error."""
     n = problem.plan.columns.size
     for f in frames:
-        values = problem.base_values[f]
+        values = problem.base_values[problem.row(f)]
         e, J = task_error_jacobian(problem, f, values)
         assert np.abs(e).max() > 1e-3  # the check is not at a trivial zero
         J_fd = np.zeros_like(J)

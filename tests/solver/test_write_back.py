@@ -31,7 +31,7 @@ def numpy_channels(pb, frames: np.ndarray, theta: np.ndarray) -> np.ndarray:
     original = out.copy()
     rot = sk.channel_is_rotation[cols]
     values = np.where(rot, np.degrees(theta), theta)
-    values = np.where(theta == pb.theta0[frames], out[:, cols], values)
+    values = np.where(theta == pb.theta0[pb.rows(frames)], out[:, cols], values)
     out[:, cols] = values
     # Free rows, grouped by rotation order: one conversion per order for every frame.
     free = np.flatnonzero(plan.free_rot)
@@ -89,9 +89,9 @@ def test_write_back_matches_numpy(case):
     pb = prepare_edit(clip, bind_constraint_set(cset, clip)).problem
     fr = np.flatnonzero(pb.active)
     rng = np.random.default_rng(3)
-    theta = pb.theta0[fr] + rng.normal(size=(fr.size, pb.n)) * 0.8
-    theta[::3] = pb.theta0[fr[::3]]  # frames left at their start: the original exactly
-    theta[1::3, : pb.n // 2] = pb.theta0[fr[1::3], : pb.n // 2]
+    theta = pb.theta0[pb.rows(fr)] + rng.normal(size=(fr.size, pb.n)) * 0.8
+    theta[::3] = pb.theta0[pb.rows(fr[::3])]  # frames left at their start: the original exactly
+    theta[1::3, : pb.n // 2] = pb.theta0[pb.rows(fr[1::3]), : pb.n // 2]
     got = pb.channels(fr, theta)
     want = numpy_channels(pb, fr, theta)
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
@@ -104,7 +104,7 @@ def test_unknowns_invert_the_write_back(case):
     pb = prepare_edit(clip, bind_constraint_set(cset, clip)).problem
     fr = np.flatnonzero(pb.active)[::5]
     rng = np.random.default_rng(5)
-    theta = pb.theta0[fr] + rng.normal(size=(fr.size, pb.n)) * 0.5
+    theta = pb.theta0[pb.rows(fr)] + rng.normal(size=(fr.size, pb.n)) * 0.5
     channels = pb.channels(fr, theta)
     sk, plan = clip.skeleton, pb.plan
     free = plan.dof_slot >= 6
