@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
 
 import numpy as np
 
@@ -119,17 +118,6 @@ class Skeleton:
         set_(self, "position_columns", readonly(pos_cols))
         slots = np.array(slot_cols, dtype=np.int64), np.array(slot_axes, dtype=np.int64)
         set_(self, "rotation_slots", (readonly(slots[0]), readonly(slots[1])))
-
-    @cached_property
-    def lineage(self) -> np.ndarray:
-        """(J, J) bool, read-only: [j, a] is True where a is j or an ancestor of j (the joints
-        whose channels move j). Built on first use (J² entries)."""
-        out = np.zeros((self.n_joints, self.n_joints), dtype=bool)
-        for j, parent in enumerate(self.parents):
-            if parent >= 0:
-                out[j] = out[parent]
-            out[j, j] = True
-        return readonly(out)
 
     # ----------------------------------------------------------------- sizes and lookups
     @property

@@ -30,6 +30,7 @@ from solver.sets.model import BoundConstraint, BoundSet
 from solver.skeleton import Skeleton
 
 from . import kernels as kn
+from .layout_kernels import fk_plan_arrays
 
 
 @dataclass(frozen=True)
@@ -194,52 +195,42 @@ class FKPlan:
         skeleton: Skeleton, columns: np.ndarray, needed: set[int], limited: frozenset = frozenset()
     ) -> FKPlan:
         """The plan for unknown `columns`, the `needed` joints (effectors, goal frames) and the
-        `limited` clip columns (joints with any of them keep Euler-channel unknowns)."""
+        `limited` clip columns (joints with any of them keep Euler-channel unknowns): the
+        evaluated joints are the needed ones, the unknowns' joints and their ancestors, in
+        skeleton (topological) order; a free row has three rotation channels, all unknowns,
+        none limited (solver.ik.layout_kernels.fk_plan_arrays)."""
         columns = np.unique(np.asarray(columns, dtype=np.int64))
-        pad = skeleton.n_channels
-        dof_joint = skeleton.channel_joint[columns]
-        is_rot = skeleton.channel_is_rotation[columns]
-        if np.any(~is_rot & (skeleton.parents[dof_joint] >= 0)):
-            raise ValueError("only root position channels can be unknowns")
-        need = chains_mask(skeleton, {*needed, *map(int, dof_joint)})
-        joints = np.flatnonzero(need)  # topological: parents come first
-        row = np.full(skeleton.n_joints, -1, dtype=np.int64)
-        row[joints] = np.arange(joints.size)
-        rot_col, rot_axis = rotation_slots(skeleton, joints, pad)
-        parents = skeleton.parents[joints]
-        # A rotation unknown's slot is its place in its joint's rotation order (0-2); a root
-        # position unknown's is 3 + its axis.
-        slot_cols = skeleton.rotation_slots[0][dof_joint]  # (n, 3)
-        dof_slot = np.where(
-            is_rot,
-            np.argmax(slot_cols == columns[:, None], axis=1),
-            3 + skeleton.channel_axis[columns],
+        needed_mask = np.zeros(skeleton.n_joints, dtype=np.bool_)
+        needed_mask[list(needed)] = True
+        limited_mask = np.zeros(skeleton.n_channels + 1, dtype=np.bool_)
+        limited_mask[list(limited)] = True
+        slot_cols, slot_axes = skeleton.rotation_slots
+        ok, joints, row, parent, offset, rot_col, rot_axis, pos_col, *dofs = fk_plan_arrays(
+            skeleton.parents,
+            skeleton.offsets,
+            slot_cols,
+            slot_axes,
+            skeleton.position_columns,
+            skeleton.channel_joint,
+            skeleton.channel_is_rotation,
+            skeleton.channel_axis,
+            columns,
+            needed_mask,
+            limited_mask,
         )
-        # Free rows: three rotation channels, all unknowns, none limited (a skeleton's rotation
-        # letters are distinct).
-        position = np.full(pad + 1, -1, dtype=np.int64)  # clip column -> unknown, -1: none
-        position[columns] = np.arange(columns.size)
-        joint_cols = skeleton.rotation_slots[0][joints]  # (M, 3), -1 where fewer
-        free_idx = np.where(joint_cols >= 0, position[joint_cols], -1)
-        free_rot = np.all(free_idx >= 0, axis=1)
-        if limited:
-            is_limited = np.zeros(pad + 1, dtype=bool)
-            is_limited[list(limited)] = True
-            free_rot &= ~is_limited[joint_cols].any(axis=1)
-        free_idx = np.where(free_rot[:, None], free_idx, 0)
-        dof_slot[free_idx[free_rot].ravel()] = np.tile([6, 7, 8], int(free_rot.sum()))
-        # moves[r, i]: unknown i's joint is row r's joint or one of its ancestors.
-        moves = np.ascontiguousarray(skeleton.lineage[np.ix_(joints, dof_joint)])
+        if not ok:
+            raise ValueError("only root position channels can be unknowns")
+        dof_row, dof_slot, moves, free_rot, free_idx = dofs
         return FKPlan(
             columns=columns,
             joints=joints,
-            parent=np.where(parents < 0, -1, row[np.maximum(parents, 0)]),
-            offset=np.ascontiguousarray(skeleton.offsets[joints], dtype=float),
+            parent=parent,
+            offset=offset,
             rot_col=rot_col,
             rot_axis=rot_axis,
-            pos_col=np.ascontiguousarray(skeleton.position_columns[joints], dtype=np.int64),
+            pos_col=pos_col,
             dof_col=columns.copy(),
-            dof_row=row[dof_joint],
+            dof_row=dof_row,
             dof_slot=dof_slot,
             moves=moves,
             free_rot=free_rot,
@@ -291,14 +282,17 @@ class Problem:
     def rows(self, frames: np.ndarray) -> np.ndarray:
         """The rows (k,) of active `frames` (k,) in the per-frame arrays (ValueError if one is
         not active)."""
-        rows = self.row_of[np.asarray(frames, dtype=np.int64)]
-        if np.any(rows < 0):
+        rows = self.row_of[frames]
+        if (rows < 0).any():
             raise ValueError(f"frames {np.asarray(frames)[rows < 0].tolist()} are not active")
         return rows
 
     def row(self, frame: int) -> int:
         """The row of one active `frame` (see `rows`)."""
-        return int(self.rows(np.array([frame]))[0])
+        row = int(self.row_of[frame])
+        if row < 0:
+            raise ValueError(f"frame {frame} is not active")
+        return row
 
     @property
     def lower(self) -> np.ndarray:
