@@ -506,7 +506,7 @@ def compiled_pose(skeleton: Skeleton, channels: np.ndarray, joints: set[int] | N
     the other joints NaN."""
     J = skeleton.n_joints
     wanted = np.ones(J, dtype=bool) if joints is None else chains_mask(skeleton, joints)
-    rot_col, rot_axis = rotation_slots(skeleton, np.arange(J), -1)
+    rot_col, rot_axis = (np.array(a) for a in skeleton.rotation_slots)  # -1 / 0: fewer
     channels = np.ascontiguousarray(channels, dtype=float)
     F = channels.shape[0]
     fill = np.empty if joints is None else lambda shape: np.full(shape, np.nan)
@@ -686,8 +686,8 @@ def _kind_arrays(bound: BoundSet, tracks, plan: FKPlan, A: int, angle_length: fl
     eff_weight: list[float] = []
     rot_frame = np.full(K, -1, dtype=np.int64)
     kind_slot = np.full(K, -1, dtype=np.int64)
-    n_rot = int(np.sum(kind == kn.KIND_ORIENTATION))
-    n_aim = int(np.sum(kind == kn.KIND_AIM))
+    n_rot = sum(c.task == "orientation" for c in bound.constraints)
+    n_aim = sum(c.task == "aim" for c in bound.constraints)
     rot_target = np.zeros((A, max(1, n_rot), 3, 3))
     rot_target[:] = np.eye(3)
     aim_d0 = np.zeros((A, max(1, n_aim), 3))
