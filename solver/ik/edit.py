@@ -247,7 +247,7 @@ class PreparedEdit:
                 progress(0, 0)
             return result()
         stop = threading.Event()
-        results: queue.Queue = queue.Queue()
+        results: queue.SimpleQueue = queue.SimpleQueue()
 
         smooth = pb.settings.smoothing_seconds > 0
         radius = self.smoothing_radius
@@ -303,7 +303,6 @@ class PreparedEdit:
             if smooth:
                 tasks.append((first_pass, s, e, *shared))
             tasks.append((final_pass, s, e, *shared))
-        n_threads = min(default_threads() if threads is None else threads, len(tasks))
         done = 0
 
         def take(item) -> None:
@@ -325,6 +324,8 @@ class PreparedEdit:
                 while not results.empty():
                     take(results.get())
             n_threads = 0
+        else:
+            n_threads = min(default_threads() if threads is None else threads, len(tasks))
         pool = ThreadPoolExecutor(n_threads) if n_threads else None
         try:
             futures = [pool.submit(*task) for task in tasks] if pool else []
