@@ -156,17 +156,18 @@ class PreparedEdit:
         first_pass: bool = False,
         follow: float = 0.0,
     ) -> tuple[np.ndarray, ...]:
-        """Solve `frames` (consecutive, in order) by continuation from `carry` (n,) and the
-        damping state `lm` (L,), both updated, with preservation pulling towards `target`
-        (k, n); with the first pass's looser settings if `first_pass`; `carry` relative to
-        the target with `follow` 1, to the original pose with 0 (kernels.solve_span)."""
+        """Solve `frames` (k,) (consecutive active frames, in order) by continuation from
+        `carry` (n,) and the damping state `lm` (L,), both updated, with preservation pulling
+        towards `target` (k, n); with the first pass's looser settings if `first_pass`;
+        `carry` relative to the target with `follow` 1, to the original pose with 0
+        (kernels.solve_span)."""
         pb = self.problem
         k, K = frames.size, len(pb.bound.constraints)
         theta = np.empty((k, pb.n))
         err = np.empty((k, K))
         its = np.empty(k, dtype=np.int64)
         args = pb.kernel_args(first_pass)
-        kernels.solve_span(frames, carry, lm, hold, target, follow, *args, theta, err, its)
+        kernels.solve_span(pb.rows(frames), carry, lm, hold, target, follow, *args, theta, err, its)
         return theta, err, its
 
     @property
@@ -185,7 +186,7 @@ class PreparedEdit:
         pb = self.problem
         r = self.smoothing_radius
         lo, hi = max(s, a - r), min(e, b + r)
-        theta0 = pb.theta0[lo:hi]
+        theta0 = pb.theta0[pb.row(lo) : pb.row(lo) + hi - lo]  # a run's rows are consecutive
         sigma = pb.settings.smoothing_seconds / pb.clip.frame_time
         delta = gaussian_filter1d(
             first[lo - s : hi - s] - theta0, sigma, axis=0, mode="constant", truncate=_TRUNCATE
@@ -210,7 +211,7 @@ class PreparedEdit:
         called with the run frames solved so far (in the calling thread; once with (0, 0) when
         nothing needs solving); `cancel()` is checked between pieces of at most `chunk` frames,
         raising `SolveCancelledError`. `threads` solve runs and passes concurrently (default
-        `default_threads()`).
+        `default_threads()`); the result's copy of `base` is made on one more thread meanwhile.
         """
         t_start = time.perf_counter()
         pb = self.problem
@@ -226,9 +227,31 @@ class PreparedEdit:
         sel = _frame_indices(frames, F)
         wanted = np.zeros(F, dtype=bool)
         wanted[sel] = True
-        out = np.array(src.channels, copy=True)
-        if base is not None:
-            out[sel] = clip.channels[sel]
+        # The result's channels (F, C): `src` with the wanted frames of the clip. In a fresh
+        # process the copy touches its pages for the first time, the largest part of a
+        # one-frame solve after the kernels (the demo's 625 KB: 0.45 ms on the development
+        # VM); it is made on another thread while the passes solve (numpy's copy and the
+        # kernels release the GIL), on the second core where one is free, and waited for
+        # (`copied`) before anything reads or writes `out`.
+        out = np.empty_like(src.channels)
+        failed: list[BaseException] = []
+
+        def fill() -> None:
+            try:
+                np.copyto(out, src.channels)
+                if base is not None:
+                    out[sel] = clip.channels[sel]
+            except BaseException as exc:  # re-raised by copied(), in the caller's thread
+                failed.append(exc)
+
+        copier = threading.Thread(target=fill, name="defmove-result-copy", daemon=True)
+        copier.start()
+
+        def copied() -> None:
+            copier.join()
+            if failed:
+                raise failed[0]
+
         errors = np.zeros((F, K))
         iterations = np.zeros(F, dtype=np.int64)
         solved = np.zeros(F, dtype=bool)
@@ -238,6 +261,7 @@ class PreparedEdit:
         total = sum(e - s for s, e in spans)
 
         def result() -> EditResult:
+            copied()
             seconds = time.perf_counter() - t_start
             # read-only and owned: the Clip keeps `out` without copying it
             return EditResult(
@@ -249,7 +273,7 @@ class PreparedEdit:
                 progress(0, 0)
             return result()
         stop = threading.Event()
-        results: queue.Queue = queue.Queue()
+        results: queue.SimpleQueue = queue.SimpleQueue()
 
         smooth = pb.settings.smoothing_seconds > 0
         radius = self.smoothing_radius
@@ -264,7 +288,7 @@ class PreparedEdit:
                     return
                 fr = np.arange(a, b)
                 first[a - s : a - s + fr.size] = self._span(
-                    fr, carry, lm, hold, pb.theta0[fr], True
+                    fr, carry, lm, hold, pb.theta0[pb.rows(fr)], True
                 )[0]
                 with ready:
                     done1[0] = a - s + fr.size
@@ -296,9 +320,10 @@ class PreparedEdit:
                     # The carried edit follows the smoothed target (docs/solver.md).
                     follow = pb.settings.follow_target
                     if a == s:  # the run's first frame starts from the first pass's solution
-                        carry = first[0] - pb.theta0[s] - follow * (target[0] - pb.theta0[s])
+                        theta0_s = pb.theta0[pb.row(s)]
+                        carry = first[0] - theta0_s - follow * (target[0] - theta0_s)
                 else:
-                    target = pb.theta0[fr]
+                    target = pb.theta0[pb.rows(fr)]
                 results.put((fr, *self._span(fr, carry, lm, hold, target, follow=follow)))
                 a = b
 
@@ -308,13 +333,14 @@ class PreparedEdit:
             if smooth:
                 tasks.append((first_pass, s, e, *shared))
             tasks.append((final_pass, s, e, *shared))
-        n_threads = min(default_threads() if threads is None else threads, len(tasks))
         done = 0
 
         def take(item) -> None:
             nonlocal done
             fr, theta, err, its = item
-            out[fr] = pb.channels(fr, theta)
+            channels = pb.channels(fr, theta)
+            copied()
+            out[fr] = channels
             errors[fr] = err / pb.error_unit
             iterations[fr] = its
             solved[fr] = True
@@ -330,6 +356,8 @@ class PreparedEdit:
                 while not results.empty():
                     take(results.get())
             n_threads = 0
+        else:
+            n_threads = min(default_threads() if threads is None else threads, len(tasks))
         pool = ThreadPoolExecutor(n_threads) if n_threads else None
         try:
             futures = [pool.submit(*task) for task in tasks] if pool else []
@@ -346,6 +374,7 @@ class PreparedEdit:
             stop.set()
             if pool is not None:
                 pool.shutdown(wait=True, cancel_futures=True)
+            copier.join()
         # An aim with no direction on a frame (its goal at the effector point) has no error.
         idx = np.flatnonzero(solved)
         errors[idx] = np.where(directionless_aims(pb, idx, out[idx]), np.nan, errors[idx])
@@ -373,13 +402,14 @@ class PreparedEdit:
         K = len(pb.bound.constraints)
         if not pb.active[f]:
             return np.array(pb.clip.channels[f]), np.zeros(K)
+        theta0 = pb.theta0[pb.row(f)]
         carry = np.zeros(pb.n)
         if start is not None:
-            carry = pb.unknowns(f, start) - pb.theta0[f]
+            carry = pb.unknowns(f, start) - theta0
         fr = np.array([f])
         # Preservation holds the start's edit: the preview follows the change only.
         theta, err, _ = self._span(
-            fr, carry, np.zeros(pb.n_levels), np.zeros(pb.n), (pb.theta0[f] + carry)[None]
+            fr, carry, np.zeros(pb.n_levels), np.zeros(pb.n), (theta0 + carry)[None]
         )
         channels = pb.channels(fr, theta)
         err = np.where(directionless_aims(pb, fr, channels), np.nan, err / pb.error_unit)

@@ -1480,7 +1480,9 @@ def solve_span(
     out_err,
     out_iter,
 ) -> None:
-    """Solve `frames` (k,) in order by continuation: frame f starts from its base + carry
+    """Solve `frames` (k,) in order by continuation, `frames` being rows of the per-frame
+    arrays (theta0, base_values, the goal tracks: one row per active frame, consecutive frames
+    of a run in consecutive rows): frame f starts from its base + carry
     (clipped into the limits), carry (n,) being what the frame before added to its own base
     (zeros at a run's first frame: the base itself); carry is updated in place, and so is
     `lm` (L,), each level's Levenberg-Marquardt factor (× 0.9 at each frame). `target`
