@@ -36,7 +36,7 @@ def _span_start(prepared, frames, carry, target, follow):
     its = np.empty(k, dtype=np.int64)
     base_values, theta0, bounds, plan, tasks, _ = pb.kernel_args()
     kn.solve_span(
-        frames,
+        pb.rows(frames),
         carry.copy(),
         np.zeros(pb.n_levels),
         np.zeros(pb.n),
@@ -62,7 +62,7 @@ def test_a_frame_starts_from_its_target_plus_the_carried_offset_from_the_frame_b
     s, _ = prepared.runs[0]
     fr = np.arange(s + 10, s + 13)
     rng = np.random.default_rng(3)
-    target = pb.theta0[fr] + rng.normal(scale=0.01, size=(fr.size, pb.n))
+    target = pb.theta0[pb.rows(fr)] + rng.normal(scale=0.01, size=(fr.size, pb.n))
     carry = rng.normal(scale=0.01, size=pb.n)
     lo, hi = pb.lower, pb.upper
     start = _span_start(prepared, fr, carry, target, 1.0)
@@ -70,7 +70,9 @@ def test_a_frame_starts_from_its_target_plus_the_carried_offset_from_the_frame_b
     # No iteration: the next frame carries the same offset from its own target.
     np.testing.assert_allclose(start[1], np.clip(target[1] + carry, lo, hi), atol=1e-12)
     old = _span_start(prepared, fr, carry, target, 0.0)
-    np.testing.assert_allclose(old[1], np.clip(pb.theta0[fr[1]] + carry, lo, hi), atol=1e-12)
+    np.testing.assert_allclose(
+        old[1], np.clip(pb.theta0[pb.row(fr[1])] + carry, lo, hi), atol=1e-12
+    )
 
 
 def test_the_first_pass_is_the_same_with_or_without_it():
@@ -83,7 +85,7 @@ def test_the_first_pass_is_the_same_with_or_without_it():
     out = []
     for follow in (0.0, 1.0):
         carry, lm, hold = np.zeros(pb.n), np.zeros(pb.n_levels), np.zeros(pb.n)
-        out.append(prepared._span(fr, carry, lm, hold, pb.theta0[fr], True, follow=follow))
+        out.append(prepared._span(fr, carry, lm, hold, pb.theta0[pb.rows(fr)], True, follow=follow))
     for a, b in zip(*out, strict=True):
         np.testing.assert_array_equal(a, b)
 
