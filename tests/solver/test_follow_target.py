@@ -83,7 +83,8 @@ def test_the_first_pass_is_the_same_with_or_without_it():
     out = []
     for follow in (0.0, 1.0):
         carry, lm, hold = np.zeros(pb.n), np.zeros(pb.n_levels), np.zeros(pb.n)
-        out.append(prepared._span(fr, carry, lm, hold, pb.theta0[fr], True, follow=follow))
+        target = pb.theta0[pb.rows(fr)]
+        out.append(prepared._span(fr, carry, lm, hold, target, True, follow=follow))
     for a, b in zip(*out, strict=True):
         np.testing.assert_array_equal(a, b)
 
