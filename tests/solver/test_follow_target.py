@@ -12,15 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from benchmarks.smoothness_cases import REACH_CASES
-from solver.ik.edit import edit_clip, prepare_edit
-from solver.ik.problem import SolverSettings
-from solver.ik.smoothness import edit_smoothness
-
-
-def _mixamo_reach():
-    case = next(c for c in REACH_CASES if "mixamo" in c.name)
-    return case.load()
+from solver.ik.edit import prepare_edit
+from tests.solver.reach_cases import reach_case, smoothness_off_and_on
 
 
 def _span_start(prepared, frames, carry, target, follow):
@@ -56,7 +49,7 @@ def _span_start(prepared, frames, carry, target, follow):
 
 
 def test_a_frame_starts_from_its_target_plus_the_carried_offset_from_the_frame_befores():
-    clip, bound = _mixamo_reach()
+    clip, bound = reach_case("mixamo")
     prepared = prepare_edit(clip, bound)
     pb = prepared.problem
     s, _ = prepared.runs[0]
@@ -75,7 +68,7 @@ def test_a_frame_starts_from_its_target_plus_the_carried_offset_from_the_frame_b
 
 def test_the_first_pass_is_the_same_with_or_without_it():
     # The first pass's target is the original pose: following it changes nothing, bit for bit.
-    clip, bound = _mixamo_reach()
+    clip, bound = reach_case("mixamo")
     prepared = prepare_edit(clip, bound)
     pb = prepared.problem
     s, e = prepared.runs[0]
@@ -95,10 +88,6 @@ def test_the_mixamo_reach_holds_the_rule_only_with_the_target_followed():
     # component -27° -> +1° between frames 48 and 49), the smoothed target eases across, and a
     # start carried from the original pose stays nearer the first pass's values than a start
     # that moves with the target (Spine at frame 47: -40° against -34°, the target -37°).
-    clip, bound = _mixamo_reach()
-    off = edit_smoothness(
-        clip, edit_clip(clip, bound, settings=SolverSettings(follow_target=0.0)).clip
-    )
-    on = edit_smoothness(clip, edit_clip(clip, bound).clip)
+    off, on = smoothness_off_and_on(*reach_case("mixamo"), follow_target=0.0)
     assert not off.holds_beyond_original and off.worst_rotation().value > 19.0
     assert on.holds_beyond_original and on.worst_rotation().value < on.rotation_bound_deg

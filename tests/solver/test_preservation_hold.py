@@ -14,11 +14,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from benchmarks.smoothness_cases import REACH_CASES
 from solver.ik import kernels as kn
-from solver.ik.edit import edit_clip, prepare_edit
+from solver.ik.edit import prepare_edit
 from solver.ik.problem import SolverSettings
-from solver.ik.smoothness import edit_smoothness
+from tests.solver.reach_cases import reach_case, smoothness_off_and_on
 
 
 def _held(J: np.ndarray, theta: np.ndarray, target: np.ndarray, vs: np.ndarray, gain: float):
@@ -66,28 +65,19 @@ def test_the_held_offset_is_the_row_space_part_of_the_preservation_error(depende
     np.testing.assert_allclose(Js @ (v + hold / gain), 0.0, atol=1e-11)
 
 
-def _bandai_reach():
-    case = next(c for c in REACH_CASES if "bandai_walk" in c.name)
-    return case.load()
-
-
 def test_the_bandai_reach_holds_the_rule_only_with_the_normal_offset_carried():
     # Without it, 24.9° on Spine at frame 75 (bound 16.7° at 30 fps; 37° on LowerArm_L at
     # frame 140 before the final pass's start followed its target, test_follow_target.py): the
     # smoothed target is far off the constraint manifold there, and its normal offset pulls the
     # arm across.
-    clip, bound = _bandai_reach()
-    off = edit_smoothness(
-        clip, edit_clip(clip, bound, settings=SolverSettings(preservation_hold=0.0)).clip
-    )
-    on = edit_smoothness(clip, edit_clip(clip, bound).clip)
+    off, on = smoothness_off_and_on(*reach_case("bandai_walk"), preservation_hold=0.0)
     assert not off.holds_beyond_original and off.worst_rotation().value > 20.0
     assert on.holds_beyond_original and on.worst_rotation().value < off.rotation_bound_deg
 
 
 def test_a_frame_solved_alone_does_not_see_it():
     # The drag preview (one frame, its own start) and a run's first frame carry no offset.
-    clip, bound = _bandai_reach()
+    clip, bound = reach_case("bandai_walk")
     with_hold = prepare_edit(clip, bound)
     without = prepare_edit(clip, bound, SolverSettings(preservation_hold=0.0))
     f = int(with_hold.runs[0][0]) + 40
