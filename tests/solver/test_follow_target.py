@@ -12,58 +12,37 @@ from __future__ import annotations
 
 import numpy as np
 
-from solver.ik.edit import prepare_edit
+from solver.ik.edit import PreparedEdit, prepare_edit
+from solver.ik.problem import SolverSettings
 from tests.solver.reach_cases import reach_case, smoothness_off_and_on
 
 
-def _span_start(prepared, frames, carry, target, follow):
-    """Where each frame of a span starts: the span solved with no iteration at all."""
-    pb = prepared.problem
-    st = pb.st.copy()
-    from solver.ik import kernels as kn
-
-    st[kn.S_MAX_IT] = 0.0
-    st[kn.S_POLISH] = 0.0
-    k, K = frames.size, len(pb.bound.constraints)
-    theta, err = np.empty((k, pb.n)), np.empty((k, K))
-    its = np.empty(k, dtype=np.int64)
-    base_values, theta0, bounds, plan, tasks, _ = pb.kernel_args()
-    kn.solve_span(
-        frames,
-        carry.copy(),
-        np.zeros(pb.n_levels),
-        np.zeros(pb.n),
-        target,
-        follow,
-        base_values,
-        theta0,
-        bounds,
-        plan,
-        tasks,
-        st,
-        theta,
-        err,
-        its,
-    )
+def _span_start(still: PreparedEdit, frames, carry, target, follow):
+    """Where each frame of a span starts: the span solved by `still`, a preparation with no
+    iteration at all (no step, no polish)."""
+    pb = still.problem
+    lm, hold = np.zeros(pb.n_levels), np.zeros(pb.n)
+    theta, _, _ = still._span(frames, carry.copy(), lm, hold, target, follow=follow)
     return theta
 
 
 def test_a_frame_starts_from_its_target_plus_the_carried_offset_from_the_frame_befores():
     clip, bound = reach_case("mixamo")
-    prepared = prepare_edit(clip, bound)
-    pb = prepared.problem
-    s, _ = prepared.runs[0]
+    still = prepare_edit(clip, bound, SolverSettings(max_iterations=0, polish_iterations=0))
+    pb = still.problem
+    s, _ = still.runs[0]
     fr = np.arange(s + 10, s + 13)
+    rows = pb.rows(fr)
     rng = np.random.default_rng(3)
-    target = pb.theta0[fr] + rng.normal(scale=0.01, size=(fr.size, pb.n))
+    target = pb.theta0[rows] + rng.normal(scale=0.01, size=(fr.size, pb.n))
     carry = rng.normal(scale=0.01, size=pb.n)
     lo, hi = pb.lower, pb.upper
-    start = _span_start(prepared, fr, carry, target, 1.0)
+    start = _span_start(still, fr, carry, target, 1.0)
     np.testing.assert_allclose(start[0], np.clip(target[0] + carry, lo, hi), atol=1e-12)
     # No iteration: the next frame carries the same offset from its own target.
     np.testing.assert_allclose(start[1], np.clip(target[1] + carry, lo, hi), atol=1e-12)
-    old = _span_start(prepared, fr, carry, target, 0.0)
-    np.testing.assert_allclose(old[1], np.clip(pb.theta0[fr[1]] + carry, lo, hi), atol=1e-12)
+    old = _span_start(still, fr, carry, target, 0.0)
+    np.testing.assert_allclose(old[1], np.clip(pb.theta0[rows[1]] + carry, lo, hi), atol=1e-12)
 
 
 def test_the_first_pass_is_the_same_with_or_without_it():
