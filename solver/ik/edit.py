@@ -211,7 +211,7 @@ class PreparedEdit:
         called with the run frames solved so far (in the calling thread; once with (0, 0) when
         nothing needs solving); `cancel()` is checked between pieces of at most `chunk` frames,
         raising `SolveCancelledError`. `threads` solve runs and passes concurrently (default
-        `default_threads()`); the result's copy of `base` is made on one more thread meanwhile.
+        `default_threads()`).
         """
         t_start = time.perf_counter()
         pb = self.problem
@@ -227,31 +227,9 @@ class PreparedEdit:
         sel = _frame_indices(frames, F)
         wanted = np.zeros(F, dtype=bool)
         wanted[sel] = True
-        # The result's channels (F, C): `src` with the wanted frames of the clip. In a fresh
-        # process the copy touches its pages for the first time, the largest part of a
-        # one-frame solve after the kernels (the demo's 625 KB: 0.45 ms on the development
-        # VM); it is made on another thread while the passes solve (numpy's copy and the
-        # kernels release the GIL), on the second core where one is free, and waited for
-        # (`copied`) before anything reads or writes `out`.
-        out = np.empty_like(src.channels)
-        failed: list[BaseException] = []
-
-        def fill() -> None:
-            try:
-                np.copyto(out, src.channels)
-                if base is not None:
-                    out[sel] = clip.channels[sel]
-            except BaseException as exc:  # re-raised by copied(), in the caller's thread
-                failed.append(exc)
-
-        copier = threading.Thread(target=fill, name="defmove-result-copy", daemon=True)
-        copier.start()
-
-        def copied() -> None:
-            copier.join()
-            if failed:
-                raise failed[0]
-
+        out = np.array(src.channels, copy=True)
+        if base is not None:
+            out[sel] = clip.channels[sel]
         errors = np.zeros((F, K))
         iterations = np.zeros(F, dtype=np.int64)
         solved = np.zeros(F, dtype=bool)
@@ -261,7 +239,6 @@ class PreparedEdit:
         total = sum(e - s for s, e in spans)
 
         def result() -> EditResult:
-            copied()
             seconds = time.perf_counter() - t_start
             # read-only and owned: the Clip keeps `out` without copying it
             return EditResult(
@@ -338,9 +315,7 @@ class PreparedEdit:
         def take(item) -> None:
             nonlocal done
             fr, theta, err, its = item
-            channels = pb.channels(fr, theta)
-            copied()
-            out[fr] = channels
+            out[fr] = pb.channels(fr, theta)
             errors[fr] = err / pb.error_unit
             iterations[fr] = its
             solved[fr] = True
@@ -374,7 +349,6 @@ class PreparedEdit:
             stop.set()
             if pool is not None:
                 pool.shutdown(wait=True, cancel_futures=True)
-            copier.join()
         # An aim with no direction on a frame (its goal at the effector point) has no error.
         idx = np.flatnonzero(solved)
         errors[idx] = np.where(directionless_aims(pb, idx, out[idx]), np.nan, errors[idx])
