@@ -20,7 +20,7 @@ from PySide6.QtCore import QTimer
 from PySide6.QtGui import QImage
 from PySide6.QtWidgets import QApplication
 
-SOLVE_TIMEOUT_S = 600.0  # a bundle's first start compiles the kernels (about 30 s; slower on CI)
+SOLVE_TIMEOUT_S = 600.0  # a bundle's first start compiles the kernels (a minute; more on CI)
 MIN_DRAWN = 0.002  # the share of the 3D view's pixels that must differ from its background
 
 

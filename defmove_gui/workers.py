@@ -69,7 +69,7 @@ def lower_this_threads_priority(nice: int = BACKGROUND_NICE) -> bool:
 
 def warm_up_kernels() -> None:
     """Compile the solver's kernels, or load them from their disk cache; returns when ready.
-    A first compile runs in a child process: Numba holds the GIL while it compiles (about 30 s),
+    A first compile runs in a child process: Numba holds the GIL while it compiles (about a minute),
     which would freeze the window."""
     from solver.ik.kernels import warm_up
 

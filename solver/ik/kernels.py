@@ -1590,7 +1590,7 @@ def _level_max(err, task_level, out) -> None:
 def warm_up(in_subprocess: bool = False) -> None:
     """Compile the kernels, or load them from Numba's cache, by solving a tiny problem through
     the same calls (and so the same argument types) as every real solve. The first solve after
-    an install compiles (about 30 s); later processes load from the cache (about 0.3 s).
+    an install compiles (about a minute); later processes load from the cache (about 0.4 s).
     `defmove apply` calls this before it times the solve.
 
     Compiling holds the GIL the whole time: with `in_subprocess` the compile (if any) happens in
