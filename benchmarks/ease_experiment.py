@@ -218,7 +218,17 @@ class Eased:
         lm = np.zeros(pb.n_levels)
         follow = 0.0 if first_pass else pb.settings.follow_target  # as PreparedEdit.solve
         kernels.solve_span(
-            pb.rows(fr), carry.copy(), lm, np.zeros(pb.n), target, follow, *args, theta, err, its
+            pb.rows(fr),
+            carry.copy(),
+            lm,
+            np.zeros(pb.n),
+            np.zeros(1),
+            target,
+            follow,
+            *args,
+            theta,
+            err,
+            its,
         )
         return theta
 

@@ -155,19 +155,24 @@ class PreparedEdit:
         target: np.ndarray,
         first_pass: bool = False,
         follow: float = 0.0,
+        seen: np.ndarray | None = None,
     ) -> tuple[np.ndarray, ...]:
         """Solve `frames` (k,) (consecutive active frames, in order) by continuation from
         `carry` (n,) and the damping state `lm` (L,), both updated, with preservation pulling
         towards `target` (k, n); with the first pass's looser settings if `first_pass`;
         `carry` relative to the target with `follow` 1, to the original pose with 0
-        (kernels.solve_span)."""
+        (kernels.solve_span); `seen` (1,) the probe's state, carried from piece to piece of a
+        pass like `carry` (default: a fresh one)."""
         pb = self.problem
         k, K = frames.size, len(pb.bound.constraints)
         theta = np.empty((k, pb.n))
         err = np.empty((k, K))
         its = np.empty(k, dtype=np.int64)
         args = pb.kernel_args(first_pass)
-        kernels.solve_span(pb.rows(frames), carry, lm, hold, target, follow, *args, theta, err, its)
+        seen = np.zeros(1) if seen is None else seen
+        kernels.solve_span(
+            pb.rows(frames), carry, lm, hold, seen, target, follow, *args, theta, err, its
+        )
         return theta, err, its
 
     @property
@@ -260,12 +265,13 @@ class PreparedEdit:
             """The run [s, e)'s first pass (preservation towards the original), in pieces;
             `done1[0]` the frames done so far, announced on `ready`."""
             carry, lm, hold = np.zeros(pb.n), np.zeros(pb.n_levels), np.zeros(pb.n)
+            seen = np.zeros(1)
             for a, b in _pieces(s, e, min(chunk, _FIRST_PASS_PIECE), lead + radius):
                 if stop.is_set():
                     return
                 fr = np.arange(a, b)
                 first[a - s : a - s + fr.size] = self._span(
-                    fr, carry, lm, hold, pb.theta0[pb.rows(fr)], True
+                    fr, carry, lm, hold, pb.theta0[pb.rows(fr)], True, seen=seen
                 )[0]
                 with ready:
                     done1[0] = a - s + fr.size
@@ -276,6 +282,7 @@ class PreparedEdit:
             first pass has solved the frames its smoothed target reads, and as long as that
             allows (the two passes of a run run side by side)."""
             carry, lm, hold = np.zeros(pb.n), np.zeros(pb.n_levels), np.zeros(pb.n)
+            seen = np.zeros(1)
 
             def available() -> int:  # frames [s, available) whose smoothed target is known
                 return e if done1[0] >= e - s else s + done1[0] - radius
@@ -301,7 +308,8 @@ class PreparedEdit:
                         carry = first[0] - theta0_s - follow * (target[0] - theta0_s)
                 else:
                     target = pb.theta0[pb.rows(fr)]
-                results.put((fr, *self._span(fr, carry, lm, hold, target, follow=follow)))
+                span = self._span(fr, carry, lm, hold, target, follow=follow, seen=seen)
+                results.put((fr, *span))
                 a = b
 
         tasks = []

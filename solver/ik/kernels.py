@@ -1468,6 +1468,7 @@ def solve_span(
     carry,
     lm,
     hold,
+    seen,
     target,
     follow,
     base_values,
@@ -1484,8 +1485,10 @@ def solve_span(
     arrays (theta0, base_values, the goal tracks: one row per active frame, consecutive frames
     of a run in consecutive rows): frame f starts from its base + carry
     (clipped into the limits), carry (n,) being what the frame before added to its own base
-    (zeros at a run's first frame: the base itself); carry is updated in place, and so is
-    `lm` (L,), each level's Levenberg-Marquardt factor (× 0.9 at each frame). `target`
+    (zeros at a run's first frame: the base itself); carry is updated in place, and so are
+    `lm` (L,), each level's Levenberg-Marquardt factor (× 0.9 at each frame), and `seen` (1,),
+    the frame before's largest final task error (what the probe measures a start against).
+    `target`
     (k, n) the preservation target of each frame; a frame's base is θ_orig[f] + follow ×
     (target - θ_orig[f]): with `follow` 1 (the final pass) the carried edit is relative to the
     smoothed target, so the start moves with it; with 0 relative to the original pose. Results
@@ -1520,14 +1523,15 @@ def solve_span(
         for i in range(n):
             warm = warm or carry[i] != 0.0
         # Continuation: the frame starts from the edit carried from the frame before, unless
-        # that start misses some task by more than the margin (the probe) and the base pose
-        # fits this frame far better (a cut in the clip, or frames far apart): then the frame
-        # starts from its base, as a run's first frame does.
+        # that start misses some task by more than the margin beyond the frame before's own
+        # largest final error (the probe; a conflict that misses on every frame does not fire
+        # it) and the base pose fits this frame far better (a cut in the clip, or frames far
+        # apart): then the frame starts from its base, as a run's first frame does.
         for i in range(n):
             base[i] = theta0[f, i] + follow * (target[j, i] - theta0[f, i])
         _start(theta, base, carry, lower, upper)
         values[:] = base_values[f]
-        probe = margin if warm else 0.0
+        probe = margin + seen[0] if warm else 0.0
         it = solve_frame(
             f, theta, values, target[j], bounds, plan, tasks, st, lm, hold, err, ws, probe
         )
@@ -1568,6 +1572,9 @@ def solve_span(
         for i in range(n):
             out_theta[j, i] = theta[i]
             carry[i] = theta[i] - base[i]
+        seen[0] = 0.0
+        for k in range(K):
+            seen[0] = max(seen[0], err[k])
         out_err[j] = err
         out_iter[j] = it
 
