@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 import weakref
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -57,14 +57,7 @@ class Clip:
 
     def with_channels(self, channels: np.ndarray) -> Clip:
         """The same clip (skeleton, timing, formatting hints) with new channel values (F', C)."""
-        return Clip(
-            self.skeleton,
-            channels,
-            self.frame_time,
-            self.frame_time_text,
-            self.decimals,
-            self.source,
-        )  # every field but `warnings`: the new channels have none
+        return replace(self, channels=channels, warnings=())  # new channels: no warnings
 
 
 def _owned_readonly(a) -> bool:

@@ -1483,16 +1483,15 @@ def solve_span(
 ) -> None:
     """Solve `frames` (k,) in order by continuation, `frames` being rows of the per-frame
     arrays (theta0, base_values, the goal tracks: one row per active frame, consecutive frames
-    of a run in consecutive rows): frame f starts from its base + carry
-    (clipped into the limits), carry (n,) being what the frame before added to its own base
-    (zeros at a run's first frame: the base itself); carry is updated in place, and so are
-    `lm` (L,), each level's Levenberg-Marquardt factor (× 0.9 at each frame), and `seen` (1,),
-    the frame before's largest final task error (what the probe measures a start against).
-    `target`
-    (k, n) the preservation target of each frame; a frame's base is θ_orig[f] + follow ×
-    (target - θ_orig[f]): with `follow` 1 (the final pass) the carried edit is relative to the
-    smoothed target, so the start moves with it; with 0 relative to the original pose. Results
-    in out_theta (k, n), out_err (k, K), out_iter (k,)."""
+    of a run in consecutive rows): frame f starts from its base + carry (clipped into the
+    limits), carry (n,) being what the frame before added to its own base (zeros at a run's
+    first frame: the base itself). Updated in place: carry; `lm` (L,), each level's
+    Levenberg-Marquardt factor (× 0.9 at each frame); `seen` (1,), the frame before's largest
+    final task error (what the probe measures a start against). `target` (k, n) the
+    preservation target of each frame; a frame's base is θ_orig[f] + follow × (target -
+    θ_orig[f]): with `follow` 1 (the final pass) the carried edit is relative to the smoothed
+    target, so the start moves with it; with 0 relative to the original pose. Results in
+    out_theta (k, n), out_err (k, K), out_iter (k,)."""
     lower, upper = bounds[0], bounds[1]
     task_row, task_level, level_start = tasks[0], tasks[5], tasks[6]
     n = theta0.shape[1]

@@ -158,16 +158,6 @@ def solver_values(skeleton: Skeleton, channels_deg: np.ndarray) -> np.ndarray:
     return out
 
 
-def rotation_slots(
-    skeleton: Skeleton, joints: np.ndarray, none: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """Each of `joints`' (M,) rotation slots in its channel order: the clip column (M, 3)
-    (`none` where the joint has fewer rotation channels) and the axis 0/1/2 (M, 3)."""
-    cols, axes = skeleton.rotation_slots
-    joints = np.asarray(joints, dtype=np.int64)
-    return np.where(cols[joints] < 0, none, cols[joints]), np.ascontiguousarray(axes[joints])
-
-
 @dataclass(frozen=True, eq=False)
 class FKPlan:
     """FK of the joints that matter, in topological order (see solver.ik.kernels), and the
