@@ -8,6 +8,10 @@ joint-frames and frames exceed the bound, the largest added root-translation sec
 (fraction of the figure's size per frame²) and the bounds in force at the clip's frame rate
 (`solver.ik.smoothness`). The rule holds where both "over" counts are 0. `--held-out` runs the
 held-out cases instead (`smoothness_cases.HELD_OUT_CASES`: clips nothing was tuned on).
+
+Each case also says its shortest goal ramp (t1 - t0 or t3 - t2, steps left out): the rule
+presumes smooth goals, and a smoothstep ramp's own second difference grows as 1 / its length²
+(the reach set's ramps are a fifth of the clip, 0.1 s on a 0.5 s clip).
 """
 
 from __future__ import annotations
@@ -23,6 +27,19 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # `benchmarks` run
 from benchmarks.smoothness_cases import ALL_CASES, HELD_OUT_CASES, SmoothnessCase
 from solver.ik.edit import edit_clip
 from solver.ik.smoothness import edit_smoothness
+from solver.sets.model import BoundSet
+
+
+def shortest_ramp_seconds(bound: BoundSet) -> float | None:
+    """The shortest ease-in or ease-out of `bound`'s goals, seconds (None: every goal steps)."""
+    ramps = [
+        d
+        for c in bound.constraints
+        for g in c.goals
+        for d in (g.timing[1] - g.timing[0], g.timing[3] - g.timing[2])
+        if d > 0
+    ]
+    return min(ramps) if ramps else None
 
 
 def measure(case: SmoothnessCase) -> dict:
@@ -38,6 +55,7 @@ def measure(case: SmoothnessCase) -> dict:
         "case": case.name,
         "frames": clip.n_frames,
         "solved": int(result.solved.sum()),
+        "shortest_ramp_seconds": shortest_ramp_seconds(bound),
         "frame_rate": round(s.frame_rate, 3),
         "solve_seconds": round(seconds, 3),
         "rotation_bound_deg": s.rotation_bound_deg,
@@ -76,8 +94,10 @@ def main() -> None:
                 if f["holds_beyond_original"]
                 else f"; {f['over_beyond_original_jerk']} beyond the original's own jerk"
             )
+        ramp = f["shortest_ramp_seconds"]
+        ramp_text = "no ramp" if ramp is None else f"shortest ramp {ramp:.2f} s"
         print(
-            f"{f['case']}: {f['frames']} frames at {f['frame_rate']:g} fps, "
+            f"{f['case']}: {f['frames']} frames at {f['frame_rate']:g} fps ({ramp_text}), "
             f"{f['solved']} solved in {f['solve_seconds']:.2f} s: {verdict}"
         )
         print(

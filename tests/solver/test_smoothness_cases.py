@@ -1,10 +1,19 @@
 """The smoothness cases' split: the held-out reach edits are on exactly the shared clips that the
 reach edit applies to and no reach case uses (benchmarks/smoothness_cases.py), so the held-out
-report means what it says."""
+report means what it says; and the report's shortest goal ramp (benchmarks/smoothness_report.py)."""
 
 from __future__ import annotations
 
-from benchmarks.smoothness_cases import HELD_OUT_CLIPS, REACH_CLIPS, SmoothnessCase, reach_set
+import pytest
+
+from benchmarks.smoothness_cases import (
+    ALL_CASES,
+    HELD_OUT_CLIPS,
+    REACH_CLIPS,
+    SmoothnessCase,
+    reach_set,
+)
+from benchmarks.smoothness_report import shortest_ramp_seconds
 from solver.errors import DefMoveError
 from tests.conftest import shared_bvh_files
 
@@ -25,3 +34,15 @@ def test_held_out_clips_are_every_other_shared_clip_the_reach_edit_applies_to():
     }
     assert not set(HELD_OUT_CLIPS) & set(REACH_CLIPS)
     assert set(HELD_OUT_CLIPS) | set(REACH_CLIPS) == applies
+
+
+def test_the_reach_sets_shortest_ramp_is_a_fifth_of_its_clip():
+    case = next(c for c in ALL_CASES if c.name.startswith("reach "))
+    clip, bound = case.load()
+    assert shortest_ramp_seconds(bound) == pytest.approx(0.2 * clip.duration, abs=2e-6)
+
+
+def test_a_set_of_steps_has_no_ramp():
+    case = next(c for c in ALL_CASES if c.name.startswith("reference "))  # every goal always on
+    _, bound = case.load()
+    assert shortest_ramp_seconds(bound) is None
