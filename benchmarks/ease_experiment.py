@@ -224,6 +224,8 @@ class Eased:
             np.zeros(pb.n),
             np.zeros(1),
             target,
+            target,  # no pull at the first pass's pops (kernel_args' settings have it off)
+            np.zeros((k, pb.n_levels)),
             follow,
             *args,
             theta,

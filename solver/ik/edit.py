@@ -29,8 +29,10 @@ import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from scipy.ndimage import gaussian_filter1d
 
 from solver.clip import Clip
@@ -39,7 +41,9 @@ from solver.readonly import readonly
 from solver.sets.model import BoundSet
 
 from . import kernels
+from .pops import original_steps, pop_excess
 from .problem import Problem, SolverSettings, build_problem, directionless_aims
+from .smoothness import ROTATION_BOUND_DEG, rate_scale
 
 _TRUNCATE = 4.0  # the smoothing Gaussian's reach, in σ
 # The final pass of a run solves a piece once the first pass has solved it plus the smoothing
@@ -156,24 +160,55 @@ class PreparedEdit:
         first_pass: bool = False,
         follow: float = 0.0,
         seen: np.ndarray | None = None,
+        pull: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> tuple[np.ndarray, ...]:
         """Solve `frames` (k,) (consecutive active frames, in order) by continuation from
         `carry` (n,) and the damping state `lm` (L,), both updated, with preservation pulling
         towards `target` (k, n); with the first pass's looser settings if `first_pass`;
         `carry` relative to the target with `follow` 1, to the original pose with 0
         (kernels.solve_span); `seen` (1,) the probe's state, carried from piece to piece of a
-        pass like `carry` (default: a fresh one)."""
+        pass like `carry` (default: a fresh one); `pull` (the pose (k, n) the levels are pulled
+        towards, each level's weight (k, L)) in the final pass near the first pass's pops
+        (`SolverSettings.pop_pull`; None: no pull)."""
         pb = self.problem
         k, K = frames.size, len(pb.bound.constraints)
         theta = np.empty((k, pb.n))
         err = np.empty((k, K))
         its = np.empty(k, dtype=np.int64)
-        args = pb.kernel_args(first_pass)
+        args = pb.kernel_args(first_pass, pull is not None)
         seen = np.zeros(1) if seen is None else seen
+        if pull is None:
+            pull = (target, np.zeros((k, pb.n_levels)))
         kernels.solve_span(
-            pb.rows(frames), carry, lm, hold, seen, target, follow, *args, theta, err, its
+            pb.rows(frames), carry, lm, hold, seen, target, *pull, follow, *args, theta, err, its
         )
         return theta, err, its
+
+    @cached_property
+    def _pop_bound(self) -> float:
+        """The smoothness rule's rotation bound at the clip's frame rate, radians."""
+        rate = 1.0 / self.problem.clip.frame_time
+        return float(np.radians(ROTATION_BOUND_DEG * rate_scale(rate)))
+
+    @cached_property
+    def _pop_joints(self) -> tuple[np.ndarray, np.ndarray]:
+        """(moved, needed) (J,) bool: the joints whose rotation the edit may change, and those
+        with their ancestors (whose original jerk the rule allows for)."""
+        sk = self.problem.clip.skeleton
+        columns = self.problem.plan.columns
+        moved = np.zeros(sk.n_joints, dtype=np.bool_)
+        moved[sk.channel_joint[columns[sk.channel_is_rotation[columns]]]] = True
+        needed = moved.copy()
+        for j in range(sk.n_joints - 1, -1, -1):
+            if needed[j] and sk.parents[j] >= 0:
+                needed[sk.parents[j]] = True
+        return moved, needed
+
+    @cached_property
+    def _pop_rotation_unknowns(self) -> np.ndarray:
+        """(n,) bool: the unknowns that are rotations (Euler channels or a free row's increment)."""
+        slot = self.problem.plan.dof_slot
+        return (slot < 3) | (slot >= 6)
 
     @property
     def smoothing_radius(self) -> int:
@@ -182,21 +217,83 @@ class PreparedEdit:
         sigma = self.problem.settings.smoothing_seconds / self.problem.clip.frame_time
         return int(_TRUNCATE * sigma + 0.5)
 
-    def _smoothed_target(self, s: int, e: int, a: int, b: int, first: np.ndarray) -> np.ndarray:
+    def _smoothed_target(
+        self, s: int, e: int, a: int, b: int, first: np.ndarray, mode: str = "constant"
+    ) -> np.ndarray:
         """Preservation targets (b - a, n) of frames [a, b) of the run [s, e) for the second
         pass: the original unknowns plus the first pass's edit (first (e - s, n) - original)
         low-passed along time (Gaussian, σ = `smoothing_seconds`; zero beyond the run, where
         the clip is original). Reads first[a - radius : b + radius] only (each output of the
-        filter depends on its window alone), so any split of the run gives the same values."""
+        filter depends on its window alone), so any split of the run gives the same values.
+        With `mode` "nearest" the edit beyond the run is its edge's instead of zero (what
+        `SolverSettings.pop_pull` pulls towards: the run's edit, not its easing to the clip)."""
         pb = self.problem
         r = self.smoothing_radius
         lo, hi = max(s, a - r), min(e, b + r)
         theta0 = pb.theta0[pb.row(lo) : pb.row(lo) + hi - lo]  # a run's rows are consecutive
         sigma = pb.settings.smoothing_seconds / pb.clip.frame_time
         delta = gaussian_filter1d(
-            first[lo - s : hi - s] - theta0, sigma, axis=0, mode="constant", truncate=_TRUNCATE
+            first[lo - s : hi - s] - theta0, sigma, axis=0, mode=mode, truncate=_TRUNCATE
         )
         return np.clip(theta0 + delta, pb.lower, pb.upper)[a - lo : b - lo]
+
+    def _original_steps(self, s: int, e: int) -> tuple[np.ndarray, np.ndarray]:
+        """The original's side of the smoothness rule on the run [s, e) (solver.ik.pops):
+        w_t (J, e - s - 1, 3) and the chain jerk (J, e - s - 2); the run has 3 frames or more."""
+        sk = self.problem.clip.skeleton
+        m = e - s
+        wo, chain = np.zeros((sk.n_joints, m - 1, 3)), np.zeros((sk.n_joints, m - 2))
+        slot_cols, slot_axes = sk.rotation_slots
+        channels = np.ascontiguousarray(self.problem.clip.channels[s:e])
+        original_steps(channels, slot_cols, slot_axes, sk.parents, self._pop_joints[1], wo, chain)
+        return wo, chain
+
+    def _pop_gate(
+        self, s: int, e: int, a: int, b: int, first: np.ndarray, orig: list
+    ) -> np.ndarray:
+        """(b - a,) in [0, 1]: how far the first pass's edit `first` (e - s, n) of the run
+        [s, e) breaks the smoothness rule near each frame of [a, b), beyond the bound and the
+        original's own jerk (solver.ik.pops): 0 within it, 1 at twice the bound; the largest
+        over the smoothing radius. `orig` the run's `_original_steps`, computed into the empty
+        list on first need. Reads first[a - r - 1 : b + r + 1] only, and decides frame by
+        frame, so any split of the run gives the same values."""
+        pb = self.problem
+        r = self.smoothing_radius
+        lo, hi = max(s, a - r - 1), min(e, b + r + 1)
+        out = np.zeros(b - a)
+        if hi - lo < 3:
+            return out
+        # First the rotation unknowns' own second difference (a free row's unknowns are its
+        # rotation increment in the parent's frame, close to what the rule measures): a frame
+        # where it stays under half the bound keeps the rule, and needs no exact check.
+        rows = pb.row(lo) + np.arange(hi - lo)
+        rot = self._pop_rotation_unknowns
+        added = first[lo - s : hi - s][:, rot] - pb.theta0[rows][:, rot]
+        check = (np.abs(np.diff(added, n=2, axis=0)) > 0.5 * self._pop_bound).any(axis=1)
+        if not check.any():
+            return out
+        if not orig:
+            orig.extend(self._original_steps(s, e))
+        wo, chain = orig
+        sk = pb.clip.skeleton
+        slot_cols, slot_axes = sk.rotation_slots
+        excess = np.empty(hi - lo - 2)  # row t: frames lo + t .. lo + t + 2
+        pop_excess(
+            pb.channels(np.arange(lo, hi), first[lo - s : hi - s]),
+            wo[:, lo - s : hi - s - 1],
+            chain[:, lo - s : hi - s - 2],
+            slot_cols,
+            slot_axes,
+            self._pop_joints[0],
+            self._pop_bound,
+            excess,
+        )
+        per_frame = np.zeros(hi - lo + 2 * r)  # frame lo + i at r + i, padded by r each side
+        per_frame[r + 1 : r + hi - lo - 1] = np.where(
+            check, np.clip(excess / self._pop_bound, 0.0, 1.0), 0.0
+        )
+        spread = sliding_window_view(per_frame, 2 * r + 1).max(axis=1)  # (hi - lo,)
+        return spread[a - lo : b - lo]
 
     def solve(
         self,
@@ -258,10 +355,12 @@ class PreparedEdit:
         results: queue.SimpleQueue = queue.SimpleQueue()
 
         smooth = pb.settings.smoothing_seconds > 0
+        pulled = smooth and pb.settings.pop_pull > 0
+        task_level = pb.task_args[5]
         radius = self.smoothing_radius
         lead = _LEAD_FRAMES if total > chunk else chunk  # one piece a pass when not threaded
 
-        def first_pass(s: int, e: int, first: np.ndarray, done1: list, ready: threading.Condition):
+        def first_pass(s, e, first, first_w, done1: list, ready: threading.Condition):
             """The run [s, e)'s first pass (preservation towards the original), in pieces;
             `done1[0]` the frames done so far, announced on `ready`."""
             carry, lm, hold = np.zeros(pb.n), np.zeros(pb.n_levels), np.zeros(pb.n)
@@ -270,14 +369,18 @@ class PreparedEdit:
                 if stop.is_set():
                     return
                 fr = np.arange(a, b)
-                first[a - s : a - s + fr.size] = self._span(
+                theta, err, _ = self._span(
                     fr, carry, lm, hold, pb.theta0[pb.rows(fr)], True, seen=seen
-                )[0]
+                )
+                first[a - s : a - s + fr.size] = theta
+                if pulled:
+                    first_w[a - s : a - s + fr.size] = 0.0
+                    np.add.at(first_w[a - s : a - s + fr.size].T, task_level, (err**2).T)
                 with ready:
                     done1[0] = a - s + fr.size
                     ready.notify_all()
 
-        def final_pass(s: int, e: int, first, done1: list, ready: threading.Condition):
+        def final_pass(s, e, first, first_w, done1: list, ready: threading.Condition):
             """The run's final pass, in pieces of at most `chunk` frames, each as soon as the
             first pass has solved the frames its smoothed target reads, and as long as that
             allows (the two passes of a run run side by side)."""
@@ -285,8 +388,9 @@ class PreparedEdit:
             seen = np.zeros(1)
 
             def available() -> int:  # frames [s, available) whose smoothed target is known
-                return e if done1[0] >= e - s else s + done1[0] - radius
+                return e if done1[0] >= e - s else s + done1[0] - radius - 1
 
+            orig: list = []  # the original's side of the smoothness rule, once a gate needs it
             a = s
             while a < e:
                 b = min(e, a + chunk)
@@ -308,13 +412,23 @@ class PreparedEdit:
                         carry = first[0] - theta0_s - follow * (target[0] - theta0_s)
                 else:
                     target = pb.theta0[pb.rows(fr)]
-                span = self._span(fr, carry, lm, hold, target, follow=follow, seen=seen)
+                # Near the first pass's pops, the levels it left unmet are pulled towards its
+                # low-passed edit (SolverSettings.pop_pull, docs/solver.md).
+                pull = None
+                if pulled and first_w[a - s : b - s].any():
+                    weight = (
+                        first_w[a - s : b - s] * self._pop_gate(s, e, a, b, first, orig)[:, None]
+                    )
+                    if weight.any():
+                        pull = (self._smoothed_target(s, e, a, b, first, "nearest"), weight)
+                span = self._span(fr, carry, lm, hold, target, follow=follow, seen=seen, pull=pull)
                 results.put((fr, *span))
                 a = b
 
         tasks = []
         for s, e in spans:  # a run's first pass is queued before its final pass
-            shared = (np.empty((e - s, pb.n)), [0], threading.Condition())
+            first_w = np.empty((e - s, pb.n_levels)) if pulled else None
+            shared = (np.empty((e - s, pb.n)), first_w, [0], threading.Condition())
             if smooth:
                 tasks.append((first_pass, s, e, *shared))
             tasks.append((final_pass, s, e, *shared))

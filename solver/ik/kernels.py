@@ -60,7 +60,8 @@ S_MAX_IT, S_POLISH, S_TOL, S_VTOL, S_PTOL, S_CLAMP = 0, 1, 2, 3, 4, 5
 S_RTOL, S_ATOL, S_EPS, S_LAM, S_ALPHA, S_MAX_STEP, S_MAX_PSTEP = 6, 7, 8, 9, 10, 11, 12
 S_LIMIT_LOOPS, S_PRESERVE, S_SIZE, S_LM = 13, 14, 15, 16
 S_HOLD = 17
-N_SETTINGS = 18
+S_PULL = 18
+N_SETTINGS = 19
 
 # Task kinds (`task_kind`): the effector point(s), the effector's orientation, its aim axis,
 # the centre of mass (weighted effector points, like a point).
@@ -862,7 +863,7 @@ def _add_scattered(u, cols, out) -> None:
 
 @njit(**_JIT)
 def priority_step(
-    A, e, level_start, level_recruit, lm, free, start, pe, preserve, step_scale, st, N, out
+    A, e, level_start, level_recruit, lm, free, start, pe, preserve, step_scale, st, N, out, pull
 ) -> float:
     """One strict-priority update: out (n,) = Δθ for the stacked task rows A (m_total, n), their
     errors e (m_total,), the levels `level_start` (L + 1,) highest first, each with its column
@@ -876,9 +877,21 @@ def priority_step(
         u_k = Ĵ_k^{+λ} (e_k - J_k Δθ),   Ĵ_k = J_k D_k P_k,   P_k = I - N_kᵀ N_k on D_k
     with N_k an orthonormal basis of the higher rows restricted to D_k, and Maciejewski-Klein
     damping of Ĵ_k. Preservation is the lowest level: Δθ += P_all α pe.
+
+    `pull` = (pull_to, gain, pull_w). With gain > 0 (the final pass near the first pass's
+    pops: solver.ik.edit), each level's step is also pulled towards `pull_to` (n,) (the
+    low-passed first-pass edit's pose - θ, in scaled unknowns) along the level's kept singular
+    directions v_q:
+        u_k minimises |Ĵ_k u - r_k|² + λ² |u|² + Σ_q μ_q (v_q · (u - pull_to))²,
+        μ_q = gain w_k · w_k / (w_k + σ_q²),   w_k = pull_w[k],
+    pull_w[k] being the level's squared error in the first pass times the pop gate (0 where the
+    first pass met it or did not pop). The pull fades where a direction can fix the error
+    (σ_q² >> w_k) and holds where it cannot: where an unmet level's optimum jumps between
+    branches, the level follows the smoothed edit instead (docs/solver.md).
     """
     m_total, n = A.shape
     L = level_start.shape[0] - 1
+    pull_to, gain, pull_w = pull
     rtol, atol = st[S_RTOL], st[S_ATOL]
     eps, lam_max = st[S_EPS], st[S_LAM]
     for i in range(n):
@@ -943,14 +956,22 @@ def priority_step(
         y = np.empty(mk)
         uc = np.zeros(nk)
         floor = max(max(eps * eps, (rtol * scale) ** 2), _GRAM_FLOOR * scale * scale)
-        if _cholesky_solve(S, r, y) - lam2_lm > floor:
+        mu = gain * pull_w[k]
+        ac = np.zeros(nk)
+        if mu > 0.0:  # the pull on the level's columns, in the higher rows' null space
+            for j in range(nk):
+                ac[j] = pull_to[cols[j]]
+            _project_out(N, count, ac)
+        if mu == 0.0 and _cholesky_solve(S, r, y) - lam2_lm > floor:
             for j in range(nk):
                 acc = 0.0
                 for q in range(mk):
                     acc += Jh[q, j] * y[q]
                 uc[j] = acc
         else:
-            _damped_svd_step(Jh, r, rtol * scale, atol, eps, lam_max, lam2_lm, uc)
+            _damped_svd_step(
+                Jh, r, rtol * scale, atol, eps, lam_max, lam2_lm, uc, ac, mu, pull_w[k]
+            )
         _project_out(N, count, uc)
         u = np.zeros(n)
         _add_scattered(uc, cols, u)
@@ -1053,7 +1074,7 @@ def _jacobi_svd(B, W, sig) -> None:
 
 
 @njit(**_JIT)
-def _damped_svd_step(Jh, r, sig_floor, atol, eps, lam_max, lam2_lm, u) -> None:
+def _damped_svd_step(Jh, r, sig_floor, atol, eps, lam_max, lam2_lm, u, pull_to, mu, w) -> None:
     """u (n,) = Ĵ^{+λ} r from the SVD of Ĵ (mk, n) itself (not of Ĵ Ĵᵀ, which squares the
     condition number and blurs the rank decision): singular values at or below `sig_floor`
     (or atol) count as zero; λ² is Maciejewski-Klein's from the smallest kept one (0 above
@@ -1061,10 +1082,13 @@ def _damped_svd_step(Jh, r, sig_floor, atol, eps, lam_max, lam2_lm, u) -> None:
 
     Ĵ = [L 0] Hᵀ by Householder (`_householder_lq`), L = U Σ Wᵀ by Jacobi (`_jacobi_svd`), so
     Ĵ = U Σ (H [W; 0])ᵀ: a few microseconds for the level sizes here, where LAPACK's SVD
-    costs 7-17 µs in call overhead. A level with more rows than columns (rare) uses LAPACK."""
+    costs 7-17 µs in call overhead. A level with more rows than columns (rare) uses LAPACK.
+    With μ > 0 each kept singular direction v_q also pulls towards `pull_to` (n,), by
+    μ_q = μ w / (w + σ_q²): u = Σ_q v_q (σ_q U_q·r + μ_q v_q·pull_to) / (σ_q² + λ² + μ_q)
+    (`priority_step`)."""
     mk, n = Jh.shape
     if mk > n:
-        _lapack_damped_svd_step(Jh, r, sig_floor, atol, eps, lam_max, lam2_lm, u)
+        _lapack_damped_svd_step(Jh, r, sig_floor, atol, eps, lam_max, lam2_lm, u, pull_to, mu, w)
         return
     A = Jh.copy()
     Hv = np.empty((mk, n))
@@ -1082,15 +1106,24 @@ def _damped_svd_step(Jh, r, sig_floor, atol, eps, lam_max, lam2_lm, u) -> None:
         if sig[q] > sig_floor and sig[q] > atol:
             smin = min(smin, sig[q])
     lam2 = _mk_damping(smin, eps, lam_max, lam2_lm)
+    ah = np.zeros(mk)  # the first mk coordinates of Hᵀ pull_to: v_q · pull_to = W_q · ah
+    if mu > 0.0:
+        t = pull_to.copy()
+        for j in range(mk):
+            _reflect(Hv, beta, j, t)
+        for a in range(mk):
+            ah[a] = t[a]
     # y = W z with z_q = σ_q / (σ_q² + λ²) (U_q · r) = (B_q · r) / (σ_q² + λ²) (B_q = σ_q U_q)
     y = np.zeros(mk)
     for q in range(mk):
         if not (sig[q] > sig_floor and sig[q] > atol):
             continue
+        s2 = sig[q] * sig[q]
+        mq = mu * w / (w + s2) if mu > 0.0 else 0.0
         z = 0.0
         for a in range(mk):
-            z += B[a, q] * r[a]
-        z /= sig[q] * sig[q] + lam2
+            z += B[a, q] * r[a] + mq * W[a, q] * ah[a]
+        z /= s2 + lam2 + mq
         for a in range(mk):
             y[a] += W[a, q] * z
     # u = H_0 ... H_{mk-1} [y; 0]
@@ -1099,14 +1132,21 @@ def _damped_svd_step(Jh, r, sig_floor, atol, eps, lam_max, lam2_lm, u) -> None:
     for a in range(mk):
         u[a] = y[a]
     for j in range(mk - 1, -1, -1):
-        if beta[j] == 0.0:
-            continue
-        d = 0.0
-        for i in range(j, n):
-            d += Hv[j, i] * u[i]
-        d *= beta[j]
-        for i in range(j, n):
-            u[i] -= d * Hv[j, i]
+        _reflect(Hv, beta, j, u)
+
+
+@njit(**_INLINE)
+def _reflect(Hv, beta, j, x) -> None:
+    """x (n,) = H_j x in place, H_j = I - beta[j] v vᵀ the j-th reflector of `_householder_lq`
+    on coordinates j.. (v = Hv[j, j:]); H_j is its own inverse."""
+    if beta[j] == 0.0:
+        return
+    d = 0.0
+    for i in range(j, x.shape[0]):
+        d += Hv[j, i] * x[i]
+    d *= beta[j]
+    for i in range(j, x.shape[0]):
+        x[i] -= d * Hv[j, i]
 
 
 @njit(**_INLINE)
@@ -1121,7 +1161,9 @@ def _mk_damping(smin, eps, lam_max, lam2_lm) -> float:
 
 
 @njit(**_JIT)
-def _lapack_damped_svd_step(Jh, r, sig_floor, atol, eps, lam_max, lam2_lm, u) -> None:
+def _lapack_damped_svd_step(
+    Jh, r, sig_floor, atol, eps, lam_max, lam2_lm, u, pull_to, mu, w
+) -> None:
     """`_damped_svd_step` through LAPACK's SVD, for a level with more rows than columns."""
     U, sig, Vt = np.linalg.svd(Jh, full_matrices=False)
     smin = np.inf
@@ -1134,31 +1176,35 @@ def _lapack_damped_svd_step(Jh, r, sig_floor, atol, eps, lam_max, lam2_lm, u) ->
     for q in range(sig.shape[0]):
         if not (sig[q] > sig_floor and sig[q] > atol):
             continue
+        s2 = sig[q] * sig[q]
+        mq = mu * w / (w + s2) if mu > 0.0 else 0.0
         z = 0.0
         for a in range(r.shape[0]):
-            z += U[a, q] * r[a]
-        z *= sig[q] / (sig[q] * sig[q] + lam2)
+            z += sig[q] * U[a, q] * r[a]
+        for i in range(n):
+            z += mq * Vt[q, i] * pull_to[i]
+        z /= s2 + lam2 + mq
         for i in range(n):
             u[i] += z * Vt[q, i]
 
 
 @njit(**_JIT)
 def _clamped_step(
-    theta, bounds, A, e, level_start, level_recruit, lm, pe, preserve, st, N, d
+    theta, bounds, A, e, level_start, level_recruit, lm, pe, preserve, st, N, d, pull
 ) -> float:
     """The joint-limit clamping loop around `priority_step`: d (n,) = Δθ (unscaled unknowns)
     with θ + Δθ inside [lower, upper]. A column that would leave its range is clamped to the
     limit it crosses, removed from every level (its fixed motion stays in Δθ, so every level's
     compensation term sees it), and the step is solved again; at most `max_limit_loops` times;
-    a final clip guarantees the range. A, e, pe and the step are in scaled unknowns (θ / vs).
-    Returns the preservation step's size."""
+    a final clip guarantees the range. A, e, pe and the step are in scaled unknowns (θ / vs);
+    `pull` the levels' pull (`priority_step`). Returns the preservation step's size."""
     lower, upper, limited, vs, step_scale = bounds
     n = theta.shape[0]
     free = np.ones(n, dtype=np.bool_)
     start = np.zeros(n)
     ds = np.empty(n)
     size = priority_step(
-        A, e, level_start, level_recruit, lm, free, start, pe, preserve, step_scale, st, N, ds
+        A, e, level_start, level_recruit, lm, free, start, pe, preserve, step_scale, st, N, ds, pull
     )
     any_limited = False
     for i in range(n):
@@ -1188,6 +1234,7 @@ def _clamped_step(
                 st,
                 N,
                 ds,
+                pull,
             )
     for i in range(n):
         if limited[i]:
@@ -1235,7 +1282,7 @@ def workspace(M, n, m_total, K, L):
     p, R_par, ax_local; unknown axes and pivots; the stacked error e, Jacobian J and basis N;
     the preservation error pe and step d; per task the previous error and its steadiness; per
     level the error norm and its previous value; the free rows' R0, R_free, R_goal; 3x3 and
-    3-vector temporaries."""
+    3-vector temporaries; the pull's offset and the free rows' rotations of its target."""
     return (
         np.empty((M, 3, 3)),
         np.empty((M, 3)),
@@ -1258,16 +1305,22 @@ def workspace(M, n, m_total, K, L):
         np.empty((3, 3)),
         np.empty((3, 3)),
         np.empty(3),
+        np.zeros(n),
+        np.empty((M, 3, 3)),
     )
 
 
 @njit(**_JIT)
-def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, hold, err, ws, probe) -> int:
+def solve_frame(
+    f, theta, values, target, pull, bounds, plan, tasks, st, lm, hold, err, ws, probe
+) -> int:
     """Iterate frame f from theta (n,) (updated in place) to the solution; err (K,) the final
     errors (clip units). `bounds`, `plan` and `tasks` are the tuples of arrays described in the
     module docstring (`Problem.kernel_args`). `values` (V,) the frame's solver values (scratch:
     the unknowns are written into it); `target` (n,) what joint-angle preservation pulls the
-    unknowns towards. Returns the iterations taken.
+    unknowns towards; `pull` (pull_target (n,), pull_w (L,)) the pose the levels are pulled
+    towards where the settings' S_PULL > 0, and each level's weight (`priority_step`). Returns
+    the iterations taken.
 
     A free row r (`free_rot`, its unknowns `free_idx[r]` (3,)) turns by rotation increments
     about its own axes; its local rotation is exp([ω]x) R0 with R0 its original channels' (from
@@ -1301,7 +1354,9 @@ def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, hold, err
     preserve = st[S_PRESERVE] > 0.0
     hold_gain = st[S_HOLD]
     R, p, R_par, ax_local, axis, pivot, e, J, N, pe, d = ws[:11]
-    prev, steady, level_norm, prev_level, R0, R_free, R_goal, T, X, w = ws[11:]
+    prev, steady, level_norm, prev_level, R0, R_free, R_goal, T, X, w, pull_to, R_pull = ws[11:]
+    any_pull = st[S_PULL] > 0.0
+    pull_target, pull_w = pull
     pe[:] = 0.0
     prev[:] = np.inf
     prev_level[:] = np.inf
@@ -1314,6 +1369,8 @@ def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, hold, err
             channel_rotation(values, fk_rot_col[r], fk_rot_axis[r], R0[r])
             _offset_rotation(R0[r], theta, free_idx[r], R_free[r], X, w)
             _offset_rotation(R0[r], target, free_idx[r], R_goal[r], X, w)
+            if any_pull:
+                _offset_rotation(R0[r], pull_target, free_idx[r], R_pull[r], X, w)
     it = 0
     while True:
         for i in range(n):
@@ -1391,13 +1448,19 @@ def solve_frame(f, theta, values, target, bounds, plan, tasks, st, lm, hold, err
         # Scaled unknowns: radians, and root translation in units of vs (see Problem).
         _scale_columns(J, vs)
         use_pe = preserve and not polish
+        gain = st[S_PULL] if use_pe else 0.0
         if use_pe:
             _preservation_error(theta, target, vs, free_rot, free_idx, R_free, R_goal, pe, X, w)
+            if gain > 0.0:  # what the tasks are pulled by (priority_step)
+                _preservation_error(
+                    theta, pull_target, vs, free_rot, free_idx, R_free, R_pull, pull_to, X, w
+                )
             if hold_gain > 0.0:  # the frame before's normal offset (_held_offset)
                 for i in range(n):
                     pe[i] += hold[i]
+        step_pull = (pull_to, gain, pull_w)
         pres_size = _clamped_step(
-            theta, bounds, J, e, level_start, level_recruit, lm, pe, use_pe, st, N, d
+            theta, bounds, J, e, level_start, level_recruit, lm, pe, use_pe, st, N, d, step_pull
         )
         for i in range(n):
             if dof_slot[i] < 6:
@@ -1470,6 +1533,8 @@ def solve_span(
     hold,
     seen,
     target,
+    pull_target,
+    pull_w,
     follow,
     base_values,
     theta0,
@@ -1488,10 +1553,11 @@ def solve_span(
     first frame: the base itself). Updated in place: carry; `lm` (L,), each level's
     Levenberg-Marquardt factor (× 0.9 at each frame); `seen` (1,), the frame before's largest
     final task error (what the probe measures a start against). `target` (k, n) the
-    preservation target of each frame; a frame's base is θ_orig[f] + follow × (target -
-    θ_orig[f]): with `follow` 1 (the final pass) the carried edit is relative to the smoothed
-    target, so the start moves with it; with 0 relative to the original pose. Results in
-    out_theta (k, n), out_err (k, K), out_iter (k,)."""
+    preservation target of each frame; `pull_target` (k, n) and `pull_w` (k, L) what the levels
+    are pulled towards and by (`solve_frame`, `priority_step`; not read with S_PULL 0); a
+    frame's base is θ_orig[f] + follow × (target - θ_orig[f]): with `follow` 1 (the final pass)
+    the carried edit is relative to the smoothed target, so the start moves with it; with 0
+    relative to the original pose. Results in out_theta (k, n), out_err (k, K), out_iter (k,)."""
     lower, upper = bounds[0], bounds[1]
     task_row, task_level, level_start = tasks[0], tasks[5], tasks[6]
     n = theta0.shape[1]
@@ -1507,6 +1573,7 @@ def solve_span(
     st_eval[S_MAX_IT] = 0.0
     st_eval[S_POLISH] = 0.0
     st_eval[S_HOLD] = 0.0
+    st_eval[S_PULL] = 0.0
     zero_target = np.zeros(n)
     lm_eval = np.zeros(L)
     hold_eval = np.zeros(n)
@@ -1531,8 +1598,9 @@ def solve_span(
         _start(theta, base, carry, lower, upper)
         values[:] = base_values[f]
         probe = margin + seen[0] if warm else 0.0
+        pull = (pull_target[j], pull_w[j])
         it = solve_frame(
-            f, theta, values, target[j], bounds, plan, tasks, st, lm, hold, err, ws, probe
+            f, theta, values, target[j], pull, bounds, plan, tasks, st, lm, hold, err, ws, probe
         )
         if it < 0:  # the warm start misses by the margin: compare the base pose's fit
             _level_max(err, task_level, warm_err)
@@ -1543,6 +1611,7 @@ def solve_span(
                 theta,
                 values,
                 zero_target,
+                (zero_target, lm_eval),
                 bounds,
                 plan,
                 tasks,
@@ -1566,7 +1635,7 @@ def solve_span(
             _start(theta, base, carry, lower, upper)
             values[:] = base_values[f]
             it = solve_frame(
-                f, theta, values, target[j], bounds, plan, tasks, st, lm, hold, err, ws, 0.0
+                f, theta, values, target[j], pull, bounds, plan, tasks, st, lm, hold, err, ws, 0.0
             )
         for i in range(n):
             out_theta[j, i] = theta[i]
@@ -1743,6 +1812,22 @@ def write_back(theta, theta0, cols, is_rot, free_cols, free_idx, free_axes, lowe
             out[f, c] = min(max(out[f, c], lower[c]), upper[c])
 
 
+@njit(**_INLINE)
+def euler_rotation(channels, f, cols, axes, out, E, T) -> None:
+    """out (3, 3) = the local rotation of frame f's Euler channels (degrees) `cols` (3,) about
+    `axes` (3,), intrinsic in that order (-1: no more slots); E, T (3, 3) scratch."""
+    for a in range(3):
+        for b in range(3):
+            out[a, b] = 1.0 if a == b else 0.0
+    for sl in range(3):
+        c = cols[sl]
+        if c < 0:
+            break
+        _elementary(axes[sl], np.radians(channels[f, c]), E)
+        _matmul3(out, E, T)
+        _copy3(T, out)
+
+
 @njit(**_JIT)
 def pose_frames(channels, parent, offset, rot_col, rot_axis, pos_col, wanted, R_out, p_out):
     """Batched FK of clip channels (F, C) (degrees, clip units): world rotations R_out (F, J,
@@ -1761,16 +1846,7 @@ def pose_frames(channels, parent, offset, rot_col, rot_axis, pos_col, wanted, R_
         for j in range(J):
             if not wanted[j]:
                 continue
-            for a in range(3):
-                for b in range(3):
-                    Q[a, b] = 1.0 if a == b else 0.0
-            for sl in range(3):
-                c = rot_col[j, sl]
-                if c < 0:
-                    break
-                _elementary(rot_axis[j, sl], np.radians(channels[f, c]), E)
-                _matmul3(Q, E, T)
-                _copy3(T, Q)
+            euler_rotation(channels, f, rot_col[j], rot_axis[j], Q, E, T)
             for a in range(3):
                 c = pos_col[j, a]
                 t[a] = offset[j, a] if c < 0 else channels[f, c]

@@ -59,7 +59,12 @@ class SolverSettings:
     docs/solver.md); `follow_target` how much of the smoothed target's motion the final pass's
     continuation follows: a frame starts from its target plus what the frame before added to
     its own target (1), or from its original pose plus the frame before's edit (0: the solve
-    as before 2026-12-24 22:00; see docs/solver.md).
+    as before 2026-12-24 22:00; see docs/solver.md); `pop_pull` how strongly, in the final pass,
+    the levels are pulled towards the low-passed first-pass edit where the first pass pops (breaks
+    the smoothness rule beyond the original's own jerk): the pull on a level is pop_pull × its
+    squared first-pass error on the frame (a level the first pass met is not pulled), and fades
+    along the directions that can fix that error, so an unmet level's optimum gives way only
+    where it jumps between branches (0: every level at its own optimum; docs/solver.md).
     """
 
     max_iterations: int = 40
@@ -81,6 +86,7 @@ class SolverSettings:
     angle_length: float = 0.1
     preservation_hold: float = 1.0
     follow_target: float = 1.0
+    pop_pull: float = 30.0
 
 
 def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarray:
@@ -104,6 +110,7 @@ def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarr
     v[kn.S_SIZE] = size
     v[kn.S_LM] = st.error_damping
     v[kn.S_HOLD] = st.preservation_hold
+    v[kn.S_PULL] = st.pop_pull
     return v
 
 
@@ -126,6 +133,7 @@ def first_pass_settings(v: np.ndarray) -> np.ndarray:
     v[kn.S_VTOL] *= FIRST_PASS_TOLERANCE_FACTOR
     v[kn.S_PTOL] *= FIRST_PASS_PRESERVATION_FACTOR
     v[kn.S_POLISH] = 0.0
+    v[kn.S_PULL] = 0.0
     return v
 
 
@@ -313,13 +321,21 @@ class Problem:
         angle = (kind == kn.KIND_ORIENTATION) | (kind == kn.KIND_AIM)
         return np.where(angle, scale / np.degrees(1.0), self.bound.set_to_clip)
 
-    def kernel_args(self, first_pass: bool = False) -> tuple:
-        """The arguments of kernels.solve_span after (frames, carry, lm, target): the original
-        frames, their unknowns, and the bounds, plan and tasks tuples (solver.ik.kernels), and
-        the settings vector: the first pass's (`first_pass_settings`) if `first_pass`."""
+    def kernel_args(self, first_pass: bool = False, pulled: bool = False) -> tuple:
+        """The arguments of kernels.solve_span after (frames, carry, lm, hold, seen, target,
+        pull_target, pull_w, follow): the original frames, their unknowns, and the bounds, plan
+        and tasks tuples (solver.ik.kernels), and the settings vector: the first pass's
+        (`first_pass_settings`) if `first_pass`, else the final pass's, its levels pulled
+        (`pop_pull`) only if `pulled`."""
         p = self.plan
         plan = (*p.fk_args(), p.free_rot, p.free_idx, p.dof_col, p.dof_row, p.dof_slot, p.moves)
-        st = first_pass_settings(self.st) if first_pass else self.st
+        if first_pass:
+            st = first_pass_settings(self.st)
+        elif pulled or self.st[kn.S_PULL] == 0.0:
+            st = self.st
+        else:
+            st = self.st.copy()
+            st[kn.S_PULL] = 0.0
         return (self.base_values, self.theta0, self.bounds, plan, self.task_args, st)
 
     def retarget(self, bound: BoundSet) -> Problem | None:

@@ -17,8 +17,12 @@ def reach_case(name: str) -> tuple[Clip, BoundSet]:
     return case.load()
 
 
-def smoothness_off_and_on(clip: Clip, bound: BoundSet, **off) -> tuple[Smoothness, Smoothness]:
+def smoothness_off_and_on(
+    clip: Clip, bound: BoundSet, base: dict | None = None, **off
+) -> tuple[Smoothness, Smoothness]:
     """The smoothness of `bound`'s edit of `clip` with the SolverSettings fields `off`, and
-    with the default settings."""
-    without = edit_clip(clip, bound, settings=SolverSettings(**off)).clip
-    return edit_smoothness(clip, without), edit_smoothness(clip, edit_clip(clip, bound).clip)
+    without them; both on the settings `base` (default: the defaults)."""
+    base = base or {}
+    without = edit_clip(clip, bound, settings=SolverSettings(**{**base, **off})).clip
+    with_ = edit_clip(clip, bound, settings=SolverSettings(**base)).clip
+    return edit_smoothness(clip, without), edit_smoothness(clip, with_)

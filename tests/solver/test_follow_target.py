@@ -67,6 +67,9 @@ def test_the_mixamo_reach_holds_the_rule_only_with_the_target_followed():
     # component -27° -> +1° between frames 48 and 49), the smoothed target eases across, and a
     # start carried from the original pose stays nearer the first pass's values than a start
     # that moves with the target (Spine at frame 47: -40° against -34°, the target -37°).
-    off, on = smoothness_off_and_on(*reach_case("mixamo"), follow_target=0.0)
+    # The pull at the first pass's pops (SolverSettings.pop_pull) off: alone it makes this
+    # reach hold too (8.6°).
+    no_pull = {"pop_pull": 0.0}
+    off, on = smoothness_off_and_on(*reach_case("mixamo"), no_pull, follow_target=0.0)
     assert not off.holds_beyond_original and off.worst_rotation().value > 19.0
     assert on.holds_beyond_original and on.worst_rotation().value < on.rotation_bound_deg

@@ -70,7 +70,9 @@ def test_the_bandai_reach_holds_the_rule_only_with_the_normal_offset_carried():
     # frame 140 before the final pass's start followed its target, test_follow_target.py): the
     # smoothed target is far off the constraint manifold there, and its normal offset pulls the
     # arm across.
-    off, on = smoothness_off_and_on(*reach_case("bandai_walk"), preservation_hold=0.0)
+    # With the pull at the first pass's pops off (SolverSettings.pop_pull): the hold alone.
+    no_pull = {"pop_pull": 0.0}
+    off, on = smoothness_off_and_on(*reach_case("bandai_walk"), no_pull, preservation_hold=0.0)
     assert not off.holds_beyond_original and off.worst_rotation().value > 20.0
     assert on.holds_beyond_original and on.worst_rotation().value < off.rotation_bound_deg
 

@@ -34,8 +34,9 @@ class Level:
     recruited: np.ndarray
 
 
-def prioritized_step(levels, *, params, preserve_error=None, start=None, free=None):
-    """Δθ (B, n): the kernel's step frame by frame on the stacked levels (highest first)."""
+def prioritized_step(levels, *, params, preserve_error=None, start=None, free=None, pull=None):
+    """Δθ (B, n): the kernel's step frame by frame on the stacked levels (highest first);
+    `pull` (pull_to (B, n), gain, weights (L,)): the levels pulled (SolverSettings.pop_pull)."""
     B, n = levels[0].J.shape[0], levels[0].J.shape[2]
     st_vec = np.zeros(kernels.N_SETTINGS)
     st_vec[kernels.S_RTOL], st_vec[kernels.S_ATOL] = params.rtol, params.atol
@@ -62,8 +63,20 @@ def prioritized_step(levels, *, params, preserve_error=None, start=None, free=No
             st_vec,
             np.empty_like(A),
             out[b],
+            (np.zeros(n), 0.0, np.zeros(len(levels)))
+            if pull is None
+            else (pull[0][b].copy(), float(pull[1]), np.asarray(pull[2], float)),
         )
     return out
+
+
+def assert_same_achieved(level, d, d_ref):
+    """The level's rows (B, m, n) move by the same under the steps d and d_ref (B, n)."""
+    np.testing.assert_allclose(
+        np.einsum("bmn,bn->bm", level.J, d),
+        np.einsum("bmn,bn->bm", level.J, d_ref),
+        atol=1e-8 * (1 + np.abs(level.J).max()),
+    )
 
 
 def orthonormal_rows(A, rtol):
@@ -166,11 +179,48 @@ def test_adding_lower_levels_never_changes_what_a_higher_level_achieves(problem,
         alone = prioritized_step(levels, params=params)
         more = prioritized_step(levels + extra, params=params, preserve_error=preserve)
         for lv in levels:  # every original level gets exactly what it got before
-            np.testing.assert_allclose(
-                np.einsum("bmn,bn->bm", lv.J, more),
-                np.einsum("bmn,bn->bm", lv.J, alone),
-                atol=1e-8 * (1 + np.abs(lv.J).max()),
-            )
+            assert_same_achieved(lv, more, alone)
+
+
+@settings(max_examples=60, deadline=None)
+@given(problems(), st.integers(0, 2**32 - 1))
+def test_a_pulled_level_never_moves_a_higher_one_and_a_weightless_pull_is_no_pull(problem, seed):
+    # The pull of SolverSettings.pop_pull on levels below the first: the first level gets
+    # exactly what it got without it; a pull of weight 0 is the plain step, bit for bit.
+    levels, preserve = problem
+    rng = np.random.default_rng(seed)
+    to = rng.normal(size=levels[0].J.shape[::2])  # (B, n)
+    weights = np.concatenate([[0.0], rng.uniform(0.1, 10.0, size=len(levels) - 1)])
+    for params in (EXACT, DAMPED, LM):
+        plain = prioritized_step(levels, params=params, preserve_error=preserve)
+        pulled = prioritized_step(
+            levels, params=params, preserve_error=preserve, pull=(to, 30.0, weights)
+        )
+        assert_same_achieved(levels[0], pulled, plain)
+        none = prioritized_step(
+            levels, params=params, preserve_error=preserve, pull=(to, 30.0, 0 * weights)
+        )
+        np.testing.assert_array_equal(none, plain)
+
+
+def test_a_pulled_one_row_level_takes_the_closed_form_step():
+    # One row j (1, n), error r, pull offset a, weight w, gain g: along v = j / |j| (σ = |j|)
+    # the step is (σ r + μ v·a) / (σ² + μ) v, μ = g w² / (w + σ²); nothing off v.
+    rng = np.random.default_rng(11)
+    n = 4
+    j = rng.normal(size=(1, 1, n))
+    r = np.array([[0.7]])
+    a = rng.normal(size=(1, n))
+    g, w = 30.0, 0.5
+    level = Level(j, r, np.ones(n, dtype=bool))
+    got = prioritized_step([level], params=EXACT, pull=(a, g, [w]))[0]
+    sigma = np.linalg.norm(j)
+    v = j[0, 0] / sigma
+    mu = g * w * w / (w + sigma**2)
+    want = (sigma * r[0, 0] + mu * v @ a[0]) / (sigma**2 + mu) * v
+    np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12)
+    plain = prioritized_step([level], params=EXACT)[0]
+    np.testing.assert_allclose(plain, r[0, 0] / sigma * v, rtol=1e-10)
 
 
 @settings(max_examples=40, deadline=None)

@@ -303,19 +303,18 @@ def describe(s: Smoothness) -> str:
 # Cases the rule does not hold on yet, with what was measured (the default settings, 2026-12-24,
 # with preservation's normal offset carried).
 KNOWN_FAILURES = {
-    "reference cmu_01_01_jump.bvh": "6 joint-frames of 2751 beyond the bound and the original's "
+    "reference cmu_01_01_jump.bvh": "5 joint-frames of 2751 beyond the bound and the original's "
     "jerk, all at the original's own left-arm glitch (LeftArm 3.6-18.9° at 1109-1116): the lower "
-    "back, spine and shoulder (1.9-2.8° at 1110, 1116, 1117) share the compensation that holding "
-    "the elbow demands, and the allowance counts the glitches of a joint's own chain only",
-    "reach fair1_jumping_zup.bvh": "24.5° on LeftForeArm at frame 297, 99 joint-frames beyond "
-    "(19.7° at frame 299, 102, before the final pass's start followed its smoothed target; 79° at "
-    "frame 288, 74, before the normal offset was carried: docs/solver.md). The first pass itself "
-    "switches branch (the forearm's edit turns by about 40° over frames 292-295, LeftArm's by "
-    "about 30° over 468-470); what is left are kinks where the final pass follows the old branch "
-    "and frames switch between stalling and running to the cap (295-300: 46, 46, 22, 23, 46 "
-    "iterations; 469-475): the conflicting elbow level (P3) is held still by its "
-    "Levenberg-Marquardt factor (10, re-triggered every frame) and crawls. Given 200 iterations "
-    "a frame (2 frames still capped) the worst was 17.8° (before the start followed the target)",
+    "back, spine and shoulder (1.8-2.6° at 1110 and 1116) share the compensation that holding "
+    "the elbow demands, and the allowance counts the glitches of a joint's own chain only (6 "
+    "before the pull at the first pass's pops)",
+    "reach fair1_jumping_zup.bvh": "2.0° on LeftShoulder at frame 469, 3 joint-frames beyond "
+    "(1.8-2.0° at 467-469, bound 1.5°). Without the pull at the first pass's pops "
+    "(SolverSettings.pop_pull, test_pop_pull.py) 24.5° on LeftForeArm at frame 297 and 99 "
+    "joint-frames: there the first pass switches branch (the forearm's edit turns by about 40° "
+    "over frames 292-295, LeftArm's by about 30° over 468-470) and the conflicting elbow level "
+    "(P3) followed its optimum across; pulled towards the low-passed edit, what is left is the "
+    "clavicle taking up the second switch a little faster than the rule allows",
     # Foot contacts (issue 11, docs/contacts.md): at 120 fps the plant's goals switching on and
     # off move the legs faster than the rule allows, mostly where one point of a foot lifts or
     # lands while the other stays planted (a step: a ramp would pull the planted point off its

@@ -1,7 +1,8 @@
 """`kernels.warm_up` compiles (or loads) the argument types real solves pass: after it, a
-whole-clip solve, a one-frame solve and the editor's `solve_frame` on the demo add no kernel
-specialisation (one would compile, or load from the cache, inside the timed solve; a kernel
-array built in another memory order than the warm-up's is such a new type)."""
+whole-clip solve, a one-frame solve and the editor's `solve_frame` on the demo add no
+specialisation to any compiled module's function (one would compile, or load from the cache,
+inside the timed solve; a kernel array built in another memory order than the warm-up's is
+such a new type)."""
 
 from __future__ import annotations
 
@@ -20,15 +21,16 @@ import json, sys
 import numba
 import numpy as np
 from solver.files.bvh import read_bvh
-from solver.ik import kernels
+from solver.ik import kernels, layout_kernels, pops
 from solver.ik.edit import prepare_edit
 from solver.sets.binding import bind_constraint_set
 from solver.sets.io import constraint_set_from_dict
 
 def specialisations():
     return {
-        name: len(f.signatures)
-        for name, f in vars(kernels).items()
+        f"{module.__name__}.{name}": len(f.signatures)
+        for module in (kernels, layout_kernels, pops)
+        for name, f in vars(module).items()
         if isinstance(f, numba.core.registry.CPUDispatcher)
     }
 
