@@ -239,7 +239,9 @@ def test_workers_die_with_their_parent_without_prctl_too(tmp_path: Path):
 def test_kill_9_of_a_batch_worker_is_reported_and_leaves_nothing(
     tmp_path: Path, expected_edit: bytes
 ):
-    clips = demo_clips(tmp_path / "clips", 6)
+    # Enough clips that the one worker is still at work after the longest wait below (6 clips
+    # took it about 1.5 s on a fast machine, and it was gone before the kill).
+    clips = demo_clips(tmp_path / "clips", 24)
     out_dir = tmp_path / "out"
     proc = start(["batch", DEMO_SET, *clips, "-o", out_dir, "--jobs", "1"])
     worker = None
