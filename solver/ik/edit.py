@@ -356,7 +356,7 @@ class PreparedEdit:
 
         smooth = pb.settings.smoothing_seconds > 0
         pulled = smooth and pb.settings.pop_pull > 0
-        task_level = pb.task_args[5]
+        level_of = np.eye(pb.n_levels)[pb.task_args[5]]  # (K, L): each task's level, one-hot
         radius = self.smoothing_radius
         lead = _LEAD_FRAMES if total > chunk else chunk  # one piece a pass when not threaded
 
@@ -373,9 +373,8 @@ class PreparedEdit:
                     fr, carry, lm, hold, pb.theta0[pb.rows(fr)], True, seen=seen
                 )
                 first[a - s : a - s + fr.size] = theta
-                if pulled:
-                    first_w[a - s : a - s + fr.size] = 0.0
-                    np.add.at(first_w[a - s : a - s + fr.size].T, task_level, (err**2).T)
+                if first_w is not None:  # each level's squared error
+                    first_w[a - s : a - s + fr.size] = (err * err) @ level_of
                 with ready:
                     done1[0] = a - s + fr.size
                     ready.notify_all()
@@ -415,7 +414,7 @@ class PreparedEdit:
                 # Near the first pass's pops, the levels it left unmet are pulled towards its
                 # low-passed edit (SolverSettings.pop_pull, docs/solver.md).
                 pull = None
-                if pulled and first_w[a - s : b - s].any():
+                if first_w is not None and first_w[a - s : b - s].any():
                     weight = (
                         first_w[a - s : b - s] * self._pop_gate(s, e, a, b, first, orig)[:, None]
                     )
@@ -427,7 +426,8 @@ class PreparedEdit:
 
         tasks = []
         for s, e in spans:  # a run's first pass is queued before its final pass
-            first_w = np.empty((e - s, pb.n_levels)) if pulled else None
+            # The pull's weights, where a pop can be seen (a run of 3 frames or more)
+            first_w = np.empty((e - s, pb.n_levels)) if pulled and e - s >= 3 else None
             shared = (np.empty((e - s, pb.n)), first_w, [0], threading.Condition())
             if smooth:
                 tasks.append((first_pass, s, e, *shared))

@@ -957,21 +957,22 @@ def priority_step(
         uc = np.zeros(nk)
         floor = max(max(eps * eps, (rtol * scale) ** 2), _GRAM_FLOOR * scale * scale)
         mu = gain * pull_w[k]
-        ac = np.zeros(nk)
         if mu > 0.0:  # the pull on the level's columns, in the higher rows' null space
+            ac = np.empty(nk)
             for j in range(nk):
                 ac[j] = pull_to[cols[j]]
             _project_out(N, count, ac)
-        if mu == 0.0 and _cholesky_solve(S, r, y) - lam2_lm > floor:
+            _damped_svd_step(
+                Jh, r, rtol * scale, atol, eps, lam_max, lam2_lm, uc, ac, mu, pull_w[k]
+            )
+        elif _cholesky_solve(S, r, y) - lam2_lm > floor:
             for j in range(nk):
                 acc = 0.0
                 for q in range(mk):
                     acc += Jh[q, j] * y[q]
                 uc[j] = acc
-        else:
-            _damped_svd_step(
-                Jh, r, rtol * scale, atol, eps, lam_max, lam2_lm, uc, ac, mu, pull_w[k]
-            )
+        else:  # no pull: `uc` stands in for its (unread) offset
+            _damped_svd_step(Jh, r, rtol * scale, atol, eps, lam_max, lam2_lm, uc, uc, 0.0, 0.0)
         _project_out(N, count, uc)
         u = np.zeros(n)
         _add_scattered(uc, cols, u)
