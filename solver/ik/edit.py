@@ -175,7 +175,7 @@ class PreparedEdit:
         theta = np.empty((k, pb.n))
         err = np.empty((k, K))
         its = np.empty(k, dtype=np.int64)
-        args = pb.kernel_args(first_pass, pull is not None)
+        args = pb.kernel_args(first_pass)
         seen = np.zeros(1) if seen is None else seen
         if pull is None:
             pull = (target, np.zeros((k, pb.n_levels)))
@@ -356,7 +356,8 @@ class PreparedEdit:
 
         smooth = pb.settings.smoothing_seconds > 0
         pulled = smooth and pb.settings.pop_pull > 0
-        level_of = np.eye(pb.n_levels)[pb.task_args[5]]  # (K, L): each task's level, one-hot
+        if pulled:
+            level_of = np.eye(pb.n_levels)[pb.task_args[5]]  # (K, L): each task's level, one-hot
         radius = self.smoothing_radius
         lead = _LEAD_FRAMES if total > chunk else chunk  # one piece a pass when not threaded
 
@@ -386,8 +387,10 @@ class PreparedEdit:
             carry, lm, hold = np.zeros(pb.n), np.zeros(pb.n_levels), np.zeros(pb.n)
             seen = np.zeros(1)
 
+            reach = radius + 1 if first_w is not None else radius  # the pop gate reads one more
+
             def available() -> int:  # frames [s, available) whose smoothed target is known
-                return e if done1[0] >= e - s else s + done1[0] - radius - 1
+                return e if done1[0] >= e - s else s + done1[0] - reach
 
             orig: list = []  # the original's side of the smoothness rule, once a gate needs it
             a = s

@@ -1320,8 +1320,8 @@ def solve_frame(
     module docstring (`Problem.kernel_args`). `values` (V,) the frame's solver values (scratch:
     the unknowns are written into it); `target` (n,) what joint-angle preservation pulls the
     unknowns towards; `pull` (pull_target (n,), pull_w (L,)) the pose the levels are pulled
-    towards where the settings' S_PULL > 0, and each level's weight (`priority_step`). Returns
-    the iterations taken.
+    towards and each level's weight (`priority_step`; with zero weights, or S_PULL 0, no
+    pull). Returns the iterations taken.
 
     A free row r (`free_rot`, its unknowns `free_idx[r]` (3,)) turns by rotation increments
     about its own axes; its local rotation is exp([ω]x) R0 with R0 its original channels' (from
@@ -1356,8 +1356,11 @@ def solve_frame(
     hold_gain = st[S_HOLD]
     R, p, R_par, ax_local, axis, pivot, e, J, N, pe, d = ws[:11]
     prev, steady, level_norm, prev_level, R0, R_free, R_goal, T, X, w, pull_to, R_pull = ws[11:]
-    any_pull = st[S_PULL] > 0.0
     pull_target, pull_w = pull
+    any_pull = False  # the frame's levels are pulled: a gain and a weight on some level
+    for lv in range(pull_w.shape[0]):
+        any_pull = any_pull or pull_w[lv] > 0.0
+    any_pull = any_pull and st[S_PULL] > 0.0
     pe[:] = 0.0
     prev[:] = np.inf
     prev_level[:] = np.inf
@@ -1449,7 +1452,7 @@ def solve_frame(
         # Scaled unknowns: radians, and root translation in units of vs (see Problem).
         _scale_columns(J, vs)
         use_pe = preserve and not polish
-        gain = st[S_PULL] if use_pe else 0.0
+        gain = st[S_PULL] if use_pe and any_pull else 0.0
         if use_pe:
             _preservation_error(theta, target, vs, free_rot, free_idx, R_free, R_goal, pe, X, w)
             if gain > 0.0:  # what the tasks are pulled by (priority_step)
@@ -1555,7 +1558,7 @@ def solve_span(
     Levenberg-Marquardt factor (× 0.9 at each frame); `seen` (1,), the frame before's largest
     final task error (what the probe measures a start against). `target` (k, n) the
     preservation target of each frame; `pull_target` (k, n) and `pull_w` (k, L) what the levels
-    are pulled towards and by (`solve_frame`, `priority_step`; not read with S_PULL 0); a
+    are pulled towards and by (`solve_frame`, `priority_step`; zero weights: no pull); a
     frame's base is θ_orig[f] + follow × (target - θ_orig[f]): with `follow` 1 (the final pass)
     the carried edit is relative to the smoothed target, so the start moves with it; with 0
     relative to the original pose. Results in out_theta (k, n), out_err (k, K), out_iter (k,)."""
@@ -1574,7 +1577,6 @@ def solve_span(
     st_eval[S_MAX_IT] = 0.0
     st_eval[S_POLISH] = 0.0
     st_eval[S_HOLD] = 0.0
-    st_eval[S_PULL] = 0.0
     zero_target = np.zeros(n)
     lm_eval = np.zeros(L)
     hold_eval = np.zeros(n)

@@ -133,7 +133,6 @@ def first_pass_settings(v: np.ndarray) -> np.ndarray:
     v[kn.S_VTOL] *= FIRST_PASS_TOLERANCE_FACTOR
     v[kn.S_PTOL] *= FIRST_PASS_PRESERVATION_FACTOR
     v[kn.S_POLISH] = 0.0
-    v[kn.S_PULL] = 0.0
     return v
 
 
@@ -321,21 +320,14 @@ class Problem:
         angle = (kind == kn.KIND_ORIENTATION) | (kind == kn.KIND_AIM)
         return np.where(angle, scale / np.degrees(1.0), self.bound.set_to_clip)
 
-    def kernel_args(self, first_pass: bool = False, pulled: bool = False) -> tuple:
+    def kernel_args(self, first_pass: bool = False) -> tuple:
         """The arguments of kernels.solve_span after (frames, carry, lm, hold, seen, target,
         pull_target, pull_w, follow): the original frames, their unknowns, and the bounds, plan
         and tasks tuples (solver.ik.kernels), and the settings vector: the first pass's
-        (`first_pass_settings`) if `first_pass`, else the final pass's, its levels pulled
-        (`pop_pull`) only if `pulled`."""
+        (`first_pass_settings`) if `first_pass`."""
         p = self.plan
         plan = (*p.fk_args(), p.free_rot, p.free_idx, p.dof_col, p.dof_row, p.dof_slot, p.moves)
-        if first_pass:
-            st = first_pass_settings(self.st)
-        elif pulled or self.st[kn.S_PULL] == 0.0:
-            st = self.st
-        else:
-            st = self.st.copy()
-            st[kn.S_PULL] = 0.0
+        st = first_pass_settings(self.st) if first_pass else self.st
         return (self.base_values, self.theta0, self.bounds, plan, self.task_args, st)
 
     def retarget(self, bound: BoundSet) -> Problem | None:
