@@ -244,7 +244,7 @@ class PreparedEdit:
         m = e - s
         wo, chain = np.zeros((sk.n_joints, m - 1, 3)), np.zeros((sk.n_joints, m - 2))
         slot_cols, slot_axes = sk.rotation_slots
-        channels = np.ascontiguousarray(self.problem.clip.channels[s:e])
+        channels = np.array(self.problem.clip.channels[s:e])  # writable C: warm_up's types
         original_steps(channels, slot_cols, slot_axes, sk.parents, self._pop_joints[1], wo, chain)
         return wo, chain
 
@@ -280,8 +280,8 @@ class PreparedEdit:
         excess = np.empty(hi - lo - 2)  # row t: frames lo + t .. lo + t + 2
         pop_excess(
             pb.channels(np.arange(lo, hi), first[lo - s : hi - s]),
-            wo[:, lo - s : hi - s - 1],
-            chain[:, lo - s : hi - s - 2],
+            np.ascontiguousarray(wo[:, lo - s : hi - s - 1]),  # C order: warm_up's types
+            np.ascontiguousarray(chain[:, lo - s : hi - s - 2]),
             slot_cols,
             slot_axes,
             self._pop_joints[0],
