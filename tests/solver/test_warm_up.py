@@ -1,8 +1,8 @@
 """`kernels.warm_up` compiles (or loads) the argument types real solves pass: after it, a
-whole-clip solve, a one-frame solve and the editor's `solve_frame` on the demo add no
-specialisation to any compiled module's function (one would compile, or load from the cache,
-inside the timed solve; a kernel array built in another memory order than the warm-up's is
-such a new type)."""
+whole-clip solve, a one-frame solve and the editor's `solve_frame` on the demo, and a solve
+whose first pass pops (the fair1 reach: the pop gate and the pull run), add no specialisation
+to any compiled module's function (one would compile, or load from the cache, inside the timed
+solve; a kernel array built in another memory order than the warm-up's is such a new type)."""
 
 from __future__ import annotations
 
@@ -10,6 +10,8 @@ import json
 import os
 import subprocess
 import sys
+
+import numpy as np
 
 from solver.files.bvh import read_bvh
 from tests.conftest import REPO
@@ -22,9 +24,10 @@ import numba
 import numpy as np
 from solver.files.bvh import read_bvh
 from solver.ik import kernels, layout_kernels, pops
-from solver.ik.edit import prepare_edit
+from solver.ik.edit import PreparedEdit, prepare_edit
 from solver.sets.binding import bind_constraint_set
 from solver.sets.io import constraint_set_from_dict
+from tests.solver.reach_cases import reach_case
 
 def specialisations():
     return {
@@ -42,8 +45,21 @@ for doc in json.loads(sys.argv[2]):
     result = prepared.solve()
     f = int(np.flatnonzero(result.solved)[0])
     prepared.solve_frame(f, start=result.clip.channels[f])
+gates = 0  # frames on which the pop gate opened: the pull's kernels ran
+gate = PreparedEdit._pop_gate
+
+def counted_gate(self, *args):
+    global gates
+    g = gate(self, *args)
+    gates += int(np.count_nonzero(g))
+    return g
+
+PreparedEdit._pop_gate = counted_gate
+for name in json.loads(sys.argv[3]):
+    prepare_edit(*reach_case(name)).solve()
 after = specialisations()
-print(json.dumps({k: [before.get(k, 0), n] for k, n in after.items() if n != before.get(k, 0)}))
+new = {k: [before.get(k, 0), n] for k, n in after.items() if n != before.get(k, 0)}
+print(json.dumps({"new": new, "gates": gates}))
 """
 
 
@@ -63,11 +79,31 @@ def test_a_real_solve_uses_the_kernel_types_the_warm_up_compiles(tmp_path):
     docs += [one_frame(d, t) for d in docs]
     path = os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])
     done = subprocess.run(
-        [sys.executable, "-c", CHILD, str(DEMO), json.dumps(docs)],
+        [sys.executable, "-c", CHILD, str(DEMO), json.dumps(docs), json.dumps(["fair1"])],
         cwd=tmp_path,
         env={**os.environ, "PYTHONPATH": path},
         capture_output=True,
         text=True,
         check=True,
     )
-    assert json.loads(done.stdout.strip().splitlines()[-1]) == {}
+    got = json.loads(done.stdout.strip().splitlines()[-1])
+    assert got["new"] == {}
+    assert got["gates"] > 0  # fair1's first pass pops: the gate and the pull did run
+
+
+def test_the_tiny_problem_runs_the_pop_gate_and_the_pull(monkeypatch):
+    # warm_up compiles the pull's kernels only because its tiny edit pops in the first pass.
+    from solver.ik.edit import PreparedEdit
+    from solver.ik.warmup import solve_tiny_problem
+
+    opened = []
+    gate = PreparedEdit._pop_gate
+
+    def counted_gate(self, *args):
+        g = gate(self, *args)
+        opened.append(int(np.count_nonzero(g)))
+        return g
+
+    monkeypatch.setattr(PreparedEdit, "_pop_gate", counted_gate)
+    solve_tiny_problem()
+    assert sum(opened) > 0
