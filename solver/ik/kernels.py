@@ -167,6 +167,13 @@ def channel_rotation(values, rot_col, rot_axis, out) -> None:
         _copy3(T, out)
 
 
+@njit(**_INLINE)
+def _transform_scratch():
+    """Scratch of one joint's local transform: E, Q, T (3, 3) (an elementary rotation, the
+    rotation so far, a product) and t (3,) (the translation)."""
+    return np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
+
+
 @njit(**_JIT)
 def forward(values, fk, free_rot, R_free, R, p, R_par, ax_local) -> None:
     """FK of one frame: R (M, 3, 3) world rotations, p (M, 3) world origins, R_par (M, 3, 3) the
@@ -176,10 +183,7 @@ def forward(values, fk, free_rot, R_free, R, p, R_par, ax_local) -> None:
     (fk_parent, fk_offset, fk_rot_col, fk_rot_axis, fk_pos_col)."""
     fk_parent, fk_offset, fk_rot_col, fk_rot_axis, fk_pos_col = fk
     M = fk_parent.shape[0]
-    E = np.empty((3, 3))
-    Q = np.empty((3, 3))
-    T = np.empty((3, 3))
-    t = np.empty(3)
+    E, Q, T, t = _transform_scratch()
     # Element loops, no row views: a view of an array updates its reference count atomically.
     for r in range(M):
         if free_rot[r]:
@@ -1841,10 +1845,7 @@ def pose_frames(channels, parent, offset, rot_col, rot_axis, pos_col, wanted, R_
     intrinsic rotations in that order (solver.kinematics.forward_kinematics)."""
     F = channels.shape[0]
     J = parent.shape[0]
-    E = np.empty((3, 3))
-    Q = np.empty((3, 3))
-    T = np.empty((3, 3))
-    t = np.empty(3)
+    E, Q, T, t = _transform_scratch()
     for f in range(F):
         for j in range(J):
             if not wanted[j]:
