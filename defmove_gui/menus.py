@@ -15,6 +15,7 @@ from PySide6.QtWidgets import QMainWindow, QMenu, QToolBar
 
 from defmove_gui.plant_feet import open_plant_feet
 from defmove_gui.view_actions import ViewActions
+from defmove_gui.widgets.add_constraint_menu import kind_tip
 
 if TYPE_CHECKING:
     from defmove_gui.main_window import MainWindow
@@ -68,25 +69,23 @@ class WindowActions:
             edits.add_constraint,
             "Ctrl+K",
         )
-        # v2 (issue 10): the other kinds of constraint
-        self.add_orientation_action = A(
-            "Add o&rientation constraint on selected joint",
-            "Turn the selected joint to goal orientations, e.g. a palm flat on a table",
-            lambda: edits.add_kind_constraint("orientation"),
-            "Ctrl+Alt+O",
-        )
-        self.add_aim_action = A(
-            "Add &aim constraint on selected joint",
-            "Point an axis of the selected joint at a target, e.g. the head looking at a hand",
-            lambda: edits.add_kind_constraint("aim"),
-            "Ctrl+Alt+A",
-        )
-        self.add_com_action = A(
-            "Add centre-of-&mass (balance) constraint",
-            "Keep the whole body's centre of mass over its ground path while the limbs move",
-            lambda: edits.add_kind_constraint("centre of mass"),
-            "Ctrl+Alt+M",
-        )
+        # v2 (issue 10): the other kinds of constraint, tips as on the inspector's buttons
+        kind_actions = {
+            kind: A(
+                text,
+                kind_tip(kind),
+                lambda _checked=False, k=kind: edits.add_kind_constraint(k),
+                shortcut,
+            )
+            for kind, text, shortcut in (
+                ("orientation", "Add o&rientation constraint on selected joint", "Ctrl+Alt+O"),
+                ("aim", "Add &aim constraint on selected joint", "Ctrl+Alt+A"),
+                ("centre of mass", "Add centre-of-&mass (balance) constraint", "Ctrl+Alt+M"),
+            )
+        }
+        self.add_orientation_action = kind_actions["orientation"]
+        self.add_aim_action = kind_actions["aim"]
+        self.add_com_action = kind_actions["centre of mass"]
         self.add_goal_action = A(
             "Add position &goal",
             "Add a goal at the effector's current position, on around the current frame (Ctrl+G)",

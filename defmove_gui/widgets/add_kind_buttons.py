@@ -8,7 +8,7 @@ from PySide6.QtWidgets import QHBoxLayout, QPushButton, QWidget
 from defmove_gui.actions import EditActions
 from defmove_gui.commands import CONSTRAINT_KINDS
 from defmove_gui.document import Document
-from defmove_gui.widgets.add_constraint_menu import KIND_TIPS
+from defmove_gui.widgets.add_constraint_menu import kind_tip
 
 SHORT = {"point": "+ Point", "orientation": "+ Orient", "aim": "+ Aim", "centre of mass": "+ CoM"}
 
@@ -25,11 +25,7 @@ class AddKindButtons(QWidget):
         self.buttons: dict[str, QPushButton] = {}
         for kind in CONSTRAINT_KINDS:
             b = QPushButton(SHORT[kind], self)
-            b.setToolTip(
-                f"Add a {kind} constraint"
-                + ("" if kind == "centre of mass" else " on the selected joint")
-                + f": {KIND_TIPS[kind]}"
-            )
+            b.setToolTip(kind_tip(kind))
             b.clicked.connect(lambda _checked=False, k=kind: self.add(k))
             row.addWidget(b)
             self.buttons[kind] = b
