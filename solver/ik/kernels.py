@@ -61,7 +61,8 @@ S_RTOL, S_ATOL, S_EPS, S_LAM, S_ALPHA, S_MAX_STEP, S_MAX_PSTEP = 6, 7, 8, 9, 10,
 S_LIMIT_LOOPS, S_PRESERVE, S_SIZE, S_LM = 13, 14, 15, 16
 S_HOLD = 17
 S_PULL = 18
-N_SETTINGS = 19
+S_HOLD_BLEND = 19
+N_SETTINGS = 20
 
 # Task kinds (`task_kind`): the effector point(s), the effector's orientation, its aim axis,
 # the centre of mass (weighted effector points, like a point).
@@ -1516,8 +1517,9 @@ def _held_offset(theta, target, vs, free_rot, free_idx, R_free, R_goal, J, N, st
     """hold (n,) = -S_HOLD x the normal part of the frame's final preservation error: of
     pe = target - theta (scaled unknowns; a free row's the increment turning R_free onto R_goal)
     the part in the span of the task rows J (m_total, n) (unscaled on entry, scaled here in
-    place), which no preservation step can reduce. The next frame of the span adds it to its
-    preservation error at every iteration (see solve_span)."""
+    place), which no preservation step can reduce, blended into `hold` as carried so far (the
+    new one's share S_HOLD_BLEND). The next frame of the span adds it to its preservation
+    error at every iteration (see solve_span)."""
     n = theta.shape[0]
     m_total = J.shape[0]
     v = np.empty(n)
@@ -1528,9 +1530,14 @@ def _held_offset(theta, target, vs, free_rot, free_idx, R_free, R_goal, J, N, st
     if not _null_part_gram(J, u, _GRAM_FLOOR, atol):
         count = _basis(J, 0, m_total, N, st[S_RTOL], atol, 0)
         _project_out(N, count, u)
-    gain = st[S_HOLD]
+    # Blended with the offset carried so far: where the rows pin the pose the offset is the
+    # tasks' and the blend lags it by a fraction of a frame's change; where they do not (an
+    # unmet level's rows, its damped step lets preservation through), the pose follows the held
+    # offset and the offset measured flips its sign: held whole, a period-2 oscillation that
+    # only decays by 1 - 2 x the blend a frame (SolverSettings.hold_blend, docs/solver.md).
+    gain, blend = st[S_HOLD], st[S_HOLD_BLEND]
     for i in range(n):
-        hold[i] = -gain * (v[i] - u[i])
+        hold[i] = (1.0 - blend) * hold[i] - blend * gain * (v[i] - u[i])
 
 
 @njit(**_JIT)

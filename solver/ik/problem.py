@@ -53,18 +53,21 @@ class SolverSettings:
     of an orientation or aim error weighs like: the rows of angle tasks are angles times it,
     so that tolerances, clamping and a level's compromise between a point and an angle are in
     one unit (0.1: a hand's length on a human figure); `preservation_hold` the share of a
-    frame's normal preservation offset (the part of target - theta in the span of the task
-    rows, which no preservation step can reduce) that the next frame of the run subtracts from
-    its own preservation error (1: all of it; 0: none, the solve as before 2026-12-24; see
-    docs/solver.md); `follow_target` how much of the smoothed target's motion the final pass's
-    continuation follows: a frame starts from its target plus what the frame before added to
-    its own target (1), or from its original pose plus the frame before's edit (0: the solve
+    frame's normal preservation offset (the part of target - theta in the span of the task rows,
+    which no preservation step can reduce) that the next frame of the run subtracts from its own
+    preservation error (1: all of it; 0: none, the solve as before 2026-12-24; see
+    docs/solver.md); `hold_blend` the share of the offset just measured in the one carried on,
+    the rest being the offset carried so far (1: the frame before's alone): where an unmet
+    level's rows let preservation through, the pose follows the held offset and a whole hold
+    oscillates with period 2; `follow_target` how much of the smoothed target's motion the final
+    pass's continuation follows: a frame starts from its target plus what the frame before added
+    to its own target (1), or from its original pose plus the frame before's edit (0: the solve
     as before 2026-12-24 22:00; see docs/solver.md); `pop_pull` how strongly, in the final pass,
-    the levels are pulled towards the low-passed first-pass edit where the first pass pops (breaks
-    the smoothness rule beyond the original's own jerk): the pull on a level is pop_pull × its
-    squared first-pass error on the frame (a level the first pass met is not pulled), and fades
-    along the directions that can fix that error, so an unmet level's optimum gives way only
-    where it jumps between branches (0: every level at its own optimum; docs/solver.md).
+    the levels are pulled towards the low-passed first-pass edit where the first pass pops
+    (breaks the smoothness rule beyond the original's own jerk): the pull on a level is pop_pull
+    × its squared first-pass error on the frame (a level the first pass met is not pulled), and
+    fades along the directions that can fix that error, so an unmet level's optimum gives way
+    only where it jumps between branches (0: every level at its own optimum; docs/solver.md).
     """
 
     max_iterations: int = 40
@@ -85,6 +88,7 @@ class SolverSettings:
     error_damping: float = 0.5
     angle_length: float = 0.1
     preservation_hold: float = 1.0
+    hold_blend: float = 0.8
     follow_target: float = 1.0
     pop_pull: float = 30.0
 
@@ -111,6 +115,7 @@ def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarr
     v[kn.S_LM] = st.error_damping
     v[kn.S_HOLD] = st.preservation_hold
     v[kn.S_PULL] = st.pop_pull
+    v[kn.S_HOLD_BLEND] = st.hold_blend
     return v
 
 

@@ -12,9 +12,7 @@ from solver.skeleton import Joint, Skeleton
 def solve_tiny_problem() -> None:
     """A root (6 channels), a 3-channel joint and a 1-channel joint (free rows and channel
     unknowns), one point goal and one limited channel (the clamping loop): whole-clip solve,
-    both passes, and a single frame as the editor's drag solves it. The limit leaves the goal
-    unmet and the first pass's edit jumps, so the pop gate (solver.ik.pops) opens and the final
-    pass pulls: every kernel of a pulled solve runs too (tests/solver/test_warm_up.py)."""
+    both passes, and a single frame as the editor's drag solves it."""
     from solver.ik.edit import prepare_edit  # solver.ik.edit imports the kernels
 
     skeleton = Skeleton(
@@ -42,3 +40,13 @@ def solve_tiny_problem() -> None:
     prepared = prepare_edit(clip, bound)
     prepared.solve(threads=1)
     prepared.solve_frame(1, start=channels[1])
+    # The pop gate (solver.ik.pops) measures only where the first pass's edit jerks, which this
+    # edit need not do: its kernels on the argument types PreparedEdit._pop_gate passes.
+    from solver.ik import pops
+
+    slot_cols, slot_axes = skeleton.rotation_slots
+    J, m = skeleton.n_joints, len(channels)
+    wo, chain, every = np.zeros((J, m - 1, 3)), np.zeros((J, m - 2)), np.ones(J, dtype=np.bool_)
+    frames = np.array(channels)
+    pops.original_steps(frames, slot_cols, slot_axes, skeleton.parents, every, wo, chain)
+    pops.pop_excess(frames, wo, chain, slot_cols, slot_axes, every, 0.01, np.empty(m - 2))

@@ -74,11 +74,12 @@ def fair1():
 
 def test_the_fair1_reachs_branch_jumps_are_pulled_smooth(fair1):
     # Without the pull, the conflicting elbow level's optimum jumps where the arm nears full
-    # extension (24.5° on LeftForeArm at frame 297, 99 joint-frames beyond the bound and the
-    # original's jerk); with it, 3 joint-frames of 1.8-2.0° are left (bound 1.5°).
+    # extension (8.6° on LeftForeArm at frame 299, 56 joint-frames beyond the bound and the
+    # original's jerk; 24.5° and 99 with the preservation hold unblended, hold_blend 1); with
+    # it, 3 joint-frames of 1.7-1.9° are left (bound 1.5°).
     clip, _, pulled, plain = fair1
     without, with_ = edit_smoothness(clip, plain.clip), edit_smoothness(clip, pulled.clip)
-    assert len(without.excess_jumps()) > 50 and without.worst_rotation().value > 20.0
+    assert len(without.excess_jumps()) > 30 and without.worst_rotation().value > 5.0
     assert len(with_.excess_jumps()) <= 5 and with_.worst_rotation().value < 3.0
 
 

@@ -6,7 +6,9 @@ preservation step can reduce (the target is off the constraint manifold). On a c
 far normal offset turns into a tangential pull (the target lies beyond the manifold's focal
 distance: the nearest point stops being a minimum) and the iteration drifts to another branch.
 The next frame of a run subtracts that normal part, so its target is where the frame before
-left it in the normal directions.
+left it in the normal directions. The offset carried is a blend of the one just measured and
+the one carried so far (`SolverSettings.hold_blend`): where an unmet level's rows let
+preservation through, the pose follows the held offset, and a whole hold oscillates.
 """
 
 from __future__ import annotations
@@ -14,17 +16,31 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from benchmarks.bench_solver import reference_set
+from solver.files.bvh import read_bvh
 from solver.ik import kernels as kn
 from solver.ik.edit import prepare_edit
 from solver.ik.problem import SolverSettings
+from solver.sets.binding import bind_constraint_set
+from solver.sets.io import constraint_set_from_dict
+from tests.conftest import SHARED_BVH
 from tests.solver.reach_cases import reach_case, smoothness_off_and_on
 
 
-def _held(J: np.ndarray, theta: np.ndarray, target: np.ndarray, vs: np.ndarray, gain: float):
+def _held(
+    J: np.ndarray,
+    theta: np.ndarray,
+    target: np.ndarray,
+    vs: np.ndarray,
+    gain: float,
+    blend: float = 1.0,
+    carried: np.ndarray | None = None,
+):
     n = theta.size
     st = np.zeros(kn.N_SETTINGS)
     st[kn.S_ATOL], st[kn.S_RTOL], st[kn.S_HOLD] = 1e-12, 1e-6, gain
-    hold = np.full(n, np.nan)
+    st[kn.S_HOLD_BLEND] = blend
+    hold = np.zeros(n) if carried is None else carried.copy()
     kn._held_offset(
         theta,
         target,
@@ -63,6 +79,52 @@ def test_the_held_offset_is_the_row_space_part_of_the_preservation_error(depende
     y = np.linalg.lstsq(Js.T, hold, rcond=None)[0]
     np.testing.assert_allclose(Js.T @ y, hold, atol=1e-12)
     np.testing.assert_allclose(Js @ (v + hold / gain), 0.0, atol=1e-11)
+
+
+@pytest.mark.parametrize("blend", [1.0, 0.8, 0.5])
+def test_the_offset_carried_blends_the_one_measured_into_the_one_carried_so_far(blend):
+    rng = np.random.default_rng(11)
+    m, n = 5, 9
+    J = rng.normal(size=(m, n))
+    vs = rng.uniform(0.5, 2.0, n)
+    theta, target, carried = rng.normal(size=n), rng.normal(size=n), rng.normal(size=n)
+    measured = _held(J, theta, target, vs, 1.0)
+    blended = _held(J, theta, target, vs, 1.0, blend, carried)
+    np.testing.assert_allclose(blended, (1.0 - blend) * carried + blend * measured, atol=1e-12)
+
+
+def _first_pass_lower_back(hold_blend: float) -> np.ndarray:
+    """The first pass's LowerBack channels (140, 3) on CMU jump's frames 0-139 under the
+    benchmark's reference set (feet, the elbow and a conflicting wrist, never met)."""
+    clip = read_bvh(SHARED_BVH / "cmu_01_01_jump.bvh")
+    bound = bind_constraint_set(constraint_set_from_dict(reference_set(clip)), clip)
+    prepared = prepare_edit(clip, bound, SolverSettings(hold_blend=hold_blend))
+    pb = prepared.problem
+    frames = np.arange(140)
+    theta, _, _ = prepared._span(
+        frames,
+        np.zeros(pb.n),
+        np.zeros(pb.n_levels),
+        np.zeros(pb.n),
+        pb.theta0[pb.rows(frames)],
+        True,
+    )
+    sk = clip.skeleton
+    columns = np.flatnonzero(sk.channel_joint == sk.names.index("LowerBack"))
+    return pb.channels(frames, theta)[:, columns]
+
+
+def _largest_second_difference(channels: np.ndarray) -> float:
+    return float(np.abs(np.diff(channels, n=2, axis=0)).max())
+
+
+def test_a_whole_hold_oscillates_along_an_unmet_levels_rows_and_the_blend_damps_it():
+    # Held whole (blend 1), the conflicting wrist level's rows let preservation through: the
+    # pose follows the held offset, whose measured value flips sign every frame (the lower
+    # back alternates by about 20° between frames 60 and 140). Blended, it settles.
+    whole, blended = _first_pass_lower_back(1.0), _first_pass_lower_back(0.8)
+    assert _largest_second_difference(whole[60:]) > 20.0
+    assert _largest_second_difference(blended[60:]) < 1.0
 
 
 def test_the_bandai_reach_holds_the_rule_only_with_the_normal_offset_carried():

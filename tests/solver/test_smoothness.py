@@ -303,29 +303,30 @@ def describe(s: Smoothness) -> str:
 # Cases the rule does not hold on yet, with what was measured (the default settings, 2026-12-24,
 # with preservation's normal offset carried).
 KNOWN_FAILURES = {
-    "reference cmu_01_01_jump.bvh": "5 joint-frames of 2751 beyond the bound and the original's "
+    "reference cmu_01_01_jump.bvh": "4 joint-frames of 2751 beyond the bound and the original's "
     "jerk, all at the original's own left-arm glitch (LeftArm 3.6-18.9° at 1109-1116): the lower "
-    "back, spine and shoulder (1.8-2.6° at 1110 and 1116) share the compensation that holding "
+    "back, spine and shoulder (2.3-2.6° at 1110 and 1116) share the compensation that holding "
     "the elbow demands, and the allowance counts the glitches of a joint's own chain only (6 "
-    "before the pull at the first pass's pops)",
-    "reach fair1_jumping_zup.bvh": "2.0° on LeftShoulder at frame 469, 3 joint-frames beyond "
-    "(1.8-2.0° at 467-469, bound 1.5°). Without the pull at the first pass's pops "
-    "(SolverSettings.pop_pull, test_pop_pull.py) 24.5° on LeftForeArm at frame 297 and 99 "
-    "joint-frames: there the first pass switches branch (the forearm's edit turns by about 40° "
-    "over frames 292-295, LeftArm's by about 30° over 468-470) and the conflicting elbow level "
-    "(P3) followed its optimum across; pulled towards the low-passed edit, what is left is the "
-    "clavicle taking up the second switch a little faster than the rule allows",
+    "before the pull at the first pass's pops, 5 before the preservation hold's blend)",
+    "reach fair1_jumping_zup.bvh": "1.9° on LeftShoulder at frame 472, 3 joint-frames beyond "
+    "(1.7-1.9° at 471-473, bound 1.5°). Without the pull at the first pass's pops "
+    "(SolverSettings.pop_pull, test_pop_pull.py) 8.6° on LeftForeArm at frame 299 and 56 "
+    "joint-frames (24.5° and 99 with the preservation hold unblended): there the first pass "
+    "switches branch (the forearm's edit turns by about 40° over frames 292-295, LeftArm's by "
+    "about 30° over 468-470) and the conflicting elbow level (P3) followed its optimum across; "
+    "pulled towards the low-passed edit, what is left is the clavicle taking up the second "
+    "switch a little faster than the rule allows",
     # Foot contacts (issue 11, docs/contacts.md): at 120 fps the plant's goals switching on and
     # off move the legs faster than the rule allows, mostly where one point of a foot lifts or
     # lands while the other stays planted (a step: a ramp would pull the planted point off its
     # plateau). docs/contacts.md's "Known failure" has every variant tried and why it fails.
-    "plant feet pymo_av_8walk_xyz.bvh": "244 joint-frames beyond the bound and the original's "
+    "plant feet pymo_av_8walk_xyz.bvh": "228 joint-frames beyond the bound and the original's "
     "jerk, worst 12.3° on Hips at frame 228 (bound 1.5° at 120 fps): heel releases with the "
     "toe planted, heel and toe goals switching on",
-    "plant feet cmu_05_11_dance_pirouette.bvh": "40 joint-frames, worst 9.9° on lFoot at "
+    "plant feet cmu_05_11_dance_pirouette.bvh": "28 joint-frames, worst 7.0° on lFoot at "
     "frame 345: the toe releases with the heel planted",
-    "plant feet cmu_131_03_hop_meters.bvh": "139 joint-frames, worst 9.2° on LeftKnee at "
-    "frame 356: heel releases with the toe planted, goals switching on",
+    "plant feet cmu_131_03_hop_meters.bvh": "101 joint-frames, worst 8.3° on LeftKnee at "
+    "frame 836: heel releases with the toe planted, goals switching on",
 }
 
 

@@ -11,8 +11,6 @@ import os
 import subprocess
 import sys
 
-import numpy as np
-
 from solver.files.bvh import read_bvh
 from tests.conftest import REPO
 
@@ -89,21 +87,3 @@ def test_a_real_solve_uses_the_kernel_types_the_warm_up_compiles(tmp_path):
     got = json.loads(done.stdout.strip().splitlines()[-1])
     assert got["new"] == {}
     assert got["gates"] > 0  # fair1's first pass pops: the gate and the pull did run
-
-
-def test_the_tiny_problem_runs_the_pop_gate_and_the_pull(monkeypatch):
-    # warm_up compiles the pull's kernels only because its tiny edit pops in the first pass.
-    from solver.ik.edit import PreparedEdit
-    from solver.ik.warmup import solve_tiny_problem
-
-    opened = []
-    gate = PreparedEdit._pop_gate
-
-    def counted_gate(self, *args):
-        g = gate(self, *args)
-        opened.append(int(np.count_nonzero(g)))
-        return g
-
-    monkeypatch.setattr(PreparedEdit, "_pop_gate", counted_gate)
-    solve_tiny_problem()
-    assert sum(opened) > 0
