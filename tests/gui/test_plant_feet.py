@@ -200,10 +200,18 @@ def test_planted_squares_show_on_screen(walk_window, qtbot, tmp_path: Path):
     image.save(str(tmp_path / "planted.png"))
     ratio = w.view.devicePixelRatioF()
     half = PLANTED_PX / 2 - 1.5  # on the square's band, inside its outer edge
+
+    def red(x: float, y: float) -> bool:
+        c = image.pixelColor(int(x * ratio), int(y * ratio))
+        return c.red() > 180 and c.green() < 90 and c.blue() < 90
+
+    # Each side's band within 2 px of where it should be: the band is antialiased, and a
+    # sub-pixel shift of the heel's projection dims its outermost pixels below the red test.
     reds = 0
-    for dx, dy in ((half, 0), (-half, 0), (0, half), (0, -half)):
-        c = image.pixelColor(int((xy[0] + dx) * ratio), int((xy[1] + dy) * ratio))
-        reds += c.red() > 180 and c.green() < 90 and c.blue() < 90
+    for ux, uy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        reds += any(
+            red(xy[0] + ux * (half + d), xy[1] + uy * (half + d)) for d in (-2, -1, 0, 1, 2)
+        )
     assert reds >= 3, f"the square round the left heel is not drawn red at {xy}"
 
 
