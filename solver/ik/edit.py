@@ -356,6 +356,13 @@ class PreparedEdit:
 
         smooth = pb.settings.smoothing_seconds > 0
         pulled = smooth and pb.settings.pop_pull > 0
+
+        def two_passes(s: int, e: int) -> bool:
+            """The run [s, e) is solved in two passes, the final one preserving the first's
+            low-passed edit; a run of one frame has nothing to low-pass along, and its one pass
+            preserves the original (as with smoothing_seconds 0)."""
+            return smooth and e - s > 1
+
         if pulled:
             level_of = np.eye(pb.n_levels)[pb.task_args[5]]  # (K, L): each task's level, one-hot
         radius = self.smoothing_radius
@@ -386,6 +393,7 @@ class PreparedEdit:
             allows (the two passes of a run run side by side)."""
             carry, lm, hold = np.zeros(pb.n), np.zeros(pb.n_levels), np.zeros(pb.n)
             seen = np.zeros(1)
+            smooth = two_passes(s, e)
 
             reach = radius + 1 if first_w is not None else radius  # the pop gate reads one more
 
@@ -432,7 +440,7 @@ class PreparedEdit:
             # The pull's weights, where a pop can be seen (a run of 3 frames or more)
             first_w = np.empty((e - s, pb.n_levels)) if pulled and e - s >= 3 else None
             shared = (np.empty((e - s, pb.n)), first_w, [0], threading.Condition())
-            if smooth:
+            if two_passes(s, e):
                 tasks.append((first_pass, s, e, *shared))
             tasks.append((final_pass, s, e, *shared))
         done = 0

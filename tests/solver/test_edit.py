@@ -292,3 +292,40 @@ def test_a_preview_started_from_the_runs_solution_stays_on_it(demo_clip):
     # From the original pose instead, the preview still meets the goals.
     channels, errors = prepared.solve_frame(250)
     assert errors[:3].max() < 1e-3
+
+
+def _hand_only(clip, first: int, last: int):
+    """The hand's offset goal active on frames first..last only (a run of just those)."""
+    t0, t1 = float(clip.times[first]), float(clip.times[last])
+    doc = {
+        "format": "defmove.constraints",
+        "version": 1,
+        "constraints": [
+            {
+                "name": "hand",
+                "effector": "rHand",
+                "priority": 1,
+                "goals": [
+                    {"kind": "offset", "offset": [0.0, 20.0, 10.0], "timing": [t0, t0, t1, t1]}
+                ],
+            }
+        ],
+    }
+    return bind_constraint_set(constraint_set_from_dict(doc), clip, clip_units="cm")
+
+
+def test_a_run_of_one_frame_is_solved_in_one_pass(dance):
+    # Nothing to low-pass along a single frame: its one pass preserves the original pose, as
+    # with smoothing off, bit for bit; a run of two frames takes the two passes.
+    from solver.ik.problem import SolverSettings
+
+    one_pass = SolverSettings(smoothing_seconds=0.0)
+    single = _hand_only(dance, 20, 20)
+    assert [e - s for s, e in prepare_edit(dance, single).runs] == [1]
+    a, b = edit_clip(dance, single), edit_clip(dance, single, settings=one_pass)
+    np.testing.assert_array_equal(a.clip.channels, b.clip.channels)
+    np.testing.assert_array_equal(a.errors, b.errors)
+    pair = _hand_only(dance, 20, 21)
+    assert [e - s for s, e in prepare_edit(dance, pair).runs] == [2]
+    a, b = edit_clip(dance, pair), edit_clip(dance, pair, settings=one_pass)
+    assert not np.array_equal(a.clip.channels, b.clip.channels)
