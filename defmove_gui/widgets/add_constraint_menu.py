@@ -23,7 +23,8 @@ KIND_TIPS = {
 def kind_tip(kind: str) -> str:
     """The tooltip of an "add a `kind` constraint" button or action on the selected joint."""
     where = "" if kind == "centre of mass" else " on the selected joint"
-    return f"Add a {kind} constraint{where}: {KIND_TIPS[kind]}"
+    article = "an" if kind[0] in "aeiou" else "a"
+    return f"Add {article} {kind} constraint{where}: {KIND_TIPS[kind]}"
 
 
 def kind_label(kind: str, joint_name: str | None) -> str:

@@ -6,10 +6,11 @@ each run is solved in frame order by continuation: its first frame starts from t
 pose, every later frame from the original pose plus what the edit added to the frame before
 (solver.ik.kernels.solve_span). The iterate then follows one IK branch along the run and halts
 close to the same point on neighbouring frames: no branch flip, no jitter between frames, and
-a few iterations per frame instead of tens. Each run is solved twice: the first pass pulls
-preservation towards the original pose, the final pass towards the original plus the first
-pass's edit low-passed along time (`smoothing_seconds`), so that where the nearest optimum of the
-redundant joints switches between frames the motion follows the smoothed edit (docs/solver.md).
+a few iterations per frame instead of tens. Each run of two frames or more is solved twice: the
+first pass pulls preservation towards the original pose, the final pass towards the original
+plus the first pass's edit low-passed along time (`smoothing_seconds`), so that where the
+nearest optimum of the redundant joints switches between frames the motion follows the smoothed
+edit (docs/solver.md); a run of one frame, with nothing to low-pass along, is solved once.
 
 The result is a pure function of (clip, set, settings): the runs come from the clip and the set
 alone, a run is always solved from its first frame, and runs are independent of each other, so

@@ -92,6 +92,11 @@ class SolverSettings:
     follow_target: float = 1.0
     pop_pull: float = 30.0
 
+    def __post_init__(self) -> None:
+        # Outside (0, 1] the blend never takes a new offset in, or makes the period-2 mode grow.
+        if not 0.0 < self.hold_blend <= 1.0:
+            raise ValueError(f"hold_blend must be in (0, 1], got {self.hold_blend}")
+
 
 def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarray:
     """The kernels' settings array (kernels.N_SETTINGS,), lengths in clip units."""

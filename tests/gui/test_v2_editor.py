@@ -438,6 +438,7 @@ def test_the_edit_menu_adds_each_kind_with_its_shortcut(window, qtbot):
     buttons = w.panel.constraint.add_buttons.buttons  # the menu tells what the buttons tell
     assert m.add_aim_action.toolTip() == buttons["aim"].toolTip()
     assert "on the selected joint" not in m.add_com_action.toolTip()
+    assert m.add_orientation_action.toolTip().startswith("Add an orientation constraint")
     n = len(w.doc.cset.constraints)
     w.doc.select(joint=-1)
     m.add_aim_action.trigger()  # no joint: refused, told

@@ -90,7 +90,7 @@ def test_the_pull_keeps_the_met_levels_met_and_costs_the_unmet_one_little(fair1)
     solved = pulled.solved
     assert np.all(pulled.errors[solved][:, met] <= 1e-6 * size)
     # The conflicting elbow level (P3) gives up a little of its optimum, near the pops only
-    # (measured: its error 2.9 % larger on average, 0.07 units on 2.3).
+    # (measured: its error 2.7 % larger on average).
     p3 = [k for k, c in enumerate(bound.constraints) if c.priority == 3]
     lost = pulled.errors[solved][:, p3] - plain.errors[solved][:, p3]
     assert lost.mean() < 0.05 * plain.errors[solved][:, p3].mean()

@@ -91,6 +91,14 @@ def test_the_offset_carried_blends_the_one_measured_into_the_one_carried_so_far(
     measured = _held(J, theta, target, vs, 1.0)
     blended = _held(J, theta, target, vs, 1.0, blend, carried)
     np.testing.assert_allclose(blended, (1.0 - blend) * carried + blend * measured, atol=1e-12)
+    if blend == 1.0:  # the offset measured alone, bit for bit: the hold as before its blend
+        np.testing.assert_array_equal(blended, measured)
+
+
+@pytest.mark.parametrize("blend", [0.0, -0.5, 1.5])
+def test_a_blend_outside_zero_to_one_is_refused(blend):
+    with pytest.raises(ValueError, match="hold_blend"):
+        SolverSettings(hold_blend=blend)
 
 
 def _first_pass_lower_back(hold_blend: float) -> np.ndarray:
