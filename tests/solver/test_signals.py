@@ -439,10 +439,12 @@ def test_a_batch_started_with_sigint_ignored_keeps_it_ignored(tmp_path: Path, ex
 
 # ------------------------------------------------------------------------------ the handler
 class _Frame:
-    """Stands in for the frame a signal interrupts: only its code's file name is read."""
+    """Stands in for the frame a signal interrupts: its code's file and function names, and
+    the frame that called it."""
 
-    def __init__(self, filename: str):
-        self.f_code = type("Code", (), {"co_filename": filename})()
+    def __init__(self, filename: str, name: str = "f", back: _Frame | None = None):
+        self.f_code = type("Code", (), {"co_filename": filename, "co_name": name})()
+        self.f_back = back
 
 
 def test_an_interrupt_inside_importlib_is_delivered_again_later(monkeypatch):
@@ -461,6 +463,32 @@ def test_an_interrupt_inside_importlib_is_delivered_again_later(monkeypatch):
         assert later == [signal.SIGINT] and state.received is None
         with pytest.raises(KeyboardInterrupt):
             main._on_signal(signal.SIGINT, _Frame(main.__file__))
+        assert state.received == signal.SIGINT
+    finally:
+        state.phase, state.pid, state.received = saved
+
+
+def test_an_interrupt_inside_llvmlites_callbacks_is_delivered_again_later(monkeypatch):
+    """LLVM calls llvmlite's object-cache callbacks through ctypes whenever the process compiles
+    a module (a kernel missing from Numba's cache): a KeyboardInterrupt raised there was printed
+    as "Exception ignored" and lost (CI: a SIGINT 1058 ms into `apply`, a compile that a rerun
+    of the same command does not repeat). There, and in what they call, it is sent again a
+    moment later."""
+    from solver.cli import main
+
+    engine = "/venv/lib/python3.11/site-packages/llvmlite/binding/executionengine.py"
+    callback = _Frame(engine, "_raw_object_cache_notify", _Frame(main.__file__))
+    state = main._state
+    saved = (state.phase, state.pid, state.received)
+    later: list[int] = []
+    monkeypatch.setattr(main, "_deliver_later", later.append)
+    try:
+        state.phase, state.pid, state.received = "command", os.getpid(), None
+        main._on_signal(signal.SIGINT, callback)
+        main._on_signal(signal.SIGINT, _Frame("/somewhere/else.py", "inner", callback))
+        assert later == [signal.SIGINT, signal.SIGINT] and state.received is None
+        with pytest.raises(KeyboardInterrupt):  # llvmlite's other functions: raised there
+            main._on_signal(signal.SIGINT, _Frame(engine, "finalize_object", _Frame(__file__)))
         assert state.received == signal.SIGINT
     finally:
         state.phase, state.pid, state.received = saved
