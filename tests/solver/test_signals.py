@@ -447,28 +447,35 @@ class _Frame:
         self.f_back = back
 
 
-def test_an_interrupt_inside_importlib_is_delivered_again_later(monkeypatch):
-    """During the command the first signal raises KeyboardInterrupt where it lands, except in
-    importlib's own functions (which the interpreter calls from C, where it was once printed
-    as a bare traceback): there it is sent again a moment later."""
+@pytest.fixture
+def in_command(monkeypatch):
+    """The handler's state as during a command of this process, restored after; yields the
+    list of the signals `_deliver_later` was asked to send again."""
     from solver.cli import main
 
     state = main._state
     saved = (state.phase, state.pid, state.received)
     later: list[int] = []
     monkeypatch.setattr(main, "_deliver_later", later.append)
-    try:
-        state.phase, state.pid, state.received = "command", os.getpid(), None
-        main._on_signal(signal.SIGINT, _Frame("<frozen importlib._bootstrap>"))
-        assert later == [signal.SIGINT] and state.received is None
-        with pytest.raises(KeyboardInterrupt):
-            main._on_signal(signal.SIGINT, _Frame(main.__file__))
-        assert state.received == signal.SIGINT
-    finally:
-        state.phase, state.pid, state.received = saved
+    state.phase, state.pid, state.received = "command", os.getpid(), None
+    yield later
+    state.phase, state.pid, state.received = saved
 
 
-def test_an_interrupt_inside_llvmlites_callbacks_is_delivered_again_later(monkeypatch):
+def test_an_interrupt_inside_importlib_is_delivered_again_later(in_command):
+    """During the command the first signal raises KeyboardInterrupt where it lands, except in
+    importlib's own functions (which the interpreter calls from C, where it was once printed
+    as a bare traceback): there it is sent again a moment later."""
+    from solver.cli import main
+
+    main._on_signal(signal.SIGINT, _Frame("<frozen importlib._bootstrap>"))
+    assert in_command == [signal.SIGINT] and main._state.received is None
+    with pytest.raises(KeyboardInterrupt):
+        main._on_signal(signal.SIGINT, _Frame(main.__file__))
+    assert main._state.received == signal.SIGINT
+
+
+def test_an_interrupt_inside_llvmlites_callbacks_is_delivered_again_later(in_command):
     """LLVM calls llvmlite's object-cache callbacks through ctypes whenever the process compiles
     a module (a kernel missing from Numba's cache): a KeyboardInterrupt raised there was printed
     as "Exception ignored" and lost (CI: a SIGINT 1058 ms into `apply`, a compile that a rerun
@@ -478,20 +485,15 @@ def test_an_interrupt_inside_llvmlites_callbacks_is_delivered_again_later(monkey
 
     engine = "/venv/lib/python3.11/site-packages/llvmlite/binding/executionengine.py"
     callback = _Frame(engine, "_raw_object_cache_notify", _Frame(main.__file__))
-    state = main._state
-    saved = (state.phase, state.pid, state.received)
-    later: list[int] = []
-    monkeypatch.setattr(main, "_deliver_later", later.append)
-    try:
-        state.phase, state.pid, state.received = "command", os.getpid(), None
-        main._on_signal(signal.SIGINT, callback)
-        main._on_signal(signal.SIGINT, _Frame("/somewhere/else.py", "inner", callback))
-        assert later == [signal.SIGINT, signal.SIGINT] and state.received is None
-        with pytest.raises(KeyboardInterrupt):  # llvmlite's other functions: raised there
-            main._on_signal(signal.SIGINT, _Frame(engine, "finalize_object", _Frame(__file__)))
-        assert state.received == signal.SIGINT
-    finally:
-        state.phase, state.pid, state.received = saved
+    for frame in (callback, _Frame("/somewhere/else.py", "inner", callback)):
+        try:
+            main._on_signal(signal.SIGINT, frame)
+        except KeyboardInterrupt:  # pytest would take it for the user's
+            pytest.fail(f"raised inside llvmlite's callback ({frame.f_code.co_name})")
+    assert in_command == [signal.SIGINT, signal.SIGINT] and main._state.received is None
+    with pytest.raises(KeyboardInterrupt):  # llvmlite's other functions: raised there
+        main._on_signal(signal.SIGINT, _Frame(engine, "finalize_object", _Frame(__file__)))
+    assert main._state.received == signal.SIGINT
 
 
 def test_a_signal_delivered_later_arrives():
