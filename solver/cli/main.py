@@ -58,13 +58,14 @@ def _on_signal(signum: int, frame) -> None:
     if _state.phase == "done":
         return
     if _state.phase == "command" and _state.received is None:
-        if _in_import_machinery(frame) or _in_llvm_callback(frame):
+        if _in_import_machinery(frame) or _in_llvmlite(frame):
             # Raised inside importlib's own functions, which the interpreter calls from C (a
             # module lock taken or released), the interrupt was once printed as a bare
-            # traceback; raised inside llvmlite's object-cache callbacks (ctypes calls them
-            # from LLVM whenever the process compiles a module: a kernel its cache misses),
-            # it was printed as "Exception ignored" and lost: deliver it again a moment
-            # later, outside them.
+            # traceback. Raised inside llvmlite, while the process compiles (Numba builds its
+            # runtime's module at the first kernel call of every process, even with every
+            # kernel cached), it was printed as "Exception ignored" and lost in a ctypes
+            # callback, or left an object half made whose finaliser printed a traceback at
+            # exit. Deliver it again a moment later, outside them.
             _deliver_later(signum)
             return
         _state.received = signum
@@ -78,15 +79,13 @@ def _in_import_machinery(frame) -> bool:
     return frame is not None and frame.f_code.co_filename.startswith("<frozen importlib")
 
 
-# llvmlite's functions that LLVM calls back through ctypes: an exception there is printed and lost.
-_LLVM_CALLBACKS = frozenset({"_raw_object_cache_notify", "_raw_object_cache_getbuffer"})
+_LLVMLITE = f"{os.sep}llvmlite{os.sep}"
 
 
-def _in_llvm_callback(frame) -> bool:
-    """The interrupted frame, or one of its callers, is one of llvmlite's ctypes callbacks."""
+def _in_llvmlite(frame) -> bool:
+    """The interrupted frame, or one of its callers, is llvmlite's (LLVM's Python binding)."""
     while frame is not None:
-        code = frame.f_code
-        if getattr(code, "co_name", "") in _LLVM_CALLBACKS and "llvmlite" in code.co_filename:
+        if _LLVMLITE in frame.f_code.co_filename:
             return True
         frame = getattr(frame, "f_back", None)
     return False

@@ -475,24 +475,26 @@ def test_an_interrupt_inside_importlib_is_delivered_again_later(in_command):
     assert main._state.received == signal.SIGINT
 
 
-def test_an_interrupt_inside_llvmlites_callbacks_is_delivered_again_later(in_command):
-    """LLVM calls llvmlite's object-cache callbacks through ctypes whenever the process compiles
-    a module (a kernel missing from Numba's cache): a KeyboardInterrupt raised there was printed
-    as "Exception ignored" and lost (CI: a SIGINT 1058 ms into `apply`, a compile that a rerun
-    of the same command does not repeat). There, and in what they call, it is sent again a
-    moment later."""
+def test_an_interrupt_inside_llvmlite_is_delivered_again_later(in_command):
+    """Every process compiles with LLVM at its first kernel call (Numba's runtime module), cache
+    or not. A KeyboardInterrupt raised in llvmlite there was printed as "Exception ignored" and
+    lost in a ctypes callback (CI: a SIGINT 1058 ms into `apply`), or left an object half made
+    whose finaliser printed a traceback at exit (890 ms). In llvmlite, and in what it calls, it
+    is sent again a moment later; in Numba's own code it is raised."""
     from solver.cli import main
 
-    engine = "/venv/lib/python3.11/site-packages/llvmlite/binding/executionengine.py"
-    callback = _Frame(engine, "_raw_object_cache_notify", _Frame(main.__file__))
-    for frame in (callback, _Frame("/somewhere/else.py", "inner", callback)):
+    site = "/venv/lib/python3.11/site-packages"
+    ours = _Frame(main.__file__)
+    callback = _Frame(f"{site}/llvmlite/binding/executionengine.py", "_raw_object_cache_notify")
+    made = _Frame(f"{site}/llvmlite/binding/ffi.py", "__init__", _Frame(f"{site}/numba/x.py"))
+    for frame in (callback, made, _Frame("/somewhere/else.py", "inner", callback)):
         try:
             main._on_signal(signal.SIGINT, frame)
         except KeyboardInterrupt:  # pytest would take it for the user's
-            pytest.fail(f"raised inside llvmlite's callback ({frame.f_code.co_name})")
-    assert in_command == [signal.SIGINT, signal.SIGINT] and main._state.received is None
-    with pytest.raises(KeyboardInterrupt):  # llvmlite's other functions: raised there
-        main._on_signal(signal.SIGINT, _Frame(engine, "finalize_object", _Frame(__file__)))
+            pytest.fail(f"raised inside llvmlite ({frame.f_code.co_name})")
+    assert in_command == [signal.SIGINT] * 3 and main._state.received is None
+    with pytest.raises(KeyboardInterrupt):
+        main._on_signal(signal.SIGINT, _Frame(f"{site}/numba/core/compiler.py", "compile", ours))
     assert main._state.received == signal.SIGINT
 
 
