@@ -394,7 +394,7 @@ class PreparedEdit:
             allows (the two passes of a run run side by side)."""
             carry, lm, hold = np.zeros(pb.n), np.zeros(pb.n_levels), np.zeros(pb.n)
             seen = np.zeros(1)
-            smooth = two_passes(s, e)
+            smoothed = two_passes(s, e)  # its target: the first pass's low-passed edit
 
             reach = radius + 1 if first_w is not None else radius  # the pop gate reads one more
 
@@ -405,7 +405,7 @@ class PreparedEdit:
             a = s
             while a < e:
                 b = min(e, a + chunk)
-                if smooth:
+                if smoothed:
                     with ready:
                         while available() <= a and not stop.is_set():
                             ready.wait(0.05)
@@ -414,7 +414,7 @@ class PreparedEdit:
                     return
                 fr = np.arange(a, b)
                 follow = 0.0
-                if smooth:
+                if smoothed:
                     target = self._smoothed_target(s, e, a, b, first)
                     # The carried edit follows the smoothed target (docs/solver.md).
                     follow = pb.settings.follow_target
