@@ -513,7 +513,7 @@ def test_many_masses_parse_in_linear_time():
         doc["masses"] = {f"joint{i}": 1.0 + i for i in range(n)}
         text = json.dumps(doc)
         best = math.inf
-        for _ in range(3):  # the best of three: the machine is shared
+        for _ in range(7):  # the best of seven: the machine is shared (3 once lost to its noise)
             start = time.perf_counter()
             parse_constraint_set(text)
             best = min(best, time.perf_counter() - start)
