@@ -39,6 +39,7 @@ from solver.clip import Clip
 from solver.files.bvh import read_bvh
 from solver.files.units import clip_units, rest_points
 from solver.ik.edit import default_threads, edit_clip
+from solver.ik.problem import SolverSettings
 from solver.kinematics import forward_kinematics, to_joint_frame
 from solver.sets.binding import bind_constraint_set
 from solver.sets.io import constraint_set_from_dict
@@ -67,11 +68,17 @@ TRANSLATION_SCALE = 0.02
 REGULARIZATION = 1e-4
 # The first frame starts from the original pose and may be far from the solution; every later
 # frame starts from the previous frame's solution (PlaCo's usual control-loop warm start) and
-# takes a few solve() calls. Two budgets: 3, tracking (the hard feet end within 2e-3 of the
-# figure's size on both clips), and 10, close to converged (within 1e-4; DefMove's tolerance
-# is 1e-6). Past the first few calls, the errors shrink by a constant factor per call.
+# takes a few solve() calls. Three budgets: 3, tracking (the hard feet end within 2e-3 of the
+# figure's size on both clips); 10, close to converged (within 1e-4); and 0, converged by
+# DefMove's own halting rule: as many calls as each frame takes for the hard feet to be within
+# DefMove's tolerance and no task's error to change by more than its variation tolerance (both
+# 1e-6 of the figure's size, `SolverSettings`) from one call to the next, at most
+# CONVERGED_MAX_ITERATIONS. Past the first few calls, the errors shrink by a constant factor per
+# call.
 FIRST_FRAME_ITERATIONS = 30
-DEFAULT_PLACO_ITERATIONS = (3, 10)
+CONVERGED = 0
+CONVERGED_MAX_ITERATIONS = 300
+DEFAULT_PLACO_ITERATIONS = (3, 10, CONVERGED)
 
 AXIS_VECTOR = {"X": "1 0 0", "Y": "0 1 0", "Z": "0 0 1"}
 BASE_LINK = "defmove_base"
@@ -168,6 +175,7 @@ class PlacoRun:
     seconds: float
     cpu_seconds: float
     solver_seconds: float
+    calls: int  # solve() calls over all frames
 
 
 class PlacoEdit:
@@ -210,6 +218,7 @@ class PlacoEdit:
 
         original_pose = forward_kinematics(sk, clip.channels)
         self.feet, self.foot_targets = [], []  # foot targets: (F, 3) metres each
+        self.goals = []
         for c in bound.constraints:
             link = sk.names[c.effector]
             if not c.goals:  # hold the original trajectory: a hard task, moving every frame
@@ -225,14 +234,19 @@ class PlacoEdit:
             else:
                 task = self.solver.add_position_task(link, target)
             task.configure(c.name, "soft", ELBOW_WEIGHT if c.priority == 2 else WRIST_WEIGHT)
+            self.goals.append(task)
 
         # Posture in DefMove's metric: radians for rotations, translation_scale x size for the
         # root's position channels.
         self.original_q = self._to_placo(clip.channels)  # (F, C) radians / metres
         size_m = figure_size(sk) * self.metres
+        defaults = SolverSettings()  # DefMove's halting thresholds, in metres
+        self.tolerance_m = defaults.tolerance * size_m
+        self.variation_m = defaults.variation_tolerance * size_m
         is_rotation = sk.channel_is_rotation
         self.rot_cols = [c for c in self.free if is_rotation[c]]
         self.trans_cols = [c for c in self.free if not is_rotation[c]]
+        self.tasks = self.feet + self.goals  # the feet first
         self.posture_rot = self.solver.add_joints_task()
         self.posture_rot.configure("posture, rotations", "soft", POSTURE_WEIGHT)
         self.posture_trans = self.solver.add_joints_task()
@@ -250,13 +264,18 @@ class PlacoEdit:
 
     def solve(self, frames: np.ndarray, iterations: int) -> PlacoRun:
         """Solve `frames` in order, each warm-started from the previous one's solution with
-        `iterations` solve() calls; the first from its original pose."""
+        `iterations` solve() calls; the first from its original pose. `iterations` CONVERGED:
+        on each frame until every hard foot's error (before the call's step) is within
+        `self.tolerance_m` and no task's error changed by more than `self.variation_m` since
+        the call before, at most CONVERGED_MAX_ITERATIONS calls."""
         robot, solver = self.robot, self.solver
         names = self.column_joint
         out = np.array(self.clip.channels, copy=True)
         for c, name in names.items():
             robot.set_joint(name, float(self.original_q[frames[0], c]))
         solver_seconds = 0.0
+        calls = 0
+        tol, vtol = self.tolerance_m, self.variation_m
         t_start, cpu_start = time.perf_counter(), time.process_time()
         for i, f in enumerate(frames):
             q = self.original_q[f]
@@ -267,13 +286,26 @@ class PlacoEdit:
             for c in self.masked:
                 robot.set_joint(names[c], float(q[c]))
             t = time.perf_counter()
-            for _ in range(FIRST_FRAME_ITERATIONS if i == 0 else iterations):
-                robot.update_kinematics()
-                solver.solve(True)
+            if iterations == CONVERGED:
+                before = [np.inf] * len(self.tasks)
+                for _ in range(CONVERGED_MAX_ITERATIONS):
+                    robot.update_kinematics()
+                    solver.solve(True)
+                    calls += 1
+                    now = [task.error_norm() for task in self.tasks]
+                    met = all(e <= tol for e in now[: len(self.feet)])
+                    if met and all(abs(a - b) <= vtol for a, b in zip(now, before, strict=True)):
+                        break
+                    before = now
+            else:
+                for _ in range(FIRST_FRAME_ITERATIONS if i == 0 else iterations):
+                    robot.update_kinematics()
+                    solver.solve(True)
+                    calls += 1
             solver_seconds += time.perf_counter() - t
             out[f, self.free] = self._from_placo(robot.state.q[self.q_free], self.free)
         seconds, cpu = time.perf_counter() - t_start, time.process_time() - cpu_start
-        return PlacoRun(out, seconds, cpu, solver_seconds)
+        return PlacoRun(out, seconds, cpu, solver_seconds, calls)
 
 
 def check_reference_shape(bound: BoundSet) -> None:
@@ -360,6 +392,7 @@ def measure(
     wall: dict[str, list[float]] = {}
     cpu: dict[str, list[float]] = {}
     inside: dict[int, list[float]] = {k: [] for k in iterations}
+    calls: dict[int, int] = {}
     channels: dict[str, np.ndarray] = {}
     for _ in range(runs):
         t, c = time.perf_counter(), time.process_time()
@@ -369,10 +402,11 @@ def measure(
         channels["DefMove"] = result.clip.channels
         for k in iterations:
             run = placo_edit.solve(all_frames, k)
-            wall.setdefault(f"PlaCo x{k}", []).append(run.seconds)
-            cpu.setdefault(f"PlaCo x{k}", []).append(run.cpu_seconds)
+            wall.setdefault(budget_name(k), []).append(run.seconds)
+            cpu.setdefault(budget_name(k), []).append(run.cpu_seconds)
             inside[k].append(run.solver_seconds)
-            channels[f"PlaCo x{k}"] = run.channels
+            calls[k] = run.calls
+            channels[budget_name(k)] = run.channels
 
     n_threads = default_threads() if threads is None else threads
     print(f"{Path(path).name} ({clip_units(clip).name}): {n} frames, {runs} runs, alternating")
@@ -386,15 +420,21 @@ def measure(
         f"  PlaCo set-up (URDF, robot, tasks, foot targets), once, not timed below: {setup_s:.3f} s"
     )
     for k in iterations:
-        name = f"PlaCo x{k}"
+        name = budget_name(k)
         p_ms = _ms(wall[name], n)
+        if k == CONVERGED:
+            budget = (
+                f"solve() until converged by DefMove's rule (feet within and errors steady to "
+                f"{placo_edit.tolerance_m:.2g} m), {calls[k] / n:.1f} per frame on average"
+            )
+        else:
+            budget = f"{k} solve() per frame (first frame {FIRST_FRAME_ITERATIONS})"
         print(
-            f"  PlaCo {version}, 1 thread, {k} solve() per frame (first frame "
-            f"{FIRST_FRAME_ITERATIONS}): {p_ms:.3f} ms per frame wall, {_ms(cpu[name], n):.3f} ms "
-            f"CPU, {_ms(inside[k], n):.3f} inside update_kinematics + solve "
-            f"(runs {_rounded(wall[name])} s)"
+            f"  PlaCo {version}, 1 thread, {budget}: {p_ms:.3f} ms per frame wall, "
+            f"{_ms(cpu[name], n):.3f} ms CPU, {_ms(inside[k], n):.3f} inside "
+            f"update_kinematics + solve (runs {_rounded(wall[name])} s)"
         )
-        print(f"    DefMove's speed / PlaCo x{k}'s (wall time ratio): {p_ms / d_ms:.2f}x")
+        print(f"    DefMove's speed / {name}'s (wall time ratio): {p_ms / d_ms:.2f}x")
     print(
         "  errors per level (clip units, median / max over frames); RMS change of the "
         "recruited rotation channels from the original (median over frames):"
@@ -402,7 +442,12 @@ def measure(
     for name, edited in channels.items():
         q = quality(clip, bound, edited)
         levels = ", ".join(f"L{p} {med:.2g} / {mx:.2g}" for p, (med, mx) in q["levels"].items())
-        print(f"    {name:10s} {levels}; {q['angle_change_deg']:.2f} deg")
+        print(f"    {name:12s} {levels}; {q['angle_change_deg']:.2f} deg")
+
+
+def budget_name(iterations: int) -> str:
+    """How the figures name a PlaCo budget: `PlaCo xK`, or `PlaCo to tol` (CONVERGED)."""
+    return "PlaCo to tol" if iterations == CONVERGED else f"PlaCo x{iterations}"
 
 
 def _rounded(seconds: list[float]) -> list[float]:
@@ -417,7 +462,8 @@ def main() -> int:
     ap.add_argument(
         "--placo-iterations",
         default=",".join(str(k) for k in DEFAULT_PLACO_ITERATIONS),
-        help="PlaCo solve() calls per frame after the first, comma-separated list",
+        help="PlaCo solve() calls per frame after the first, comma-separated list; 0: until "
+        "the held feet reach DefMove's tolerance",
     )
     ap.add_argument("--threads", type=int, default=None, help="DefMove's threads (default: auto)")
     args = ap.parse_args()
