@@ -6,9 +6,8 @@ failure leaves no partial output and never touches an existing one.
 
 from __future__ import annotations
 
-import contextlib
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -72,11 +71,11 @@ def check_output_paths(
         if not name:
             raise InputError("an output needs a file name", "''")
         target = Path(name)
-        if target.is_dir():
+        if _is_dir(target, name):
             raise InputError("is a folder: an output must be a file", name)
         folder = target.parent
-        if not folder.is_dir():
-            what = "is not a folder" if folder.exists() else "does not exist"
+        if not _is_dir(folder, name):
+            what = "is not a folder" if _exists(folder, name) else "does not exist"
             raise InputError(f"cannot write here: the folder {os.fspath(folder)!r} {what}", name)
         real = os.path.realpath(target)
         if real in taken:
@@ -91,6 +90,27 @@ def check_output_paths(
         taken[real] = f"the output {name}"
         if file_id is not None:
             taken_ids[file_id] = f"the output {name}"
+
+
+def _is_dir(path: Path, name: str) -> bool:
+    """`path.is_dir()`, an OS refusal of the path itself (a name too long) an `InputError`
+    naming the output `name`."""
+    try:
+        return path.is_dir()
+    except OSError as exc:
+        raise InputError(f"cannot write here: {_reason(exc)}", name) from None
+
+
+def _exists(path: Path, name: str) -> bool:
+    """`path.exists()`, as `_is_dir`."""
+    try:
+        return path.exists()
+    except OSError as exc:
+        raise InputError(f"cannot write here: {_reason(exc)}", name) from None
+
+
+def _reason(exc: OSError) -> str:
+    return (exc.strerror or str(exc)).lower()
 
 
 def batch_outputs(
@@ -109,7 +129,7 @@ def batch_outputs(
     if dup:
         raise InputError(f"several input clips share the output name(s) {dup}", out_dir)
     folder = Path(out_dir)
-    if folder.exists() and not folder.is_dir():
+    if _exists(folder, out_dir) and not _is_dir(folder, out_dir):
         raise InputError("is not a folder: -o names the folder the clips are written to", out_dir)
     outputs = [
         (
@@ -118,7 +138,21 @@ def batch_outputs(
         )
         for n in names
     ]
-    if not folder.is_dir():
+    # Two outputs under one name (a.bvh's and a.BVH's reports), whether the folder exists yet
+    written: dict[str, str] = {}
+    for clip, pair in zip(clips, outputs, strict=True):
+        for out in pair:
+            if out is None:
+                continue
+            if out in written:
+                raise InputError(
+                    f"the clips {written[out]} and {os.fspath(clip)} would both write {out}",
+                    out_dir,
+                )
+            written[out] = os.fspath(clip)
+    for out in written:
+        _is_dir(Path(out), out)  # a name too long is refused now, not clip by clip
+    if not _is_dir(folder, out_dir):
         return outputs  # created later: nothing in it can be an input
     own = [c for c in clips if _same_folder(Path(c).parent, folder)]
     if own:
@@ -153,36 +187,33 @@ Progress = Callable[[str, int, int], None]
 
 
 def _write(path: str | Path, data: str | bytes) -> None:
-    from solver.files.atomic import atomic_write_bytes, atomic_write_text
-
-    with _writing(path):
-        if isinstance(data, str):
-            atomic_write_text(path, data)
-        else:
-            atomic_write_bytes(path, data)
+    _write_files([(path, [data.encode("utf-8") if isinstance(data, str) else data])])
 
 
-def _write_clip(path: str | Path, clip, units=None, progress: Progress | None = None) -> None:
-    """The edited clip in `path`'s format: a BVH formatted a chunk of rows at a time straight
-    into the atomic file; glTF (metres, Y up: `units` the clip's unit and up axis) encoded
-    whole, its binary buffer being a few bytes per key."""
-    from solver.files.bvh import write_bvh
+def _write_files(writes: Sequence[tuple[str | Path, Iterable[bytes]]]) -> None:
+    """Write every (path, chunks) atomically, all or none (`atomic_write_files`): an edit's
+    output and its report are both written or neither is replaced. An OS error (a read-only
+    folder, no space) is an `InputError` naming the file it was writing."""
+    from solver.files.atomic import atomic_write_files
+
+    try:
+        atomic_write_files(writes)
+    except OSError as exc:  # e.g. a read-only folder: the user named a place we cannot write
+        name = exc.filename if exc.filename is not None else writes[0][0]
+        raise InputError(f"cannot write the file: {exc.strerror or exc}", os.fspath(name)) from None
+
+
+def _clip_chunks(path: str | Path, clip, units=None, progress: Progress | None = None):
+    """The edited clip's bytes in `path`'s format, as chunks: a BVH formatted a chunk of rows
+    at a time (written as it is formatted, never held whole); glTF (metres, Y up: `units` the
+    clip's unit and up axis) encoded whole, its binary buffer being a few bytes per key."""
+    from solver.files.bvh import bvh_file_chunks
     from solver.files.formats import encode_clip, output_format
 
     if output_format(path) != "bvh":
-        _write(path, encode_clip(clip, path, units))
-        return
+        return [encode_clip(clip, path, units)]
     rows = None if progress is None else (lambda done, total: progress("writing", done, total))
-    with _writing(path):
-        write_bvh(clip, path, progress=rows)
-
-
-@contextlib.contextmanager
-def _writing(path: str | Path):
-    try:
-        yield
-    except OSError as exc:  # e.g. a read-only folder: the user named a place we cannot write
-        raise InputError(f"cannot write the file: {exc.strerror or exc}", os.fspath(path)) from None
+    return bvh_file_chunks(clip, progress=rows)
 
 
 def check_readable_values(clip, clip_path=None, set_path=None) -> None:
@@ -267,19 +298,21 @@ def apply_set(
     clip = read_bvh(clip_path, progress=reading)
     result, report_text, summary = _solve(clip, str(clip_path), cset, options, progress)
     units = _output_units(clip, output, options.clip_units, options.up)
-    _write_clip(output, result.clip, units, progress)
+    writes = [(output, _clip_chunks(output, result.clip, units, progress))]
     if report_text is not None:
-        _write(report, report_text)
+        writes.append((report, [report_text.encode("utf-8")]))
+    _write_files(writes)
     return summary
 
 
 def write_edited(
     data: bytes, report_data: bytes | None, output: str | Path, report: str | Path | None
 ) -> None:
-    """Write an edit's output's bytes (then its report's) atomically."""
-    _write(output, data)
+    """Write an edit's output's bytes and its report's atomically, both or neither."""
+    writes: list[tuple[str | Path, Iterable[bytes]]] = [(output, [data])]
     if report_data is not None and report is not None:
-        _write(report, report_data)
+        writes.append((report, [report_data]))
+    _write_files(writes)
 
 
 def edit_clip_bytes(

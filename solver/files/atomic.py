@@ -12,6 +12,12 @@ target is the old file or the new complete one at every moment.
   that lands between them (two system calls, microseconds) can leave the temporary name.
 - Elsewhere, or on a file system without ``O_TMPFILE``: a named temporary file (``mkstemp``)
   written, flushed and renamed entirely inside `signals_deferred`.
+
+`atomic_write_files` writes several files all or none: each is written and flushed first (the
+step that runs out of space or finds a folder read-only), and only then are they named, so a
+failure to write any of them leaves every existing output as it was (an edited clip and its
+report). A temporary name is the target's name, cut to fit the system's limit on a name's
+length, with a random part: a target whose name is near the limit can still be replaced.
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ import secrets
 import signal
 import tempfile
 import threading
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
 # Held while an output has a temporary name: whoever ends the process from another thread (the
@@ -35,6 +41,8 @@ _DEFERRED = frozenset(
 )
 # errno values by which open(O_TMPFILE) says the kernel or the file system does not support it.
 _NO_TMPFILE = {errno.EOPNOTSUPP, errno.EISDIR, errno.EINVAL, errno.ENOSYS}
+# The longest file name (bytes) Linux, macOS and Windows file systems all take.
+NAME_MAX = 255
 
 
 @contextlib.contextmanager
@@ -78,26 +86,111 @@ def atomic_write_chunks(path: str | os.PathLike[str], chunks: Iterable[bytes]) -
     """Write the concatenation of `chunks` to `path` atomically, one chunk at a time (the whole
     is never held in memory). An exception raised while `chunks` is iterated, or an interrupt,
     leaves nothing behind and any existing file untouched, as a failed write does."""
-    target = Path(path)
-    folder = target.parent
-    fd = _open_unnamed(folder)
-    if fd is None:
-        _write_named_temporary(target, folder, chunks)
-        return
-    try:
-        for chunk in chunks:
-            _write_all(fd, chunk)
-        with contextlib.suppress(FileNotFoundError):
-            os.fchmod(fd, target.stat().st_mode & 0o777)  # an existing output keeps its mode
-        os.fsync(fd)
-        dir_fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+    atomic_write_files([(path, chunks)])
+
+
+def atomic_write_files(writes: Sequence[tuple[str | os.PathLike[str], Iterable[bytes]]]) -> None:
+    """Write each (path, chunks) of `writes` as `atomic_write_chunks` does, all or none: every
+    file is complete and flushed before the first is named. A failure while writing any of them
+    (no space, a read-only folder, an exception from its chunks) leaves every target as it was;
+    an `OSError` then names the target it was writing (`filename`). Only a failure of the naming
+    itself (a rename in a folder just written to) could leave the targets named before it."""
+    staged: list[_Staged] = []
+    # A named temporary file is written with the signals deferred until it is renamed or
+    # removed: a signal's default action (SIGTERM) would otherwise leave its name behind.
+    with contextlib.ExitStack() as named_deferral:
         try:
+            for path, chunks in writes:
+                staged.append(_stage(Path(path), chunks, named_deferral))
             with signals_deferred():
-                _link_over(fd, target.name, dir_fd)
+                for item in staged:
+                    item.publish()
         finally:
-            os.close(dir_fd)
-    finally:
-        os.close(fd)
+            for item in staged:
+                item.discard()
+
+
+class _Staged:
+    """A complete, flushed file waiting for its target's name: unnamed (`fd`) or under a
+    temporary name in the target's folder (`temporary`)."""
+
+    def __init__(self, target: Path, fd: int | None = None, temporary: str | None = None):
+        self.target, self.fd, self.temporary = target, fd, temporary
+
+    def publish(self) -> None:
+        if self.fd is not None:
+            dir_fd = os.open(self.target.parent, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+            try:
+                _link_over(self.fd, self.target.name, dir_fd)
+            finally:
+                os.close(dir_fd)
+        else:
+            os.replace(self.temporary, self.target)
+            self.temporary = None
+
+    def discard(self) -> None:
+        """Close the unnamed file (the kernel frees it) or remove a temporary name left."""
+        if self.fd is not None:
+            os.close(self.fd)
+            self.fd = None
+        if self.temporary is not None:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(self.temporary)
+            self.temporary = None
+
+
+def _stage(target: Path, chunks: Iterable[bytes], named_deferral: contextlib.ExitStack) -> _Staged:
+    """Write `chunks` into a new file beside `target`, flushed, the target's mode given; a named
+    one with the signals deferred on `named_deferral` (left deferred until the caller is done)."""
+    folder = target.parent
+    try:
+        fd = _open_unnamed(folder)
+        if fd is None:
+            named_deferral.enter_context(signals_deferred())
+            return _stage_named(target, folder, chunks)
+        staged = _Staged(target, fd=fd)
+        try:
+            for chunk in chunks:
+                _write_all(fd, chunk)
+            with contextlib.suppress(FileNotFoundError):
+                os.fchmod(fd, target.stat().st_mode & 0o777)  # an existing output keeps its mode
+            os.fsync(fd)
+        except BaseException:
+            staged.discard()
+            raise
+        return staged
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror, os.fspath(target)) from exc
+
+
+def _stage_named(target: Path, folder: Path, chunks: Iterable[bytes]) -> _Staged:
+    """`_stage` under a temporary name (the caller has deferred the signals)."""
+    prefix = _temporary_prefix(target.name, len(".tmp") + 8)  # mkstemp adds 8 characters
+    fd, tmp_name = tempfile.mkstemp(prefix=prefix, suffix=".tmp", dir=folder)
+    staged = _Staged(target, temporary=tmp_name)
+    try:
+        with os.fdopen(fd, "wb") as tmp:
+            for chunk in chunks:
+                tmp.write(chunk)
+            tmp.flush()
+            os.fsync(tmp.fileno())
+        if target.exists():
+            os.chmod(tmp_name, target.stat().st_mode & 0o777)
+        else:
+            os.chmod(tmp_name, 0o666 & ~_current_umask())
+    except BaseException:
+        staged.discard()
+        raise
+    return staged
+
+
+def _temporary_prefix(name: str, tail: int) -> str:
+    """ ".name." cut (at a character) so that the prefix and `tail` more bytes fit NAME_MAX."""
+    room = NAME_MAX - tail - 2
+    cut = os.fsencode(name)[:room]
+    while cut and os.fsdecode(cut) != name[: len(os.fsdecode(cut))]:
+        cut = cut[:-1]  # a multi-byte character cut in the middle
+    return f".{os.fsdecode(cut)}."
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str, encoding: str = "utf-8") -> None:
@@ -135,8 +228,9 @@ def _link_over(fd: int, name: str, dir_fd: int) -> None:
         return
     except FileExistsError:
         pass
+    prefix = _temporary_prefix(name, len(".tmp") + 8)
     for _ in range(100):
-        temporary = f".{name}.{secrets.token_hex(4)}.tmp"
+        temporary = f"{prefix}{secrets.token_hex(4)}.tmp"
         try:
             os.link(source, temporary, dst_dir_fd=dir_fd, follow_symlinks=True)
             break
@@ -150,26 +244,6 @@ def _link_over(fd: int, name: str, dir_fd: int) -> None:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(temporary, dir_fd=dir_fd)
         raise
-
-
-def _write_named_temporary(target: Path, folder: Path, chunks: Iterable[bytes]) -> None:
-    with signals_deferred():
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
-        try:
-            with os.fdopen(fd, "wb") as tmp:
-                for chunk in chunks:
-                    tmp.write(chunk)
-                tmp.flush()
-                os.fsync(tmp.fileno())
-            if target.exists():
-                os.chmod(tmp_name, target.stat().st_mode & 0o777)
-            else:
-                os.chmod(tmp_name, 0o666 & ~_current_umask())
-            os.replace(tmp_name, target)
-        except BaseException:
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(tmp_name)
-            raise
 
 
 def _current_umask() -> int:

@@ -49,6 +49,16 @@ def write_bvh(
     memory is a few MB over the clip whatever its length (the whole text of a 100,000-frame
     clip was some 8 times its channel array in Python strings). `progress(rows, total)`, when
     given, is called after each chunk is written, with the rows written so far."""
+    atomic_write_chunks(path, bvh_file_chunks(clip, progress))
+
+
+def bvh_file_chunks(
+    clip: Clip, progress: Callable[[int, int], None] | None = None
+) -> Iterator[bytes]:
+    """The UTF-8 bytes of `clip`'s BVH file, the header then a chunk of rows at a time, for an
+    atomic write (`write_bvh`; an edit's output and report written together). The hierarchy is
+    checked here, before the first chunk is asked for. `progress(rows, total)` as `write_bvh`'s,
+    called once each chunk has been taken."""
     total = clip.n_frames
     step = _rows_per_chunk(clip.skeleton.n_channels)
     chunks = bvh_chunks(clip)  # checked before the file is opened
@@ -60,7 +70,7 @@ def write_bvh(
             if progress is not None:
                 progress(min(k * step, total), total)
 
-    atomic_write_chunks(path, encoded())
+    return encoded()
 
 
 def format_bvh(clip: Clip) -> str:

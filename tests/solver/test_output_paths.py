@@ -165,3 +165,63 @@ def test_batch_outputs_in_a_new_folder_need_no_checks(tmp_path: Path, inputs):
         (os.fspath(tmp_path / "new" / "clip.bvh"), os.fspath(tmp_path / "new" / "clip.report.json"))
     ]
     assert not (tmp_path / "new").exists()
+
+
+# ------------------------------------------------------------------------------ names and writes
+@pytest.mark.parametrize("command", ["apply", "convert", "batch"])
+def test_an_output_name_too_long_is_refused_up_front(tmp_path: Path, inputs, command: str):
+    clip, cset = inputs
+    long = tmp_path / ("q" * 300 + ".bvh")
+    args = {
+        "apply": ("apply", clip, cset, "-o", long),
+        "convert": ("convert", clip, "-o", long),
+        "batch": ("batch", cset, clip, "-o", tmp_path / ("q" * 300)),
+    }[command]
+    assert_refused_up_front(defmove(*args), "cannot write here: file name too long")
+
+
+def test_batch_refuses_two_reports_of_one_name_in_a_new_folder(tmp_path: Path, inputs):
+    # a.bvh and a.BVH have two outputs but one report name, a.report.json: refused whether
+    # the output folder exists yet or not (when it did not, one report was lost silently).
+    clip, cset = inputs
+    for folder, name in (("x", "a.bvh"), ("y", "a.BVH")):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / name).write_bytes(clip.read_bytes())
+    clips = [tmp_path / "x" / "a.bvh", tmp_path / "y" / "a.BVH"]
+    report = tmp_path / "new" / "a.report.json"
+    for out_dir in (tmp_path / "new", tmp_path / "existing"):
+        out_dir.mkdir(exist_ok=out_dir.name == "new")
+        out = defmove("batch", cset, *clips, "-o", out_dir, "--reports")
+        assert_refused_up_front(out, out_dir / "a.report.json", *clips)
+        if out_dir.name == "new":
+            assert not report.exists()
+            out_dir.rmdir()
+
+
+def test_an_apply_whose_report_cannot_be_written_keeps_the_old_output(tmp_path: Path, inputs):
+    # The report's folder disappears while the clip is solved (as a full disk or a read-only
+    # folder fail the report's write): the command fails naming the report, and the existing
+    # output is not replaced by the new clip (both are written, or neither).
+    import shutil
+
+    from solver.cli.pipeline import EditOptions, apply_set
+    from solver.sets.io import load_constraint_set
+
+    clip, cset = inputs
+    output = tmp_path / "out.bvh"
+    output.write_bytes(b"the user's earlier output")
+    report_folder = tmp_path / "reports"
+    report_folder.mkdir()
+    report = report_folder / "out.report.json"
+
+    def progress(phase: str, done: int, total: int) -> None:
+        if phase == "solving" and report_folder.exists():
+            shutil.rmtree(report_folder)
+
+    options = EditOptions(output=output, report=report, set_path=os.fspath(cset))
+    with pytest.raises(InputError) as caught:
+        apply_set(clip, load_constraint_set(cset), options, progress)
+    assert os.fspath(report) in str(caught.value)
+    assert "cannot write the file" in str(caught.value)
+    assert output.read_bytes() == b"the user's earlier output"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["clip.bvh", "out.bvh", "set.json"]
