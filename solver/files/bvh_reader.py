@@ -14,15 +14,16 @@ joint, name length, frames, frames × channels, frames × joints, the length of 
 and the range of every value. Numbers are ASCII (``[+-]?digits[.digits][e[+-]digits]``; Python's
 ``int``/``float`` would take other scripts' digits) and integers are bounded before conversion.
 
-The file is read as bytes. The hierarchy (small) is decoded as UTF-8, falling back to latin-1,
-and tokenized lazily; the MOTION rows (ASCII) are parsed in chunks of a few MB straight from the
-bytes: a character check, a vectorised count of values per row, then numpy's C number parser,
-into one preallocated (F, C) array. Time and memory stay linear in the file's size: the peak is
-about the file plus twice the channel array.
+The file is read as bytes. The hierarchy (small) is decoded as UTF-8, a byte outside a UTF-8
+character read as latin-1 (`_decode`), and tokenized lazily; the MOTION rows (ASCII) are parsed
+in chunks of a few MB straight from the bytes: a character check, a vectorised count of values
+per row, then numpy's C number parser, into one preallocated (F, C) array. Time and memory stay
+linear in the file's size: the peak is about the file plus twice the channel array.
 """
 
 from __future__ import annotations
 
+import codecs
 import io
 import logging
 import os
@@ -90,7 +91,7 @@ class MotionDecl:
 def read_bvh(
     path: str | os.PathLike[str], progress: Callable[[int, int], None] | None = None
 ) -> Clip:
-    """Read a BVH file (hierarchy decoded as UTF-8, falling back to latin-1). Never writes to it.
+    """Read a BVH file (hierarchy decoded as UTF-8, stray bytes as latin-1). Never writes to it.
 
     `progress(done, total)`, when given, hears the bytes of motion rows parsed so far after each
     chunk of them."""
@@ -214,10 +215,20 @@ def _check_written_hierarchy(skeleton: Skeleton, path: str | None, line: int) ->
 
 
 def _decode(data: bytes) -> str:
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError:
-        return data.decode("latin-1")
+    """The hierarchy's text: UTF-8, a byte that is not part of a UTF-8 character read as
+    latin-1 (old exporters wrote names in a legacy code page), so one legacy name does not
+    change how the file's other names read."""
+    return data.decode("utf-8", errors=_LATIN1_FALLBACK)
+
+
+def _latin1_fallback(exc: UnicodeError) -> tuple[str, int]:
+    if not isinstance(exc, UnicodeDecodeError):
+        raise exc
+    return exc.object[exc.start : exc.end].decode("latin-1"), exc.end
+
+
+_LATIN1_FALLBACK = "defmove-latin1-fallback"
+codecs.register_error(_LATIN1_FALLBACK, _latin1_fallback)
 
 
 def _line_of(data: bytes | str, index: int) -> int:

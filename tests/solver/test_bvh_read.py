@@ -146,6 +146,30 @@ def test_latin1_file_reads_like_its_utf8_twin():
     assert np.array_equal(a.channels, b.channels)
 
 
+def test_a_legacy_name_leaves_the_other_names_as_written(tmp_path: Path):
+    """One name in latin-1 (an old exporter's code page) and one in UTF-8 in the same file: each
+    reads as written (the whole hierarchy read as latin-1 turned the UTF-8 name into mojibake),
+    and both are written back in UTF-8."""
+    from solver.files.bvh import write_bvh
+
+    text = (
+        "HIERARCHY\nROOT Caf\xe9\n{\n\tOFFSET 0 0 0\n\tCHANNELS 3 Xrotation Yrotation Zrotation\n"
+        "\tJOINT \u0415\u043d\u0434\u043e\n\t{\n\t\tOFFSET 0 1 0\n"
+        "\t\tCHANNELS 3 Xrotation Yrotation Zrotation\n"
+        "\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0 1 0\n\t\t}\n\t}\n}\n"
+        "MOTION\nFrames: 1\nFrame Time: 0.01\n0 0 0 0 0 0\n"
+    )
+    legacy, utf8 = text.split("\tJOINT")
+    path = tmp_path / "mixed.bvh"
+    path.write_bytes(legacy.encode("latin-1") + ("\tJOINT" + utf8).encode("utf-8"))
+    clip = read_bvh(path)
+    assert clip.skeleton.names == ("Caf\xe9", "\u0415\u043d\u0434\u043e")
+    out = tmp_path / "out.bvh"
+    write_bvh(clip, out)
+    written = out.read_bytes()
+    assert "ROOT Caf\xe9".encode() in written and "\u0415\u043d\u0434\u043e".encode() in written
+
+
 def test_error_lines_count_crlf_cr_and_lf_alike():
     text = (TEST_DATA / "quirks.bvh").read_bytes().decode("utf-8")
     bad = text[: text.rindex("10")] + "1O"  # letter O in the last value of the last row
