@@ -7,6 +7,7 @@ failure leaves no partial output and never touches an existing one.
 from __future__ import annotations
 
 import os
+import stat
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -73,6 +74,12 @@ def check_output_paths(
         target = Path(name)
         if _is_dir(target, name):
             raise InputError("is a folder: an output must be a file", name)
+        if _is_special(target):
+            raise InputError(
+                "is not a regular file (a device, a pipe or a socket): an output is written as "
+                "a new file",
+                name,
+            )
         folder = target.parent
         if not _is_dir(folder, name):
             what = "is not a folder" if _exists(folder, name) else "does not exist"
@@ -99,6 +106,15 @@ def _is_dir(path: Path, name: str) -> bool:
         return path.is_dir()
     except OSError as exc:
         raise InputError(f"cannot write here: {_reason(exc)}", name) from None
+
+
+def _is_special(path: Path) -> bool:
+    """`path` (through symlinks) exists and is neither a file nor a folder."""
+    try:
+        mode = os.stat(path).st_mode
+    except (OSError, ValueError):
+        return False
+    return not (stat.S_ISREG(mode) or stat.S_ISDIR(mode))
 
 
 def _exists(path: Path, name: str) -> bool:

@@ -17,7 +17,8 @@ target is the old file or the new complete one at every moment.
 step that runs out of space or finds a folder read-only), and only then are they named, so a
 failure to write any of them leaves every existing output as it was (an edited clip and its
 report). A temporary name is the target's name, cut to fit the system's limit on a name's
-length, with a random part: a target whose name is near the limit can still be replaced.
+length, with a random part: a target whose name is near the limit can still be replaced. A
+target that is a symlink is written through: the file it points to is replaced, the link kept.
 """
 
 from __future__ import annotations
@@ -101,7 +102,8 @@ def atomic_write_files(writes: Sequence[tuple[str | os.PathLike[str], Iterable[b
     with contextlib.ExitStack() as named_deferral:
         try:
             for path, chunks in writes:
-                staged.append(_stage(Path(path), chunks, named_deferral))
+                target = Path(os.path.realpath(path))  # through a symlink: the link stays
+                staged.append(_stage(target, chunks, named_deferral))
             with signals_deferred():
                 for item in staged:
                     item.publish()

@@ -76,3 +76,13 @@ def test_a_temporary_prefix_is_cut_at_a_character():
     encoded = prefix.encode("utf-8")
     assert len(encoded) + 12 <= atomic.NAME_MAX
     assert prefix.startswith(".é") and prefix.endswith(".") and "\udcc3" not in prefix
+
+
+def test_a_symlink_is_written_through(tmp_path: Path, way):
+    real = tmp_path / "real.bvh"
+    real.write_bytes(b"old")
+    link = tmp_path / "link.bvh"
+    link.symlink_to(real.name)
+    atomic.atomic_write_bytes(link, b"new")
+    assert link.is_symlink() and real.read_bytes() == b"new"
+    assert leftovers(tmp_path) == []

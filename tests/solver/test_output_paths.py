@@ -225,3 +225,11 @@ def test_an_apply_whose_report_cannot_be_written_keeps_the_old_output(tmp_path: 
     assert "cannot write the file" in str(caught.value)
     assert output.read_bytes() == b"the user's earlier output"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["clip.bvh", "out.bvh", "set.json"]
+
+
+def test_a_pipe_as_the_output_is_refused_up_front(tmp_path: Path, inputs):
+    clip, _ = inputs
+    fifo = tmp_path / "out.bvh"
+    os.mkfifo(fifo)
+    assert_refused_up_front(defmove("convert", clip, "-o", fifo), fifo, "not a regular file")
+    assert fifo.exists() and not fifo.is_file()
