@@ -172,6 +172,25 @@ _EXT = ".bvh, .glb (binary glTF) or .gltf (glTF JSON, buffer embedded); glTF is 
 _PLANT_HELP = "detect the clip's foot contacts and plant them at priority 1, above the set"
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, its errors one line as every other error of the command (argparse
+    prints the usage block first), exit status 2."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _at_least_one(text: str) -> int:
+    """An argument that counts something there must be one of at least (argparse's type)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
 def _clip_options(p: argparse.ArgumentParser, *unit_flags: str) -> None:
     """--clip-units (and its older spellings) and --up, as the contract shares them."""
     p.add_argument(
@@ -191,7 +210,7 @@ log = logging.getLogger("defmove")
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="defmove",
         description="DefMove batch tools: inspect clips, apply constraint sets by prioritized IK.",
     )
@@ -225,7 +244,9 @@ def _parser() -> argparse.ArgumentParser:
     batch.add_argument("set", metavar="SET.json")
     batch.add_argument("clips", nargs="+", metavar="CLIP.bvh")
     batch.add_argument("-o", "--output-dir", required=True, metavar="OUTDIR")
-    batch.add_argument("--jobs", "-j", type=int, default=None, help="parallel processes")
+    batch.add_argument(
+        "--jobs", "-j", type=_at_least_one, default=None, help="parallel processes (default: cores)"
+    )
     _clip_options(batch, "--clip-units")
     batch.add_argument("--reports", action="store_true", help="also write OUTDIR/NAME.report.json")
     batch.add_argument(

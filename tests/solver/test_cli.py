@@ -157,3 +157,23 @@ def test_batch_output_equals_apply(tmp_path: Path):
     out = defmove("batch", DEMO_SET, clip, "-o", tmp_path / "b")
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "a.bvh").read_text() == (tmp_path / "b" / clip.name).read_text()
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (("frob",), "invalid choice: 'frob'"),
+        (("apply", "clip.bvh"), "the following arguments are required"),
+        (
+            ("batch", "set.json", "clip.bvh", "-o", "out", "--jobs", "0"),
+            "must be at least 1, got 0",
+        ),
+        (("batch", "set.json", "clip.bvh", "-o", "out", "-j", "-3"), "must be at least 1, got -3"),
+        (("batch", "set.json", "clip.bvh", "-o", "out", "-j", "two"), "not a whole number: 'two'"),
+    ],
+)
+def test_a_bad_command_line_is_one_line_and_exit_2(args: tuple[str, ...], needle: str):
+    out = defmove(*args)
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0] and "--help)" in lines[0], out.stderr
