@@ -17,11 +17,20 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from PySide6.QtCore import QObject, QStandardPaths, QTimer, QUrl
-from PySide6.QtWidgets import QFileDialog, QMenu, QMessageBox
+from PySide6.QtWidgets import (
+    QAbstractSpinBox,
+    QApplication,
+    QFileDialog,
+    QLineEdit,
+    QMenu,
+    QMessageBox,
+)
 
 from defmove_gui import autosave
 from defmove_gui.commands import SetEdit
 from defmove_gui.settings import Orientation
+from defmove_resources import resource_path
+from solver.cli.pipeline import check_output_paths
 from solver.clip import Clip
 from solver.errors import InputError
 from solver.files.bvh import read_bvh
@@ -217,12 +226,15 @@ class FileActions(QObject):
 
     # ------------------------------------------------------------------ saving and export
     def save_set(self) -> bool:
-        if self.doc.set_path is None:
-            return self.save_set_as()
+        commit_typed_field()
+        if self.doc.set_path is None or is_bundled(self.doc.set_path):
+            return self.save_set_as()  # the demo's set is the install's: saved as a new file
         return self.save_set_to(self.doc.set_path)
 
     def save_set_to(self, path: str | os.PathLike[str]) -> bool:
+        commit_typed_field()
         try:
+            check_output_paths([self.doc.clip_path], [path])  # never over the open clip
             save_constraint_set(self.doc.cset, path)
         except (InputError, OSError) as exc:
             self.w.show_error("Cannot save the constraint set", describe(exc))
@@ -258,8 +270,15 @@ class FileActions(QObject):
         return str(Path(where) / f"{base}{suffix}")
 
     def export_clip(self, path: str | os.PathLike[str]) -> None:
-        """Write the edited clip to `path` (atomically), once every changed frame is solved."""
+        """Write the edited clip to `path` (atomically), once every changed frame is solved.
+        Never over the open clip or set (the inputs the edit refers to)."""
         if self.doc.clip is None:
+            return
+        commit_typed_field()
+        try:
+            check_output_paths([self.doc.clip_path, self.doc.set_path], [path])
+        except InputError as exc:
+            self.w.show_error("Cannot export the clip", describe(exc))
             return
         solver = self.w.solver
         if solver.busy or self.doc.pending.any():
@@ -457,3 +476,20 @@ def documents_folder() -> str:
 
 def folder(path: str | None) -> str:
     return str(Path(path).parent) if path else str(Path.home())
+
+
+def commit_typed_field() -> None:
+    """Commit what the animator typed into the focused field but has not entered yet: the
+    fields commit when they lose focus (editingFinished), which a save, an export or the unsaved
+    check would otherwise come before."""
+    field = QApplication.focusWidget()
+    if field is not None and isinstance(field.parentWidget(), QAbstractSpinBox):
+        field = field.parentWidget()  # a spin box's own line edit: the box commits
+    if isinstance(field, (QLineEdit, QAbstractSpinBox)):
+        field.clearFocus()
+
+
+def is_bundled(path: str | os.PathLike[str]) -> bool:
+    """`path` is one of the installed package's resource files (the demo's set)."""
+    bundle = Path(os.path.realpath(resource_path("")))
+    return Path(os.path.realpath(path)).is_relative_to(bundle)

@@ -243,3 +243,59 @@ def test_unsaved_edits_are_autosaved_and_offered_back(
     second.menus.redo_action.trigger()
     assert second.files.save_set()
     assert autosave.read_autosave(settings.autosave_dir(), str(clip_path)) is None
+
+
+# ------------------------------------------------------------------ nothing lost (a review's finds)
+def test_export_over_the_open_clip_or_set_is_refused(window, clip_path, set_path):
+    w = window
+    before = clip_path.read_bytes(), set_path.read_bytes()
+    for target in (clip_path, set_path):
+        w.files.export_clip(target)
+        title, message = w.errors_shown[-1]
+        assert title == "Cannot export the clip" and "would overwrite the input" in message
+    assert not w.files.save_set_to(clip_path)  # a set saved over the clip it edits
+    assert "would overwrite the input" in w.errors_shown[-1][1]
+    assert (clip_path.read_bytes(), set_path.read_bytes()) == before
+
+
+def test_saving_the_bundled_demo_asks_for_a_new_file(make_window, monkeypatch):
+    from PySide6.QtWidgets import QFileDialog
+
+    from defmove_resources import resource_path
+
+    w = make_window()
+    demo_set = resource_path("demo_constraints.json")
+    before = demo_set.read_bytes()
+    assert w.files.load(resource_path("demo_dance.bvh"), demo_set), w.errors_shown
+    asked = []
+    monkeypatch.setattr(QFileDialog, "getSaveFileName", lambda *a, **k: asked.append(a) or ("", ""))
+    w.actions.set_priority(1, 1)
+    assert not w.files.save_set()  # the Save As dialog, cancelled
+    assert len(asked) == 1 and demo_set.read_bytes() == before
+
+
+def _type_into(qtbot, w, field, text: str) -> None:
+    from PySide6.QtCore import Qt
+    from PySide6.QtTest import QTest
+    from PySide6.QtWidgets import QApplication
+
+    w.activateWindow()
+    qtbot.waitUntil(w.isActiveWindow, timeout=3000)
+    field.setFocus(Qt.FocusReason.MouseFocusReason)
+    inner = field.lineEdit() if hasattr(field, "lineEdit") else field
+    qtbot.waitUntil(lambda: QApplication.focusWidget() in (field, inner), timeout=3000)
+    inner.selectAll()
+    QTest.keyClicks(inner, text)
+
+
+def test_a_typed_name_not_yet_entered_is_in_what_ctrl_s_saves(window, qtbot, set_path):
+    from PySide6.QtCore import Qt
+    from PySide6.QtTest import QTest
+
+    w = window
+    w.doc.select(constraint=0, goal=0)
+    field = w.panel.constraint.name_edit
+    _type_into(qtbot, w, field, "left hand")
+    QTest.keyClick(field, Qt.Key.Key_S, Qt.KeyboardModifier.ControlModifier)
+    assert load_constraint_set(set_path).constraints[0].name == "left hand"
+    assert "*" not in w.windowTitle()
