@@ -102,8 +102,12 @@ def check_output_paths(
 def _is_dir(path: Path, name: str) -> bool:
     """`path.is_dir()`, an OS refusal of the path itself (a name too long) an `InputError`
     naming the output `name`."""
+    return _asked(path.is_dir, name)
+
+
+def _asked(question: Callable[[], bool], name: str) -> bool:
     try:
-        return path.is_dir()
+        return question()
     except OSError as exc:
         raise InputError(f"cannot write here: {_reason(exc)}", name) from None
 
@@ -119,10 +123,7 @@ def _is_special(path: Path) -> bool:
 
 def _exists(path: Path, name: str) -> bool:
     """`path.exists()`, as `_is_dir`."""
-    try:
-        return path.exists()
-    except OSError as exc:
-        raise InputError(f"cannot write here: {_reason(exc)}", name) from None
+    return _asked(path.exists, name)
 
 
 def _reason(exc: OSError) -> str:
