@@ -35,61 +35,68 @@ from .layout_kernels import fk_plan_arrays
 
 @dataclass(frozen=True)
 class SolverSettings:
-    """Iteration parameters; lengths are fractions of the skeleton size.
+    """Iteration parameters. Lengths are fractions of the skeleton size, angles radians; each
+    field's comment says what it sets (docs/solver.md says why)."""
 
-    `error_clamp` longest error a constraint may ask for in one iteration; `tolerance` error
-    below which a constraint is met; `variation_tolerance` error change below which a frame has
-    stopped progressing; `max_iterations` the cap; `rank_tolerance` relative rank threshold of
-    projectors and inverses; `damping_epsilon` / `damping_max` ε and λ_max of the damping;
-    `preservation_gain` α of joint-angle preservation; `max_limit_loops` bound of the clamping
-    loop; `max_step` / `max_preservation_step` largest change of one unknown (radians; root
-    translation: fraction of the size) per level and iteration; `preservation_tolerance`
-    preservation step (radians) below which preservation counts as converged;
-    `polish_iterations` the final steps of a stalled frame; `translation_scale` the root
-    translation (fraction of the size) that weighs like one radian; `smoothing_seconds` σ of
-    the low-pass of the first pass's edit that the final pass preserves (0: one pass);
-    `error_damping` the Levenberg-Marquardt factor a level's damping starts at when its error
-    grows (solver.ik.kernels); `angle_length` the length (fraction of the size) that one radian
-    of an orientation or aim error weighs like: the rows of angle tasks are angles times it,
-    so that tolerances, clamping and a level's compromise between a point and an angle are in
-    one unit (0.1: a hand's length on a human figure); `preservation_hold` the share of a
-    frame's normal preservation offset (the part of target - theta in the span of the task rows,
-    which no preservation step can reduce) that the next frame of the run subtracts from its own
-    preservation error (1: all of it; 0: none, the solve as before 2026-12-24; see
-    docs/solver.md); `hold_blend` the share of the offset just measured in the one carried on,
-    the rest being the offset carried so far (1: the frame before's alone): where an unmet
-    level's rows let preservation through, the pose follows the held offset and a whole hold
-    oscillates with period 2; `follow_target` how much of the smoothed target's motion the final
-    pass's continuation follows: a frame starts from its target plus what the frame before added
-    to its own target (1), or from its original pose plus the frame before's edit (0: the solve
-    as before 2026-12-24 22:00; see docs/solver.md); `pop_pull` how strongly, in the final pass,
-    the levels are pulled towards the low-passed first-pass edit where the first pass pops
-    (breaks the smoothness rule beyond the original's own jerk): the pull on a level is pop_pull
-    × its squared first-pass error on the frame (a level the first pass met is not pulled), and
-    fades along the directions that can fix that error, so an unmet level's optimum gives way
-    only where it jumps between branches (0: every level at its own optimum; docs/solver.md).
-    """
-
+    #: The cap on iterations of one frame.
     max_iterations: int = 40
+    #: The longest error a constraint may ask for in one iteration.
     error_clamp: float = 0.2
+    #: The error below which a constraint is met.
     tolerance: float = 1e-6
+    #: The error change below which a frame has stopped progressing.
     variation_tolerance: float = 1e-6
+    #: The relative rank threshold of the projectors and the inverses.
     rank_tolerance: float = 1e-6
+    #: ε of the damping (Maciejewski–Klein): the smallest singular value below which a level is
+    #: damped.
     damping_epsilon: float = 0.01
+    #: λ_max of the damping, reached as the smallest singular value goes to 0.
     damping_max: float = 0.04
+    #: α of joint-angle preservation.
     preservation_gain: float = 0.5
+    #: The bound of the joint-limit clamping loop.
     max_limit_loops: int = 8
+    #: The largest change of one unknown per level and iteration (root translation: a fraction
+    #: of the size).
     max_step: float = 0.4
+    #: The same bound for the preservation step.
     max_preservation_step: float = 0.2
+    #: The preservation step below which preservation counts as converged.
     preservation_tolerance: float = 1e-3
+    #: The final steps of a frame that stalled.
     polish_iterations: int = 6
+    #: The root translation (a fraction of the size) that weighs like one radian.
     translation_scale: float = 0.02
+    #: σ, in seconds, of the low-pass of the first pass's edit that the final pass preserves
+    #: (0: one pass).
     smoothing_seconds: float = 0.05
+    #: The Levenberg-Marquardt factor a level's damping starts at when its error grows
+    #: (solver.ik.kernels).
     error_damping: float = 0.5
+    #: The length that one radian of an orientation or aim error weighs like. The rows of angle
+    #: tasks are angles times it, so that tolerances, clamping and a level's compromise between
+    #: a point and an angle are in one unit (0.1: a hand's length on a human figure).
     angle_length: float = 0.1
+    #: The share of a frame's normal preservation offset (the part of target - theta in the
+    #: span of the task rows, which no preservation step can reduce) that the next frame of the
+    #: run subtracts from its own preservation error (1: all of it; 0: none).
     preservation_hold: float = 1.0
+    #: The share of the offset just measured in the one carried on, the rest being the offset
+    #: carried so far (1: the frame before's alone). Where an unmet level's rows let
+    #: preservation through, the pose follows the held offset, and a whole hold oscillates with
+    #: period 2; in (0, 1].
     hold_blend: float = 0.8
+    #: How much of the smoothed target's motion the final pass's continuation follows: a frame
+    #: starts from its target plus what the frame before added to its own target (1), or from
+    #: its original pose plus the frame before's edit (0).
     follow_target: float = 1.0
+    #: How strongly the final pass pulls the levels towards the low-passed first-pass edit where
+    #: the first pass pops (breaks the smoothness rule beyond the original's own jerk). The pull
+    #: on a level is pop_pull × its squared first-pass error on the frame (a level the first
+    #: pass met is not pulled), and it fades along the directions that can fix that error, so
+    #: an unmet level's optimum gives way only where it jumps between branches (0: every level
+    #: at its own optimum).
     pop_pull: float = 30.0
 
     def __post_init__(self) -> None:
