@@ -94,16 +94,16 @@ def atomic_write_files(writes: Sequence[tuple[str | os.PathLike[str], Iterable[b
     """Write each (path, chunks) of `writes` as `atomic_write_chunks` does, all or none: every
     file is complete and flushed before the first is named. A failure while writing any of them
     (no space, a read-only folder, an exception from its chunks) leaves every target as it was;
-    an `OSError` then names the target it was writing (`filename`). Only a failure of the naming
-    itself (a rename in a folder just written to) could leave the targets named before it."""
+    an `OSError` then names the path it was writing as given (`filename`: a symlink's own name,
+    not the file it resolves to). Only a failure of the naming itself (a rename in a folder just
+    written to) could leave the targets named before it."""
     staged: list[_Staged] = []
     # A named temporary file is written with the signals deferred until it is renamed or
     # removed: a signal's default action (SIGTERM) would otherwise leave its name behind.
     with contextlib.ExitStack() as named_deferral:
         try:
             for path, chunks in writes:
-                target = Path(os.path.realpath(path))  # through a symlink: the link stays
-                staged.append(_stage(target, chunks, named_deferral))
+                staged.append(_stage(path, chunks, named_deferral))
             with signals_deferred():
                 for item in staged:
                     item.publish()
@@ -114,12 +114,21 @@ def atomic_write_files(writes: Sequence[tuple[str | os.PathLike[str], Iterable[b
 
 class _Staged:
     """A complete, flushed file waiting for its target's name: unnamed (`fd`) or under a
-    temporary name in the target's folder (`temporary`)."""
+    temporary name in the target's folder (`temporary`). `given` is the path as the caller
+    spelt it (a symlink's own name), the one an error names."""
 
-    def __init__(self, target: Path, fd: int | None = None, temporary: str | None = None):
-        self.target, self.fd, self.temporary = target, fd, temporary
+    def __init__(
+        self, target: Path, given: str, fd: int | None = None, temporary: str | None = None
+    ):
+        self.target, self.given, self.fd, self.temporary = target, given, fd, temporary
 
     def publish(self) -> None:
+        try:
+            self._name_it()
+        except OSError as exc:
+            raise _naming(exc, self.given) from exc
+
+    def _name_it(self) -> None:
         if self.fd is not None:
             dir_fd = os.open(self.target.parent, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
             try:
@@ -141,16 +150,26 @@ class _Staged:
             self.temporary = None
 
 
-def _stage(target: Path, chunks: Iterable[bytes], named_deferral: contextlib.ExitStack) -> _Staged:
-    """Write `chunks` into a new file beside `target`, flushed, the target's mode given; a named
-    one with the signals deferred on `named_deferral` (left deferred until the caller is done)."""
+def _naming(exc: OSError, given: str) -> OSError:
+    """`exc` naming `given`: the user typed a symlink's name, not the file it resolves to."""
+    return OSError(exc.errno, exc.strerror, given)
+
+
+def _stage(
+    path: str | os.PathLike[str], chunks: Iterable[bytes], named_deferral: contextlib.ExitStack
+) -> _Staged:
+    """Write `chunks` into a new file beside `path`'s target, flushed, the target's mode given;
+    a named one with the signals deferred on `named_deferral` (left deferred until the caller
+    is done). An `OSError` names `path` as given."""
+    given = os.fspath(path)
+    target = Path(os.path.realpath(given))  # through a symlink: the link stays
     folder = target.parent
     try:
         fd = _open_unnamed(folder)
         if fd is None:
             named_deferral.enter_context(signals_deferred())
-            return _stage_named(target, folder, chunks)
-        staged = _Staged(target, fd=fd)
+            return _stage_named(target, given, folder, chunks)
+        staged = _Staged(target, given, fd=fd)
         try:
             for chunk in chunks:
                 _write_all(fd, chunk)
@@ -162,14 +181,14 @@ def _stage(target: Path, chunks: Iterable[bytes], named_deferral: contextlib.Exi
             raise
         return staged
     except OSError as exc:
-        raise OSError(exc.errno, exc.strerror, os.fspath(target)) from exc
+        raise _naming(exc, given) from exc
 
 
-def _stage_named(target: Path, folder: Path, chunks: Iterable[bytes]) -> _Staged:
+def _stage_named(target: Path, given: str, folder: Path, chunks: Iterable[bytes]) -> _Staged:
     """`_stage` under a temporary name (the caller has deferred the signals)."""
     prefix = _temporary_prefix(target.name, len(".tmp") + 8)  # mkstemp adds 8 characters
     fd, tmp_name = tempfile.mkstemp(prefix=prefix, suffix=".tmp", dir=folder)
-    staged = _Staged(target, temporary=tmp_name)
+    staged = _Staged(target, given, temporary=tmp_name)
     try:
         with os.fdopen(fd, "wb") as tmp:
             for chunk in chunks:

@@ -86,3 +86,41 @@ def test_a_symlink_is_written_through(tmp_path: Path, way):
     atomic.atomic_write_bytes(link, b"new")
     assert link.is_symlink() and real.read_bytes() == b"new"
     assert leftovers(tmp_path) == []
+
+
+def test_an_error_through_a_symlink_names_the_link(tmp_path: Path, way, monkeypatch):
+    # The user typed the link's name: an error while writing must say that name, not the
+    # target the link resolves to (which the user may never have seen).
+    real = tmp_path / "elsewhere" / "real.bvh"
+    real.parent.mkdir()
+    real.write_bytes(b"old")
+    link = tmp_path / "link.bvh"
+    link.symlink_to(real)
+
+    def no_space(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(atomic, "_write_all", no_space)
+    monkeypatch.setattr(atomic.os, "fsync", no_space)  # the named way fails at its flush
+    with pytest.raises(OSError) as caught:
+        atomic.atomic_write_bytes(link, b"new")
+    assert caught.value.filename == str(link)
+    assert link.is_symlink() and real.read_bytes() == b"old"
+    assert leftovers(real.parent) == [] and leftovers(tmp_path) == []
+
+
+def test_a_failed_rename_through_a_symlink_names_the_link(tmp_path: Path, way, monkeypatch):
+    real = tmp_path / "elsewhere" / "real.bvh"
+    real.parent.mkdir()
+    real.write_bytes(b"old")
+    link = tmp_path / "link.bvh"
+    link.symlink_to(real)
+
+    def refused(src, dst, **kwargs):
+        raise PermissionError(13, "Permission denied", dst)
+
+    monkeypatch.setattr(atomic.os, "replace", refused)
+    with pytest.raises(OSError) as caught:
+        atomic.atomic_write_bytes(link, b"new")
+    assert caught.value.filename == str(link)
+    assert real.read_bytes() == b"old"
