@@ -109,10 +109,21 @@ def load_constraint_set(path: str | os.PathLike[str]) -> ConstraintSet:
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
+        line, column = _line_and_column(data, exc.start)
         raise ConstraintSetError(
-            f"not UTF-8 text (byte {exc.start}: {data[exc.start : exc.start + 1]!r})", name
+            f"not UTF-8 text at line {line}, column {column} "
+            f"(byte {exc.start}: {data[exc.start : exc.start + 1]!r})",
+            name,
         ) from None
     return parse_constraint_set(text, name)
+
+
+def _line_and_column(data: bytes, start: int) -> tuple[int, int]:
+    """Line and column (1-based, in characters as an editor counts them) of byte `start`,
+    every byte before it being valid UTF-8 (the decoder stopped at the first bad one)."""
+    line_start = data.rfind(b"\n", 0, start) + 1
+    before = data[line_start:start].decode("utf-8-sig" if line_start == 0 else "utf-8")
+    return data.count(b"\n", 0, start) + 1, len(before) + 1
 
 
 def validate_document(doc: Any, path: str | None = None) -> None:

@@ -213,6 +213,17 @@ def test_not_an_object_and_not_utf8(tmp_path):
     assert info.value.path == str(tmp_path / "missing.json")
 
 
+def test_a_byte_outside_utf8_is_named_by_line_and_column(tmp_path):
+    # The rule for bad input: the message names the line; a byte offset into a pretty-printed
+    # set of thousands of lines leaves the user counting.
+    bad = tmp_path / "latin1.json"
+    bad.write_bytes(b'{\n  "format": "defmove.constraints",\n  "name": "caf\xe9"\n}\n')
+    with pytest.raises(ConstraintSetError) as info:
+        load_constraint_set(bad)
+    assert info.value.path == str(bad)
+    assert "line 3, column 15" in str(info.value) and "not UTF-8" in str(info.value)
+
+
 def test_utf8_bom_is_tolerated(tmp_path):
     path = tmp_path / "bom.json"
     path.write_bytes(b"\xef\xbb\xbf" + (SETS / "valid_minimal.json").read_bytes())
