@@ -344,6 +344,7 @@ class FileActions(QObject):
 
     def maybe_save(self, doing: str) -> bool:
         """True when it is fine to go on (nothing unsaved, saved, or discarded)."""
+        commit_typed_field()  # a value typed but not entered yet is unsaved work too
         if not self.w.dirty:
             return True
         answer = self.ask_unsaved(doing)

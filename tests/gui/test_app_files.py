@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 from PySide6.QtWidgets import QMessageBox
 
 from solver.files.bvh import format_bvh, read_bvh
@@ -299,3 +300,21 @@ def test_a_typed_name_not_yet_entered_is_in_what_ctrl_s_saves(window, qtbot, set
     QTest.keyClick(field, Qt.Key.Key_S, Qt.KeyboardModifier.ControlModifier)
     assert load_constraint_set(set_path).constraints[0].name == "left hand"
     assert "*" not in w.windowTitle()
+
+
+@pytest.mark.parametrize(("field", "text"), [("name_edit", "left hand"), ("priority_spin", "5")])
+def test_closing_with_a_typed_value_not_yet_entered_asks_first(
+    window, qtbot, monkeypatch, field, text
+):
+    w = window
+    w.doc.select(constraint=0, goal=0)
+    _type_into(qtbot, w, getattr(w.panel.constraint, field), text)
+    asked: list[str] = []
+    monkeypatch.setattr(w.files, "ask_unsaved", answers(asked, Button.Cancel))
+    assert not w.close() and w.isVisible()
+    assert asked == ["closing"]
+    first = w.doc.cset.constraints[0]
+    assert (first.name, first.priority) == (
+        ("left hand", 1) if field == "name_edit" else ("right elbow", 5)
+    )
+    assert w.dirty
