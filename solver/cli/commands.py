@@ -105,9 +105,9 @@ def run_apply(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------------- validate
 def run_validate(args: argparse.Namespace) -> int:
-    from solver.sets.io import load_constraint_set
+    from solver.cli.pipeline import load_set
 
-    cset = load_constraint_set(args.set)
+    cset = load_set(args.set)
     levels = sorted({c.priority for c in cset.constraints})
     where = ""
     if args.clip:
@@ -373,14 +373,14 @@ def run_batch(args: argparse.Namespace) -> int:
 
 
 def _prepare_and_run(args, clips, outputs, bar, results) -> None:
-    from solver.sets.io import load_constraint_set
+    from solver.cli.pipeline import load_set
 
     on_cluster = bool(getattr(args, "cluster", None) or getattr(args, "scheduler", None))
     if on_cluster:  # batch on Dask: solver/cli/cluster.py
         from solver.cli.cluster import check_options
 
         check_options(args)  # e.g. no Dask: refused (exit 2) before anything is read
-    load_constraint_set(args.set)  # a bad set is refused before any clip is touched
+    load_set(args.set)  # a bad set is refused (a misspelt field warned of) before any clip
     from solver.contacts.cli import plant_options
 
     args.plant_options = plant_options(args) or False  # and bad thresholds

@@ -6,6 +6,7 @@ failure leaves no partial output and never touches an existing one.
 
 from __future__ import annotations
 
+import logging
 import os
 import stat
 from collections.abc import Callable, Iterable, Sequence
@@ -411,12 +412,24 @@ def _solve(clip, clip_name: str, cset: ConstraintSet, options: EditOptions, prog
     return result, report_text, summary
 
 
+def load_set(set_path: str | Path):
+    """`load_constraint_set`, warning (stderr) about each field that looks like a misspelt known
+    one: kept and ignored, it would silently leave the setting meant at its default."""
+    from solver.sets.io import load_constraint_set, misspelt_fields
+
+    cset = load_constraint_set(set_path)
+    for where, known in misspelt_fields(cset):
+        logging.getLogger("defmove").warning(
+            "%s: %s: unknown field, ignored (did you mean %r?)", set_path, where, known
+        )
+    return cset
+
+
 def apply_files(
     clip_path: str | Path, options: EditOptions, progress: Progress | None = None
 ) -> ApplySummary:
     """`defmove apply`: `apply_set` with the set read from the file `options.set_path`."""
     from solver.files.formats import output_format
-    from solver.sets.io import load_constraint_set
 
     set_path = options.set_path
     if set_path is None:
@@ -424,7 +437,7 @@ def apply_files(
     # before anything is read
     check_output_paths([clip_path, set_path], [options.output, options.report])
     output_format(options.output)
-    return apply_set(clip_path, load_constraint_set(set_path), options, progress)
+    return apply_set(clip_path, load_set(set_path), options, progress)
 
 
 def _output_units(clip, output, clip_units: str | None, up: str | None):

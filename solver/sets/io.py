@@ -30,6 +30,7 @@ else 2, so tools that read only version 1 keep reading what they can.
 from __future__ import annotations
 
 import copy
+import difflib
 import json
 import os
 from collections.abc import Iterable, Mapping, Sequence
@@ -76,6 +77,7 @@ __all__ = [
     "dump_constraint_set",
     "json_path",
     "load_constraint_set",
+    "misspelt_fields",
     "parse_constraint_set",
     "parse_json",
     "required_version",
@@ -215,6 +217,30 @@ def unknown_fields(cset: ConstraintSet) -> tuple[str, ...]:
         for j, g in enumerate(c.goals):
             out += [json_path(["constraints", i, "goals", j, k]) for k in g.extra]
     return tuple(out)
+
+
+def misspelt_fields(cset: ConstraintSet) -> tuple[tuple[str, str], ...]:
+    """(JSON path, the known field it looks like) for each unknown field that is probably a
+    misspelt known one of the same object (``hold_when_inactve``): such a field is kept and
+    ignored, so the setting the user meant silently takes its default."""
+    out = [(json_path([k]), m) for k, m in _near_misses(cset.extra, SET_FIELDS)]
+    for i, c in enumerate(cset.constraints):
+        base: list[str | int] = ["constraints", i]
+        out += [(json_path([*base, k]), m) for k, m in _near_misses(c.extra, CONSTRAINT_FIELDS)]
+        for j, g in enumerate(c.goals):
+            near = _near_misses(g.extra, GOAL_FIELDS)
+            out += [(json_path([*base, "goals", j, k]), m) for k, m in near]
+    return tuple(out)
+
+
+def _near_misses(extra: Mapping[str, Any], known: Sequence[str]) -> list[tuple[str, str]]:
+    # 0.75: one or two letters wrong, missing or swapped in a field name of 5 to 20 letters.
+    out = []
+    for key in extra:
+        match = difflib.get_close_matches(key.lower(), known, n=1, cutoff=0.75)
+        if match:
+            out.append((key, match[0]))
+    return out
 
 
 # ----------------------------------------------------------------------------- model -> document

@@ -137,6 +137,31 @@ def test_validate_good_and_bad(tmp_path: Path):
     assert_clean_failure(defmove("validate", bad), 2, str(bad))
 
 
+def test_a_misspelt_field_is_warned_about_once(tmp_path: Path):
+    # An unknown field is kept and ignored (the format may grow), so a misspelt
+    # "hold_when_inactve" silently leaves the hold on: every command that reads the set says so.
+    doc = json.loads(DEMO_SET.read_text(encoding="utf-8"))
+    doc["constraints"][2]["hold_when_inactve"] = False
+    doc["constraints"][2]["goals"][0]["timimg"] = [0, 0, 1, 1]
+    doc["x_editor"] = {"view": 1}  # a tool's own field: not a misspelling, no warning
+    typo = tmp_path / "typo.json"
+    typo.write_text(json.dumps(doc), encoding="utf-8")
+    runs = {
+        "validate": defmove("validate", typo),
+        "apply": defmove("apply", DEMO_CLIP, typo, "-o", tmp_path / "a.bvh"),
+        "batch": defmove("batch", typo, DEMO_CLIP, "-o", tmp_path / "out", "--jobs", "1"),
+    }
+    for command, out in runs.items():
+        assert out.returncode == 0, (command, out.stderr)
+        lines = [line for line in out.stderr.splitlines() if "unknown field" in line]
+        assert lines == [
+            f"defmove: {typo}: constraints[2].hold_when_inactve: unknown field, ignored "
+            "(did you mean 'hold_when_inactive'?)",
+            f"defmove: {typo}: constraints[2].goals[0].timimg: unknown field, ignored "
+            "(did you mean 'timing'?)",
+        ], (command, out.stderr)
+
+
 def test_batch_keeps_going_when_one_clip_fails(tmp_path: Path):
     broken = tmp_path / "broken.bvh"
     good = (SHARED_BVH / "simple_2joints.bvh").read_text().splitlines()
