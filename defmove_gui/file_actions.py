@@ -3,8 +3,8 @@ the autosave that is offered back after a crash.
 
 A bad file never changes the open document: everything is read and bound first, and only a
 file that fits is handed to `Document`. Messages go through the window's `show_error` and its
-status bar; the questions (`ask_unsaved`, `ask_restore`) are methods here so tests can answer
-them without a modal dialog.
+status bar; the questions (`ask_unsaved`, `ask_restore`, `ask_replace`) are methods here so
+tests can answer them without a modal dialog.
 """
 
 from __future__ import annotations
@@ -251,9 +251,10 @@ class FileActions(QObject):
         path, _ = QFileDialog.getSaveFileName(
             self.w, "Save constraint set", self.save_start(SET_SUFFIX), SET_SAVE_FILTER
         )
-        if path and not path.lower().endswith(".json"):
-            path += SET_SUFFIX
-        return bool(path) and self.save_set_to(path)
+        if not path:
+            return False
+        named = path if path.lower().endswith(".json") else path + SET_SUFFIX
+        return self.confirm_suffixed(path, named) and self.save_set_to(named)
 
     def save_start(self, suffix: str) -> str:
         """Where a Save (`suffix` ".defmove.json") or Export ("_edited.bvh") dialog starts: the
@@ -316,8 +317,27 @@ class FileActions(QObject):
         path, chosen = QFileDialog.getSaveFileName(
             self.w, "Export edited clip", start, EXPORT_FILTER
         )
-        if path:
-            self.export_clip(with_format_suffix(path, chosen))
+        if not path:
+            return
+        named = with_format_suffix(path, chosen)
+        if self.confirm_suffixed(path, named):
+            self.export_clip(named)
+
+    def confirm_suffixed(self, typed: str, path: str) -> bool:
+        """True to go on writing `path`, the name `typed` in a save dialog with its extension
+        added. The dialog asked about replacing only the name as typed, so a file that the
+        added extension names is asked about here."""
+        return path == typed or not os.path.lexists(path) or self.ask_replace(path)
+
+    def ask_replace(self, path: str) -> bool:
+        answer = QMessageBox.question(
+            self.w,
+            "Replace file?",
+            f"{Path(path).name} already exists in {Path(path).parent}. Do you want to replace it?",
+            Button.Yes | Button.No,
+            Button.No,
+        )
+        return answer == Button.Yes
 
     def open_clip_dialog(self) -> None:
         start = folder(self.doc.clip_path)

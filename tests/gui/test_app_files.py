@@ -318,3 +318,38 @@ def test_closing_with_a_typed_value_not_yet_entered_asks_first(
         ("left hand", 1) if field == "name_edit" else ("right elbow", 5)
     )
     assert w.dirty
+
+
+def test_a_name_typed_without_its_extension_asks_before_replacing_that_file(
+    window, monkeypatch, qtbot, tmp_path, set_path
+):
+    from defmove_gui import file_actions
+
+    w = window
+    keep_set, keep_clip = tmp_path / "keep.defmove.json", tmp_path / "keep.bvh"
+    for f in (keep_set, keep_clip):
+        f.write_text("precious\n")
+    typed = str(tmp_path / "keep")  # no file has this name: the dialog itself asked nothing
+    monkeypatch.setattr(
+        file_actions.QFileDialog,
+        "getSaveFileName",
+        lambda *_a, **_k: (typed, "BVH motion (*.bvh)"),
+    )
+    asked, reply = [], [Button.No]
+    monkeypatch.setattr(
+        file_actions.QMessageBox,
+        "question",
+        lambda _w, _t, text, *_a: asked.append(text) or reply[0],
+    )
+    w.actions.set_priority(0, 7)
+    assert not w.files.save_set_as()
+    w.files.export_clip_dialog()
+    wait_solved(qtbot, w)
+    assert [a.split(" already exists")[0] for a in asked] == ["keep.defmove.json", "keep.bvh"]
+    assert keep_set.read_text() == keep_clip.read_text() == "precious\n"
+    assert w.dirty and w.doc.set_path == str(set_path)
+    reply[0] = Button.Yes  # replacing it, as the dialog's own question allows
+    assert w.files.save_set_as()
+    assert load_constraint_set(keep_set) == w.doc.cset and not w.dirty
+    w.files.export_clip_dialog()
+    qtbot.waitUntil(lambda: keep_clip.read_text().startswith("HIERARCHY"), timeout=30_000)
