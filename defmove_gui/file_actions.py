@@ -14,7 +14,7 @@ import logging
 import os
 from datetime import datetime
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 from PySide6.QtCore import QObject, QStandardPaths, QTimer, QUrl
 from PySide6.QtWidgets import (
@@ -62,6 +62,13 @@ AUTOSAVE_DELAY_MS = 2000
 Button = QMessageBox.StandardButton
 
 
+class PendingExport(NamedTuple):
+    """An export waiting for the solver: its file, and the clip it was asked on."""
+
+    path: str
+    clip: Clip
+
+
 class FileActions(QObject):
     """Everything the File menu, drops and closing do to files (see the module docstring)."""
 
@@ -71,7 +78,7 @@ class FileActions(QObject):
         self.doc = window.doc
         self.settings = window.settings
         self.recent_menu: QMenu | None = None
-        self._pending_export: str | None = None
+        self._exports: list[PendingExport] = []  # waiting for the solver, in the order asked
         self._autosave_timer = QTimer(self)
         self._autosave_timer.setSingleShot(True)
         self._autosave_timer.setInterval(AUTOSAVE_DELAY_MS)
@@ -119,20 +126,15 @@ class FileActions(QObject):
                 if not self.maybe_save("opening another clip"):
                     return False
                 empty = self._bind_empty(clip, choice)
-                self._replace_clip(clip, ConstraintSet(), path, None, empty, choice)
-                self.w.status.tell(
-                    f"Started an empty constraint set: the last one does not fit "
-                    f"{Path(path).name} ({_short(exc)})",
-                    10000,
-                )
+                why = f"the last one does not fit {Path(path).name} ({_short(exc)})"
+                note = f"Started an empty constraint set: {why}"
+                self._replace_clip(clip, ConstraintSet(), path, None, empty, choice, note)
                 self._offer_autosave()
                 return True
             unsaved = self.w.dirty
-            self._replace_clip(clip, cset, path, set_path, bound, choice)
+            note = f"Kept the constraint set: every joint it names is on {Path(path).name}"
+            self._replace_clip(clip, cset, path, set_path, bound, choice, note)
             self.w.set_carried_unsaved(unsaved)
-            self.w.status.tell(
-                f"Kept the constraint set: every joint it names is on {Path(path).name}", 8000
-            )
             self._offer_autosave()
             return True
         if not self.maybe_save("opening another clip"):
@@ -211,7 +213,10 @@ class FileActions(QObject):
         set_path: str | os.PathLike[str] | None,
         bound: BoundSet,
         choice: Orientation = (None, None),
+        note: str = "",
     ) -> None:
+        """Open `clip` with `cset`; `note`: what the status bar says of it (with the exports
+        this cancels: they were asked on the previous clip)."""
         self.w.timeline.transport.stop()
         self.doc.clip_units_choice, self.doc.clip_up_choice = choice
         self.doc.load(
@@ -223,6 +228,10 @@ class FileActions(QObject):
         )
         self.w.reset_history()
         self._remember(str(clip_path))
+        cancelled = self._cancel_exports()
+        note = " · ".join(m for m in (note, cancelled) if m)
+        if note:
+            self.w.status.tell(note, 10000)
 
     # ------------------------------------------------------------------ saving and export
     def save_set(self) -> bool:
@@ -283,20 +292,51 @@ class FileActions(QObject):
             return
         solver = self.w.solver
         if solver.busy or self.doc.pending.any():
-            self._pending_export = str(path)
-            self.w.status.tell(f"Will export to {path} when solving finishes")
+            self._wait_to_export(str(path))
             if not solver.busy:
                 solver.restart()
             return
-        self._write_clip(str(path))
+        self._export([str(path)])
+
+    def _wait_to_export(self, path: str) -> None:
+        """Export to `path` once solving finishes, after the exports asked before (all kept:
+        each was asked for)."""
+        earlier = [e.path for e in self._exports if e.path != path]
+        self._exports = [e for e in self._exports if e.path != path]
+        self._exports.append(PendingExport(path, self.doc.clip))
+        also = f" (and to {_names(earlier)}, asked before)" if earlier else ""
+        self.w.status.tell(f"Will export to {path}{also} when solving finishes")
 
     def solver_idle(self) -> None:
-        """The solver has caught up: write an export that was waiting for it."""
-        if self._pending_export is not None:
-            path, self._pending_export = self._pending_export, None
-            self._write_clip(path)
+        """The solver has caught up: write the exports waiting for it (on this clip only)."""
+        exports, self._exports = self._exports, []
+        self._export([e.path for e in exports if e.clip is self.doc.clip])
 
-    def _write_clip(self, path: str) -> None:
+    def solver_gave_up(self, message: str) -> None:
+        """The re-solve failed: the exports waiting for it are not written (an edit made later
+        would otherwise write them, unasked, with that edit in)."""
+        if self._exports:
+            paths, self._exports = [e.path for e in self._exports], []
+            self.w.show_error(
+                "The clip was not exported",
+                f"Solving failed ({message}), so nothing was written to {_names(paths)}. "
+                "Export again once the clip is solved.",
+            )
+
+    def _cancel_exports(self) -> str:
+        """Another clip is open: the exports asked on the one before are dropped, and this
+        says so (or "")."""
+        paths, self._exports = [e.path for e in self._exports], []
+        if not paths:
+            return ""
+        return f"Export to {_names(paths)} cancelled: it was asked on the previous clip"
+
+    def _export(self, paths: list[str]) -> None:
+        written = [p for p in paths if self._write_clip(p)]
+        if written:
+            self.w.status.tell(f"Exported {self.doc.n_frames} frames to {_names(written)}", 8000)
+
+    def _write_clip(self, path: str) -> bool:
         """Write the edited clip in the format of `path`'s extension: BVH in the clip's own
         units, glTF in metres and Y up from the unit and up axis in force (detected or chosen)."""
         try:
@@ -305,9 +345,9 @@ class FileActions(QObject):
             write_clip(self.doc.edited_clip(), path, units)
         except (InputError, OSError) as exc:
             self.w.show_error("Cannot export the clip", describe(exc))
-            return
+            return False
         self.settings.set_last_folder("export", str(Path(path).parent))
-        self.w.status.tell(f"Exported {self.doc.n_frames} frames to {path}", 8000)
+        return True
 
     # ------------------------------------------------------------------ dialogs
     def export_clip_dialog(self) -> None:
@@ -454,6 +494,11 @@ def with_format_suffix(path: str, chosen_filter: str) -> str:
     if Path(path).suffix.lower() in EXPORT_FILTERS.values():
         return path
     return path + EXPORT_FILTERS.get(chosen_filter, "")
+
+
+def _names(paths: list[str]) -> str:
+    """Files for a message: "a.bvh and b.glb"."""
+    return " and ".join(paths)
 
 
 def describe(exc: BaseException) -> str:

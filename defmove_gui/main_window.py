@@ -154,6 +154,7 @@ class MainWindow(QMainWindow):
         self.solver.idle.connect(self.status.show_idle)
         self.solver.idle.connect(self.files.solver_idle)
         self.solver.failed.connect(lambda msg: self.show_error("The solver failed", msg))
+        self.solver.gave_up.connect(self.files.solver_gave_up)
         self.tree.jointSelected.connect(lambda j: self.doc.select(joint=j))
         self.tree.recruitTicked.connect(self.edits.recruit_ticked)
         self.tree.jointMenuRequested.connect(self.view_link.show_joint_menu)  # v2 kinds

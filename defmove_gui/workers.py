@@ -205,8 +205,10 @@ class SolveController(QObject):
 
     Signals: `progress(done, total, first_frame, last_frame)` while a job runs, `idle()` when
     nothing is pending any more, `failed(message)` when the solver raised something
-    unexpected, `ready()` once the kernels are warm, `previewing(frame)` when a goal drag
-    starts (the frame shown live; the rest waits for the release).
+    unexpected, `gave_up(message)` when that was the running re-solve (its frames stay pending
+    until the next change; no `idle` comes), `ready()` once the kernels are warm,
+    `previewing(frame)` when a goal drag starts (the frame shown live; the rest waits for the
+    release).
 
     `chunk_frames` caps the frames of one solve call (None: a whole run of pending frames);
     `warm_up` replaces `warm_up_kernels` (tests inject a slow one).
@@ -215,6 +217,7 @@ class SolveController(QObject):
     progress = Signal(int, int, int, int)
     idle = Signal()
     failed = Signal(str)
+    gave_up = Signal(str)
     ready = Signal()
     previewing = Signal(int)
     _chunk_ready = Signal(object)
@@ -459,9 +462,12 @@ class SolveController(QObject):
                 self.idle.emit()
 
     def _on_failed(self, revision: int, message: str) -> None:
-        if self.job is not None and self.job.revision == revision:
+        running = self.job is not None and self.job.revision == revision
+        if running:
             self.job = None
         self.failed.emit(message)
+        if running:  # (a cancelled job's failure: the job that replaced it goes on)
+            self.gave_up.emit(message)
 
     def shutdown(self, timeout: float = 5.0) -> None:
         """Cancel and wait (bounded) for the solving threads: at exit only, never while editing.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -353,3 +354,76 @@ def test_a_name_typed_without_its_extension_asks_before_replacing_that_file(
     assert load_constraint_set(keep_set) == w.doc.cset and not w.dirty
     w.files.export_clip_dialog()
     qtbot.waitUntil(lambda: keep_clip.read_text().startswith("HIERARCHY"), timeout=30_000)
+
+
+# ------------------------------------------------------------------ exports waiting for the solver
+def _held_solving(w, qtbot, solver_spy, then=None):
+    """Make an edit whose re-solve waits on the returned event (each solve call running `then(n)`
+    after it), once the solving thread is held there."""
+    gate = threading.Event()
+
+    def hold(n):
+        gate.wait(20)
+        if then is not None:
+            then(n)
+
+    solver_spy.hooks["solve"] = hold
+    w.actions.set_priority(1, 1)
+    qtbot.waitUntil(lambda: bool(solver_spy.of("solve")), timeout=10_000)
+    return gate
+
+
+def test_a_waiting_export_is_cancelled_by_opening_another_clip(window, qtbot, tmp_path, solver_spy):
+    w = window
+    gate = _held_solving(w, qtbot, solver_spy)
+    out = tmp_path / "export.bvh"
+    w.files.export_clip(out)
+    assert w.statusBar().currentMessage() == f"Will export to {out} when solving finishes"
+    other = short_dance(tmp_path / "other.bvh", first=400, count=20)  # the set fits: kept
+    assert w.files.open_clip(other)
+    message = w.statusBar().currentMessage()
+    assert (
+        "Kept the constraint set" in message
+        and f"Export to {out} cancelled: it was asked on the previous clip" in message
+    )
+    gate.set()
+    wait_solved(qtbot, w)
+    assert not out.exists() and w.errors_shown == []
+
+
+def test_two_exports_asked_while_solving_are_both_written(window, qtbot, tmp_path, solver_spy):
+    w = window
+    gate = _held_solving(w, qtbot, solver_spy)
+    first, second = tmp_path / "a.bvh", tmp_path / "b.glb"
+    w.files.export_clip(first)
+    w.files.export_clip(second)
+    message = w.statusBar().currentMessage()
+    assert (
+        message == f"Will export to {second} (and to {first}, asked before) when solving finishes"
+    )
+    gate.set()
+    wait_solved(qtbot, w)
+    np.testing.assert_allclose(read_bvh(first).channels, w.doc.edited_channels, atol=1e-4)
+    assert second.stat().st_size > 0
+    assert w.statusBar().currentMessage() == f"Exported 48 frames to {first} and {second}"
+
+
+def test_a_solver_failure_cancels_the_waiting_export_and_says_so(
+    window, qtbot, tmp_path, solver_spy
+):
+    def fail_first(n):
+        if n == 1:
+            raise RuntimeError("simulated solver failure")
+
+    w = window
+    gate = _held_solving(w, qtbot, solver_spy, then=fail_first)
+    out = tmp_path / "export.bvh"
+    w.files.export_clip(out)
+    gate.set()
+    qtbot.waitUntil(lambda: bool(w.errors_shown), timeout=10_000)
+    assert [t for t, _m in w.errors_shown] == ["The solver failed", "The clip was not exported"]
+    message = w.errors_shown[-1][1]
+    assert str(out) in message and "simulated solver failure" in message
+    w.actions.set_priority(0, 3)  # a later edit solves fine: the export is not written with it
+    wait_solved(qtbot, w)
+    assert not out.exists()
