@@ -165,13 +165,8 @@ def run_on_cluster(args, clips, outputs, bar, results) -> None:
     """Solve every clip on the cluster `args` names, filling `results` (clip index -> (status,
     message)) and stepping `bar` as batch's local path does. On any exception (an interrupt)
     the tasks are cancelled and a LocalCluster started here is closed before it propagates."""
-    from solver.sets.io import load_constraint_set
-
-    load_constraint_set(args.set)  # checked (again) here: what the workers parse is valid
-    try:
-        set_data = Path(args.set).read_bytes()
-    except OSError as exc:
-        raise InputError(f"cannot read the file: {exc.strerror or exc}", args.set) from None
+    # The text batch read and validated once (`read_set`): the file may be replaced meanwhile.
+    set_data = args.set_text.encode("utf-8")
     with _client(args) as client:
         _run_tasks(client, args, set_data, clips, outputs, bar, results)
 

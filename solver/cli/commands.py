@@ -143,18 +143,20 @@ def run_convert(args: argparse.Namespace) -> int:
 def _batch_job(
     clip: str,
     set_path: str,
+    set_text: str,
     output: str,
     report: str | None,
     units: str,
     up: str = "auto",
     plant_feet: bool | PlantOptions = False,
 ):
-    """Runs in a worker process: returns ("ok", summary) or ("bad"/"internal", message)."""
+    """Runs in a worker process: returns ("ok", summary) or ("bad"/"internal", message).
+    `set_text` is the set as the batch read it once (`set_path` names it in messages)."""
     from solver.cli.pipeline import EditOptions, apply_set
-    from solver.sets.io import load_constraint_set
+    from solver.sets.io import parse_constraint_set
 
     try:
-        cset = load_constraint_set(set_path)
+        cset = parse_constraint_set(set_text, set_path)
         options = EditOptions(
             output, report, units, set_path=set_path, up=up, plant_feet=plant_feet
         )
@@ -373,14 +375,16 @@ def run_batch(args: argparse.Namespace) -> int:
 
 
 def _prepare_and_run(args, clips, outputs, bar, results) -> None:
-    from solver.cli.pipeline import load_set
+    from solver.cli.pipeline import read_set
 
     on_cluster = bool(getattr(args, "cluster", None) or getattr(args, "scheduler", None))
     if on_cluster:  # batch on Dask: solver/cli/cluster.py
         from solver.cli.cluster import check_options
 
         check_options(args)  # e.g. no Dask: refused (exit 2) before anything is read
-    load_set(args.set)  # a bad set is refused (a misspelt field warned of) before any clip
+    # Read once: a bad set is refused (a misspelt field warned of) before any clip is touched,
+    # and the workers get this text, not the file (which may be replaced meanwhile).
+    args.set_text = read_set(args.set)[0]
     from solver.contacts.cli import plant_options
 
     args.plant_options = plant_options(args) or False  # and bad thresholds
@@ -448,6 +452,7 @@ def _run_jobs(args, clips, outputs, jobs, bar, results) -> None:
                     _batch_job,
                     clip,
                     args.set,
+                    args.set_text,
                     out,
                     report,
                     args.clip_units,

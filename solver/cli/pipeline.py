@@ -415,14 +415,22 @@ def _solve(clip, clip_name: str, cset: ConstraintSet, options: EditOptions, prog
 def load_set(set_path: str | Path):
     """`load_constraint_set`, warning (stderr) about each field that looks like a misspelt known
     one: kept and ignored, it would silently leave the setting meant at its default."""
-    from solver.sets.io import load_constraint_set, misspelt_fields
+    return read_set(set_path)[1]
 
-    cset = load_constraint_set(set_path)
+
+def read_set(set_path: str | Path):
+    """(the file's text, the set it holds): `load_set` that also gives the text it read, which
+    batch sends to its workers so that every clip is edited with the set it validated (the
+    file may be replaced while the batch runs)."""
+    from solver.sets.io import misspelt_fields, parse_constraint_set, read_constraint_set_text
+
+    text = read_constraint_set_text(set_path)
+    cset = parse_constraint_set(text, os.fspath(set_path))
     for where, known in misspelt_fields(cset):
         logging.getLogger("defmove").warning(
             "%s: %s: unknown field, ignored (did you mean %r?)", set_path, where, known
         )
-    return cset
+    return text, cset
 
 
 def apply_files(

@@ -80,6 +80,7 @@ __all__ = [
     "misspelt_fields",
     "parse_constraint_set",
     "parse_json",
+    "read_constraint_set_text",
     "required_version",
     "save_constraint_set",
     "schema",
@@ -99,6 +100,12 @@ def parse_constraint_set(text: str, path: str | None = None) -> ConstraintSet:
 
 def load_constraint_set(path: str | os.PathLike[str]) -> ConstraintSet:
     """Read, validate and return the constraint set in file `path` (UTF-8, BOM tolerated)."""
+    return parse_constraint_set(read_constraint_set_text(path), str(path))
+
+
+def read_constraint_set_text(path: str | os.PathLike[str]) -> str:
+    """The text of the constraint-set file `path` (UTF-8, a BOM dropped), refused as
+    `load_constraint_set` refuses it when it cannot be read, is too large or is not UTF-8."""
     name = str(path)
     try:
         data = read_limited(path, limits.MAX_JSON_BYTES)
@@ -117,7 +124,7 @@ def load_constraint_set(path: str | os.PathLike[str]) -> ConstraintSet:
             f"(byte {exc.start}: {data[exc.start : exc.start + 1]!r})",
             name,
         ) from None
-    return parse_constraint_set(text, name)
+    return text
 
 
 def _line_and_column(data: bytes, start: int) -> tuple[int, int]:

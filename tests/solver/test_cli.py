@@ -176,6 +176,42 @@ def test_batch_keeps_going_when_one_clip_fails(tmp_path: Path):
     assert read_bvh(out_dir / "demo_dance.bvh").n_frames == read_bvh(DEMO_CLIP).n_frames
 
 
+# Runs batch with the set file replaced just before the workers start (an editor saving it,
+# another job rewriting it): what the batch validated must be what every clip is edited with.
+_SET_REPLACED_SCRIPT = """
+import sys
+from pathlib import Path
+import solver.cli.commands as commands
+from solver.cli.main import main
+
+real_context = commands._pool_context
+def replaced_then_context():
+    Path(sys.argv[1]).write_text("{ not a set any more")
+    return real_context()
+commands._pool_context = replaced_then_context
+sys.exit(main(sys.argv[2:]))
+"""
+
+
+def test_batch_edits_every_clip_with_the_set_it_read_once(tmp_path: Path):
+    the_set = tmp_path / "set.json"
+    the_set.write_bytes(DEMO_SET.read_bytes())
+    clips = [DEMO_CLIP, SHARED_BVH / "cmu_jumping_jacks_30fps.bvh"]
+    out_dir = tmp_path / "out"
+    batch = ["batch", the_set, *clips, "-o", out_dir, "--jobs", "2"]
+    out = subprocess.run(
+        [sys.executable, "-c", _SET_REPLACED_SCRIPT, the_set, *batch],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert out.returncode == 0, out.stderr
+    assert the_set.read_text() == "{ not a set any more"  # the replacement did happen
+    expected = tmp_path / "expected.bvh"
+    assert defmove("apply", DEMO_CLIP, DEMO_SET, "-o", expected).returncode == 0
+    assert (out_dir / DEMO_CLIP.name).read_text() == expected.read_text()
+
+
 def test_batch_output_equals_apply(tmp_path: Path):
     clip = SHARED_BVH / "cmu_jumping_jacks_30fps.bvh"
     assert defmove("apply", clip, DEMO_SET, "-o", tmp_path / "a.bvh").returncode == 0
