@@ -145,18 +145,17 @@ class FileActions(QObject):
         return True
 
     def open_set(self, path: str | os.PathLike[str]) -> bool:
-        """Load a constraint set onto the open clip; a bad or unfitting set changes nothing."""
+        """Load a constraint set onto the open clip; a bad or unfitting set changes nothing
+        (refused before asking about unsaved edits)."""
         if self.doc.clip is None:
             self.w.show_error("No clip", "Open a clip before loading a constraint set onto it.")
             return False
-        try:  # read and checked before asking about unsaved edits: a bad set changes nothing
-            cset = load_constraint_set(path)
-            bound = self._bind(cset, self.doc.clip, path)
-        except (InputError, OSError, UnicodeDecodeError) as exc:
-            self.w.show_error("Cannot open constraint set", describe(exc))
+        if self._read_set(path) is None or not self.maybe_save("loading another constraint set"):
             return False
-        if not self.maybe_save("loading another constraint set"):
+        read = self._read_set(path)  # again: Save in that question may have written this file
+        if read is None:
             return False
+        cset, bound = read
         self.doc.replace_set(cset, set_path=str(path), bound=bound)
         self.doc.select(constraint=0 if cset.constraints else -1)
         self.w.reset_history()
@@ -176,6 +175,15 @@ class FileActions(QObject):
             if not self.open_path(p):
                 break
         return bool(paths)
+
+    def _read_set(self, path: str | os.PathLike[str]) -> tuple[ConstraintSet, BoundSet] | None:
+        """The set in `path` bound to the open clip, or None (and a message)."""
+        try:
+            cset = load_constraint_set(path)
+            return cset, self._bind(cset, self.doc.clip, path)
+        except (InputError, OSError, UnicodeDecodeError) as exc:
+            self.w.show_error("Cannot open constraint set", describe(exc))
+            return None
 
     def _read_clip(self, path: str | os.PathLike[str]) -> Clip | None:
         try:

@@ -427,3 +427,21 @@ def test_a_solver_failure_cancels_the_waiting_export_and_says_so(
     w.actions.set_priority(0, 3)  # a later edit solves fine: the export is not written with it
     wait_solved(qtbot, w)
     assert not out.exists()
+
+
+def test_reopening_the_set_and_saving_in_the_question_shows_what_was_saved(
+    window, monkeypatch, set_path
+):
+    w = window
+    w.actions.set_priority(0, 7)
+    asked: list[str] = []
+    monkeypatch.setattr(w.files, "ask_unsaved", answers(asked, Button.Save))
+    assert w.files.open_set(set_path)  # the same file again, edits unsaved: Save
+    assert asked == ["loading another constraint set"]
+    assert load_constraint_set(set_path).constraints[0].priority == 7
+    assert w.doc.cset == load_constraint_set(set_path) and not w.dirty
+    assert w.panel.constraint.priority_spin.value() == 7
+    # a bad set is still refused before any question
+    w.actions.set_priority(0, 3)
+    assert not w.files.open_set(TEST_DATA / "sets" / "invalid_timing_order.json")
+    assert len(asked) == 1 and w.dirty
