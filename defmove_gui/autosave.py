@@ -2,8 +2,9 @@
 
 One file per clip (named by a hash of the clip's absolute path) in the autosave folder, holding
 the clip path, the set's own path (if it had one) and the set as constraint-set v1 JSON. Written
-atomically; removed when the edits are saved, discarded or the editor closes cleanly. Nothing
-here imports Qt.
+atomically; removed when the edits are saved, discarded or the editor closes cleanly, and
+moved with a set kept onto another clip. One whose set its own set file holds (the edits were
+saved after all) is stale: dropped, not offered. Nothing here imports Qt.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from pathlib import Path
 
 from solver.errors import InputError
 from solver.files.atomic import atomic_write_text
-from solver.sets.io import dump_constraint_set, parse_constraint_set
+from solver.sets.io import dump_constraint_set, load_constraint_set, parse_constraint_set
 from solver.sets.model import ConstraintSet
 
 
@@ -60,6 +61,17 @@ def read_autosave(folder: str | os.PathLike[str], clip_path: str) -> Autosave | 
         return Autosave(doc["clip"], doc.get("set_path"), cset, path.stat().st_mtime)
     except (OSError, ValueError, KeyError, TypeError, InputError):
         return None
+
+
+def saved_since(saved: Autosave) -> bool:
+    """The set file the autosave names holds the autosaved set: its edits were saved after
+    all, and the autosave is stale."""
+    if saved.set_path is None:
+        return False
+    try:
+        return load_constraint_set(saved.set_path) == saved.cset
+    except (OSError, UnicodeDecodeError, InputError):
+        return False
 
 
 def remove_autosave(folder: str | os.PathLike[str], clip_path: str | None) -> None:

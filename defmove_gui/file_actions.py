@@ -131,11 +131,12 @@ class FileActions(QObject):
                 self._replace_clip(clip, ConstraintSet(), path, None, empty, choice, note)
                 self._offer_autosave()
                 return True
-            unsaved = self.w.dirty
+            unsaved, leaving = self.w.dirty, self.doc.clip_path
             note = f"Kept the constraint set: every joint it names is on {Path(path).name}"
             self._replace_clip(clip, cset, path, set_path, bound, choice, note)
             self.w.set_carried_unsaved(unsaved)
             self._offer_autosave()
+            self._carry_autosave(leaving)
             return True
         if not self.maybe_save("opening another clip"):
             return False
@@ -447,10 +448,24 @@ class FileActions(QObject):
         """Saved or knowingly discarded: nothing to offer back next time."""
         autosave.remove_autosave(self.settings.autosave_dir(), self.doc.clip_path)
 
+    def _carry_autosave(self, leaving: str | None) -> None:
+        """The kept set's edits are on the new clip now, and so is their crash copy: written
+        under it at once (when unsaved), and dropped from the clip left, where it would later
+        be offered back as never saved, even once these edits were saved here."""
+        if leaving is None or os.path.abspath(leaving) == os.path.abspath(self.doc.clip_path):
+            return
+        if self.w.dirty:
+            self.stop_autosave()
+            self.autosave_now()
+        autosave.remove_autosave(self.settings.autosave_dir(), leaving)
+
     def _offer_autosave(self) -> None:
         """After opening a clip: bring back edits autosaved on it and never saved."""
         saved = autosave.read_autosave(self.settings.autosave_dir(), self.doc.clip_path or "")
         if saved is None or saved.cset == self.doc.cset:
+            return
+        if autosave.saved_since(saved):
+            self.drop_autosave()  # stale: left behind after its edits were saved
             return
         if not self.ask_restore(saved):
             self.drop_autosave()

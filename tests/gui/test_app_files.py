@@ -445,3 +445,44 @@ def test_reopening_the_set_and_saving_in_the_question_shows_what_was_saved(
     w.actions.set_priority(0, 3)
     assert not w.files.open_set(TEST_DATA / "sets" / "invalid_timing_order.json")
     assert len(asked) == 1 and w.dirty
+
+
+def test_the_autosave_moves_with_a_kept_set_and_is_not_offered_once_saved(
+    make_window, qtbot, tmp_path, clip_path, set_path, settings, monkeypatch
+):
+    from defmove_gui import autosave
+
+    folder = settings.autosave_dir()
+    w = make_window()
+    assert w.files.load(clip_path, set_path)
+    w.actions.set_priority(0, 7)
+    qtbot.waitUntil(lambda: autosave.read_autosave(folder, str(clip_path)) is not None)
+    later = short_dance(tmp_path / "later.bvh", first=300, count=36)
+    assert w.files.open_clip(later)  # the set fits: kept, still unsaved
+    moved = autosave.read_autosave(folder, str(later))  # at once, not a moment later
+    assert moved is not None and moved.cset == w.doc.cset
+    assert autosave.read_autosave(folder, str(clip_path)) is None
+    w.actions.set_priority(0, 8)
+    assert w.files.save_set()
+    w.close()
+    again = make_window()
+    offered = []
+    monkeypatch.setattr(again.files, "ask_restore", lambda saved: offered.append(saved) or True)
+    assert again.files.load(clip_path, set_path)
+    assert offered == [] and again.doc.cset.constraints[0].priority == 8
+
+
+def test_an_autosave_whose_edits_its_set_file_holds_is_dropped_not_offered(
+    make_window, clip_path, set_path, settings, monkeypatch
+):
+    from defmove_gui import autosave
+
+    # left behind (by an older DefMove) after its edits were saved to the set file
+    folder = settings.autosave_dir()
+    autosave.write_autosave(folder, str(clip_path), str(set_path), load_constraint_set(set_path))
+    w = make_window()
+    offered = []
+    monkeypatch.setattr(w.files, "ask_restore", lambda saved: offered.append(saved) or True)
+    assert w.files.load(clip_path)  # the clip alone: the autosave is not the set now open
+    assert offered == [] and w.doc.cset.constraints == ()
+    assert autosave.read_autosave(folder, str(clip_path)) is None
