@@ -15,13 +15,17 @@ runs them through the same builders.
 `HELD_OUT_CASES` are the reach edit on the shared clips that no reach case uses (not the
 2-frame LaFAN1 pose): nothing in the solver was tuned on them and no test runs them (a test
 would make them tuned-to); `smoothness_report.py --held-out` reports them, to see whether what
-holds on the cases holds elsewhere.
+holds on the cases holds elsewhere. `VARIANT_CASES` are other reach edits (the other arm, a
+stronger conflict, short ramps, a horizontal reach) on both sets of clips, for the same purpose;
+`smoothness_report.py --variants` reports them (benchmarks/RESULTS.md says which settings were
+chosen with them in view).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -36,32 +40,47 @@ from solver.sets.io import constraint_set_from_dict, load_constraint_set
 from solver.sets.model import BoundSet
 
 
-def reach_set(clip: Clip) -> dict:
+def reach_set(
+    clip: Clip,
+    *,
+    arm: str = "l",
+    hand: float = 0.15,
+    elbow: float = 0.10,
+    along: str = "up",
+    timing: tuple[float, float, float, float] = (0.2, 0.4, 0.6, 0.8),
+) -> dict:
     """A reach edit with conflicting levels, as a v1 document (H-Anim names, clip units).
 
-    Both feet hold their paths (P1); the left hand rises by 15% of the figure's size (P2) while
-    the left elbow is pushed down by 10% (P3): the hand cannot rise that far above a lowered
-    elbow, so P3 gives way. Both goals are offsets from the original path (always within reach)
-    along the clip's up axis, and ease in and out with smoothstep ramps of a fifth of the clip
-    each: on from 20% to 40% of its duration, off from 60% to 80%.
+    Both feet hold their paths (P1); the hand (`arm` "l" or "r") moves by `hand` × the figure's
+    size (P2) while its elbow is pushed the other way by `elbow` × the size (P3): the hand cannot
+    go that far with the elbow held back, so P3 gives way. Both goals are offsets from the
+    original path (always within reach) along `along`: "up" the clip's up axis, "level" the
+    world axis after it (horizontal); they ease in and out with smoothstep ramps, `timing` the
+    fractions of the clip's duration. The defaults: the left hand up by 15 %, its elbow down by
+    10 %, on from 20 % to 40 % of the clip and off from 60 % to 80 %.
     """
-    up = np.zeros(3)
     axis, sign = axis_index(clip_units(clip).up)  # a signed axis: "-z" points down z
-    up[axis] = sign
+    direction = np.zeros(3)
+    if along == "up":
+        direction[axis] = sign
+    else:
+        direction[(axis + 1) % 3] = 1.0
     size = skeleton_size(clip.skeleton)
     T = clip.duration
-    timing = [round(f * T, 6) for f in (0.2, 0.4, 0.6, 0.8)]
+    at = [round(f * T, 6) for f in timing]
 
     def offset_goal(fraction: float) -> list[dict]:
-        offset = [float(v) for v in fraction * size * up]
-        return [{"kind": "offset", "offset": offset, "frame": "world", "timing": timing}]
+        offset = [float(v) for v in fraction * size * direction]
+        return [{"kind": "offset", "offset": offset, "frame": "world", "timing": at}]
 
-    hand = {"name": "left hand up", "effector": "l_radiocarpal", "priority": 2}
-    elbow = {"name": "left elbow down", "effector": "l_elbow", "priority": 3}
+    side = "left" if arm == "l" else "right"
+    hand_way, elbow_way = ("up", "down") if along == "up" else ("forward", "back")
+    moved = {"name": f"{side} hand {hand_way}", "effector": f"{arm}_radiocarpal", "priority": 2}
+    held = {"name": f"{side} elbow {elbow_way}", "effector": f"{arm}_elbow", "priority": 3}
     return feet_held_set(
         ("l_talocrural", "r_talocrural"),
-        {**hand, "goals": offset_goal(0.15)},
-        {**elbow, "goals": offset_goal(-0.10)},
+        {**moved, "goals": offset_goal(hand)},
+        {**held, "goals": offset_goal(-elbow)},
     )
 
 
@@ -161,4 +180,24 @@ HELD_OUT_CLIPS = (
 HELD_OUT_CASES = tuple(
     SmoothnessCase(f"held-out reach {name}", SHARED_BVH / name, make_set=reach_set)
     for name in HELD_OUT_CLIPS
+)
+
+# Other reach edits on every clip of REACH_CLIPS and HELD_OUT_CLIPS, from frame 1 on: the arm,
+# the conflict's strength, the direction and the ramps changed.
+VARIANT_EDITS = {
+    "right arm, 20 % / 12 %": dict(arm="r", hand=0.20, elbow=0.12, timing=(0.1, 0.3, 0.7, 0.9)),
+    "left arm, 20 % / 12 %": dict(hand=0.20, elbow=0.12, timing=(0.1, 0.3, 0.7, 0.9)),
+    "short ramps": dict(arm="r", timing=(0.3, 0.4, 0.5, 0.6)),
+    "left hand level": dict(along="level", elbow=0.12, timing=(0.25, 0.35, 0.65, 0.75)),
+    "right hand level": dict(arm="r", along="level", elbow=0.12, timing=(0.2, 0.45, 0.55, 0.8)),
+}
+VARIANT_CASES = tuple(
+    SmoothnessCase(
+        f"variant {edit}: {name}",
+        SHARED_BVH / name,
+        make_set=partial(reach_set, **kwargs),
+        first_frame=1,
+    )
+    for edit, kwargs in VARIANT_EDITS.items()
+    for name in REACH_CLIPS + HELD_OUT_CLIPS
 )

@@ -1,13 +1,16 @@
 """How smooth the solver's edits are: issue 7's rule on every case of `smoothness_cases`.
 
-    .venv/bin/python benchmarks/smoothness_report.py [NAME_PART ...] [--held-out] [--json]
+    .venv/bin/python benchmarks/smoothness_report.py [NAME_PART ...] [--held-out | --variants]
+        [--json]
 
 Solves each case on its whole clip (or only the cases whose name contains one of the given
 parts) and prints the largest |u_{t+1} − u_t| (degrees) with its joint and frame, how many
 joint-frames and frames exceed the bound, the largest added root-translation second difference
 (fraction of the figure's size per frame²) and the bounds in force at the clip's frame rate
 (`solver.ik.smoothness`). The rule holds where both "over" counts are 0. `--held-out` runs the
-held-out cases instead (`smoothness_cases.HELD_OUT_CASES`: clips nothing was tuned on).
+held-out cases instead (`smoothness_cases.HELD_OUT_CASES`: clips nothing was tuned on),
+`--variants` the variant reach edits (`smoothness_cases.VARIANT_CASES`: other arms, conflicts,
+directions and ramps on all those clips). The last line counts the cases that hold.
 
 Each case also says its shortest goal ramp (t1 - t0 or t3 - t2, steps left out): the rule
 presumes smooth goals, and a smoothstep ramp's own second difference grows as 1 / its length²
@@ -24,7 +27,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # `benchmarks` run as a script
 
-from benchmarks.smoothness_cases import ALL_CASES, HELD_OUT_CASES, SmoothnessCase
+from benchmarks.smoothness_cases import ALL_CASES, HELD_OUT_CASES, VARIANT_CASES, SmoothnessCase
 from solver.ik.edit import edit_clip
 from solver.ik.smoothness import edit_smoothness
 from solver.sets.model import BoundSet
@@ -79,11 +82,15 @@ def main() -> None:
     ap.add_argument("names", nargs="*", help="run only cases whose name contains one of these")
     ap.add_argument("--json", action="store_true", help="print the figures as JSON lines")
     ap.add_argument("--held-out", action="store_true", help="the held-out cases instead")
+    ap.add_argument("--variants", action="store_true", help="the variant reach edits instead")
     args = ap.parse_args()
-    pool = HELD_OUT_CASES if args.held_out else ALL_CASES
+    pool = HELD_OUT_CASES if args.held_out else VARIANT_CASES if args.variants else ALL_CASES
     cases = [c for c in pool if not args.names or any(n in c.name for n in args.names)]
+    holding, beyond = 0, 0
     for case in cases:
         f = measure(case)
+        holding += f["holds_beyond_original"]
+        beyond += f["over_beyond_original_jerk"]
         if args.json:
             print(json.dumps(f), flush=True)
             continue
@@ -110,6 +117,11 @@ def main() -> None:
             f"at frame {f['translation_max_frame']}; {f['translation_over']} over "
             f"{f['translation_bound']:.2e}",
             flush=True,
+        )
+    if not args.json:
+        print(
+            f"{holding} of {len(cases)} cases hold beyond the original's own jerk; "
+            f"{beyond} joint-frames beyond it in all"
         )
 
 
