@@ -39,7 +39,7 @@ class SolverSettings:
     field's comment says what it sets (docs/solver.md says why)."""
 
     #: The cap on iterations of one frame.
-    max_iterations: int = 40
+    max_iterations: int = 200
     #: The longest error a constraint may ask for in one iteration.
     error_clamp: float = 0.2
     #: The error below which a constraint is met.
@@ -97,7 +97,7 @@ class SolverSettings:
     #: pass met is not pulled), and it fades along the directions that can fix that error, so
     #: an unmet level's optimum gives way only where it jumps between branches (0: every level
     #: at its own optimum).
-    pop_pull: float = 30.0
+    pop_pull: float = 300.0
 
     def __post_init__(self) -> None:
         # Outside (0, 1] the blend never takes a new offset in, or makes the period-2 mode grow.

@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from solver.ik.edit import PreparedEdit, prepare_edit
+from solver.ik.edit import PreparedEdit, edit_clip, prepare_edit
 from solver.ik.problem import SolverSettings
+from solver.ik.smoothness import edit_smoothness
 from tests.solver.reach_cases import reach_case, smoothness_off_and_on
 
 
@@ -67,9 +68,15 @@ def test_the_mixamo_reach_holds_the_rule_only_with_the_target_followed():
     # component -27° -> +1° between frames 48 and 49), the smoothed target eases across, and a
     # start carried from the original pose stays nearer the first pass's values than a start
     # that moves with the target (Spine at frame 47: -40° against -34°, the target -37°).
-    # The pull at the first pass's pops (SolverSettings.pop_pull) off: alone it makes this
-    # reach hold too (8.6°).
-    no_pull = {"pop_pull": 0.0}
+    # Measured with the pull at the first pass's pops off (SolverSettings.pop_pull) and the
+    # iteration cap of 40 this was built under: with the pull off and the cap at 200 a frame of
+    # the pop converges on to the other branch (115 iterations) and the reach breaks the rule
+    # whether the target is followed or not (23.4° / 23.8°); with the defaults, the pull on, it
+    # holds (5.7°).
+    no_pull = {"pop_pull": 0.0, "max_iterations": 40}
     off, on = smoothness_off_and_on(*reach_case("mixamo"), no_pull, follow_target=0.0)
     assert not off.holds_beyond_original and off.worst_rotation().value > 19.0
     assert on.holds_beyond_original and on.worst_rotation().value < on.rotation_bound_deg
+    clip, bound = reach_case("mixamo")
+    defaults = edit_smoothness(clip, edit_clip(clip, bound).clip)
+    assert defaults.holds_beyond_original and defaults.worst_rotation().value < 10.0

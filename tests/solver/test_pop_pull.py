@@ -76,7 +76,7 @@ def test_the_fair1_reachs_branch_jumps_are_pulled_smooth(fair1):
     # Without the pull, the conflicting elbow level's optimum jumps where the arm nears full
     # extension (8.6° on LeftForeArm at frame 299, 56 joint-frames beyond the bound and the
     # original's jerk; 24.5° and 99 with the preservation hold unblended, hold_blend 1); with
-    # it, 3 joint-frames of 1.7-1.9° are left (bound 1.5°).
+    # it, 2 joint-frames of 1.64-1.66° are left (bound 1.5°).
     clip, _, pulled, plain = fair1
     without, with_ = edit_smoothness(clip, plain.clip), edit_smoothness(clip, pulled.clip)
     assert len(without.excess_jumps()) > 30 and without.worst_rotation().value > 5.0
@@ -90,7 +90,7 @@ def test_the_pull_keeps_the_met_levels_met_and_costs_the_unmet_one_little(fair1)
     solved = pulled.solved
     assert np.all(pulled.errors[solved][:, met] <= 1e-6 * size)
     # The conflicting elbow level (P3) gives up a little of its optimum, near the pops only
-    # (measured: its error 2.7 % larger on average).
+    # (measured: its error 3.6 % larger on average).
     p3 = [k for k, c in enumerate(bound.constraints) if c.priority == 3]
     lost = pulled.errors[solved][:, p3] - plain.errors[solved][:, p3]
     assert lost.mean() < 0.05 * plain.errors[solved][:, p3].mean()

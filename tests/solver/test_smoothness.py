@@ -300,16 +300,10 @@ def describe(s: Smoothness) -> str:
     )
 
 
-# Cases the rule does not hold on yet, with what was measured (the default settings, 2026-12-24,
-# with preservation's normal offset carried).
+# Cases the rule does not hold on yet, with what was measured (the default settings).
 KNOWN_FAILURES = {
-    "reference cmu_01_01_jump.bvh": "4 joint-frames of 2751 beyond the bound and the original's "
-    "jerk, all at the original's own left-arm glitch (LeftArm 3.6-18.9° at 1109-1116): the lower "
-    "back, spine and shoulder (2.3-2.6° at 1110 and 1116) share the compensation that holding "
-    "the elbow demands, and the allowance counts the glitches of a joint's own chain only (6 "
-    "before the pull at the first pass's pops, 5 before the preservation hold's blend)",
-    "reach fair1_jumping_zup.bvh": "1.9° on LeftShoulder at frame 472, 3 joint-frames beyond "
-    "(1.7-1.9° at 471-473, bound 1.5°). Without the pull at the first pass's pops "
+    "reach fair1_jumping_zup.bvh": "1.66° on LeftShoulder at frame 472, 2 joint-frames beyond "
+    "(1.64-1.66° at 472-473, bound 1.5°; 3 at pop_pull 30). Without the pull at the first pass's pops "
     "(SolverSettings.pop_pull, test_pop_pull.py) 8.6° on LeftForeArm at frame 299 and 56 "
     "joint-frames (24.5° and 99 with the preservation hold unblended): there the first pass "
     "switches branch (the forearm's edit turns by about 40° over frames 292-295, LeftArm's by "
