@@ -294,10 +294,7 @@ class FileActions(QObject):
         if self.doc.clip is None:
             return
         commit_typed_field()
-        try:
-            check_output_paths([self.doc.clip_path, self.doc.set_path], [path])
-        except InputError as exc:
-            self.w.show_error("Cannot export the clip", describe(exc))
+        if not self._may_export_to(str(path)):
             return
         solver = self.w.solver
         if solver.busy or self.doc.pending.any():
@@ -306,6 +303,16 @@ class FileActions(QObject):
                 solver.restart()
             return
         self._export([str(path)])
+
+    def _may_export_to(self, path: str) -> bool:
+        """False (and a message) when `path` is the open clip or set: the inputs the edit
+        refers to are never written over."""
+        try:
+            check_output_paths([self.doc.clip_path, self.doc.set_path], [path])
+        except InputError as exc:
+            self.w.show_error("Cannot export the clip", describe(exc))
+            return False
+        return True
 
     def _wait_to_export(self, path: str) -> None:
         """Export to `path` once solving finishes, after the exports asked before (all kept:
@@ -369,7 +376,8 @@ class FileActions(QObject):
         if not path:
             return
         named = with_format_suffix(path, chosen)
-        if self.confirm_suffixed(path, named):
+        # the open clip or set is refused before any "replace?": the answer could not count
+        if self._may_export_to(named) and self.confirm_suffixed(path, named):
             self.export_clip(named)
 
     def confirm_suffixed(self, typed: str, path: str) -> bool:

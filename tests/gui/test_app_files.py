@@ -486,3 +486,28 @@ def test_an_autosave_whose_edits_its_set_file_holds_is_dropped_not_offered(
     assert w.files.load(clip_path)  # the clip alone: the autosave is not the set now open
     assert offered == [] and w.doc.cset.constraints == ()
     assert autosave.read_autosave(folder, str(clip_path)) is None
+
+
+def test_export_named_as_the_open_clip_is_refused_without_asking_to_replace_it(
+    window, monkeypatch, clip_path
+):
+    from defmove_gui import file_actions
+
+    w = window
+    before = clip_path.read_bytes()
+    typed = str(clip_path.with_suffix(""))  # the clip's stem: the filter adds .bvh
+    monkeypatch.setattr(
+        file_actions.QFileDialog,
+        "getSaveFileName",
+        lambda *_a, **_k: (typed, "BVH motion (*.bvh)"),
+    )
+    asked = []
+    monkeypatch.setattr(
+        file_actions.QMessageBox, "question", lambda _w, _t, text, *_a: asked.append(text)
+    )
+    w.files.export_clip_dialog()
+    assert asked == []
+    assert len(w.errors_shown) == 1
+    title, message = w.errors_shown[0]
+    assert title == "Cannot export the clip" and "would overwrite the input" in message
+    assert clip_path.read_bytes() == before
