@@ -155,6 +155,7 @@ class FileActions(QObject):
             return False
         read = self._read_set(path)  # again: Save in that question may have written this file
         if read is None:
+            self.autosave_now()  # the edits stay open: their crash copy, dropped by a Discard
             return False
         cset, bound = read
         self.doc.replace_set(cset, set_path=str(path), bound=bound)

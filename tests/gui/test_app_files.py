@@ -511,3 +511,26 @@ def test_export_named_as_the_open_clip_is_refused_without_asking_to_replace_it(
     title, message = w.errors_shown[0]
     assert title == "Cannot export the clip" and "would overwrite the input" in message
     assert clip_path.read_bytes() == before
+
+
+def test_discarding_for_a_set_that_then_cannot_be_read_keeps_the_crash_copy(
+    window, qtbot, monkeypatch, clip_path, set_path, settings
+):
+    from defmove_gui import autosave
+
+    w = window
+    folder = settings.autosave_dir()
+    w.actions.set_priority(0, 7)
+    edited = w.doc.cset
+    qtbot.waitUntil(lambda: autosave.read_autosave(folder, str(clip_path)) is not None)
+
+    def discard_as_the_file_changes(_doing):
+        set_path.write_text("{ not json")  # changed on disk between the two reads
+        return Button.Discard
+
+    monkeypatch.setattr(w.files, "ask_unsaved", discard_as_the_file_changes)
+    assert not w.files.open_set(set_path)
+    assert w.errors_shown[-1][0] == "Cannot open constraint set"
+    assert w.doc.cset == edited and w.dirty
+    kept = autosave.read_autosave(folder, str(clip_path))
+    assert kept is not None and kept.cset == edited
