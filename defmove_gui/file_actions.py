@@ -79,6 +79,7 @@ class FileActions(QObject):
         self.settings = window.settings
         self.recent_menu: QMenu | None = None
         self._exports: list[PendingExport] = []  # waiting for the solver, in the order asked
+        self._carried_from: list[str] = []  # clips whose crash copy waits for this clip's
         self._autosave_timer = QTimer(self)
         self._autosave_timer.setSingleShot(True)
         self._autosave_timer.setInterval(AUTOSAVE_DELAY_MS)
@@ -261,7 +262,7 @@ class FileActions(QObject):
         self.doc.set_paths(set_path=str(path))
         self.settings.set_last_folder("set", str(Path(path).parent))
         self.w.mark_saved()
-        autosave.remove_autosave(self.settings.autosave_dir(), self.doc.clip_path)
+        self.drop_autosave()
         self._remember(str(path))
         self.w.status.tell(f"Saved the constraint set to {path}")
         return True
@@ -450,23 +451,34 @@ class FileActions(QObject):
                 autosave.write_autosave(where, clip, self.doc.set_path, self.doc.cset)
             except OSError as exc:
                 log.warning("autosave failed: %s", exc)
+                return  # a copy left on a clip these edits came from is still their only one
         else:
             autosave.remove_autosave(where, clip)
+        self._drop_carried_from()
 
     def drop_autosave(self) -> None:
         """Saved or knowingly discarded: nothing to offer back next time."""
         autosave.remove_autosave(self.settings.autosave_dir(), self.doc.clip_path)
+        self._drop_carried_from()
 
     def _carry_autosave(self, leaving: str | None) -> None:
         """The kept set's edits are on the new clip now, and so is their crash copy: written
-        under it at once (when unsaved), and dropped from the clip left, where it would later
-        be offered back as never saved, even once these edits were saved here."""
+        under it at once, and only then dropped from the clip left, where it would later be
+        offered back as never saved, even once these edits were saved here."""
         if leaving is None or os.path.abspath(leaving) == os.path.abspath(self.doc.clip_path):
             return
-        if self.w.dirty:
-            self.stop_autosave()
-            self.autosave_now()
-        autosave.remove_autosave(self.settings.autosave_dir(), leaving)
+        self._carried_from.append(leaving)
+        self.stop_autosave()
+        self.autosave_now()
+
+    def _drop_carried_from(self) -> None:
+        """The open clip has the edits' crash copy (or they need none): the copies on the clips
+        they were carried from go."""
+        here = os.path.abspath(self.doc.clip_path or "")
+        for clip in self._carried_from:
+            if os.path.abspath(clip) != here:
+                autosave.remove_autosave(self.settings.autosave_dir(), clip)
+        self._carried_from = []
 
     def _offer_autosave(self) -> None:
         """After opening a clip: bring back edits autosaved on it and never saved."""

@@ -534,3 +534,33 @@ def test_discarding_for_a_set_that_then_cannot_be_read_keeps_the_crash_copy(
     assert w.doc.cset == edited and w.dirty
     kept = autosave.read_autosave(folder, str(clip_path))
     assert kept is not None and kept.cset == edited
+
+
+def test_the_autosave_left_on_the_clip_before_stays_until_the_kept_sets_copy_is_written(
+    window, qtbot, monkeypatch, tmp_path, clip_path, settings
+):
+    from defmove_gui import autosave
+
+    w = window
+    folder = settings.autosave_dir()
+    w.actions.set_priority(0, 7)
+    edited = w.doc.cset
+    qtbot.waitUntil(lambda: autosave.read_autosave(folder, str(clip_path)) is not None)
+    real_write, disk_full = autosave.write_autosave, [True]
+
+    def write(*args):
+        if disk_full[0]:
+            raise OSError(28, "No space left on device")
+        return real_write(*args)
+
+    monkeypatch.setattr(autosave, "write_autosave", write)
+    later = short_dance(tmp_path / "later.bvh", first=300, count=36)
+    assert w.files.open_clip(later)  # the set fits: kept, unsaved; its copy cannot be written
+    assert w.dirty and autosave.read_autosave(folder, str(later)) is None
+    left = autosave.read_autosave(folder, str(clip_path))
+    assert left is not None and left.cset == edited  # a crash now loses nothing
+    disk_full[0] = False
+    w.files.autosave_now()  # the next autosave works: the copy moves
+    moved = autosave.read_autosave(folder, str(later))
+    assert moved is not None and moved.cset == edited
+    assert autosave.read_autosave(folder, str(clip_path)) is None
