@@ -144,10 +144,31 @@ def loads(text: str, path: str | None = None) -> Any:
         )
     except json.JSONDecodeError as exc:
         raise ConstraintSetError(
-            f"invalid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}", path
+            f"invalid JSON at line {exc.lineno}, column {exc.colno}: {_plain(exc)}", path
         ) from None
     except RecursionError:
         raise ConstraintSetError(_too_deep_at(text), path) from None
+
+
+# Control characters JSON strings must escape, by the name an editor shows them with.
+_CONTROL_NAMES = {"\t": "a tab", "\n": "a line break", "\r": "a carriage return"}
+
+
+def _plain(exc: json.JSONDecodeError) -> str:
+    """json's message in plain words where it has none: two of its messages end in a bare "at"
+    (the position, given separately)."""
+    if exc.msg == "Invalid control character at":
+        char = exc.doc[exc.pos]
+        name = _CONTROL_NAMES.get(char, "a control character")
+        escape = json.dumps(char)[1:-1]
+        forgot = " (or the string's closing \" is missing)" if char == "\n" else ""
+        return (
+            f"{name} (U+{ord(char):04X}) inside a string{forgot}: JSON strings must write it "
+            f"as the escape {escape}"
+        )
+    if exc.msg == "Unterminated string starting at":
+        return 'a string starts here and is never closed (its closing " is missing)'
+    return exc.msg
 
 
 def _too_deep_at(text: str) -> str:

@@ -224,6 +224,34 @@ def test_a_byte_outside_utf8_is_named_by_line_and_column(tmp_path):
     assert "line 3, column 15" in str(info.value) and "not UTF-8" in str(info.value)
 
 
+@pytest.mark.parametrize(
+    ("inside", "column", "words"),
+    [
+        ("left\tfoot", 16, "a tab (U+0009) inside a string"),
+        ("left\nfoot", 16, "a line break (U+000A) inside a string"),  # or a closing " forgotten
+        ("left\x01foot", 16, "a control character (U+0001) inside a string"),
+    ],
+)
+def test_a_control_character_in_a_string_is_explained(tmp_path, inside, column, words):
+    # json's own message is "Invalid control character at" (the "at" naming nothing): the
+    # refusal gives the file, line and column, the character and how to write it.
+    bad = tmp_path / "tab.json"
+    bad.write_text('{\n  "format": "defmove.constraints",\n  "name": "' + inside + '"\n}\n')
+    with pytest.raises(ConstraintSetError) as info:
+        load_constraint_set(bad)
+    message = str(info.value)
+    assert info.value.path == str(bad)
+    assert f"invalid JSON at line 3, column {column}: {words}" in message, message
+    assert "escape" in message and not message.endswith(" at"), message
+
+
+def test_an_unterminated_string_is_explained():
+    with pytest.raises(ConstraintSetError) as info:
+        parse_constraint_set('{\n  "name": "left foot', "open.json")  # the file ends in it
+    message = str(info.value)
+    assert "line 2, column 11" in message and "never closed" in message, message
+
+
 def test_utf8_bom_is_tolerated(tmp_path):
     path = tmp_path / "bom.json"
     path.write_bytes(b"\xef\xbb\xbf" + (SETS / "valid_minimal.json").read_bytes())
