@@ -33,7 +33,8 @@ Version 2 (constraint-set-v2.md; `BoundConstraint.task`):
   = those joints; `com_joints` / `com_points` (S, 3) / `com_weights` (S,) from
   `solver.names.masses`: the set's `masses` override (names resolved like every joint name),
   else the de Leva (1996) table through H-Anim names, else bone lengths, which is logged as a
-  warning once per clip (the command line prints it on stderr).
+  warning once per clip (the command line prints it on stderr), only once the whole set has
+  bound: a clip the set is refused on gets the refusal alone.
 """
 
 from __future__ import annotations
@@ -307,14 +308,17 @@ def _warn_once(clip: Clip, text: str) -> None:
     warn_once(clip, text, log)
 
 
-def centre_of_mass_segments(clip: Clip, masses: Mapping[int, float] | None = None) -> Segments:
+def centre_of_mass_segments(
+    clip: Clip, masses: Mapping[int, float] | None = None, warn: bool = True
+) -> Segments:
     """The mass points of `clip`'s skeleton: the `masses` override (joint index -> mass), else
-    the default table (`solver.names.masses`); a fallback's warning is logged once per clip."""
+    the default table (`solver.names.masses`); a fallback's warning is logged once per clip
+    (`warn` False: left to the caller, in `Segments.warning`)."""
     skel = clip.skeleton
     if masses is not None:
         return override_segments(skel, masses, clip.channels)
     segments = default_segments(skel, clip.channels)
-    if segments.warning:
+    if segments.warning and warn:
         _warn_once(clip, segments.warning)
     return segments
 
@@ -382,11 +386,14 @@ def bind_constraint_set(
     masses = _bind_masses(cset, resolve, where)
     segments = None
     if any(c.is_centre_of_mass for c in cset.constraints):
-        segments = centre_of_mass_segments(clip, masses)
+        segments = centre_of_mass_segments(clip, masses, warn=False)
     constraints = tuple(
         _bind_constraint(c, i, resolve, factor, bound, cset.units, where, segments)
         for i, c in enumerate(cset.constraints)
     )
+    # Warnings about the edit once the set is known to bind: a clip refused gets the refusal alone.
+    if segments is not None and segments.warning:
+        _warn_once(clip, segments.warning)
     return BoundSet(
         constraints=constraints,
         preserve_joint_angles=cset.preserve_joint_angles,

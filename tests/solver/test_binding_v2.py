@@ -224,6 +224,15 @@ def test_skeleton_without_hanim_names_binds_with_a_warning_once(caplog):
     assert not caplog.records
 
 
+def test_a_refused_set_gives_no_centre_of_mass_warning_first(caplog):
+    # The clip is refused over another constraint's joint: a warning about how its centre of
+    # mass would be weighed, printed before the refusal, speaks of an edit that never happens.
+    doc = [_constraint("centre of mass"), _constraint("aim", effector="l_ankle")]
+    with caplog.at_level(logging.WARNING), pytest.raises(ConstraintSetError, match="l_ankle"):
+        bind_constraint_set(_set(*doc), _unnamed_clip())
+    assert not caplog.records, [r.getMessage() for r in caplog.records]
+
+
 # ------------------------------------------------------------------------ files
 def test_v2_fixture_binds_on_clips_of_several_families(clip):
     bound = bind_constraint_set(load_constraint_set(V2 / "valid_v2_full.json"), clip, "cm")

@@ -162,6 +162,15 @@ def test_a_misspelt_field_is_warned_about_once(tmp_path: Path):
         ], (command, out.stderr)
 
 
+def test_a_clip_refused_by_the_set_gets_the_refusal_alone(tmp_path: Path):
+    # demo_v2 balances the centre of mass and names l_ankle: on a two-joint chain the refusal
+    # of l_ankle comes alone, with no word on how that clip's centre of mass would be weighed.
+    clip = SHARED_BVH / "simple_2joints.bvh"
+    out = defmove("batch", REPO / "resources" / "demo_v2.json", clip, "-o", tmp_path / "out")
+    assert_clean_failure(out, 2, "constraints[0].effector: unknown joint 'l_ankle'")
+    assert "no H-Anim joint for" not in out.stderr and "de Leva" not in out.stderr, out.stderr
+
+
 def test_batch_keeps_going_when_one_clip_fails(tmp_path: Path):
     broken = tmp_path / "broken.bvh"
     good = (SHARED_BVH / "simple_2joints.bvh").read_text().splitlines()
