@@ -16,6 +16,7 @@ from PySide6.QtCore import QObject
 from PySide6.QtGui import QAction, QActionGroup
 from PySide6.QtWidgets import QMenu
 
+from defmove_gui.file_actions import commit_typed_field
 from defmove_gui.menus import window_menu
 from solver.errors import InputError
 from solver.files.units import UNIT_METRES, UP_AXES, ClipUnits, clip_units
@@ -132,6 +133,7 @@ class ClipOrientation(QObject):
         doc = self.doc
         if doc.clip is None:
             return False
+        commit_typed_field()  # into the set bound again, else the reload refills the field
         before = doc.clip_units_choice, doc.clip_up_choice
         if (units, up) == before:
             self._on_doc("clip")

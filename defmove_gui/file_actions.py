@@ -115,6 +115,7 @@ class FileActions(QObject):
         """Open a BVH clip. The current set stays when every joint it names is on the new clip
         (unsaved edits stay unsaved); otherwise the clip starts with an empty set, asking first
         about unsaved edits, and the status bar says why."""
+        commit_typed_field()  # before the set is kept (or asked about): it is in the set
         clip = self._read_clip(path)
         if clip is None:
             return False

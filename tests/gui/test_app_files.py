@@ -564,3 +564,25 @@ def test_the_autosave_left_on_the_clip_before_stays_until_the_kept_sets_copy_is_
     moved = autosave.read_autosave(folder, str(later))
     assert moved is not None and moved.cset == edited
     assert autosave.read_autosave(folder, str(clip_path)) is None
+
+
+def _typed_name_kept_by(qtbot, w, reload) -> None:
+    """Type a name into the inspector without entering it, `reload` the document (the set
+    kept), then check the name is in the set, unsaved."""
+    w.doc.select(constraint=0, goal=0)
+    _type_into(qtbot, w, w.panel.constraint.name_edit, "left hand")
+    assert reload()
+    assert [c.name for c in w.doc.cset.constraints] == ["left hand", "right wrist"]
+    assert w.dirty and "*" in w.windowTitle()
+    assert w.panel.constraint.name_edit.text() == "left hand"
+
+
+def test_a_typed_value_not_yet_entered_stays_in_a_set_kept_onto_another_clip(
+    window, qtbot, tmp_path
+):
+    later = short_dance(tmp_path / "later.bvh", first=300, count=36)
+    _typed_name_kept_by(qtbot, window, lambda: window.files.open_clip(later))
+
+
+def test_a_typed_value_not_yet_entered_stays_when_the_clip_is_shown_in_other_units(window, qtbot):
+    _typed_name_kept_by(qtbot, window, lambda: window.orientation.set_units("mm"))
