@@ -2,7 +2,8 @@
 
 Joint names (effector, goal frame, recruit list, joint_limits keys) are the clip's own names or
 H-Anim names, resolved by `solver.names.hanim.resolve_joint`; an unknown one is refused at its JSON
-path with the closest valid names. Lengths (offsets, targets, goal offsets) are multiplied by
+path with the closest valid names (none alike: the clip's first joints, and `defmove info CLIP`).
+Lengths (offsets, targets, goal offsets) are multiplied by
 `set_to_clip = UNIT_METRES[set units] / UNIT_METRES[clip units]` (1 for a set in "clip" units).
 
 Lengths are bounded relative to the clip: every component of an offset, a target or a goal
@@ -69,16 +70,31 @@ Parts = Sequence[str | int]
 log = logging.getLogger(__name__)
 
 
-def _resolve(skel: Skeleton, name: str, path: str | None, parts: Parts) -> int:
+# An unknown name with no close one lists this many of the clip's joints.
+_JOINTS_LISTED = 8
+
+
+def _resolve(
+    skel: Skeleton, name: str, path: str | None, parts: Parts, clip_source: str | None = None
+) -> int:
     try:
         return int(resolve_joint(skel.names, name))
     except KeyError as exc:  # hanim's UnknownJointNameError is a KeyError
-        raise ConstraintSetError(
-            f"unknown joint {name!r}: the clip has no joint of that name (own or H-Anim)",
-            path,
-            json_path(parts),
-            getattr(exc, "suggestions", ()),
-        ) from None
+        suggestions = getattr(exc, "suggestions", ())
+        message = f"unknown joint {name!r}: the clip has no joint of that name (own or H-Anim)"
+        if not suggestions:  # nothing alike: say what the names are and where to see them
+            message += f"; {_joints_listed(skel, clip_source)}"
+        raise ConstraintSetError(message, path, json_path(parts), suggestions) from None
+
+
+def _joints_listed(skel: Skeleton, clip_source: str | None) -> str:
+    """The clip's joint names for a message: all of a short skeleton's, a long one's first few,
+    and the command that lists them all."""
+    names = ", ".join(repr(n) for n in skel.names[:_JOINTS_LISTED])
+    n = skel.n_joints
+    listed = f"{n} joints: {names}" if n <= _JOINTS_LISTED else f"{n} joints begin {names}, ..."
+    command = f"defmove info {clip_source}" if clip_source else "defmove info CLIP"
+    return f"the clip's {listed} (`{command}` lists them with their H-Anim names)"
 
 
 class _Resolver:
@@ -87,8 +103,9 @@ class _Resolver:
     dictionaries built once, so a set naming many joints binds in linear time. An unknown name
     goes to `resolve_joint` itself for its error and suggestions."""
 
-    def __init__(self, skel: Skeleton):
+    def __init__(self, skel: Skeleton, clip_source: str | None = None):
         self.skel = skel
+        self.clip_source = clip_source  # names the clip in the hint of an unknown name
         self.own = {name: i for i, name in reversed(list(enumerate(skel.names)))}
         self._hanim: dict[str, int] | None = None
         self._loose: dict[str, list[int]] = {}
@@ -111,7 +128,7 @@ class _Resolver:
         loose = self._loose.get(key, ())
         if key and len(loose) == 1:
             return loose[0]
-        return _resolve(self.skel, name, path, parts)
+        return _resolve(self.skel, name, path, parts, self.clip_source)
 
 
 def _check_length(
@@ -377,7 +394,7 @@ def bind_constraint_set(
     factor = set_to_clip_factor(cset, clip, clip_units, clip_up)
     if not (math.isfinite(factor) and factor > 0):
         raise ConstraintSetError(f"unusable unit factor {factor!r}", where, "units")
-    resolve = _Resolver(skel)
+    resolve = _Resolver(skel, clip.source)
     joint_limits = _bind_limits(cset, resolve, where)
     reach = figure_reach(clip)
     if not math.isfinite(reach):  # pragma: no cover - BVH values are bounded by the reader

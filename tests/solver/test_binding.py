@@ -129,6 +129,25 @@ def test_unknown_hanim_like_name_on_real_clip(pirouette):
     assert str(info.value).startswith("mine.json: constraints[0].effector: ")
 
 
+def test_an_unknown_joint_without_close_names_lists_the_clips_joints(pirouette):
+    # Nothing looks like "l_ankle" on a two-joint chain: the message still says what the
+    # valid names are (a short skeleton's all, a long one's first few) and how to see them all.
+    two = read_bvh(SHARED_BVH / "simple_2joints.bvh")
+    with pytest.raises(ConstraintSetError) as info:
+        bind_constraint_set(_one(effector="l_ankle"), two)
+    err = str(info.value)
+    assert not info.value.suggestions
+    joints = ", ".join(repr(n) for n in two.skeleton.names)
+    assert f"the clip's 2 joints: {joints}" in err, err
+    assert f"defmove info {two.source}" in err, err
+    with pytest.raises(ConstraintSetError) as info:
+        bind_constraint_set(_one(effector="ZZZZZZZ"), pirouette)
+    err = str(info.value)
+    first = ", ".join(repr(n) for n in pirouette.skeleton.names[:8])
+    assert f"the clip's {pirouette.skeleton.n_joints} joints begin {first}, ..." in err, err
+    assert f"defmove info {pirouette.source}" in err, err
+
+
 # ------------------------------------------------------------------------ units
 def test_clip_units_set_is_not_scaled():
     cset = _one(
