@@ -50,7 +50,7 @@ import numpy as np
 from solver import limits
 from solver.clip import Clip, warn_once
 from solver.errors import ConstraintSetError
-from solver.files.units import UNIT_METRES, figure_reach
+from solver.files.units import UNIT_METRES, figure_reach, skeleton_size
 from solver.files.units import clip_units as detect_clip_units
 from solver.names.hanim import canonical_hanim, hanim_names, normalize_name, resolve_joint
 from solver.names.masses import Segments, default_segments, override_segments
@@ -300,6 +300,45 @@ def _bind_constraint(
     )
 
 
+# Below this angle (radians) a goal in its effector's own frame counts as met already.
+_OWN_FRAME_ANGLE = 1e-6
+
+
+def unmeetable_own_frame_goals(
+    constraints: Sequence[BoundConstraint], size: float
+) -> list[tuple[int, int]]:
+    """(constraint, goal) indices of the goals whose frame is their constraint's own effector
+    joint and that can therefore never be met: the goal moves with the effector, so its error
+    stays what it is in the joint's frame whatever the solve does. That is a point goal away from
+    the effector point (a position) or from zero (an offset), an orientation or turn other than
+    none, an aim at a point off the aim axis. Not listed: a goal met already, an aim goal within
+    1e-6 of the figure's `size` of the effector point (it has no direction: the frame's aim is
+    unconstrained, constraint-set-v2.md), and lines and planes (turning the joint can meet
+    them)."""
+    out = []
+    for i, c in enumerate(constraints):
+        for k, g in enumerate(c.goals):
+            if g.frame != c.effector or c.task == "com":
+                continue
+            if c.task == "point":
+                if c.rows.shape[0] < 3:  # a line or a plane
+                    continue
+                away = g.value - c.offset if g.kind == "position" else g.value
+                unmet = np.linalg.norm(away) > 1e-6 * size
+            elif c.task == "orientation":  # a unit quaternion [x, y, z, w] in that frame
+                unmet = 2.0 * math.atan2(np.linalg.norm(g.value[:3]), abs(g.value[3]))
+                unmet = unmet > _OWN_FRAME_ANGLE
+            else:  # aim: the direction from the effector point to the goal, fixed in the joint
+                away = g.value - c.offset
+                distance = np.linalg.norm(away)
+                unmet = distance > 1e-6 * size and float(
+                    np.dot(away / distance, c.aim_axis)
+                ) < math.cos(_OWN_FRAME_ANGLE)
+            if unmet:
+                out.append((i, k))
+    return out
+
+
 def _bind_masses(
     cset: ConstraintSet, resolve: _Resolver, path: str | None
 ) -> dict[int, float] | None:
@@ -411,6 +450,16 @@ def bind_constraint_set(
     # Warnings about the edit once the set is known to bind: a clip refused gets the refusal alone.
     if segments is not None and segments.warning:
         _warn_once(clip, segments.warning)
+    for i, k in unmeetable_own_frame_goals(constraints, skeleton_size(skel)):
+        c = cset.constraints[i]
+        frame = c.goals[k].frame
+        named = repr(frame) if frame == c.effector else f"{frame!r} is {c.effector!r}"
+        _warn_once(
+            clip,
+            f"{where + ': ' if where else ''}{json_path(['constraints', i, 'goals', k])}: the "
+            f"goal is in the effector's own frame ({named}), so it moves with the effector and "
+            'can never be met; give "world" or another joint as its "frame"',
+        )
     return BoundSet(
         constraints=constraints,
         preserve_joint_angles=cset.preserve_joint_angles,

@@ -233,6 +233,97 @@ def test_a_refused_set_gives_no_centre_of_mass_warning_first(caplog):
     assert not caplog.records, [r.getMessage() for r in caplog.records]
 
 
+ALWAYS = [0, 0, 1, 1]
+
+
+def _own_frame_warnings(caplog, constraint: dict) -> list[str]:
+    """The warnings of binding a set of `constraint` on a fresh copy of the pirouette clip."""
+    clip = read_bvh(SHARED_BVH / CLIPS["poser"])  # fresh: warn_once is per clip
+    caplog.clear()
+    with caplog.at_level(logging.WARNING):
+        bind_constraint_set(_set(constraint), clip)
+    return [r.getMessage() for r in caplog.records if "own frame" in r.getMessage()]
+
+
+@pytest.mark.parametrize(
+    ("constraint", "warned"),
+    [
+        # A point goal in its effector's frame moves with it: 186 units away on every frame.
+        ({"goals": [{"kind": "position", "target": [10, 160, 95]}]}, True),
+        ({"goals": [{"kind": "offset", "offset": [0, 5, 0]}]}, True),
+        # The effector point itself, or an offset of zero: met already, nothing to say.
+        ({"offset": [1, 2, 3], "goals": [{"kind": "position", "target": [1, 2, 3]}]}, False),
+        ({"goals": [{"kind": "offset", "offset": [0, 0, 0]}]}, False),
+        # A plane or a line is met by turning the joint: it may be meant.
+        (
+            {
+                "constrain": {"plane": [0, 1, 0]},
+                "goals": [{"kind": "position", "target": [9, 9, 9]}],
+            },
+            False,
+        ),
+        (
+            {
+                "constrain": {"line": [0, 1, 0]},
+                "goals": [{"kind": "position", "target": [9, 9, 9]}],
+            },
+            False,
+        ),
+        # An orientation or a turn relative to the joint's own frame: never met unless none.
+        (
+            {
+                "constrain": "orientation",
+                "goals": [{"kind": "orientation", "rotation": [0, 0, 0.6, 0.8]}],
+            },
+            True,
+        ),
+        (
+            {"constrain": "orientation", "goals": [{"kind": "turn", "rotation": [0, 0.6, 0, 0.8]}]},
+            True,
+        ),
+        (
+            {
+                "constrain": "orientation",
+                "goals": [{"kind": "orientation", "rotation": [0, 0, 0, 1]}],
+            },
+            False,
+        ),
+        # An aim at a point fixed to the joint: never met unless on the axis; at the effector
+        # point it has no direction (constraint-set-v2.md): defined, not warned of.
+        (
+            {"constrain": {"aim": [0, 0, 1]}, "goals": [{"kind": "position", "target": [0, 5, 0]}]},
+            True,
+        ),
+        (
+            {"constrain": {"aim": [0, 0, 1]}, "goals": [{"kind": "position", "target": [0, 0, 5]}]},
+            False,
+        ),
+        (
+            {"constrain": {"aim": [0, 0, 1]}, "goals": [{"kind": "position", "target": [0, 0, 0]}]},
+            False,
+        ),
+    ],
+)
+def test_a_goal_in_its_own_effectors_frame_that_can_never_be_met_is_warned_of(
+    caplog, constraint, warned
+):
+    goals = [{**g, "frame": "lForeArm", "timing": ALWAYS} for g in constraint["goals"]]
+    doc = {"name": "c", "effector": "l_elbow", "priority": 1, **constraint, "goals": goals}
+    warnings = _own_frame_warnings(caplog, doc)
+    if not warned:
+        assert warnings == []
+        return
+    assert len(warnings) == 1, warnings
+    assert warnings[0].endswith(
+        "set.json: constraints[0].goals[0]: the goal is in the effector's own frame "
+        "('lForeArm' is 'l_elbow'), so it moves with the effector and can never be met; "
+        'give "world" or another joint as its "frame"'
+    ), warnings[0]
+    # And with a world frame (or another joint) the same goal is not warned of.
+    world = {**doc, "goals": [{**g, "frame": "lShldr"} for g in goals]}
+    assert _own_frame_warnings(caplog, world) == []
+
+
 # ------------------------------------------------------------------------ files
 def test_v2_fixture_binds_on_clips_of_several_families(clip):
     bound = bind_constraint_set(load_constraint_set(V2 / "valid_v2_full.json"), clip, "cm")

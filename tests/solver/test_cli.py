@@ -171,6 +171,30 @@ def test_a_clip_refused_by_the_set_gets_the_refusal_alone(tmp_path: Path):
     assert "no H-Anim joint for" not in out.stderr and "de Leva" not in out.stderr, out.stderr
 
 
+def test_a_goal_in_its_effectors_own_frame_is_warned_of(tmp_path: Path):
+    # The left elbow's target in the left elbow's own frame moves with the elbow: the report's
+    # error stays at 186 on every frame of the plateau. Valid by the contract (exit 0), but said.
+    doc = json.loads(DEMO_SET.read_text(encoding="utf-8"))
+    doc["constraints"][2]["goals"][0]["frame"] = "l_elbow"
+    own = tmp_path / "own.json"
+    own.write_text(json.dumps(doc), encoding="utf-8")
+    runs = {
+        "validate": defmove("validate", own, "--clip", DEMO_CLIP),
+        "apply": defmove("apply", DEMO_CLIP, own, "-o", tmp_path / "a.bvh"),
+        "batch": defmove("batch", own, DEMO_CLIP, "-o", tmp_path / "out", "--jobs", "1"),
+    }
+    for command, out in runs.items():
+        assert out.returncode == 0, (command, out.stderr)
+        lines = [line for line in out.stderr.splitlines() if "own frame" in line]
+        assert lines == [
+            f"defmove: {DEMO_CLIP}: {own}: constraints[2].goals[0]: the goal is in the "
+            "effector's own frame ('l_elbow'), so it moves with the effector and can never be "
+            'met; give "world" or another joint as its "frame"'
+        ], (command, out.stderr)
+    clean = defmove("apply", DEMO_CLIP, DEMO_SET, "-o", tmp_path / "b.bvh")
+    assert clean.returncode == 0 and "own frame" not in clean.stderr, clean.stderr
+
+
 def test_batch_keeps_going_when_one_clip_fails(tmp_path: Path):
     broken = tmp_path / "broken.bvh"
     good = (SHARED_BVH / "simple_2joints.bvh").read_text().splitlines()
