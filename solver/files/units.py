@@ -246,6 +246,12 @@ def _sampled_points(clip: Clip) -> np.ndarray:
     return _sampled_points_cached(clip)
 
 
+def motion_points(clip: Clip) -> np.ndarray:
+    """(P, 3) world positions, clip units, of every joint and End Site on (at most 200) evenly
+    sampled frames: the space the figure moves in (the same frames as units detection)."""
+    return _sampled_points(clip).reshape(-1, 3)
+
+
 @functools.lru_cache(maxsize=4)  # Clip hashes by identity (eq=False); its arrays are frozen
 def _sampled_points_cached(clip: Clip) -> np.ndarray:
     pose = forward_kinematics(clip.skeleton, clip.channels[_sampled_frames(clip)])

@@ -11,6 +11,12 @@ offset, converted to clip units, lies within `limits.MAX_FIGURE_REACHES` (1,000)
 reach (`solver.files.units.figure_reach`: the figure size plus the largest root offset and
 position channel value); a target a million figure sizes away is refused, not solved.
 
+Warnings, logged once per clip (the command line prints them on stderr, the exit status
+unchanged) and only once the whole set has bound: a world-frame target far outside the space
+the clip's figure moves in (`far_world_targets`: a set in "clip" units made on a clip of other
+units, or for another up axis, which a set does not record), and a goal in its effector's own
+frame that can never be met (`unmeetable_own_frame_goals`).
+
 Recruiting (`BoundConstraint.recruit_joints`, ascending joint indices):
 - ``"root"``: every ancestor of the effector up to its root, the root included (its translation
   takes part in solving) also when the effector is the root itself;
@@ -50,7 +56,7 @@ import numpy as np
 from solver import limits
 from solver.clip import Clip, warn_once
 from solver.errors import ConstraintSetError
-from solver.files.units import UNIT_METRES, figure_reach, skeleton_size
+from solver.files.units import UNIT_METRES, figure_reach, motion_points, skeleton_size
 from solver.files.units import clip_units as detect_clip_units
 from solver.names.hanim import canonical_hanim, hanim_names, normalize_name, resolve_joint
 from solver.names.masses import Segments, default_segments, override_segments
@@ -300,6 +306,43 @@ def _bind_constraint(
     )
 
 
+# A world target further than this many figure sizes beyond the space the clip's figure moves
+# in is warned of: the demo sets' targets are within 0.62 of it on every shared clip in their
+# units (centimetres), and 2 to 134 outside on the clips in inches, CMU units or metres.
+FAR_TARGET_SIZES = 1.0
+
+
+def far_world_targets(
+    constraints: Sequence[BoundConstraint], clip: Clip
+) -> list[tuple[int, int, float]]:
+    """(constraint, goal, figure sizes) of the world-frame position goals whose target lies
+    more than `FAR_TARGET_SIZES` times the figure's size (`skeleton_size`) beyond every point
+    the figure reaches in the clip (`motion_points`), along the constrained rows only (a
+    plane's normal, a line's two crossing directions): a set in "clip" units made on a clip of
+    other units, or with positions for another up axis, which a set does not record. Points,
+    lines, planes and the centre of mass; not aims (a point to look at may be far away), not
+    goals in a joint's frame."""
+    chosen = [
+        (i, k, c.rows, g.value)
+        for i, c in enumerate(constraints)
+        if c.task in ("point", "com")
+        for k, g in enumerate(c.goals)
+        if g.kind == "position" and g.frame == -1
+    ]
+    if not chosen or clip.n_frames == 0:
+        return []
+    points = motion_points(clip)
+    size = skeleton_size(clip.skeleton)
+    out = []
+    for i, k, rows, target in chosen:
+        along = points @ rows.T  # (P, m): the figure's coordinates along the rows
+        t = rows @ target
+        beyond = max(float(np.max(along.min(axis=0) - t)), float(np.max(t - along.max(axis=0))))
+        if beyond > FAR_TARGET_SIZES * size:
+            out.append((i, k, beyond / size))
+    return out
+
+
 # Below this angle (radians) a goal in its effector's own frame counts as met already.
 _OWN_FRAME_ANGLE = 1e-6
 
@@ -450,6 +493,18 @@ def bind_constraint_set(
     # Warnings about the edit once the set is known to bind: a clip refused gets the refusal alone.
     if segments is not None and segments.warning:
         _warn_once(clip, segments.warning)
+    far = far_world_targets(constraints, clip)
+    if far:
+        i, k, sizes = far[0]
+        more = f" (and {len(far) - 1} more)" if len(far) > 1 else ""
+        units = detect_clip_units(clip, override_units=clip_units, override_up=clip_up)
+        _warn_once(
+            clip,
+            f"{where + ': ' if where else ''}{json_path(['constraints', i, 'goals', k, 'target'])} "
+            f"lies {sizes:.1f} times the figure's size beyond every point the figure reaches in "
+            f"the clip{more}: was the set made for other units or another up axis? (the set: "
+            f'"units": "{cset.units}", no up axis recorded; the clip: {units.name}, {units.up} up)',
+        )
     for i, k in unmeetable_own_frame_goals(constraints, skeleton_size(skel)):
         c = cset.constraints[i]
         frame = c.goals[k].frame

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import logging
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,6 +22,7 @@ from tests.conftest import SHARED_BVH, TEST_DATA, set_document, write_set_docume
 from tests.solver.skeletons import ZXY, right_arm_skeleton
 
 SETS = TEST_DATA / "sets"
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _skeleton() -> Skeleton:
@@ -203,6 +206,62 @@ def _recruit(effector: str, offset=(0.0, 0.0, 0.0), recruit="root") -> list[str]
     cset = _one(effector=effector, offset=list(offset), recruit=recruit)
     (c,) = bind_constraint_set(cset, clip).constraints
     return [clip.skeleton.names[j] for j in c.recruit_joints]
+
+
+DEMO_SETS = sorted((REPO / "resources").glob("demo_*.json"))
+# The human clips of the shared data, by their detected unit (and up axis where it is not Y).
+CM_CLIPS = [
+    "bandai2_raise-up-right-hand_normal_001.bvh",
+    "bandai_dance-short_normal_001.bvh",
+    "bandai_run_normal_001.bvh",
+    "bandai_walk_normal_001.bvh",
+    "cmu_05_11_dance_pirouette.bvh",
+    "geno_lafan1_resolved_bind_fingers.bvh",
+    "mixamo_style_fingers_freebvh.bvh",
+    "mocapbank_19joints_crlf.bvh",
+    "pybvh_test2_yxz_crlf.bvh",
+]
+OTHER_UNIT_CLIPS = [
+    "cmu_01_01_jump.bvh",  # cmu
+    "cmu_131_03_hop_meters.bvh",  # m
+    "cmu_jumping_jacks_30fps.bvh",  # cmu
+    "fair1_jumping_zup.bvh",  # in, Z up
+    "pfnn_hierarchy_meters_crlf.bvh",  # m
+    "pymo_av_8walk_xyz.bvh",  # in
+]
+
+
+def _far_warnings(caplog, cset, clip) -> list[str]:
+    caplog.clear()
+    with caplog.at_level(logging.WARNING):
+        bind_constraint_set(cset, clip)
+    return [r.getMessage() for r in caplog.records if "figure's size" in r.getMessage()]
+
+
+@pytest.mark.parametrize("name", [*CM_CLIPS, "demo"])
+def test_demo_sets_on_clips_of_their_units_give_no_far_target_warning(caplog, name):
+    clip = read_bvh(REPO / "resources" / "demo_dance.bvh" if name == "demo" else SHARED_BVH / name)
+    for path in DEMO_SETS:
+        assert _far_warnings(caplog, load_constraint_set(path), clip) == [], path.name
+
+
+@pytest.mark.parametrize("name", OTHER_UNIT_CLIPS)
+def test_a_set_in_clip_units_far_off_another_units_clip_is_warned_of(caplog, name):
+    # demo_constraints' targets are centimetres in "clip" units: on a clip in metres the elbow's
+    # target is 160 m up, on one in inches 4 m; on a Z-up clip "up" is its Y, 4 m sideways. The
+    # set records no up axis: only a warning can say so, once per clip.
+    clip = read_bvh(SHARED_BVH / name)
+    cset = load_constraint_set(REPO / "resources" / "demo_constraints.json")
+    warnings = _far_warnings(caplog, cset, clip)
+    assert len(warnings) == 1, warnings
+    assert warnings[0].startswith(f"{clip.source}: {cset.source}: constraints[2].goals[0].target ")
+    assert "(and 1 more)" in warnings[0] and '"units": "clip"' in warnings[0], warnings[0]
+    assert _far_warnings(caplog, cset, clip) == []  # once per clip
+    # demo_reach in "cm" is converted: no warning on any clip of another unit.
+    assert (
+        _far_warnings(caplog, load_constraint_set(REPO / "resources" / "demo_reach.json"), clip)
+        == []
+    )
 
 
 def test_recruit_root():

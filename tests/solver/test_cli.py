@@ -195,6 +195,25 @@ def test_a_goal_in_its_effectors_own_frame_is_warned_of(tmp_path: Path):
     assert clean.returncode == 0 and "own frame" not in clean.stderr, clean.stderr
 
 
+def test_a_set_far_off_a_clip_of_other_units_is_warned_of_once_per_clip(tmp_path: Path):
+    # demo_constraints is in "clip" units, made on a clip in centimetres: on a clip in metres its
+    # elbow target is 160 m up (the report's error about 180), on the Z-up clip in inches 4 m
+    # sideways. Valid by the contract (exit 0, every clip written), but said once per clip.
+    metres = SHARED_BVH / "pfnn_hierarchy_meters_crlf.bvh"
+    zup = SHARED_BVH / "fair1_jumping_zup.bvh"
+    clips = [metres, zup, DEMO_CLIP]
+    out = defmove("batch", DEMO_SET, *clips, "-o", tmp_path / "out", "--reports", "--jobs", "2")
+    assert out.returncode == 0, out.stderr
+    far = sorted(line for line in out.stderr.splitlines() if "figure's size" in line)
+    assert len(far) == 2, out.stderr
+    for line, clip, units in zip(far, [zup, metres], ["in, z up", "m, y up"], strict=True):
+        assert line.startswith(f"defmove: {clip}: {DEMO_SET}: constraints[2].goals[0].target lies")
+        assert line.endswith(f'(the set: "units": "clip", no up axis recorded; the clip: {units})')
+    assert all((tmp_path / "out" / c.name).exists() for c in clips)
+    single = defmove("apply", metres, DEMO_SET, "-o", tmp_path / "a.bvh")
+    assert single.returncode == 0 and single.stderr.count("figure's size") == 1, single.stderr
+
+
 def test_batch_keeps_going_when_one_clip_fails(tmp_path: Path):
     broken = tmp_path / "broken.bvh"
     good = (SHARED_BVH / "simple_2joints.bvh").read_text().splitlines()
