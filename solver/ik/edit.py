@@ -238,6 +238,37 @@ class PreparedEdit:
         )
         return np.clip(theta0 + delta, pb.lower, pb.upper)[a - lo : b - lo]
 
+    @cached_property
+    def _releases(self) -> dict[int, np.ndarray]:
+        """Where constraints let go within a run: {frame t: (n,) bool}, t a frame on which some
+        constraint stops acting (it acts on frame t - 1 of the same run and not on t; a goal
+        ending with no ramp and nothing held after it, as a planted foot point's release), the
+        mask the recruited unknowns of every constraint that lets go at t."""
+        from .problem import recruited_columns
+
+        pb = self.problem
+        constrained = pb.task_args[12]  # (A, K) bool: the constraint acts on the frame
+        sk = pb.clip.skeleton
+        masks = [np.isin(pb.plan.columns, recruited_columns(sk, c)) for c in pb.bound.constraints]
+        out: dict[int, np.ndarray] = {}
+        for s, e in self.runs:
+            rows = pb.rows(np.arange(s, e))
+            lets_go = constrained[rows[:-1]] & ~constrained[rows[1:]]  # (e - s - 1, K)
+            for i, k in zip(*np.nonzero(lets_go), strict=True):
+                t = s + int(i) + 1
+                out[t] = out.get(t, np.zeros(pb.n, dtype=bool)) | masks[k]
+        return out
+
+    @staticmethod
+    def _eased(target: np.ndarray, frames: np.ndarray, eases: list, fade_frames: int) -> np.ndarray:
+        """`target` (k, n) of `frames` (k,) plus each release's held offset, (t, (n,)), fading
+        from 1 at its frame t to 0 `fade_frames` later (smoothstep: no kink where it starts
+        or ends)."""
+        for t, held in eases:
+            x = np.minimum((frames - t) / fade_frames, 1.0)
+            target = target + (1.0 - x * x * (3.0 - 2.0 * x))[:, None] * held
+        return target
+
     def _original_steps(self, s: int, e: int) -> tuple[np.ndarray, np.ndarray]:
         """The original's side of the smoothness rule on the run [s, e) (solver.ik.pops):
         w_t (J, e - s - 1, 3) and the chain jerk (J, e - s - 2); the run has 3 frames or more."""
@@ -402,6 +433,12 @@ class PreparedEdit:
                 return e if done1[0] >= e - s else s + done1[0] - reach
 
             orig: list = []  # the original's side of the smoothness rule, once a gate needs it
+            # Where a constraint lets go, the pose it held eases into the target (docs/solver.md).
+            release = pb.settings.release_seconds if smoothed else 0.0
+            lets_go = {t: m for t, m in self._releases.items() if s < t < e} if release else {}
+            fade_frames = max(1, round(release / pb.clip.frame_time))
+            eases: list = []  # (frame t it let go at, the offset held at t - 1 (n,))
+            last = None  # the frame before the piece: (its pose, its target), both (n,)
             a = s
             while a < e:
                 b = min(e, a + chunk)
@@ -410,6 +447,7 @@ class PreparedEdit:
                         while available() <= a and not stop.is_set():
                             ready.wait(0.05)
                         b = min(b, available())
+                b = min([b, *(t for t in lets_go if a < t < b)])  # a piece starts at a release
                 if stop.is_set():
                     return
                 fr = np.arange(a, b)
@@ -421,6 +459,13 @@ class PreparedEdit:
                     if a == s:  # the run's first frame starts from the first pass's solution
                         theta0_s = pb.theta0[pb.row(s)]
                         carry = first[0] - theta0_s - follow * (target[0] - theta0_s)
+                    if a in lets_go and last is not None:
+                        held = np.where(lets_go[a], last[0] - last[1], 0.0)
+                        eases.append((a, held))
+                        carry = carry - held  # now in the target: the start stays where it was
+                        hold[lets_go[a]] = 0.0  # the offset replaces the hold carried there
+                    target = self._eased(target, fr, eases, fade_frames)
+                    eases = [(t, h) for t, h in eases if t + fade_frames > b]
                 else:
                     target = pb.theta0[pb.rows(fr)]
                 # Near the first pass's pops, the levels it left unmet are pulled towards its
@@ -433,6 +478,7 @@ class PreparedEdit:
                     if weight.any():
                         pull = (self._smoothed_target(s, e, a, b, first, "nearest"), weight)
                 span = self._span(fr, carry, lm, hold, target, follow=follow, seen=seen, pull=pull)
+                last = (span[0][-1], target[-1])
                 results.put((fr, *span))
                 a = b
 

@@ -98,6 +98,12 @@ class SolverSettings:
     #: an unmet level's optimum gives way only where it jumps between branches (0: every level
     #: at its own optimum).
     pop_pull: float = 300.0
+    #: Where a constraint lets go within a run (it acts on a frame and not on the next: a goal
+    #: ending with no ramp and nothing held after it, as a planted foot point's release), the
+    #: seconds over which the final pass eases the pose it held into its target: the offset of
+    #: the frame before's pose from its target, on the constraint's recruited unknowns, fades
+    #: out (smoothstep) instead of being dropped within a frame (0: dropped).
+    release_seconds: float = 0.1
 
     def __post_init__(self) -> None:
         # Outside (0, 1] the blend never takes a new offset in, or makes the period-2 mode grow.

@@ -303,24 +303,26 @@ def describe(s: Smoothness) -> str:
 # Cases the rule does not hold on yet, with what was measured (the default settings).
 KNOWN_FAILURES = {
     "reach fair1_jumping_zup.bvh": "1.66° on LeftShoulder at frame 472, 2 joint-frames beyond "
-    "(1.64-1.66° at 472-473, bound 1.5°; 3 at pop_pull 30). Without the pull at the first pass's pops "
-    "(SolverSettings.pop_pull, test_pop_pull.py) 8.6° on LeftForeArm at frame 299 and 56 "
-    "joint-frames (24.5° and 99 with the preservation hold unblended): there the first pass "
+    "(1.64-1.66° at 472-473, bound 1.5°; 3 at pop_pull 30). Without the pull at the first "
+    "pass's pops (SolverSettings.pop_pull, test_pop_pull.py) 8.6° on LeftForeArm at frame 299 "
+    "and 56 joint-frames (24.5° and 99 with the preservation hold unblended): there the first pass "
     "switches branch (the forearm's edit turns by about 40° over frames 292-295, LeftArm's by "
     "about 30° over 468-470) and the conflicting elbow level (P3) followed its optimum across; "
     "pulled towards the low-passed edit, what is left is the clavicle taking up the second "
     "switch a little faster than the rule allows",
-    # Foot contacts (issue 11, docs/contacts.md): at 120 fps the plant's goals switching on and
-    # off move the legs faster than the rule allows, mostly where one point of a foot lifts or
-    # lands while the other stays planted (a step: a ramp would pull the planted point off its
-    # plateau). docs/contacts.md's "Known failure" has every variant tried and why it fails.
-    "plant feet pymo_av_8walk_xyz.bvh": "228 joint-frames beyond the bound and the original's "
-    "jerk, worst 12.3° on Hips at frame 228 (bound 1.5° at 120 fps): heel releases with the "
-    "toe planted, heel and toe goals switching on",
-    "plant feet cmu_05_11_dance_pirouette.bvh": "28 joint-frames, worst 7.0° on lFoot at "
-    "frame 345: the toe releases with the heel planted",
-    "plant feet cmu_131_03_hop_meters.bvh": "101 joint-frames, worst 8.3° on LeftKnee at "
-    "frame 836: heel releases with the toe planted, goals switching on",
+    # Foot contacts (issue 11, docs/contacts.md): at 120 fps the plant's goals switching on
+    # move the legs faster than the rule allows: a goal's target blends from the effector's
+    # original position (constraint-set-v1.md), so a point that the other plants have moved is
+    # pulled back to it within a frame. Where a point lets go with no ramp (the other point of
+    # its foot planted), the final pass eases the held pose out (SolverSettings.release_seconds;
+    # 228 / 28 / 101 joint-frames before). docs/contacts.md's "Known failure" has the rest.
+    "plant feet pymo_av_8walk_xyz.bvh": "104 joint-frames beyond the bound and the original's "
+    "jerk, worst 5.9° on Hips at frame 814 (bound 1.5° at 120 fps): 49 at goals switching on, "
+    "54 left at the releases",
+    "plant feet cmu_05_11_dance_pirouette.bvh": "12 joint-frames, worst 5.0° on lFoot at "
+    "frame 164, 10 of them at goals switching on",
+    "plant feet cmu_131_03_hop_meters.bvh": "67 joint-frames, worst 8.3° on LeftKnee at "
+    "frame 836, 53 of them at goals switching on",
 }
 
 
