@@ -239,25 +239,41 @@ class PreparedEdit:
         return np.clip(theta0 + delta, pb.lower, pb.upper)[a - lo : b - lo]
 
     @cached_property
-    def _releases(self) -> dict[int, np.ndarray]:
-        """Where constraints let go within a run: {frame t: (n,) bool}, t a frame on which some
-        constraint stops acting (it acts on frame t - 1 of the same run and not on t; a goal
-        ending with no ramp and nothing held after it, as a planted foot point's release), the
-        mask the recruited unknowns of every constraint that lets go at t."""
+    def _switches(self) -> tuple[dict[int, np.ndarray], dict[int, np.ndarray]]:
+        """Where constraints stop or start acting within a run: (releases, takes), each
+        {frame t: (n,) bool}. A release at t: some constraint acts on frame t - 1 of the run and
+        not on t (a goal ending with no ramp and nothing held after it, as a planted foot
+        point's lift-off); its mask the recruited unknowns of every constraint released at t. A
+        take at t: some constraint acts on t and not on t - 1 (a goal switching on, its target
+        blended from the effector's original position); its mask the same less the root's
+        unknowns, which the constraints that stay on share (with them, where one heel lands as
+        the other lifts, the two offsets added up on the hips: 7.7° against 5.9°)."""
         from .problem import recruited_columns
 
         pb = self.problem
         constrained = pb.task_args[12]  # (A, K) bool: the constraint acts on the frame
         sk = pb.clip.skeleton
         masks = [np.isin(pb.plan.columns, recruited_columns(sk, c)) for c in pb.bound.constraints]
-        out: dict[int, np.ndarray] = {}
+        root_columns = [
+            c
+            for j in sk.roots
+            for c in (*sk.rotation_columns[j], *sk.position_columns[j][sk.position_columns[j] >= 0])
+        ]
+        root = np.isin(pb.plan.columns, root_columns)
+        releases: dict[int, np.ndarray] = {}
+        takes: dict[int, np.ndarray] = {}
         for s, e in self.runs:
             rows = pb.rows(np.arange(s, e))
-            lets_go = constrained[rows[:-1]] & ~constrained[rows[1:]]  # (e - s - 1, K)
-            for i, k in zip(*np.nonzero(lets_go), strict=True):
-                t = s + int(i) + 1
-                out[t] = out.get(t, np.zeros(pb.n, dtype=bool)) | masks[k]
-        return out
+            before, after = constrained[rows[:-1]], constrained[rows[1:]]  # (e - s - 1, K)
+            for switches, changed, keep in (
+                (releases, before & ~after, True),
+                (takes, ~before & after, False),
+            ):
+                for i, k in zip(*np.nonzero(changed), strict=True):
+                    t = s + int(i) + 1
+                    mask = masks[k] if keep else masks[k] & ~root
+                    switches[t] = switches.get(t, np.zeros(pb.n, dtype=bool)) | mask
+        return releases, takes
 
     @staticmethod
     def _eased(target: np.ndarray, frames: np.ndarray, eases: list, fade_frames: int) -> np.ndarray:
@@ -267,6 +283,31 @@ class PreparedEdit:
         for t, held in eases:
             x = np.minimum((frames - t) / fade_frames, 1.0)
             target = target + (1.0 - x * x * (3.0 - 2.0 * x))[:, None] * held
+        return target
+
+    def _anticipated(
+        self,
+        s: int,
+        e: int,
+        target: np.ndarray,
+        frames: np.ndarray,
+        first: np.ndarray,
+        takes: dict[int, np.ndarray],
+        fade_frames: int,
+    ) -> np.ndarray:
+        """`target` (k, n) of `frames` (k,) of the run [s, e) plus, before each take t
+        (`_switches`), the first pass's pose at t less its low-passed target there, on the
+        take's mask, easing in (smoothstep) over the `fade_frames` before t: the pose moves
+        towards the one the constraint will hold instead of being pulled there within a
+        frame. Reads first[t + radius] at most."""
+        lo, hi = int(frames[0]), int(frames[-1]) + 1
+        for t, mask in takes.items():
+            if t <= lo or t - fade_frames >= hi:
+                continue
+            ahead = first[t - s] - self._smoothed_target(s, e, t, t + 1, first)[0]
+            x = np.clip((frames - (t - fade_frames)) / fade_frames, 0.0, 1.0)
+            ramp = np.where(frames < t, x * x * (3.0 - 2.0 * x), 0.0)
+            target = target + ramp[:, None] * np.where(mask, ahead, 0.0)
         return target
 
     def _original_steps(self, s: int, e: int) -> tuple[np.ndarray, np.ndarray]:
@@ -433,10 +474,17 @@ class PreparedEdit:
                 return e if done1[0] >= e - s else s + done1[0] - reach
 
             orig: list = []  # the original's side of the smoothness rule, once a gate needs it
-            # Where a constraint lets go, the pose it held eases into the target (docs/solver.md).
-            release = pb.settings.release_seconds if smoothed else 0.0
-            lets_go = {t: m for t, m in self._releases.items() if s < t < e} if release else {}
-            fade_frames = max(1, round(release / pb.clip.frame_time))
+            # Where a constraint stops acting, the pose it held eases into the target; before it
+            # starts, the pose eases towards the one it will hold (docs/solver.md).
+            ease = pb.settings.switch_seconds if smoothed else 0.0
+            lets_go, takes = ({}, {})
+            if ease:
+                releases, taken = self._switches
+                lets_go = {t: m for t, m in releases.items() if s < t < e}
+                takes = {t: m for t, m in taken.items() if s < t < e}
+            fade_frames = max(1, round(ease / pb.clip.frame_time))
+            if takes:  # the target before a take reads the first pass at it
+                reach += fade_frames
             eases: list = []  # (frame t it let go at, the offset held at t - 1 (n,))
             last = None  # the frame before the piece: (its pose, its target), both (n,)
             a = s
@@ -465,6 +513,7 @@ class PreparedEdit:
                         carry = carry - held  # now in the target: the start stays where it was
                         hold[lets_go[a]] = 0.0  # the offset replaces the hold carried there
                     target = self._eased(target, fr, eases, fade_frames)
+                    target = self._anticipated(s, e, target, fr, first, takes, fade_frames)
                     eases = [(t, h) for t, h in eases if t + fade_frames > b]
                 else:
                     target = pb.theta0[pb.rows(fr)]

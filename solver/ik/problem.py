@@ -98,12 +98,13 @@ class SolverSettings:
     #: an unmet level's optimum gives way only where it jumps between branches (0: every level
     #: at its own optimum).
     pop_pull: float = 300.0
-    #: Where a constraint lets go within a run (it acts on a frame and not on the next: a goal
-    #: ending with no ramp and nothing held after it, as a planted foot point's release), the
-    #: seconds over which the final pass eases the pose it held into its target: the offset of
-    #: the frame before's pose from its target, on the constraint's recruited unknowns, fades
-    #: out (smoothstep) instead of being dropped within a frame (0: dropped).
-    release_seconds: float = 0.1
+    #: Where a constraint stops or starts acting within a run (a goal ending with no ramp and
+    #: nothing held after it, as a planted foot point's lift-off; a goal switching on), the
+    #: seconds over which the final pass eases the pose: after a stop, the offset of the frame
+    #: before's pose from its target fades out of the target; before a start, the first
+    #: pass's offset at that frame fades in; both on the constraint's recruited unknowns, with
+    #: a smoothstep, instead of a change within a frame (0: none).
+    switch_seconds: float = 0.1
 
     def __post_init__(self) -> None:
         # Outside (0, 1] the blend never takes a new offset in, or makes the period-2 mode grow.

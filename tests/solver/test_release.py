@@ -1,7 +1,9 @@
-"""Where a constraint lets go within a run (`SolverSettings.release_seconds`, docs/solver.md):
-the final pass eases the pose the constraint held into its target instead of dropping it within
-a frame. The foot plant's releases (a heel lifting off with no ramp while its toe stays planted:
-foot-contacts.md's steps) popped the hips and the leg by 10-12° in one frame at 120 fps."""
+"""Where a constraint stops or starts acting within a run (`SolverSettings.switch_seconds`,
+docs/solver.md): the final pass eases the pose the constraint held into its target after it
+stops, and towards the pose it will hold before it starts, instead of changing it within a
+frame. The foot plant's releases (a heel lifting off with no ramp while its toe stays planted:
+foot-contacts.md's steps) popped the hips and the leg by 10-12° in one frame at 120 fps, and
+its goals switching on (their targets blended from the effector's original position) by 4-8°."""
 
 from __future__ import annotations
 
@@ -16,7 +18,7 @@ from solver.ik.edit import edit_clip, prepare_edit
 from solver.ik.problem import SolverSettings
 from solver.ik.smoothness import edit_smoothness
 
-DROPPED = SolverSettings(release_seconds=0.0)
+DROPPED = SolverSettings(switch_seconds=0.0)
 
 
 def _case(name: str):
@@ -31,16 +33,22 @@ def pymo_plant():
 
 def test_the_releases_are_where_a_constraint_stops_acting(pymo_plant):
     clip, bound, _, _ = pymo_plant
-    releases = prepare_edit(clip, bound)._releases
-    constrained = prepare_edit(clip, bound).problem.task_args[12]
-    assert releases, "the plant set lets go somewhere"
-    pb = prepare_edit(clip, bound).problem
-    for t, mask in releases.items():
-        before, at = constrained[pb.row(t - 1)], constrained[pb.row(t)]
-        assert (before & ~at).any()  # some constraint acts on t - 1 and not on t
-        assert mask.any() and mask.shape == (pb.n,)
+    prepared = prepare_edit(clip, bound)
+    releases, takes = prepared._switches
+    pb = prepared.problem
+    constrained = pb.task_args[12]
+    assert releases and takes, "the plant set lets go and takes hold somewhere"
+    for switches, stops in ((releases, True), (takes, False)):
+        for t, mask in switches.items():
+            before, at = constrained[pb.row(t - 1)], constrained[pb.row(t)]
+            assert (before & ~at).any() if stops else (~before & at).any()
+            assert mask.any() and mask.shape == (pb.n,)
     # The right heel's goal that ends at frame 228 with no ramp (t2 = t3): free from 229 on.
     assert 229 in releases
+    # A take's mask leaves out the root, which the points that stay planted share.
+    root = np.isin(pb.plan.columns, clip.skeleton.rotation_columns[clip.skeleton.roots[0]])
+    assert all(not (mask & root).any() for mask in takes.values())
+    assert any((mask & root).any() for mask in releases.values())
 
 
 def test_a_heel_letting_go_no_longer_pops_the_hips(pymo_plant):
@@ -53,7 +61,22 @@ def test_a_heel_letting_go_no_longer_pops_the_hips(pymo_plant):
     assert before > 10.0  # 12.3° dropped within a frame
     assert after < 0.5 * before  # 4.9°
     whole = len(edit_smoothness(clip, eased.clip).excess_jumps())
-    assert whole < 0.6 * len(edit_smoothness(clip, dropped.clip).excess_jumps())  # 104 vs 228
+    assert whole < 0.5 * len(edit_smoothness(clip, dropped.clip).excess_jumps())  # 74 vs 228
+
+
+def test_a_goal_switching_on_no_longer_pulls_the_knee_within_a_frame():
+    # CMU hop: the left heel's goal switches on at frame 836, its target the heel's original
+    # position, where the other plants had moved it: 5.8° and 8.3° on the left knee in two steps
+    # with the pose changed within a frame; anticipated, 0.4° and 2.7°.
+    clip, bound = _case("plant feet cmu_131_03_hop_meters.bvh")
+    assert 836 in prepare_edit(clip, bound)._switches[1]
+    knee = list(edit_smoothness(clip, clip).joint_names).index("LeftKnee")
+    near = slice(830, 840)
+    dropped = edit_smoothness(clip, edit_clip(clip, bound, settings=DROPPED).clip)
+    eased = edit_smoothness(clip, edit_clip(clip, bound).clip)
+    assert dropped.rotation_deg[near, knee].max() > 7.0
+    assert eased.rotation_deg[near, knee].max() < 4.0
+    assert len(eased.excess_jumps()) < 0.5 * len(dropped.excess_jumps())  # 29 vs 101
 
 
 def test_the_planted_points_still_stand_still(pymo_plant):
@@ -77,8 +100,9 @@ def test_the_eased_solve_is_still_independent_of_chunks_and_threads():
 
 
 def test_an_edit_that_never_lets_go_is_unchanged_bit_for_bit():
-    # The demo's goals are held when they end (hold_when_inactive): nothing lets go.
+    # The demo's goals are held when they end (hold_when_inactive) and its effectors before they
+    # start: no constraint starts or stops within a run.
     clip, bound = _case("demo elbow_first")
-    assert not prepare_edit(clip, bound)._releases
+    assert prepare_edit(clip, bound)._switches == ({}, {})
     eased, dropped = edit_clip(clip, bound), edit_clip(clip, bound, settings=DROPPED)
     np.testing.assert_array_equal(eased.clip.channels, dropped.clip.channels)

@@ -310,19 +310,18 @@ KNOWN_FAILURES = {
     "about 30° over 468-470) and the conflicting elbow level (P3) followed its optimum across; "
     "pulled towards the low-passed edit, what is left is the clavicle taking up the second "
     "switch a little faster than the rule allows",
-    # Foot contacts (issue 11, docs/contacts.md): at 120 fps the plant's goals switching on
-    # move the legs faster than the rule allows: a goal's target blends from the effector's
-    # original position (constraint-set-v1.md), so a point that the other plants have moved is
-    # pulled back to it within a frame. Where a point lets go with no ramp (the other point of
-    # its foot planted), the final pass eases the held pose out (SolverSettings.release_seconds;
-    # 228 / 28 / 101 joint-frames before). docs/contacts.md's "Known failure" has the rest.
-    "plant feet pymo_av_8walk_xyz.bvh": "104 joint-frames beyond the bound and the original's "
-    "jerk, worst 5.9° on Hips at frame 814 (bound 1.5° at 120 fps): 49 at goals switching on, "
-    "54 left at the releases",
-    "plant feet cmu_05_11_dance_pirouette.bvh": "12 joint-frames, worst 5.0° on lFoot at "
-    "frame 164, 10 of them at goals switching on",
-    "plant feet cmu_131_03_hop_meters.bvh": "67 joint-frames, worst 8.3° on LeftKnee at "
-    "frame 836, 53 of them at goals switching on",
+    # Foot contacts (issue 11, docs/contacts.md): at 120 fps what is left is where one heel
+    # lands as the other lifts, and where a goal switches on while the other plants move the
+    # hips (its target blends from the effector's original position, constraint-set-v1.md).
+    # The final pass eases the pose where a constraint stops or starts acting
+    # (SolverSettings.switch_seconds; 228 / 28 / 101 joint-frames before).
+    "plant feet pymo_av_8walk_xyz.bvh": "74 joint-frames beyond the bound and the original's "
+    "jerk, worst 5.9° on Hips at frame 814 (bound 1.5° at 120 fps), where the right heel lifts "
+    "off as the left one lands; 25 at goals switching on; 10 frames of root translation",
+    "plant feet cmu_05_11_dance_pirouette.bvh": "6 joint-frames, worst 5.0° on lFoot at "
+    "frame 164, 4 of them at goals switching on",
+    "plant feet cmu_131_03_hop_meters.bvh": "29 joint-frames, worst 5.6° on LeftAnkle at "
+    "frame 630, 17 of them at goals switching on",
 }
 
 
