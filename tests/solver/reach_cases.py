@@ -1,9 +1,9 @@
-"""The reach cases of benchmarks.smoothness_cases as the solver's tests use them: one case's
-clip and set, and the smoothness of its edit with a setting turned off and with the defaults."""
+"""The cases of benchmarks.smoothness_cases as the solver's tests use them: one case's clip and
+set, its edit with the defaults and with other settings, and the smoothness of both."""
 
 from __future__ import annotations
 
-from benchmarks.smoothness_cases import REACH_CASES
+from benchmarks.smoothness_cases import ALL_CASES, REACH_CASES
 from solver.clip import Clip
 from solver.ik.edit import edit_clip
 from solver.ik.problem import SolverSettings
@@ -15,6 +15,16 @@ def reach_case(name: str) -> tuple[Clip, BoundSet]:
     """The clip and the bound set of the first reach case whose name contains `name`."""
     case = next(c for c in REACH_CASES if name in c.name)
     return case.load()
+
+
+def named_case(name: str) -> tuple[Clip, BoundSet]:
+    """The clip and the bound set of the smoothness case called `name` exactly."""
+    return next(c for c in ALL_CASES if c.name == name).load()
+
+
+def edits_with_and_without(clip: Clip, bound: BoundSet, other: SolverSettings) -> tuple:
+    """(clip, bound, the edit with the default settings, the edit with `other`)."""
+    return clip, bound, edit_clip(clip, bound), edit_clip(clip, bound, settings=other)
 
 
 def smoothness_off_and_on(

@@ -137,6 +137,20 @@ def test_validate_good_and_bad(tmp_path: Path):
     assert_clean_failure(defmove("validate", bad), 2, str(bad))
 
 
+def _lines_of_every_reader(tmp_path: Path, doc: dict, path: Path, marker: str):
+    """`doc` written to `path`, then read by validate (with the demo clip), apply and batch,
+    each of which must succeed: (command, its stderr lines holding `marker`) for each."""
+    path.write_text(json.dumps(doc), encoding="utf-8")
+    runs = {
+        "validate": defmove("validate", path, "--clip", DEMO_CLIP),
+        "apply": defmove("apply", DEMO_CLIP, path, "-o", tmp_path / "a.bvh"),
+        "batch": defmove("batch", path, DEMO_CLIP, "-o", tmp_path / "out", "--jobs", "1"),
+    }
+    for command, out in runs.items():
+        assert out.returncode == 0, (command, out.stderr)
+        yield command, [line for line in out.stderr.splitlines() if marker in line]
+
+
 def test_a_misspelt_field_is_warned_about_once(tmp_path: Path):
     # An unknown field is kept and ignored (the format may grow), so a misspelt
     # "hold_when_inactve" silently leaves the hold on: every command that reads the set says so.
@@ -145,21 +159,13 @@ def test_a_misspelt_field_is_warned_about_once(tmp_path: Path):
     doc["constraints"][2]["goals"][0]["timimg"] = [0, 0, 1, 1]
     doc["x_editor"] = {"view": 1}  # a tool's own field: not a misspelling, no warning
     typo = tmp_path / "typo.json"
-    typo.write_text(json.dumps(doc), encoding="utf-8")
-    runs = {
-        "validate": defmove("validate", typo),
-        "apply": defmove("apply", DEMO_CLIP, typo, "-o", tmp_path / "a.bvh"),
-        "batch": defmove("batch", typo, DEMO_CLIP, "-o", tmp_path / "out", "--jobs", "1"),
-    }
-    for command, out in runs.items():
-        assert out.returncode == 0, (command, out.stderr)
-        lines = [line for line in out.stderr.splitlines() if "unknown field" in line]
+    for command, lines in _lines_of_every_reader(tmp_path, doc, typo, "unknown field"):
         assert lines == [
             f"defmove: {typo}: constraints[2].hold_when_inactve: unknown field, ignored "
             "(did you mean 'hold_when_inactive'?)",
             f"defmove: {typo}: constraints[2].goals[0].timimg: unknown field, ignored "
             "(did you mean 'timing'?)",
-        ], (command, out.stderr)
+        ], (command, lines)
 
 
 def test_a_clip_refused_by_the_set_gets_the_refusal_alone(tmp_path: Path):
@@ -177,20 +183,12 @@ def test_a_goal_in_its_effectors_own_frame_is_warned_of(tmp_path: Path):
     doc = json.loads(DEMO_SET.read_text(encoding="utf-8"))
     doc["constraints"][2]["goals"][0]["frame"] = "l_elbow"
     own = tmp_path / "own.json"
-    own.write_text(json.dumps(doc), encoding="utf-8")
-    runs = {
-        "validate": defmove("validate", own, "--clip", DEMO_CLIP),
-        "apply": defmove("apply", DEMO_CLIP, own, "-o", tmp_path / "a.bvh"),
-        "batch": defmove("batch", own, DEMO_CLIP, "-o", tmp_path / "out", "--jobs", "1"),
-    }
-    for command, out in runs.items():
-        assert out.returncode == 0, (command, out.stderr)
-        lines = [line for line in out.stderr.splitlines() if "own frame" in line]
+    for command, lines in _lines_of_every_reader(tmp_path, doc, own, "own frame"):
         assert lines == [
             f"defmove: {DEMO_CLIP}: {own}: constraints[2].goals[0]: the goal is in the "
             "effector's own frame ('l_elbow'), so it moves with the effector and can never be "
             'met; give "world" or another joint as its "frame"'
-        ], (command, out.stderr)
+        ], (command, lines)
     clean = defmove("apply", DEMO_CLIP, DEMO_SET, "-o", tmp_path / "b.bvh")
     assert clean.returncode == 0 and "own frame" not in clean.stderr, clean.stderr
 

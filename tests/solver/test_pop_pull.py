@@ -9,7 +9,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from benchmarks.smoothness_cases import ALL_CASES
 from solver.clip import Clip
 from solver.files.bvh import read_bvh
 from solver.files.units import skeleton_size
@@ -18,13 +17,9 @@ from solver.ik.pops import original_steps, pop_excess
 from solver.ik.problem import SolverSettings
 from solver.ik.smoothness import edit_smoothness
 from tests.conftest import SHARED_BVH
-from tests.solver.reach_cases import reach_case
+from tests.solver.reach_cases import edits_with_and_without, named_case, reach_case
 
 NO_PULL = SolverSettings(pop_pull=0.0)
-
-
-def _case(name: str):
-    return next(c for c in ALL_CASES if c.name == name).load()
 
 
 def test_the_compiled_excess_is_the_smoothness_metrics():
@@ -60,7 +55,7 @@ def test_the_compiled_excess_is_the_smoothness_metrics():
 
 
 def test_where_the_first_pass_does_not_pop_the_pull_changes_nothing():
-    clip, bound = _case("demo elbow_first")
+    clip, bound = named_case("demo elbow_first")
     pulled, plain = edit_clip(clip, bound), edit_clip(clip, bound, settings=NO_PULL)
     np.testing.assert_array_equal(pulled.clip.channels, plain.clip.channels)
     np.testing.assert_array_equal(pulled.errors, plain.errors)
@@ -68,8 +63,7 @@ def test_where_the_first_pass_does_not_pop_the_pull_changes_nothing():
 
 @pytest.fixture(scope="module")
 def fair1():
-    clip, bound = reach_case("fair1")
-    return clip, bound, edit_clip(clip, bound), edit_clip(clip, bound, settings=NO_PULL)
+    return edits_with_and_without(*reach_case("fair1"), NO_PULL)
 
 
 def test_the_fair1_reachs_branch_jumps_are_pulled_smooth(fair1):

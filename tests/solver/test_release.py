@@ -10,25 +10,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from benchmarks.smoothness_cases import ALL_CASES
 from solver.contacts.detect import detect_contacts
 from solver.contacts.plant import drift
 from solver.files.units import skeleton_size
 from solver.ik.edit import edit_clip, prepare_edit
 from solver.ik.problem import SolverSettings
 from solver.ik.smoothness import edit_smoothness
+from tests.solver.reach_cases import edits_with_and_without, named_case
 
 DROPPED = SolverSettings(switch_seconds=0.0)
 
 
-def _case(name: str):
-    return next(c for c in ALL_CASES if c.name == name).load()
-
-
 @pytest.fixture(scope="module")
 def pymo_plant():
-    clip, bound = _case("plant feet pymo_av_8walk_xyz.bvh")
-    return clip, bound, edit_clip(clip, bound), edit_clip(clip, bound, settings=DROPPED)
+    return edits_with_and_without(*named_case("plant feet pymo_av_8walk_xyz.bvh"), DROPPED)
 
 
 def test_the_releases_are_where_a_constraint_stops_acting(pymo_plant):
@@ -68,7 +63,7 @@ def test_a_goal_switching_on_no_longer_pulls_the_knee_within_a_frame():
     # CMU hop: the left heel's goal switches on at frame 836, its target the heel's original
     # position, where the other plants had moved it: 5.8° and 8.3° on the left knee in two steps
     # with the pose changed within a frame; anticipated, 0.4° and 2.7°.
-    clip, bound = _case("plant feet cmu_131_03_hop_meters.bvh")
+    clip, bound = named_case("plant feet cmu_131_03_hop_meters.bvh")
     assert 836 in prepare_edit(clip, bound)._switches[1]
     knee = list(edit_smoothness(clip, clip).joint_names).index("LeftKnee")
     near = slice(830, 840)
@@ -91,7 +86,7 @@ def test_the_planted_points_still_stand_still(pymo_plant):
 
 
 def test_the_eased_solve_is_still_independent_of_chunks_and_threads():
-    clip, bound = _case("plant feet cmu_05_11_dance_pirouette.bvh")
+    clip, bound = named_case("plant feet cmu_05_11_dance_pirouette.bvh")
     whole = edit_clip(clip, bound)
     for chunk, threads in ((17, 1), (64, 2)):
         again = edit_clip(clip, bound, chunk=chunk, threads=threads)
@@ -102,7 +97,7 @@ def test_the_eased_solve_is_still_independent_of_chunks_and_threads():
 def test_an_edit_that_never_lets_go_is_unchanged_bit_for_bit():
     # The demo's goals are held when they end (hold_when_inactive) and its effectors before they
     # start: no constraint starts or stops within a run.
-    clip, bound = _case("demo elbow_first")
+    clip, bound = named_case("demo elbow_first")
     assert prepare_edit(clip, bound)._switches == ({}, {})
     eased, dropped = edit_clip(clip, bound), edit_clip(clip, bound, settings=DROPPED)
     np.testing.assert_array_equal(eased.clip.channels, dropped.clip.channels)
