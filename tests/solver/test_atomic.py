@@ -88,14 +88,20 @@ def test_a_symlink_is_written_through(tmp_path: Path, way):
     assert leftovers(tmp_path) == []
 
 
-def test_an_error_through_a_symlink_names_the_link(tmp_path: Path, way, monkeypatch):
-    # The user typed the link's name: an error while writing must say that name, not the
-    # target the link resolves to (which the user may never have seen).
+def _link_elsewhere(tmp_path: Path) -> tuple[Path, Path]:
+    """(real, link): a file "old" in a folder of its own, and a link to it in `tmp_path`."""
     real = tmp_path / "elsewhere" / "real.bvh"
     real.parent.mkdir()
     real.write_bytes(b"old")
     link = tmp_path / "link.bvh"
     link.symlink_to(real)
+    return real, link
+
+
+def test_an_error_through_a_symlink_names_the_link(tmp_path: Path, way, monkeypatch):
+    # The user typed the link's name: an error while writing must say that name, not the
+    # target the link resolves to (which the user may never have seen).
+    real, link = _link_elsewhere(tmp_path)
 
     def no_space(*args, **kwargs):
         raise OSError(28, "No space left on device")
@@ -110,11 +116,7 @@ def test_an_error_through_a_symlink_names_the_link(tmp_path: Path, way, monkeypa
 
 
 def test_a_failed_rename_through_a_symlink_names_the_link(tmp_path: Path, way, monkeypatch):
-    real = tmp_path / "elsewhere" / "real.bvh"
-    real.parent.mkdir()
-    real.write_bytes(b"old")
-    link = tmp_path / "link.bvh"
-    link.symlink_to(real)
+    real, link = _link_elsewhere(tmp_path)
 
     def refused(src, dst, **kwargs):
         raise PermissionError(13, "Permission denied", dst)
