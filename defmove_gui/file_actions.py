@@ -3,8 +3,8 @@ the autosave that is offered back after a crash.
 
 A bad file never changes the open document: everything is read and bound first, and only a
 file that fits is handed to `Document`. Messages go through the window's `show_error` and its
-status bar; the questions (`ask_unsaved`, `ask_restore`, `ask_replace`) are methods here so
-tests can answer them without a modal dialog.
+status bar; the questions (`ask_unsaved`, `ask_restore`, `ask_replace`, `ask_waiting_exports`)
+are methods here so tests can answer them without a modal dialog.
 """
 
 from __future__ import annotations
@@ -79,6 +79,7 @@ class FileActions(QObject):
         self.settings = window.settings
         self.recent_menu: QMenu | None = None
         self._exports: list[PendingExport] = []  # waiting for the solver, in the order asked
+        self._close_when_exported = False  # closing was asked for, after those exports
         self._carried_from: list[str] = []  # clips whose crash copy waits for this clip's
         self._autosave_timer = QTimer(self)
         self._autosave_timer.setSingleShot(True)
@@ -240,7 +241,7 @@ class FileActions(QObject):
         )
         self.w.reset_history()
         self._remember(str(clip_path))
-        cancelled = self._cancel_exports()
+        cancelled = self.cancel_exports()
         note = " · ".join(m for m in (note, cancelled) if m)
         if note:
             self.w.status.tell(note, 10000)
@@ -329,11 +330,16 @@ class FileActions(QObject):
     def solver_idle(self) -> None:
         """The solver has caught up: write the exports waiting for it (on this clip only)."""
         exports, self._exports = self._exports, []
-        self._export([e.path for e in exports if e.clip is self.doc.clip])
+        written = self._export([e.path for e in exports if e.clip is self.doc.clip])
+        if self._close_when_exported:
+            self._close_when_exported = False
+            if written:  # else the window stays, with the error to read
+                QTimer.singleShot(0, self.w.close)
 
     def solver_gave_up(self, message: str) -> None:
         """The re-solve failed: the exports waiting for it are not written (an edit made later
         would otherwise write them, unasked, with that edit in)."""
+        self._close_when_exported = False  # the window stays, with the error to read
         if self._exports:
             paths, self._exports = [e.path for e in self._exports], []
             self.w.show_error(
@@ -342,18 +348,40 @@ class FileActions(QObject):
                 "Export again once the clip is solved.",
             )
 
-    def _cancel_exports(self) -> str:
-        """Another clip is open: the exports asked on the one before are dropped, and this
-        says so (or "")."""
+    def cancel_exports(self) -> str:
+        """The exports waiting are dropped (another clip is open, or the window closes without
+        them); what the status bar says of it when another clip is open (or "")."""
+        self._close_when_exported = False
         paths, self._exports = [e.path for e in self._exports], []
         if not paths:
             return ""
         return f"Export to {_names(paths)} cancelled: it was asked on the previous clip"
 
-    def _export(self, paths: list[str]) -> None:
+    def _export(self, paths: list[str]) -> bool:
+        """Write the edited clip to each of `paths`; True when every one was written."""
         written = [p for p in paths if self._write_clip(p)]
         if written:
             self.w.status.tell(f"Exported {self.doc.n_frames} frames to {_names(written)}", 8000)
+        return len(written) == len(paths)
+
+    def exports_let_close(self) -> bool:
+        """True to close now. Exports still waiting for the solver are asked about: written,
+        then the window closes by itself (False now); dropped; or the close cancelled."""
+        if not self._exports:
+            return True
+        errors = len(self.w.errors_shown)
+        answer = self.ask_waiting_exports([e.path for e in self._exports])
+        if answer == Button.Discard:
+            self.cancel_exports()
+            return True
+        if answer != Button.Save:
+            return False
+        if not self._exports:  # solved and written while the question was open
+            return len(self.w.errors_shown) == errors  # else stay, with the error to read
+        self._close_when_exported = True
+        names = _names([e.path for e in self._exports])
+        self.w.status.tell(f"Closing once solving finishes and the clip is exported to {names}", 0)
+        return False
 
     def _write_clip(self, path: str) -> bool:
         """Write the edited clip in the format of `path`'s extension: BVH in the clip's own
@@ -398,6 +426,22 @@ class FileActions(QObject):
             Button.No,
         )
         return answer == Button.Yes
+
+    def ask_waiting_exports(self, paths: list[str]) -> QMessageBox.StandardButton:
+        """Closing while exports wait for the solver: Save (export, then close) / Discard
+        (close without exporting) / Cancel."""
+        box = QMessageBox(
+            QMessageBox.Icon.Question,
+            "Export not written yet",
+            f"The clip is still being solved, so nothing is written to {_names(paths)} yet. "
+            "Export when solving finishes, then close?",
+            Button.Save | Button.Discard | Button.Cancel,
+            self.w,
+        )
+        box.button(Button.Save).setText("Export, then close")
+        box.button(Button.Discard).setText("Close without exporting")
+        box.setDefaultButton(Button.Save)
+        return Button(box.exec())
 
     def open_clip_dialog(self) -> None:
         start = folder(self.doc.clip_path)

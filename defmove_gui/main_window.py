@@ -282,7 +282,8 @@ class MainWindow(QMainWindow):
             dock.setVisible(True)
 
     def closeEvent(self, event: QCloseEvent) -> None:  # noqa: N802 - Qt API
-        if not self.files.maybe_save("closing"):
+        # exports first: "export, then close" comes back here once they are written
+        if not self.files.exports_let_close() or not self.files.maybe_save("closing"):
             event.ignore()
             return
         self.timeline.transport.stop()

@@ -586,3 +586,106 @@ def test_a_typed_value_not_yet_entered_stays_in_a_set_kept_onto_another_clip(
 
 def test_a_typed_value_not_yet_entered_stays_when_the_clip_is_shown_in_other_units(window, qtbot):
     _typed_name_kept_by(qtbot, window, lambda: window.orientation.set_units("mm"))
+
+
+# ------------------------------------------------------------------ closing while an export waits
+def _close_while_exporting(w, qtbot, tmp_path, solver_spy, answer, then=None):
+    """Hold the solver, ask an export, then close the window answering `answer(gate)` to the
+    waiting-export question (and Discard to the unsaved edit's, asked next); returns (close
+    accepted, the export's file, the questions asked)."""
+    gate = _held_solving(w, qtbot, solver_spy, then=then)
+    out = tmp_path / "export.bvh"
+    w.files.export_clip(out)
+    asked = []
+    w.files.ask_waiting_exports = lambda paths: asked.append(paths) or answer(gate)
+    w.files.ask_unsaved = answers(asked, Button.Discard)
+    closed = w.close()
+    gate.set()
+    return closed, out, asked
+
+
+def test_closing_while_an_export_waits_asks_and_cancel_keeps_window_and_export(
+    window, qtbot, tmp_path, solver_spy
+):
+    w = window
+    closed, out, asked = _close_while_exporting(
+        w, qtbot, tmp_path, solver_spy, lambda _gate: Button.Cancel
+    )
+    assert not closed and w.isVisible() and asked == [[str(out)]]  # the edit: not asked yet
+    wait_solved(qtbot, w)
+    np.testing.assert_allclose(read_bvh(out).channels, w.doc.edited_channels, atol=1e-4)
+    assert w.isVisible()
+
+
+def test_export_then_close_writes_the_export_and_then_closes(window, qtbot, tmp_path, solver_spy):
+    w = window
+    closed, out, asked = _close_while_exporting(
+        w, qtbot, tmp_path, solver_spy, lambda _gate: Button.Save
+    )
+    assert not closed
+    message = w.statusBar().currentMessage()
+    assert message == f"Closing once solving finishes and the clip is exported to {out}"
+    qtbot.waitUntil(lambda: not w.isVisible(), timeout=30_000)
+    assert asked == [[str(out)], "closing"]  # then the unsaved edit, as any close
+    np.testing.assert_allclose(read_bvh(out).channels, w.doc.edited_channels, atol=1e-4)
+    assert w.errors_shown == []
+
+
+def test_export_then_close_closes_at_once_when_written_while_asking(
+    window, qtbot, tmp_path, solver_spy
+):
+    def solved_meanwhile(gate):
+        gate.set()
+        qtbot.waitUntil(lambda: out.exists(), timeout=30_000)
+        return Button.Save
+
+    w = window
+    out = tmp_path / "export.bvh"
+    closed, _out, asked = _close_while_exporting(w, qtbot, tmp_path, solver_spy, solved_meanwhile)
+    assert closed and not w.isVisible() and asked == [[str(out)], "closing"]
+
+
+def test_close_without_exporting_closes_and_writes_nothing(window, qtbot, tmp_path, solver_spy):
+    def release(gate):
+        gate.set()  # the solving thread can finish: the close waits for it
+        return Button.Discard
+
+    w = window
+    closed, out, asked = _close_while_exporting(w, qtbot, tmp_path, solver_spy, release)
+    assert closed and not w.isVisible() and asked == [[str(out)], "closing"]
+    qtbot.wait(300)
+    assert not out.exists()
+
+
+def test_export_then_close_stays_open_when_solving_fails(window, qtbot, tmp_path, solver_spy):
+    def fail_first(n):
+        if n == 1:
+            raise RuntimeError("simulated solver failure")
+
+    w = window
+    closed, out, _asked = _close_while_exporting(
+        w, qtbot, tmp_path, solver_spy, lambda _gate: Button.Save, then=fail_first
+    )
+    qtbot.waitUntil(lambda: len(w.errors_shown) == 2, timeout=10_000)
+    assert w.errors_shown[-1][0] == "The clip was not exported"
+    qtbot.wait(300)
+    assert not closed and w.isVisible() and not out.exists()
+
+
+def test_the_waiting_export_question_offers_export_then_close(window, qtbot):
+    from PySide6.QtCore import QTimer
+    from PySide6.QtWidgets import QApplication
+
+    seen = []
+
+    def answer_cancel():
+        box = QApplication.activeModalWidget()
+        if not isinstance(box, QMessageBox):
+            QTimer.singleShot(50, answer_cancel)
+            return
+        seen.extend(b.text() for b in box.buttons())
+        box.button(Button.Cancel).click()
+
+    QTimer.singleShot(0, answer_cancel)
+    assert window.files.ask_waiting_exports(["a.bvh"]) == Button.Cancel
+    assert {"Export, then close", "Close without exporting"} <= set(seen)
