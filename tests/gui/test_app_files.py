@@ -447,6 +447,16 @@ def test_reopening_the_set_and_saving_in_the_question_shows_what_was_saved(
     assert len(asked) == 1 and w.dirty
 
 
+def _edit_until_autosaved(w, qtbot, folder, clip_path):
+    """An unsaved edit of `w`'s set (constraint 0 to priority 7), once its crash copy for
+    `clip_path` is written in `folder`; returns the edited set."""
+    from defmove_gui import autosave
+
+    w.actions.set_priority(0, 7)
+    qtbot.waitUntil(lambda: autosave.read_autosave(folder, str(clip_path)) is not None)
+    return w.doc.cset
+
+
 def test_the_autosave_moves_with_a_kept_set_and_is_not_offered_once_saved(
     make_window, qtbot, tmp_path, clip_path, set_path, settings, monkeypatch
 ):
@@ -455,8 +465,7 @@ def test_the_autosave_moves_with_a_kept_set_and_is_not_offered_once_saved(
     folder = settings.autosave_dir()
     w = make_window()
     assert w.files.load(clip_path, set_path)
-    w.actions.set_priority(0, 7)
-    qtbot.waitUntil(lambda: autosave.read_autosave(folder, str(clip_path)) is not None)
+    _edit_until_autosaved(w, qtbot, folder, clip_path)
     later = short_dance(tmp_path / "later.bvh", first=300, count=36)
     assert w.files.open_clip(later)  # the set fits: kept, still unsaved
     moved = autosave.read_autosave(folder, str(later))  # at once, not a moment later
@@ -520,9 +529,7 @@ def test_discarding_for_a_set_that_then_cannot_be_read_keeps_the_crash_copy(
 
     w = window
     folder = settings.autosave_dir()
-    w.actions.set_priority(0, 7)
-    edited = w.doc.cset
-    qtbot.waitUntil(lambda: autosave.read_autosave(folder, str(clip_path)) is not None)
+    edited = _edit_until_autosaved(w, qtbot, folder, clip_path)
 
     def discard_as_the_file_changes(_doing):
         set_path.write_text("{ not json")  # changed on disk between the two reads
@@ -543,9 +550,7 @@ def test_the_autosave_left_on_the_clip_before_stays_until_the_kept_sets_copy_is_
 
     w = window
     folder = settings.autosave_dir()
-    w.actions.set_priority(0, 7)
-    edited = w.doc.cset
-    qtbot.waitUntil(lambda: autosave.read_autosave(folder, str(clip_path)) is not None)
+    edited = _edit_until_autosaved(w, qtbot, folder, clip_path)
     real_write, disk_full = autosave.write_autosave, [True]
 
     def write(*args):
