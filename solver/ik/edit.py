@@ -43,7 +43,13 @@ from solver.sets.model import BoundSet
 
 from . import kernels
 from .pops import original_steps, pop_excess
-from .problem import Problem, SolverSettings, build_problem, directionless_aims
+from .problem import (
+    Problem,
+    SolverSettings,
+    build_problem,
+    directionless_aims,
+    recruited_columns,
+)
 from .smoothness import ROTATION_BOUND_DEG, rate_scale
 
 _TRUNCATE = 4.0  # the smoothing Gaussian's reach, in σ
@@ -248,8 +254,6 @@ class PreparedEdit:
         blended from the effector's original position); its mask the same less the root's
         unknowns, which the constraints that stay on share (with them, where one heel lands as
         the other lifts, the two offsets added up on the hips: 7.7° against 5.9°)."""
-        from .problem import recruited_columns
-
         pb = self.problem
         constrained = pb.task_args[12]  # (A, K) bool: the constraint acts on the frame
         sk = pb.clip.skeleton
