@@ -53,6 +53,17 @@ from .problem import (
 from .smoothness import ROTATION_BOUND_DEG, rate_scale
 
 _TRUNCATE = 4.0  # the smoothing Gaussian's reach, in σ
+
+
+def _fade_out(frames: np.ndarray, t: int, length: int) -> np.ndarray:
+    """(k,) from 1 at frame t to 0 at t + length and after (smoothstep: no kink at either end);
+    1 before t; 0 from t on where length is 0 or less."""
+    if length <= 0:
+        return np.where(frames < t, 1.0, 0.0)
+    x = np.clip((frames - t) / length, 0.0, 1.0)
+    return 1.0 - x * x * (3.0 - 2.0 * x)
+
+
 # The final pass of a run solves a piece once the first pass has solved it plus the smoothing
 # radius, so it follows the first pass by a first-pass piece. The first pass goes in pieces of
 # at most _FIRST_PASS_PIECE frames (its first piece _LEAD_FRAMES plus the radius), and the final
@@ -246,73 +257,72 @@ class PreparedEdit:
 
     @cached_property
     def _switches(self) -> tuple[dict[int, np.ndarray], dict[int, np.ndarray]]:
-        """Where constraints stop or start acting within a run: (releases, takes), each
-        {frame t: (n,) bool}. A release at t: some constraint acts on frame t - 1 of the run and
-        not on t (a goal ending with no ramp and nothing held after it, as a planted foot
-        point's lift-off); its mask the recruited unknowns of every constraint released at t. A
-        take at t: some constraint acts on t and not on t - 1 (a goal switching on, its target
-        blended from the effector's original position); its mask the same less the root's
-        unknowns, which the constraints that stay on share (with them, where one heel lands as
-        the other lifts, the two offsets added up on the hips: 7.7° against 5.9°)."""
+        """Where constraints stop or start acting within a run: (releases, engages), each
+        {frame t: (n,) bool mask of unknowns}.
+
+        A release at t: some constraint acts on frame t - 1 of the run and not on t (a goal
+        ending with no ramp and nothing held after it, as a planted foot point's lift-off); its
+        mask the recruited unknowns of every constraint released at t. An engage at t: some
+        constraint acts on t and not on t - 1 (a goal switching on, its target blended from the
+        effector's original position); its mask the same less the root's unknowns, which the
+        constraints that stay on share (with them, where one heel lands as the other lifts, the
+        two offsets added up on the hips: 7.7° against 5.9°)."""
         pb = self.problem
         constrained = pb.task_args[12]  # (A, K) bool: the constraint acts on the frame
         sk = pb.clip.skeleton
         masks = [np.isin(pb.plan.columns, recruited_columns(sk, c)) for c in pb.bound.constraints]
-        root_columns = [
-            c
-            for j in sk.roots
-            for c in (*sk.rotation_columns[j], *sk.position_columns[j][sk.position_columns[j] >= 0])
-        ]
-        root = np.isin(pb.plan.columns, root_columns)
+        not_root = ~np.isin(sk.channel_joint[pb.plan.columns], sk.roots)
         releases: dict[int, np.ndarray] = {}
-        takes: dict[int, np.ndarray] = {}
+        engages: dict[int, np.ndarray] = {}
+
+        def add(out: dict, t: int, mask: np.ndarray) -> None:
+            out[t] = out.get(t, np.zeros(pb.n, dtype=bool)) | mask
+
         for s, e in self.runs:
             rows = pb.rows(np.arange(s, e))
             before, after = constrained[rows[:-1]], constrained[rows[1:]]  # (e - s - 1, K)
-            for switches, changed, keep in (
-                (releases, before & ~after, True),
-                (takes, ~before & after, False),
-            ):
-                for i, k in zip(*np.nonzero(changed), strict=True):
-                    t = s + int(i) + 1
-                    mask = masks[k] if keep else masks[k] & ~root
-                    switches[t] = switches.get(t, np.zeros(pb.n, dtype=bool)) | mask
-        return releases, takes
+            for i, k in zip(*np.nonzero(before & ~after), strict=True):
+                add(releases, s + int(i) + 1, masks[k])
+            for i, k in zip(*np.nonzero(~before & after), strict=True):
+                add(engages, s + int(i) + 1, masks[k] & not_root)
+        return releases, engages
 
-    @staticmethod
-    def _eased(target: np.ndarray, frames: np.ndarray, eases: list, fade_frames: int) -> np.ndarray:
-        """`target` (k, n) of `frames` (k,) plus each release's held offset, (t, (n,)), fading
-        from 1 at its frame t to 0 `fade_frames` later (smoothstep: no kink where it starts
-        or ends)."""
-        for t, held in eases:
-            x = np.minimum((frames - t) / fade_frames, 1.0)
-            target = target + (1.0 - x * x * (3.0 - 2.0 * x))[:, None] * held
-        return target
-
-    def _anticipated(
+    def _eased(
         self,
         s: int,
         e: int,
         target: np.ndarray,
         frames: np.ndarray,
         first: np.ndarray,
-        takes: dict[int, np.ndarray],
+        fades: list,
+        engages: dict[int, np.ndarray],
         fade_frames: int,
     ) -> np.ndarray:
-        """`target` (k, n) of `frames` (k,) of the run [s, e) plus, before each take t
-        (`_switches`), the first pass's pose at t less its low-passed target there, on the
-        take's mask, easing in (smoothstep) over the `fade_frames` before t: the pose moves
-        towards the one the constraint will hold instead of being pulled there within a
-        frame. Reads first[t + radius] at most."""
+        """`target` (k, n) of `frames` (k,) of the run [s, e) plus the offsets below, clipped
+        to the limits; each fades with a smoothstep over `fade_frames`, shortened to end by the
+        frame after the run and to start at the run's first frame.
+
+        - Each release's held offset, `fades` [(t, (n,))], from 1 at its frame t to 0.
+        - Around each engage t (`_switches`), the first pass's offset at t (its pose less its
+          low-passed target there) on the engage's mask, from 0 to 1 before t and back to 0
+          after: the pose moves towards the one the constraint will hold, and what the
+          constraint leaves free does not snap back at t. Reads first[t + radius] at most.
+        """
         lo, hi = int(frames[0]), int(frames[-1]) + 1
-        for t, mask in takes.items():
-            if t <= lo or t - fade_frames >= hi:
+        for t, held in fades:
+            target = target + _fade_out(frames, t, min(fade_frames, e - t))[:, None] * held
+        for t, mask in engages.items():
+            if t - fade_frames >= hi or t + fade_frames <= lo:
                 continue
             ahead = first[t - s] - self._smoothed_target(s, e, t, t + 1, first)[0]
-            x = np.clip((frames - (t - fade_frames)) / fade_frames, 0.0, 1.0)
-            ramp = np.where(frames < t, x * x * (3.0 - 2.0 * x), 0.0)
-            target = target + ramp[:, None] * np.where(mask, ahead, 0.0)
-        return target
+            before = min(fade_frames, t - s)
+            weight = np.where(
+                frames < t,
+                _fade_out(t - frames, 0, before),
+                _fade_out(frames, t, min(fade_frames, e - t)),
+            )
+            target = target + weight[:, None] * np.where(mask, ahead, 0.0)
+        return np.clip(target, self.problem.lower, self.problem.upper)
 
     def _original_steps(self, s: int, e: int) -> tuple[np.ndarray, np.ndarray]:
         """The original's side of the smoothness rule on the run [s, e) (solver.ik.pops):
@@ -478,18 +488,18 @@ class PreparedEdit:
                 return e if done1[0] >= e - s else s + done1[0] - reach
 
             orig: list = []  # the original's side of the smoothness rule, once a gate needs it
-            # Where a constraint stops acting, the pose it held eases into the target; before it
-            # starts, the pose eases towards the one it will hold (docs/solver.md).
+            # Where a constraint stops acting, the pose it held eases into the target; around the
+            # frame it starts, the pose eases towards the one it will hold (docs/solver.md).
             ease = pb.settings.switch_seconds if smoothed else 0.0
-            lets_go, takes = ({}, {})
+            lets_go, engages = ({}, {})
             if ease:
-                releases, taken = self._switches
+                releases, engaging = self._switches
                 lets_go = {t: m for t, m in releases.items() if s < t < e}
-                takes = {t: m for t, m in taken.items() if s < t < e}
+                engages = {t: m for t, m in engaging.items() if s < t < e}
             fade_frames = max(1, round(ease / pb.clip.frame_time))
-            if takes:  # the target before a take reads the first pass at it
+            if engages:  # the target before an engage reads the first pass at it
                 reach += fade_frames
-            eases: list = []  # (frame t it let go at, the offset held at t - 1 (n,))
+            fades: list = []  # (frame t it let go at, the offset held at t - 1 (n,))
             last = None  # the frame before the piece: (its pose, its target), both (n,)
             a = s
             while a < e:
@@ -513,12 +523,13 @@ class PreparedEdit:
                         carry = first[0] - theta0_s - follow * (target[0] - theta0_s)
                     if a in lets_go and last is not None:
                         held = np.where(lets_go[a], last[0] - last[1], 0.0)
-                        eases.append((a, held))
-                        carry = carry - held  # now in the target: the start stays where it was
+                        fades.append((a, held))
+                        # Now in the target (the base moves by follow x held): the start stays.
+                        carry = carry - follow * held
                         hold[lets_go[a]] = 0.0  # the offset replaces the hold carried there
-                    target = self._eased(target, fr, eases, fade_frames)
-                    target = self._anticipated(s, e, target, fr, first, takes, fade_frames)
-                    eases = [(t, h) for t, h in eases if t + fade_frames > b]
+                    if fades or engages:
+                        target = self._eased(s, e, target, fr, first, fades, engages, fade_frames)
+                    fades = [(t, h) for t, h in fades if t + fade_frames > b]
                 else:
                     target = pb.theta0[pb.rows(fr)]
                 # Near the first pass's pops, the levels it left unmet are pulled towards its

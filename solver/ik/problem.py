@@ -101,15 +101,19 @@ class SolverSettings:
     #: Where a constraint stops or starts acting within a run (a goal ending with no ramp and
     #: nothing held after it, as a planted foot point's lift-off; a goal switching on), the
     #: seconds over which the final pass eases the pose: after a stop, the offset of the frame
-    #: before's pose from its target fades out of the target; before a start, the first
-    #: pass's offset at that frame fades in; both on the constraint's recruited unknowns, with
-    #: a smoothstep, instead of a change within a frame (0: none).
+    #: before's pose from its target fades out of the target, on the constraint's recruited
+    #: unknowns; around a start, the first pass's offset at that frame fades in before it and
+    #: out after it, on those unknowns less the root's; smoothsteps, instead of a change within
+    #: a frame (0: none).
     switch_seconds: float = 0.1
 
     def __post_init__(self) -> None:
         # Outside (0, 1] the blend never takes a new offset in, or makes the period-2 mode grow.
         if not 0.0 < self.hold_blend <= 1.0:
             raise ValueError(f"hold_blend must be in (0, 1], got {self.hold_blend}")
+        # Below 0 the easing would run over a single frame: worse than none.
+        if not self.switch_seconds >= 0.0 or not np.isfinite(self.switch_seconds):
+            raise ValueError(f"switch_seconds must be 0 or more, got {self.switch_seconds}")
 
 
 def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarray:

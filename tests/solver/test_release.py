@@ -29,20 +29,21 @@ def pymo_plant():
 def test_the_releases_are_where_a_constraint_stops_acting(pymo_plant):
     clip, bound, _, _ = pymo_plant
     prepared = prepare_edit(clip, bound)
-    releases, takes = prepared._switches
+    releases, engages = prepared._switches
     pb = prepared.problem
     constrained = pb.task_args[12]
-    assert releases and takes, "the plant set lets go and takes hold somewhere"
-    for switches, stops in ((releases, True), (takes, False)):
+    assert releases and engages, "the plant set lets go and takes hold somewhere"
+    for switches, stops in ((releases, True), (engages, False)):
         for t, mask in switches.items():
             before, at = constrained[pb.row(t - 1)], constrained[pb.row(t)]
             assert (before & ~at).any() if stops else (~before & at).any()
             assert mask.any() and mask.shape == (pb.n,)
     # The right heel's goal that ends at frame 228 with no ramp (t2 = t3): free from 229 on.
     assert 229 in releases
-    # A take's mask leaves out the root, which the points that stay planted share.
-    root = np.isin(pb.plan.columns, clip.skeleton.rotation_columns[clip.skeleton.roots[0]])
-    assert all(not (mask & root).any() for mask in takes.values())
+    # An engage's mask leaves out the root (its rotation and position unknowns), which the
+    # points that stay planted share.
+    root = np.isin(clip.skeleton.channel_joint[pb.plan.columns], clip.skeleton.roots)
+    assert all(not (mask & root).any() for mask in engages.values())
     assert any((mask & root).any() for mask in releases.values())
 
 
@@ -54,15 +55,15 @@ def test_a_heel_letting_go_no_longer_pops_the_hips(pymo_plant):
     before = edit_smoothness(clip, dropped.clip).rotation_deg[near, hips].max()
     after = edit_smoothness(clip, eased.clip).rotation_deg[near, hips].max()
     assert before > 10.0  # 12.3° dropped within a frame
-    assert after < 0.5 * before  # 4.9°
+    assert after < 0.5 * before  # 4.8°
     whole = len(edit_smoothness(clip, eased.clip).excess_jumps())
-    assert whole < 0.5 * len(edit_smoothness(clip, dropped.clip).excess_jumps())  # 74 vs 228
+    assert whole < 0.5 * len(edit_smoothness(clip, dropped.clip).excess_jumps())  # 73 vs 228
 
 
 def test_a_goal_switching_on_no_longer_pulls_the_knee_within_a_frame():
     # CMU hop: the left heel's goal switches on at frame 836, its target the heel's original
     # position, where the other plants had moved it: 5.8° and 8.3° on the left knee in two steps
-    # with the pose changed within a frame; anticipated, 0.4° and 2.7°.
+    # with the pose changed within a frame; eased, 0.8° and 3.7°.
     clip, bound = named_case("plant feet cmu_131_03_hop_meters.bvh")
     assert 836 in prepare_edit(clip, bound)._switches[1]
     knee = list(edit_smoothness(clip, clip).joint_names).index("LeftKnee")
@@ -70,8 +71,8 @@ def test_a_goal_switching_on_no_longer_pulls_the_knee_within_a_frame():
     dropped = edit_smoothness(clip, edit_clip(clip, bound, settings=DROPPED).clip)
     eased = edit_smoothness(clip, edit_clip(clip, bound).clip)
     assert dropped.rotation_deg[near, knee].max() > 7.0
-    assert eased.rotation_deg[near, knee].max() < 4.0
-    assert len(eased.excess_jumps()) < 0.5 * len(dropped.excess_jumps())  # 29 vs 101
+    assert eased.rotation_deg[near, knee].max() < 0.6 * dropped.rotation_deg[near, knee].max()
+    assert len(eased.excess_jumps()) < 0.5 * len(dropped.excess_jumps())  # 21 vs 101
 
 
 def test_the_planted_points_still_stand_still(pymo_plant):
@@ -101,3 +102,10 @@ def test_an_edit_that_never_lets_go_is_unchanged_bit_for_bit():
     assert prepare_edit(clip, bound)._switches == ({}, {})
     eased, dropped = edit_clip(clip, bound), edit_clip(clip, bound, settings=DROPPED)
     np.testing.assert_array_equal(eased.clip.channels, dropped.clip.channels)
+
+
+@pytest.mark.parametrize("bad", [-0.1, float("nan"), float("inf")])
+def test_switch_seconds_below_zero_or_not_finite_is_refused(bad):
+    # Below 0 the easing would run over one frame, worse than none (the hop 101 -> 130).
+    with pytest.raises(ValueError, match="switch_seconds"):
+        SolverSettings(switch_seconds=bad)

@@ -315,13 +315,13 @@ KNOWN_FAILURES = {
     # hips (its target blends from the effector's original position, constraint-set-v1.md).
     # The final pass eases the pose where a constraint stops or starts acting
     # (SolverSettings.switch_seconds; 228 / 28 / 101 joint-frames before).
-    "plant feet pymo_av_8walk_xyz.bvh": "74 joint-frames beyond the bound and the original's "
-    "jerk, worst 5.9° on Hips at frame 814 (bound 1.5° at 120 fps), where the right heel lifts "
-    "off as the left one lands; 25 at goals switching on; 10 frames of root translation",
-    "plant feet cmu_05_11_dance_pirouette.bvh": "6 joint-frames, worst 5.0° on lFoot at "
-    "frame 164, 4 of them at goals switching on",
-    "plant feet cmu_131_03_hop_meters.bvh": "29 joint-frames, worst 5.6° on LeftAnkle at "
-    "frame 630, 17 of them at goals switching on",
+    "plant feet pymo_av_8walk_xyz.bvh": "73 joint-frames beyond the bound and the original's "
+    "jerk, worst 5.8° on Hips at frame 814 (bound 1.5° at 120 fps), where the right heel lifts "
+    "off as the left one lands; 23 at goals switching on; 9 frames of root translation",
+    "plant feet cmu_05_11_dance_pirouette.bvh": "8 joint-frames, worst 5.0° on lFoot at "
+    "frame 164, 6 of them at goals switching on",
+    "plant feet cmu_131_03_hop_meters.bvh": "21 joint-frames, worst 5.2° on LeftAnkle at "
+    "frame 630, 11 of them at goals switching on",
 }
 
 
