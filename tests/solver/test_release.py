@@ -49,15 +49,14 @@ def test_the_releases_are_where_a_constraint_stops_acting(pymo_plant):
 
 def test_a_heel_letting_go_no_longer_pops_the_hips(pymo_plant):
     clip, _, eased, dropped = pymo_plant
-    names = list(edit_smoothness(clip, eased.clip).joint_names)
-    hips = names.index("Hips")
+    eased_s, dropped_s = edit_smoothness(clip, eased.clip), edit_smoothness(clip, dropped.clip)
+    hips = clip.skeleton.names.index("Hips")
     near = slice(224, 234)  # the steps around the right heel's release at frame 229
-    before = edit_smoothness(clip, dropped.clip).rotation_deg[near, hips].max()
-    after = edit_smoothness(clip, eased.clip).rotation_deg[near, hips].max()
+    before = dropped_s.rotation_deg[near, hips].max()
+    after = eased_s.rotation_deg[near, hips].max()
     assert before > 10.0  # 12.3° dropped within a frame
     assert after < 0.5 * before  # 4.8°
-    whole = len(edit_smoothness(clip, eased.clip).excess_jumps())
-    assert whole < 0.5 * len(edit_smoothness(clip, dropped.clip).excess_jumps())  # 73 vs 228
+    assert len(eased_s.excess_jumps()) < 0.5 * len(dropped_s.excess_jumps())  # 73 vs 228
 
 
 def test_a_goal_switching_on_no_longer_pulls_the_knee_within_a_frame():
@@ -66,7 +65,7 @@ def test_a_goal_switching_on_no_longer_pulls_the_knee_within_a_frame():
     # with the pose changed within a frame; eased, 0.8° and 3.7°.
     clip, bound = named_case("plant feet cmu_131_03_hop_meters.bvh")
     assert 836 in prepare_edit(clip, bound)._switches[1]
-    knee = list(edit_smoothness(clip, clip).joint_names).index("LeftKnee")
+    knee = clip.skeleton.names.index("LeftKnee")
     near = slice(830, 840)
     dropped = edit_smoothness(clip, edit_clip(clip, bound, settings=DROPPED).clip)
     eased = edit_smoothness(clip, edit_clip(clip, bound).clip)
