@@ -16,7 +16,7 @@ from PySide6.QtCore import QObject
 from PySide6.QtGui import QAction, QActionGroup
 from PySide6.QtWidgets import QMenu
 
-from defmove_gui.file_actions import commit_typed_field
+from defmove_gui.field_keys import commit_typed_field
 from defmove_gui.menus import window_menu
 from solver.errors import InputError
 from solver.files.units import UNIT_METRES, UP_AXES, ClipUnits, clip_units

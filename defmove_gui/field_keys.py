@@ -53,6 +53,15 @@ def _field_of(w: QObject | None) -> QWidget | None:
     return None
 
 
+def commit_typed_field() -> None:
+    """Commit what the animator typed into the focused field but has not entered yet: the
+    fields commit when they lose focus (editingFinished), which a save, an export or the unsaved
+    check would otherwise come before."""
+    field = _field_of(QApplication.focusWidget())
+    if isinstance(field, QLineEdit | QAbstractSpinBox | QComboBox):
+        field.clearFocus()  # a spin box or an editable combo commits its own line edit
+
+
 def key_sequence(ev: QKeyEvent) -> QKeySequence:
     """The key combination of `ev` (the keypad flag dropped, as Qt's shortcut map does)."""
     mods = ev.modifiers() & ~Mod.KeypadModifier

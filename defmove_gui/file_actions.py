@@ -18,16 +18,14 @@ from typing import TYPE_CHECKING, NamedTuple
 
 from PySide6.QtCore import QObject, QStandardPaths, QTimer, QUrl
 from PySide6.QtWidgets import (
-    QAbstractSpinBox,
-    QApplication,
     QFileDialog,
-    QLineEdit,
     QMenu,
     QMessageBox,
 )
 
 from defmove_gui import autosave
 from defmove_gui.commands import SetEdit
+from defmove_gui.field_keys import commit_typed_field
 from defmove_gui.settings import Orientation
 from defmove_resources import resource_path
 from solver.cli.pipeline import check_output_paths
@@ -154,9 +152,15 @@ class FileActions(QObject):
         if self.doc.clip is None:
             self.w.show_error("No clip", "Open a clip before loading a constraint set onto it.")
             return False
-        if self._read_set(path) is None or not self.maybe_save("loading another constraint set"):
+        read = self._read_set(path)
+        if read is None:
             return False
-        read = self._read_set(path)  # again: Save in that question may have written this file
+        commit_typed_field()  # so that `dirty` below sees it (maybe_save would commit it too)
+        asked = self.w.dirty
+        if not self.maybe_save("loading another constraint set"):
+            return False
+        if asked:  # again: Save in that question may have written this file
+            read = self._read_set(path)
         if read is None:
             self.autosave_now()  # the edits stay open: their crash copy, dropped by a Discard
             return False
@@ -631,17 +635,6 @@ def documents_folder() -> str:
 
 def folder(path: str | None) -> str:
     return str(Path(path).parent) if path else str(Path.home())
-
-
-def commit_typed_field() -> None:
-    """Commit what the animator typed into the focused field but has not entered yet: the
-    fields commit when they lose focus (editingFinished), which a save, an export or the unsaved
-    check would otherwise come before."""
-    field = QApplication.focusWidget()
-    if field is not None and isinstance(field.parentWidget(), QAbstractSpinBox):
-        field = field.parentWidget()  # a spin box's own line edit: the box commits
-    if isinstance(field, (QLineEdit, QAbstractSpinBox)):
-        field.clearFocus()
 
 
 def is_bundled(path: str | os.PathLike[str]) -> bool:

@@ -107,7 +107,7 @@ def _quiet_close(w) -> None:
     """Before pytest-qt closes a window: nothing unsaved and no export waiting (no prompt), no
     worker left. A value typed into a field is committed first: closing commits it, which would
     make the set unsaved again and ask (a modal question that hangs the test)."""
-    from defmove_gui.file_actions import commit_typed_field
+    from defmove_gui.field_keys import commit_typed_field
 
     commit_typed_field()
     w.mark_saved()
