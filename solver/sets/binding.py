@@ -322,24 +322,26 @@ def far_world_targets(
     other units, or with positions for another up axis, which a set does not record. Points,
     lines, planes and the centre of mass; not aims (a point to look at may be far away), not
     goals in a joint's frame."""
-    chosen = [
-        (i, k, c.rows, g.value)
+    chosen = {  # constraint -> [(goal, target (3,))]
+        i: [(k, g.value) for k, g in enumerate(c.goals) if g.kind == "position" and g.frame == -1]
         for i, c in enumerate(constraints)
         if c.task in ("point", "com")
-        for k, g in enumerate(c.goals)
-        if g.kind == "position" and g.frame == -1
-    ]
+    }
+    chosen = {i: goals for i, goals in chosen.items() if goals}
     if not chosen or clip.n_frames == 0:
         return []
     points = motion_points(clip)
     size = skeleton_size(clip.skeleton)
     out = []
-    for i, k, rows, target in chosen:
-        along = points @ rows.T  # (P, m): the figure's coordinates along the rows
-        t = rows @ target
-        beyond = max(float(np.max(along.min(axis=0) - t)), float(np.max(t - along.max(axis=0))))
-        if beyond > FAR_TARGET_SIZES * size:
-            out.append((i, k, beyond / size))
+    for i, goals in chosen.items():
+        rows = constraints[i].rows
+        along = points @ rows.T  # (P, m): the figure's coordinates along the rows, once
+        lo, hi = along.min(axis=0), along.max(axis=0)
+        for k, target in goals:
+            t = rows @ target
+            beyond = max(float(np.max(lo - t)), float(np.max(t - hi)))
+            if beyond > FAR_TARGET_SIZES * size:
+                out.append((i, k, beyond / size))
     return out
 
 
