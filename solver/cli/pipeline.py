@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from solver.errors import InputError
+from solver.files.atomic import NAME_MAX
 
 if TYPE_CHECKING:
     from solver.contacts.cli import PlantOptions
@@ -168,8 +169,9 @@ def batch_outputs(
                     out_dir,
                 )
             written[out] = os.fspath(clip)
-    for out in written:
-        _is_dir(Path(out), out)  # a name too long is refused now, not clip by clip
+    for out in written:  # refused now, not clip by clip (in a new folder the OS would not say)
+        if len(os.fsencode(Path(out).name)) > NAME_MAX:
+            raise InputError("cannot write here: file name too long", out)
     if not _is_dir(folder, out_dir):
         return outputs  # created later: nothing in it can be an input
     own = [c for c in clips if _same_folder(Path(c).parent, folder)]

@@ -180,6 +180,17 @@ def test_an_output_name_too_long_is_refused_up_front(tmp_path: Path, inputs, com
     assert_refused_up_front(defmove(*args), "cannot write here: file name too long")
 
 
+def test_a_report_name_too_long_is_refused_up_front_in_a_new_folder(tmp_path: Path, inputs):
+    # The clip's name fits (249 bytes), its report's does not (257): refused before any work,
+    # though the folder does not exist yet (the system then reports no such file, not the name).
+    clip, cset = inputs
+    long_clip = tmp_path / ("q" * 245 + ".bvh")
+    long_clip.write_bytes(clip.read_bytes())
+    out = defmove("batch", cset, long_clip, "-o", tmp_path / "new", "--reports")
+    assert_refused_up_front(out, "cannot write here: file name too long")
+    assert not (tmp_path / "new").exists()
+
+
 def test_batch_refuses_two_reports_of_one_name_in_a_new_folder(tmp_path: Path, inputs):
     # a.bvh and a.BVH have two outputs but one report name, a.report.json: refused whether
     # the output folder exists yet or not (when it did not, one report was lost silently).
@@ -190,12 +201,12 @@ def test_batch_refuses_two_reports_of_one_name_in_a_new_folder(tmp_path: Path, i
     clips = [tmp_path / "x" / "a.bvh", tmp_path / "y" / "a.BVH"]
     report = tmp_path / "new" / "a.report.json"
     for out_dir in (tmp_path / "new", tmp_path / "existing"):
-        out_dir.mkdir(exist_ok=out_dir.name == "new")
+        if out_dir.name == "existing":
+            out_dir.mkdir()
         out = defmove("batch", cset, *clips, "-o", out_dir, "--reports")
         assert_refused_up_front(out, out_dir / "a.report.json", *clips)
         if out_dir.name == "new":
             assert not report.exists()
-            out_dir.rmdir()
 
 
 def test_an_apply_whose_report_cannot_be_written_keeps_the_old_output(tmp_path: Path, inputs):
