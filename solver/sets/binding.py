@@ -409,19 +409,14 @@ def _warn_once(clip: Clip, text: str) -> None:
     warn_once(clip, text, log)
 
 
-def centre_of_mass_segments(
-    clip: Clip, masses: Mapping[int, float] | None = None, warn: bool = True
-) -> Segments:
+def centre_of_mass_segments(clip: Clip, masses: Mapping[int, float] | None = None) -> Segments:
     """The mass points of `clip`'s skeleton: the `masses` override (joint index -> mass), else
-    the default table (`solver.names.masses`); a fallback's warning is logged once per clip
-    (`warn` False: left to the caller, in `Segments.warning`)."""
+    the default table (`solver.names.masses`), whose fallbacks are said in `Segments.warning`
+    (the caller logs it once the whole set has bound)."""
     skel = clip.skeleton
     if masses is not None:
         return override_segments(skel, masses, clip.channels)
-    segments = default_segments(skel, clip.channels)
-    if segments.warning and warn:
-        _warn_once(clip, segments.warning)
-    return segments
+    return default_segments(skel, clip.channels)
 
 
 def _bind_limits(cset: ConstraintSet, resolve: _Resolver, path: str | None) -> dict[int, tuple]:
@@ -487,7 +482,7 @@ def bind_constraint_set(
     masses = _bind_masses(cset, resolve, where)
     segments = None
     if any(c.is_centre_of_mass for c in cset.constraints):
-        segments = centre_of_mass_segments(clip, masses, warn=False)
+        segments = centre_of_mass_segments(clip, masses)
     constraints = tuple(
         _bind_constraint(c, i, resolve, factor, bound, cset.units, where, segments)
         for i, c in enumerate(cset.constraints)
