@@ -262,16 +262,26 @@ class PreparedEdit:
 
         A release at t: some constraint acts on frame t - 1 of the run and not on t (a goal
         ending with no ramp and nothing held after it, as a planted foot point's lift-off); its
-        mask the recruited unknowns of every constraint released at t. An engage at t: some
+        mask the switch unknowns of every constraint released at t. An engage at t: some
         constraint acts on t and not on t - 1 (a goal switching on, its target blended from the
         effector's original position); its mask the same less the root's unknowns, which the
         constraints that stay on share (with them, where one heel lands as the other lifts, the
-        two offsets added up on the hips: 7.7° against 5.9°)."""
+        two offsets added up on the hips: 7.7° against 5.9°).
+
+        A constraint's switch unknowns: its recruited unknowns and those of every constraint
+        that shares a non-root one with it. The heel and the toe of a foot pin its orientation
+        together, through the ankle that only the toe recruits: where the heel lets go or lands
+        while the toe stays planted, the ankle turns too (on the CMU hop, where a heel lands
+        with its toe planted: 5.2° on the ankle in one frame with the heel's unknowns alone,
+        1.5° with the foot's)."""
         pb = self.problem
         constrained = pb.task_args[12]  # (A, K) bool: the constraint acts on the frame
         sk = pb.clip.skeleton
-        masks = [np.isin(pb.plan.columns, recruited_columns(sk, c)) for c in pb.bound.constraints]
+        own = [np.isin(pb.plan.columns, recruited_columns(sk, c)) for c in pb.bound.constraints]
         not_root = ~np.isin(sk.channel_joint[pb.plan.columns], sk.roots)
+        masks = [
+            np.logical_or.reduce([m for m in own if (m & mk & not_root).any()] + [mk]) for mk in own
+        ]
         releases: dict[int, np.ndarray] = {}
         engages: dict[int, np.ndarray] = {}
 

@@ -14,7 +14,7 @@ from solver.contacts.detect import detect_contacts
 from solver.contacts.plant import drift
 from solver.files.units import skeleton_size
 from solver.ik.edit import edit_clip, prepare_edit
-from solver.ik.problem import SolverSettings
+from solver.ik.problem import SolverSettings, recruited_columns
 from solver.ik.smoothness import edit_smoothness
 from tests.solver.reach_cases import edits_with_and_without, named_case
 
@@ -72,6 +72,25 @@ def test_a_goal_switching_on_no_longer_pulls_the_knee_within_a_frame():
     assert dropped.rotation_deg[near, knee].max() > 7.0
     assert eased.rotation_deg[near, knee].max() < 0.6 * dropped.rotation_deg[near, knee].max()
     assert len(eased.excess_jumps()) < 0.5 * len(dropped.excess_jumps())  # 21 vs 101
+
+
+def test_a_heel_landing_on_its_planted_toe_turns_the_ankle_with_it():
+    # CMU hop: the left heel lets go at frame 606 and lands at 630 with no ramp while the left
+    # toe stays planted (foot-contacts.md's steps). The heel is the ankle joint, so only the
+    # toe recruits the ankle's rotation; the two points pin the foot together, so the ankle
+    # turns at both switches. Eased on the heel's own unknowns it turned within a frame (4.9°
+    # at the release, 5.2° at the landing); on the foot's, 1.1° and 1.5°.
+    clip, bound = named_case("plant feet cmu_131_03_hop_meters.bvh")
+    prepared = prepare_edit(clip, bound)
+    releases, engages = prepared._switches
+    sk, pb = clip.skeleton, prepared.problem
+    joint = sk.names.index("LeftAnkle")
+    ankle = sk.channel_joint[pb.plan.columns] == joint  # (n,) its unknowns
+    heel = next(c for c in bound.constraints if c.name == "left heel")
+    assert not np.isin(pb.plan.columns[ankle], recruited_columns(sk, heel)).any()
+    assert (releases[606] & ankle).any() and (engages[630] & ankle).any()
+    steps = edit_smoothness(clip, edit_clip(clip, bound).clip).rotation_deg[:, joint]
+    assert steps[602:610].max() < 1.5 and steps[626:634].max() < 1.5
 
 
 def test_the_planted_points_still_stand_still(pymo_plant):
