@@ -55,6 +55,30 @@ from .smoothness import ROTATION_BOUND_DEG, rate_scale
 _TRUNCATE = 4.0  # the smoothing Gaussian's reach, in σ
 
 
+def _odd_extended(edit: np.ndarray, r: int, left: bool, right: bool) -> tuple[np.ndarray, int]:
+    """`edit` (k, n) with, where `left` / `right`, r rows before / after it continued as its odd
+    reflection about a zero row just outside it (the original frame next to a run, where the
+    edit is 0), and that zero row; returns (the extended array, the row of edit[0] in it).
+
+    A Gaussian low-pass of the extended edit goes through 0 on that frame: the low-passed edit
+    leaves and joins the original with no step, where a zero padding leaves one of the edit's
+    growth within σ of the edge (the final pass would start a plant that ramps in at a run's
+    first frame away from the original pose)."""
+    k, n = edit.shape
+    m = min(r, k)
+    parts, start = [edit], 0
+    if left:
+        before = np.zeros((r + 1, n))
+        before[r - m : r] = -edit[:m][::-1]
+        parts.insert(0, before)
+        start = r + 1
+    if right:
+        after = np.zeros((r + 1, n))
+        after[1 : m + 1] = -edit[::-1][:m]
+        parts.append(after)
+    return (np.concatenate(parts) if len(parts) > 1 else edit), start
+
+
 def _fade_out(frames: np.ndarray, t: int, length: int) -> np.ndarray:
     """(k,) from 1 at frame t to 0 at t + length and after (smoothstep: no kink at either end);
     1 before t; 0 from t on where length is 0 or less."""
@@ -240,8 +264,10 @@ class PreparedEdit:
     ) -> np.ndarray:
         """Preservation targets (b - a, n) of frames [a, b) of the run [s, e) for the second
         pass: the original unknowns plus the first pass's edit (first (e - s, n) - original)
-        low-passed along time (Gaussian, σ = `smoothing_seconds`; zero beyond the run, where
-        the clip is original). Reads first[a - radius : b + radius] only (each output of the
+        low-passed along time (Gaussian, σ = `smoothing_seconds`). Beyond an edge of the run
+        next to an original frame the edit is its odd reflection about that frame
+        (`_odd_extended`: the low-passed edit is 0 there, as the clip is), beyond the clip's
+        own ends zero. Reads first[a - radius : b + radius] only (each output of the
         filter depends on its window alone), so any split of the run gives the same values.
         With `mode` "nearest" the edit beyond the run is its edge's instead of zero (what
         `SolverSettings.pop_pull` pulls towards: the run's edit, not its easing to the clip)."""
@@ -250,10 +276,12 @@ class PreparedEdit:
         lo, hi = max(s, a - r), min(e, b + r)
         theta0 = pb.theta0[pb.row(lo) : pb.row(lo) + hi - lo]  # a run's rows are consecutive
         sigma = pb.settings.smoothing_seconds / pb.clip.frame_time
-        delta = gaussian_filter1d(
-            first[lo - s : hi - s] - theta0, sigma, axis=0, mode=mode, truncate=_TRUNCATE
-        )
-        return np.clip(theta0 + delta, pb.lower, pb.upper)[a - lo : b - lo]
+        edit = first[lo - s : hi - s] - theta0
+        at = 0
+        if mode == "constant":  # beyond an edge next to an original frame: odd (_odd_extended)
+            edit, at = _odd_extended(edit, r, lo == s > 0, hi == e < pb.clip.n_frames)
+        delta = gaussian_filter1d(edit, sigma, axis=0, mode=mode, truncate=_TRUNCATE)
+        return np.clip(theta0 + delta[at : at + hi - lo], pb.lower, pb.upper)[a - lo : b - lo]
 
     @cached_property
     def _switches(self) -> tuple[dict[int, np.ndarray], dict[int, np.ndarray]]:

@@ -44,12 +44,13 @@ CLIPS = {
     "cmu_hop": ("cmu_131_03_hop_meters.bvh", 360, "cmu", "hop"),
 }
 WALKS = [k for k, v in CLIPS.items() if v[3] == "walk"]
-# The 120 fps clips fail the smoothness rule (bound 1.5 degrees there, 16.7 at 30 fps): where a
-# heel lifts while its toe stays planted, its goal ends without a ramp (a ramp would pull the
-# planted toe, the two points being one rigid foot) and the release moves the hips and the leg
-# by 3-18 degrees in one frame. Said here rather than hidden by a looser rule; docs/contacts.md
-# ("Known failure") has what was tried against it, measured, and why each fails.
-SMOOTHNESS_FAILS = {"pymo_walk", "cmu_dance", "cmu_hop"}
+# Two of the 120 fps excerpts fail the smoothness rule (bound 1.5 degrees there, 16.7 at 30
+# fps): where one heel lands as the other lifts (PyMO), or a goal switches on (the hop), the
+# pose still turns by 2-6 degrees in a frame, though the final pass eases it across each switch
+# (docs/solver.md). Said here rather than hidden by a looser rule; docs/contacts.md ("Known
+# failure") has what was tried against it and measured. The pirouette's excerpt holds since the
+# switch masks took in the whole foot and the run edges their odd extension.
+SMOOTHNESS_FAILS = {"pymo_walk", "cmu_hop"}
 
 
 def excerpt(name: str) -> Clip:
@@ -324,7 +325,7 @@ def test_points_move_as_before_away_from_their_contacts(name: str, planted):
     "name",
     [
         pytest.param(
-            n, marks=pytest.mark.xfail(strict=True, reason="pops at 120 fps: goals switching on")
+            n, marks=pytest.mark.xfail(strict=True, reason="pops at 120 fps: switches")
         )
         if n in SMOOTHNESS_FAILS
         else n
