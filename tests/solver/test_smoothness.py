@@ -313,15 +313,14 @@ KNOWN_FAILURES = {
     # Foot contacts (issue 11, docs/contacts.md): at 120 fps what is left is where one heel
     # lands as the other lifts, and where a goal switches on while the other plants move the
     # hips (its target blends from the effector's original position, constraint-set-v1.md).
-    # The final pass eases the pose where a constraint stops or starts acting
-    # (SolverSettings.switch_seconds; 228 / 28 / 101 joint-frames before).
-    "plant feet pymo_av_8walk_xyz.bvh": "73 joint-frames beyond the bound and the original's "
-    "jerk, worst 5.8° on Hips at frame 814 (bound 1.5° at 120 fps), where the right heel lifts "
-    "off as the left one lands; 23 at goals switching on; 9 frames of root translation",
-    "plant feet cmu_05_11_dance_pirouette.bvh": "8 joint-frames, worst 5.0° on lFoot at "
-    "frame 164, 6 of them at goals switching on",
-    "plant feet cmu_131_03_hop_meters.bvh": "21 joint-frames, worst 5.2° on LeftAnkle at "
-    "frame 630, 11 of them at goals switching on",
+    # The final pass eases the pose where a constraint stops or starts acting, on the whole
+    # foot's unknowns (SolverSettings.switch_seconds; 228 / 28 / 101 joint-frames before), and
+    # starts a run from the original pose (the low-pass's odd extension: 73 / 8 / 21 before).
+    "plant feet pymo_av_8walk_xyz.bvh": "60 joint-frames beyond the bound and the original's "
+    "jerk, worst 5.7° on Hips at frame 814 (bound 1.5° at 120 fps), where the right heel lifts "
+    "off as the left one lands; 9 frames of root translation",
+    "plant feet cmu_05_11_dance_pirouette.bvh": "4 joint-frames, worst 3.0° on hip at frame 371",
+    "plant feet cmu_131_03_hop_meters.bvh": "4 joint-frames, worst 3.3° on RightKnee at frame 792",
 }
 
 
