@@ -25,7 +25,15 @@ import numpy as np
 from solver.clip import Clip
 from solver.files.units import skeleton_size
 from solver.kinematics import Pose, chains_mask, forward_kinematics, point_in_joint
-from solver.sets.goals import WORLD, AimTrack, OrientationTrack, activity, goal_track, goal_tracks
+from solver.sets.goals import (
+    WORLD,
+    AimTrack,
+    OrientationTrack,
+    activity,
+    activity_span,
+    goal_track,
+    goal_tracks,
+)
 from solver.sets.model import BoundConstraint, BoundSet
 from solver.skeleton import Skeleton
 
@@ -570,7 +578,8 @@ def active_frames(bound: BoundSet, times: np.ndarray) -> np.ndarray:
     active = np.zeros(len(times), dtype=bool)
     for c in bound.constraints:
         for g in c.goals:
-            active |= activity(times, g.timing) > 0
+            span = activity_span(times, g.timing)  # the goal is inactive outside it
+            active[span] |= activity(times[span], g.timing) > 0
     return active
 
 

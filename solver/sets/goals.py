@@ -63,6 +63,18 @@ def activity(t: np.ndarray, timing: Sequence[float]) -> np.ndarray:
     return np.minimum(rise, fall)
 
 
+def activity_span(t: np.ndarray, timing: Sequence[float]) -> slice:
+    """The frames of ascending times `t` (F,) outside which a goal with `timing` is inactive:
+    those within [t0, t3] and the step tolerance around it (`activity` is exactly 0 on the
+    others). A goal's ramps and plateau are short beside a long clip: the foot plant of CMU
+    jump played four times (11 008 frames, 208 goals) makes 2.3 million activities, 36 000 of
+    them on the goals' spans."""
+    t0, t3 = float(timing[0]), float(timing[3])
+    lo = int(np.searchsorted(t, t0 - STEP_TOLERANCE_S, side="left"))
+    hi = int(np.searchsorted(t, t3 + STEP_TOLERANCE_S, side="right"))
+    return slice(lo, max(lo, hi))
+
+
 @dataclass(frozen=True, eq=False)
 class GoalTerm:
     """One weighted point fixed in a frame.
@@ -106,17 +118,25 @@ class GoalTrack:
 
 
 def _activities(constraint: BoundConstraint, times: np.ndarray) -> tuple[np.ndarray, ...]:
-    """(a (G, F) activities, S (F,) their sum, constrained (F,), goal_active (F,)) of
-    `constraint`'s goals at `times` (F,): constrained where S > 0 or hold_when_inactive, or on
-    every frame for a constraint without goals (its implicit goal)."""
+    """(a (G, F) activities, S (F,) their sum, constrained (F,), goal_active (F,), spans (G,)
+    slices) of `constraint`'s goals at `times` (F,): constrained where S > 0 or
+    hold_when_inactive, or on every frame for a constraint without goals (its implicit goal);
+    goal i's activity is 0 outside spans[i] (`activity_span`, where `times` ascend; every frame
+    where they do not)."""
     F = times.shape[0]
     if not constraint.goals:
         ones = np.ones(F, dtype=bool)
-        return np.zeros((0, F)), np.zeros(F), ones, ~ones
-    a = np.stack([activity(times, g.timing) for g in constraint.goals])
+        return np.zeros((0, F)), np.zeros(F), ones, ~ones, ()
+    ascending = F < 2 or bool(np.all(times[1:] >= times[:-1]))  # else every frame
+    spans = tuple(
+        activity_span(times, g.timing) if ascending else slice(0, F) for g in constraint.goals
+    )
+    a = np.zeros((len(spans), F))
+    for i, (g, span) in enumerate(zip(constraint.goals, spans, strict=True)):
+        a[i, span] = activity(times[span], g.timing)
     S = a.sum(axis=0)
     active = S > 0
-    return a, S, active | constraint.hold_when_inactive, active
+    return a, S, active | constraint.hold_when_inactive, active, spans
 
 
 def goal_track(constraint: BoundConstraint, times: np.ndarray, original_pose: Pose) -> GoalTrack:
@@ -129,7 +149,7 @@ def goal_track(constraint: BoundConstraint, times: np.ndarray, original_pose: Po
     if constraint.task not in ("point", "com"):
         raise ValueError(f"{constraint.name!r} is an {constraint.task} constraint: no point goals")
     p0 = effector_trajectory(constraint, original_pose)  # (F, 3) world
-    a, S, constrained, active = _activities(constraint, times)  # a (n, F)
+    a, S, constrained, active, spans = _activities(constraint, times)  # a (n, F)
     if not constraint.goals:
         # The implicit goal: hold the original trajectory everywhere.
         term = GoalTerm(WORLD, readonly(np.ones(F)), readonly(p0))
@@ -139,18 +159,22 @@ def goal_track(constraint: BoundConstraint, times: np.ndarray, original_pose: Po
     keep = np.maximum(0.0, 1.0 - S)  # 1 - sum ã: weight left to the original trajectory
     share = np.divide(a, S, out=np.zeros_like(a), where=active)  # a_i / S, 0 where S == 0
 
-    # Accumulate weight and weight * local point per distinct frame (world first).
+    # Accumulate weight and weight * local point per distinct frame (world first), each goal on
+    # its span only: elsewhere it adds zeros.
     weight: dict[int, np.ndarray] = {WORLD: np.zeros(F)}
     moment: dict[int, np.ndarray] = {WORLD: np.zeros((F, 3))}
-    for i, g in enumerate(constraint.goals):
-        p0_local = p0 if g.frame == WORLD else to_joint_frame(original_pose, g.frame, p0)
+    local_p0 = {WORLD: p0}  # p0 in each goal frame's original coordinates (F, 3)
+    for i, (g, span) in enumerate(zip(constraint.goals, spans, strict=True)):
+        if g.frame not in local_p0:
+            local_p0[g.frame] = to_joint_frame(original_pose, g.frame, p0)
+        p0_local = local_p0[g.frame][span]
         value = np.asarray(g.value, dtype=float)
-        G_local = value if g.kind == "position" else p0_local + value  # (3,) or (F, 3)
-        w_hold = keep * share[i]
+        G_local = value if g.kind == "position" else p0_local + value  # (3,) or (k, 3)
+        w_hold = keep[span] * share[i, span]
         weight.setdefault(g.frame, np.zeros(F))
         moment.setdefault(g.frame, np.zeros((F, 3)))
-        weight[g.frame] += w_hold + a_norm[i]
-        moment[g.frame] += w_hold[:, None] * p0_local + a_norm[i][:, None] * G_local
+        weight[g.frame][span] += w_hold + a_norm[i, span]
+        moment[g.frame][span] += w_hold[:, None] * p0_local + a_norm[i, span][:, None] * G_local
     # Where no goal is active the weight goes to the original trajectory in the world: the
     # hold goal when hold_when_inactive, otherwise only a defined value for unconstrained frames.
     idle = ~active
@@ -163,7 +187,7 @@ def goal_track(constraint: BoundConstraint, times: np.ndarray, original_pose: Po
             continue  # e.g. no world goal and no idle frame
         # Where a term has no weight its point is irrelevant; the original trajectory (in that
         # frame) keeps it finite and smooth.
-        fallback = p0 if frame == WORLD else to_joint_frame(original_pose, frame, p0)
+        fallback = local_p0[frame]
         local = np.where(w[:, None] > 0, moment[frame] / np.where(w > 0, w, 1.0)[:, None], fallback)
         terms.append(GoalTerm(frame, readonly(w), readonly(local)))
     return GoalTrack(readonly(constrained), readonly(active), tuple(terms))
@@ -250,7 +274,7 @@ def orientation_track(
     frame = frames.pop() if frames else WORLD
     R_e = original_pose.R_world[:, constraint.effector]
     q0 = R_e if frame == WORLD else np.swapaxes(original_pose.R_world[:, frame], 1, 2) @ R_e
-    a, _, constrained, active = _activities(constraint, times)
+    a, _, constrained, active, _ = _activities(constraint, times)
     kinds = [g.kind for g in constraint.goals]
     rotations = np.array([g.value for g in constraint.goals], dtype=float).reshape(-1, 4)
     target = orientation_blend(q0, kinds, rotations, a)
@@ -279,7 +303,7 @@ def aim_track(constraint: BoundConstraint, times: np.ndarray, original_pose: Pos
     F = times.shape[0]
     axis = np.asarray(constraint.aim_axis, dtype=float)
     d0 = original_pose.R_world[:, constraint.effector] @ (axis / np.linalg.norm(axis))
-    a, S, constrained, active = _activities(constraint, times)
+    a, S, constrained, active, _ = _activities(constraint, times)
     share = a / np.maximum(1.0, S)
     terms = tuple(
         GoalTerm(

@@ -12,7 +12,13 @@ from hypothesis import strategies as st
 from solver.clip import Clip
 from solver.kinematics import Pose, forward_kinematics, point_in_joint, to_joint_frame
 from solver.sets.binding import bind_constraint_set
-from solver.sets.goals import activity, goal_track, goal_tracks, instantaneous_goal
+from solver.sets.goals import (
+    activity,
+    activity_span,
+    goal_track,
+    goal_tracks,
+    instantaneous_goal,
+)
 from solver.sets.io import constraint_set_from_dict
 from solver.sets.model import BoundConstraint
 from solver.skeleton import Joint, Skeleton
@@ -340,6 +346,33 @@ def test_weights_are_a_partition_of_unity(goals, hold, effector):
     assert all(np.isfinite(term.local_point).all() for term in track.terms)
     assert len({term.frame for term in track.terms}) == len(track.terms)
     assert np.isfinite(instantaneous_goal(track, ORIGINAL)).all()
+
+
+@settings(max_examples=80, deadline=None)
+@given(timing=_timing(), frame_time=st.sampled_from([0.1, 1 / 30, 1 / 120, 0.0083333]))
+def test_a_goal_is_inactive_outside_its_span(timing, frame_time):
+    times = np.arange(400) * frame_time
+    span = activity_span(times, timing)
+    outside = np.ones(times.size, dtype=bool)
+    outside[span] = False
+    assert (activity(times, timing)[outside] == 0.0).all()
+
+
+@settings(max_examples=40, deadline=None)
+@given(goals=st.lists(_goal(), min_size=1, max_size=4), hold=st.booleans())
+def test_the_track_on_its_goals_spans_equals_the_track_on_every_frame(goals, hold):
+    # Times in descending order have no spans: the track is then computed on every frame, and
+    # reversed it equals the ascending track (computed on the goals' spans) bit for bit.
+    c = _bind({"effector": "RHand", "hold_when_inactive": hold, "goals": goals}, CLIP)
+    track = goal_track(c, CLIP.times, ORIGINAL)
+    rev = goal_track(
+        c, CLIP.times[::-1], Pose(ORIGINAL.R_world[::-1].copy(), ORIGINAL.p_world[::-1].copy())
+    )
+    np.testing.assert_array_equal(rev.constrained[::-1], track.constrained)
+    assert [t.frame for t in rev.terms] == [t.frame for t in track.terms]
+    for a, b in zip(rev.terms, track.terms, strict=True):
+        np.testing.assert_array_equal(a.weight[::-1], b.weight)
+        np.testing.assert_array_equal(a.local_point[::-1], b.local_point)
 
 
 STILL = Clip(SKEL, np.tile(CLIP.channels[0], (2, 1)), 0.1)
