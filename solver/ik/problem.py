@@ -25,6 +25,7 @@ import numpy as np
 from solver.clip import Clip
 from solver.files.units import skeleton_size
 from solver.kinematics import Pose, chains_mask, forward_kinematics, point_in_joint
+from solver.readonly import readonly
 from solver.sets.goals import (
     WORLD,
     AimTrack,
@@ -195,9 +196,8 @@ def solver_values(skeleton: Skeleton, channels_deg: np.ndarray) -> np.ndarray:
     """(F, C) clip channels (degrees) -> (F, C + 1) solver values: rotations in radians,
     positions unchanged, plus a zero pad column (index C) read by missing rotation slots."""
     out = np.zeros((channels_deg.shape[0], skeleton.n_channels + 1))
-    out[:, :-1] = channels_deg
-    rot = np.flatnonzero(skeleton.channel_is_rotation)
-    out[:, rot] = np.radians(out[:, rot])
+    # np.radians multiplies by the same π / 180: one product, not a gather and a scatter
+    out[:, :-1] = channels_deg * np.where(skeleton.channel_is_rotation, np.pi / 180.0, 1.0)
     return out
 
 
@@ -530,6 +530,10 @@ def original_pose(
     if frames is not None:
         if pose is None:
             return compiled_pose(clip.skeleton, clip.channels[frames], joints)
+        frames = np.asarray(frames)
+        if frames.size and (np.diff(frames) == 1).all():  # consecutive: a read-only view
+            at = slice(int(frames[0]), int(frames[-1]) + 1)
+            return Pose(readonly(pose.R_world[at]), readonly(pose.p_world[at]))
         return Pose(pose.R_world[frames], pose.p_world[frames])
     if pose is None:
         pose = compiled_pose(clip.skeleton, clip.channels)
