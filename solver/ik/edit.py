@@ -344,22 +344,32 @@ class PreparedEdit:
         - Around each engage t (`_switches`), the first pass's offset at t (its pose less its
           low-passed target there) on the engage's mask, from 0 to 1 before t and back to 0
           after: the pose moves towards the one the constraint will hold, and what the
-          constraint leaves free does not snap back at t. Reads first[t + radius] at most.
+          constraint leaves free does not snap back at t. Where the weights of engages on an
+          unknown sum to more than 1, their weighted mean. Reads first[t + radius] at most.
         """
         lo, hi = int(frames[0]), int(frames[-1]) + 1
         for t, held in fades:
             target = target + _fade_out(frames, t, min(fade_frames, e - t))[:, None] * held
+        offset, weights = np.zeros_like(target), np.zeros_like(target)
         for t, mask in engages.items():
             if t - fade_frames >= hi or t + fade_frames <= lo:
                 continue
             ahead = first[t - s] - self._smoothed_target(s, e, t, t + 1, first)[0]
             before = min(fade_frames, t - s)
-            weight = np.where(
-                frames < t,
-                _fade_out(t - frames, 0, before),
-                _fade_out(frames, t, min(fade_frames, e - t)),
-            )
-            target = target + weight[:, None] * np.where(mask, ahead, 0.0)
+            weight = (
+                np.where(
+                    frames < t,
+                    _fade_out(t - frames, 0, before),
+                    _fade_out(frames, t, min(fade_frames, e - t)),
+                )[:, None]
+                * mask
+            )  # (k, n)
+            offset += weight * ahead
+            weights += weight
+        # Engages closer than the fade on shared unknowns: their offsets' weighted mean, not
+        # their sum (the pose's own offset counted twice); where the weights sum to 1 or less
+        # (engages a fade or more apart) a plain sum.
+        target = target + offset / np.maximum(1.0, weights)
         return np.clip(target, self.problem.lower, self.problem.upper)
 
     def _original_steps(self, s: int, e: int) -> tuple[np.ndarray, np.ndarray]:

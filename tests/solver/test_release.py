@@ -93,6 +93,35 @@ def test_a_heel_landing_on_its_planted_toe_turns_the_ankle_with_it():
     assert steps[602:610].max() < 1.5 and steps[626:634].max() < 1.5
 
 
+def test_engages_closer_than_the_fade_ease_towards_their_offsets_mean():
+    # Two constraints switching on 2 frames apart on the same unknowns (a heel and its toe
+    # landing), the fade 12 frames: at the second both weights are near 1 (1 and 0.93).
+    # Summed, the offsets made 0.029 there where the first pass's own is 0.02; their weighted
+    # mean stays between the two.
+    clip, bound = named_case("demo elbow_first")
+    prepared = prepare_edit(clip, bound)
+    s, e = max(prepared.runs, key=lambda r: r[1] - r[0])
+    n = prepared.problem.n
+    prepared._smoothed_target = lambda s, e, a, b, first, mode="constant": np.zeros((b - a, n))
+    t1, t2 = s + 20, s + 22
+    first = np.zeros((e - s, n))
+    first[t1 - s], first[t2 - s] = 0.01, 0.02  # the first pass's offsets at the two engages
+    mask = np.ones(n, dtype=bool)
+    frames = np.arange(s, e)
+
+    def eased(engages):
+        return prepared._eased(s, e, np.zeros((e - s, n)), frames, first, [], engages, 12)
+
+    lower, upper = prepared.problem.lower, prepared.problem.upper
+    np.testing.assert_allclose(eased({t1: mask})[t1 - s], np.clip(0.01, lower, upper))
+    both = eased({t1: mask, t2: mask})
+    free = np.isinf(lower) & np.isinf(upper)
+    assert free.any()
+    assert (both[:, free] <= 0.02 + 1e-15).all() and (both[:, free] >= 0.0).all()
+    at_second = both[t2 - s, free]
+    assert (at_second > 0.01).all() and (at_second < 0.02).all()  # a mean, nearer the second
+
+
 def test_the_planted_points_still_stand_still(pymo_plant):
     # The eased offset is preservation's target: every constraint still meets its goals.
     clip, bound, eased, _ = pymo_plant
