@@ -61,7 +61,15 @@ from solver.sets.schema import (
     schema,
     schema_check,
 )
-from solver.sets.strict_json import TOO_DEEP, JsonPath, check_tree, json_path, loads, parse_json
+from solver.sets.strict_json import (
+    TOO_DEEP,
+    JsonPath,
+    check_tree,
+    json_path,
+    line_and_column,
+    loads,
+    parse_json,
+)
 
 __all__ = [
     "FORMAT",
@@ -118,21 +126,14 @@ def read_constraint_set_text(path: str | os.PathLike[str]) -> str:
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        line, column = _line_and_column(data, exc.start)
+        before = data[: exc.start].decode("utf-8-sig")  # UTF-8 up to the first bad byte
+        line, column = line_and_column(before, len(before))
         raise ConstraintSetError(
             f"not UTF-8 text at line {line}, column {column} "
             f"(byte {exc.start}: {data[exc.start : exc.start + 1]!r})",
             name,
         ) from None
     return text
-
-
-def _line_and_column(data: bytes, start: int) -> tuple[int, int]:
-    """Line and column (1-based, in characters as an editor counts them) of byte `start`,
-    every byte before it being valid UTF-8 (the decoder stopped at the first bad one)."""
-    line_start = data.rfind(b"\n", 0, start) + 1
-    before = data[line_start:start].decode("utf-8-sig" if line_start == 0 else "utf-8")
-    return data.count(b"\n", 0, start) + 1, len(before) + 1
 
 
 def validate_document(doc: Any, path: str | None = None) -> None:

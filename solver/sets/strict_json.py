@@ -54,6 +54,12 @@ def json_path(parts: Iterable[str | int]) -> str:
     return out
 
 
+def line_and_column(text: str, offset: int) -> tuple[int, int]:
+    """Line and column (1-based, in characters as an editor counts them) of the character at
+    `offset` in `text`, lines ending at "\\n" (json's own count: its `lineno` and `colno`)."""
+    return text.count("\n", 0, offset) + 1, offset - text.rfind("\n", 0, offset)
+
+
 def short(value: Any, limit: int = 60) -> str:
     """`value` as JSON for an error message, cut to `limit` characters."""
     if isinstance(value, str) and len(value) > limit:
@@ -143,8 +149,9 @@ def loads(text: str, path: str | None = None) -> Any:
             parse_int=_parse_int,
         )
     except json.JSONDecodeError as exc:
+        line, column = line_and_column(exc.doc, exc.pos)
         raise ConstraintSetError(
-            f"invalid JSON at line {exc.lineno}, column {exc.colno}: {_plain(exc)}", path
+            f"invalid JSON at line {line}, column {column}: {_plain(exc)}", path
         ) from None
     except RecursionError:
         raise ConstraintSetError(_too_deep_at(text), path) from None
@@ -179,8 +186,7 @@ def _too_deep_at(text: str) -> str:
         if token in "[{":
             depth += 1
             if depth > limits.MAX_JSON_DEPTH:
-                line = text.count("\n", 0, m.start()) + 1
-                column = m.start() - text.rfind("\n", 0, m.start())
+                line, column = line_and_column(text, m.start())
                 return (
                     f"invalid JSON at line {line}, column {column}: arrays and objects are "
                     f"nested deeper than the limit of {limits.MAX_JSON_DEPTH} levels"
