@@ -33,7 +33,7 @@ import copy
 import difflib
 import json
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -216,39 +216,43 @@ def _build(doc: Mapping[str, Any], path: str | None) -> ConstraintSet:
     )
 
 
+def _unknown_keys(cset: ConstraintSet) -> Iterator[tuple[list[str | int], str, Sequence[str]]]:
+    """(JSON path of the object, the key, the object's known fields) of every field this version
+    does not know (kept in `extra`), in document order: the set's, then each constraint's
+    followed by its goals'."""
+    for key in cset.extra:
+        yield [], key, SET_FIELDS
+    for i, c in enumerate(cset.constraints):
+        base: list[str | int] = ["constraints", i]
+        for key in c.extra:
+            yield base, key, CONSTRAINT_FIELDS
+        for j, g in enumerate(c.goals):
+            for key in g.extra:
+                yield [*base, "goals", j], key, GOAL_FIELDS
+
+
 def unknown_fields(cset: ConstraintSet) -> tuple[str, ...]:
     """JSON paths of the fields this version does not know (kept in `extra`), e.g. to warn about
     a misspelt optional field such as ``constraints[0].hold_when_inactve``."""
-    out = [json_path([k]) for k in cset.extra]
-    for i, c in enumerate(cset.constraints):
-        out += [json_path(["constraints", i, k]) for k in c.extra]
-        for j, g in enumerate(c.goals):
-            out += [json_path(["constraints", i, "goals", j, k]) for k in g.extra]
-    return tuple(out)
+    return tuple(json_path([*where, key]) for where, key, _ in _unknown_keys(cset))
 
 
 def misspelt_fields(cset: ConstraintSet) -> tuple[tuple[str, str], ...]:
     """(JSON path, the known field it looks like) for each unknown field that is probably a
     misspelt known one of the same object (``hold_when_inactve``): such a field is kept and
     ignored, so the setting the user meant silently takes its default."""
-    out = [(json_path([k]), m) for k, m in _near_misses(cset.extra, SET_FIELDS)]
-    for i, c in enumerate(cset.constraints):
-        base: list[str | int] = ["constraints", i]
-        out += [(json_path([*base, k]), m) for k, m in _near_misses(c.extra, CONSTRAINT_FIELDS)]
-        for j, g in enumerate(c.goals):
-            near = _near_misses(g.extra, GOAL_FIELDS)
-            out += [(json_path([*base, "goals", j, k]), m) for k, m in near]
+    out = []
+    for where, key, known in _unknown_keys(cset):
+        meant = _near_miss(key, known)
+        if meant is not None:
+            out.append((json_path([*where, key]), meant))
     return tuple(out)
 
 
-def _near_misses(extra: Mapping[str, Any], known: Sequence[str]) -> list[tuple[str, str]]:
+def _near_miss(key: str, known: Sequence[str]) -> str | None:
     # 0.75: one or two letters wrong, missing or swapped in a field name of 5 to 20 letters.
-    out = []
-    for key in extra:
-        match = difflib.get_close_matches(key.lower(), known, n=1, cutoff=0.75)
-        if match:
-            out.append((key, match[0]))
-    return out
+    match = difflib.get_close_matches(key.lower(), known, n=1, cutoff=0.75)
+    return match[0] if match else None
 
 
 # ----------------------------------------------------------------------------- model -> document
