@@ -398,7 +398,8 @@ def _prepare_and_run(args, clips, outputs, bar, results) -> None:
 
         run_on_cluster(args, clips, outputs, bar, results)
         return
-    jobs = max(1, min(args.jobs or os.cpu_count() or 1, len(clips)))
+    # --jobs is at least 1 (argparse), and so are the cores and the clips (one or more).
+    jobs = min(args.jobs or os.cpu_count() or 1, len(clips))
     _run_jobs(args, clips, outputs, jobs, bar, results)
 
 
