@@ -136,17 +136,12 @@ def batch_outputs(
     set_path: str, clips: Sequence[str], out_dir: str, reports: bool, fmt: str = "bvh"
 ) -> list[tuple[str, str | None]]:
     """The (clip, report) outputs of `batch` in `out_dir`, checked before any work: refused
-    (`InputError`) when two clips share a name, `out_dir` is a file or the folder of an input
+    (`InputError`) when two outputs would have one name (two clips of one name, a.bvh's and
+    a.BVH's reports), `out_dir` is a file or the folder of an input
     clip (once, naming the folder and the clips), or an output would replace an input or be a
     hard link to one. `fmt` "glb" or "gltf" names each output after its clip with that
     extension instead of the clip's own file name ("bvh")."""
     names = [_output_name(Path(c), fmt) for c in clips]
-    counts: dict[str, int] = {}
-    for n in names:
-        counts[n] = counts.get(n, 0) + 1
-    dup = sorted(n for n, k in counts.items() if k > 1)
-    if dup:
-        raise InputError(f"several input clips share the output name(s) {dup}", out_dir)
     folder = Path(out_dir)
     if _exists(folder, out_dir) and not _is_dir(folder, out_dir):
         raise InputError("is not a folder: -o names the folder the clips are written to", out_dir)
@@ -157,7 +152,8 @@ def batch_outputs(
         )
         for n in names
     ]
-    # Two outputs under one name (a.bvh's and a.BVH's reports), whether the folder exists yet
+    # Two outputs under one name, whether the folder exists yet: two clips of one name (x/a.bvh,
+    # y/a.bvh), or a.bvh's and a.BVH's reports
     written: dict[str, str] = {}
     for clip, pair in zip(clips, outputs, strict=True):
         for out in pair:

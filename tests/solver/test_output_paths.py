@@ -209,6 +209,37 @@ def test_batch_refuses_two_reports_of_one_name_in_a_new_folder(tmp_path: Path, i
             assert not report.exists()
 
 
+@pytest.mark.parametrize(
+    ("names", "fmt"), [(("a.bvh", "a.bvh"), "bvh"), (("a.bvh", "a.BVH"), "glb")]
+)
+@pytest.mark.parametrize("folder", ["new", "existing", "a file"])
+@pytest.mark.parametrize("reports", [False, True])
+def test_batch_refuses_clips_that_share_an_output_name(
+    tmp_path: Path, inputs, names, fmt: str, folder: str, reports: bool
+):
+    # x/a.bvh and y/a.bvh (or a.bvh and a.BVH as .glb) would both write OUTDIR/a.*: refused
+    # before any work, naming OUTDIR, in whatever state OUTDIR is. Each output is OUTDIR/NAME,
+    # so a name shared is an output path shared, which the check of every output path (reports
+    # included) refuses, naming both clips: the separate count of shared names said no more.
+    clip, cset = inputs
+    clips = []
+    for sub, name in zip(("x", "y"), names, strict=True):
+        (tmp_path / sub).mkdir()
+        clips.append(os.fspath(tmp_path / sub / name))
+        Path(clips[-1]).write_bytes(clip.read_bytes())
+    out_dir = tmp_path / "out"
+    if folder == "existing":
+        out_dir.mkdir()
+    elif folder == "a file":
+        out_dir.write_text("not a folder")
+    with pytest.raises(InputError) as refused:
+        batch_outputs(os.fspath(cset), clips, os.fspath(out_dir), reports, fmt)
+    assert refused.value.path == os.fspath(out_dir), refused.value
+    if folder != "a file":  # that is refused as not a folder
+        assert f"a.{fmt}" in str(refused.value), refused.value
+    assert out_dir.is_dir() == (folder == "existing") and not any(out_dir.glob("*"))
+
+
 def test_an_apply_whose_report_cannot_be_written_keeps_the_old_output(tmp_path: Path, inputs):
     # The report's folder disappears while the clip is solved (as a full disk or a read-only
     # folder fail the report's write): the command fails naming the report, and the existing
