@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import logging
 import weakref
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -75,10 +78,60 @@ def _owned_readonly(a) -> bool:
 _WARNED: weakref.WeakKeyDictionary[Clip, set[str]] = weakref.WeakKeyDictionary()
 
 
+@dataclass(frozen=True)
+class HeldWarning:
+    """A warning `warn_once` was asked for inside `held_warnings`, not logged (yet)."""
+
+    clip: Clip
+    text: str
+    log: logging.Logger
+
+
+# The list `warn_once` puts its warnings in instead of logging them (None: log them): per thread
+# and per task, as a context variable.
+_HELD: contextvars.ContextVar[list[HeldWarning] | None] = contextvars.ContextVar(
+    "solver.clip._HELD", default=None
+)
+
+
 def warn_once(clip: Clip, text: str, log: logging.Logger) -> None:
     """Log the warning `text` about `clip` once per clip (the editor detects and binds again on
-    every edit, and would repeat it)."""
+    every edit, and would repeat it); inside `held_warnings`, hold it instead."""
     said = _WARNED.setdefault(clip, set())
-    if text not in said:
-        said.add(text)
-        log.warning("%s: %s", clip.source or "clip", text)
+    if text in said:
+        return
+    held = _HELD.get()
+    if held is not None:
+        if not any(w.clip is clip and w.text == text for w in held):
+            held.append(HeldWarning(clip, text, log))
+        return
+    said.add(text)
+    log.warning("%s: %s", clip.source or "clip", text)
+
+
+@contextlib.contextmanager
+def held_warnings() -> Iterator[list[HeldWarning]]:
+    """Inside the block, `warn_once` logs nothing: its warnings go, in order, to the list this
+    yields, for the caller to log (`release_warnings`)."""
+    held: list[HeldWarning] = []
+    token = _HELD.set(held)
+    try:
+        yield held
+    finally:
+        _HELD.reset(token)
+
+
+def release_warnings(held: Iterable[HeldWarning]) -> None:
+    """`warn_once` each warning held, in order (into the enclosing `held_warnings`, if any)."""
+    for w in held:
+        warn_once(w.clip, w.text, w.log)
+
+
+@contextlib.contextmanager
+def warnings_if_done() -> Iterator[None]:
+    """`warn_once`'s warnings inside the block are logged (in order) only once it has ended
+    without an exception: an input refused half-way (a constraint set that does not bind to the
+    clip) gets its refusal alone, not the warnings about the work it would have done."""
+    with held_warnings() as held:
+        yield
+    release_warnings(held)

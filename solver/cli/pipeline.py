@@ -356,28 +356,32 @@ def _solve(clip, clip_name: str, cset: ConstraintSet, options: EditOptions, prog
     import numpy as np
 
     from solver.cli.report import check_finite_result, dump_report, edit_report
+    from solver.clip import warnings_if_done
     from solver.ik import kernels
     from solver.ik.edit import edit_clip
     from solver.sets.binding import bind_constraint_set
 
     detection = None
-    if options.plant_feet:
-        from solver.contacts.cli import planted_set
+    # The warnings of the detection and the binding (the units guessed, ...) once the set has
+    # bound: a clip the set is refused on gets the refusal alone.
+    with warnings_if_done():
+        if options.plant_feet:
+            from solver.contacts.cli import planted_set
 
-        cset, detection = planted_set(
+            cset, detection = planted_set(
+                cset,
+                clip,
+                units_override(options.clip_units),
+                units_override(options.up),
+                options=options.plant_feet,
+            )
+        bound = bind_constraint_set(
             cset,
             clip,
-            units_override(options.clip_units),
-            units_override(options.up),
-            options=options.plant_feet,
+            clip_units=units_override(options.clip_units),
+            path=options.set_path,
+            clip_up=units_override(options.up),
         )
-    bound = bind_constraint_set(
-        cset,
-        clip,
-        clip_units=units_override(options.clip_units),
-        path=options.set_path,
-        clip_up=units_override(options.up),
-    )
     # Load (or on a fresh install, compile) the kernels first: solve_seconds is the solve.
     kernels.warm_up()
     solving = None if progress is None else (lambda done, total: progress("solving", done, total))

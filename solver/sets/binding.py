@@ -12,7 +12,8 @@ reach (`solver.files.units.figure_reach`: the figure size plus the largest root 
 position channel value); a target a million figure sizes away is refused, not solved.
 
 Warnings, logged once per clip (the command line prints them on stderr, the exit status
-unchanged) and only once the whole set has bound: a world-frame target far outside the space
+unchanged) and only once the whole set has bound (`bind_constraint_set` holds every warning
+given on the way, the units detection's too): a world-frame target far outside the space
 the clip's figure moves in (`far_world_targets`: a set in "clip" units made on a clip of other
 units, or for another up axis, which a set does not record), and a goal in its effector's own
 frame that can never be met (`unmeetable_own_frame_goals`).
@@ -54,7 +55,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from solver import limits
-from solver.clip import Clip, warn_once
+from solver.clip import Clip, warn_once, warnings_if_done
 from solver.errors import ConstraintSetError
 from solver.files.units import UNIT_METRES, figure_reach, motion_points, skeleton_size
 from solver.files.units import clip_units as detect_clip_units
@@ -466,7 +467,23 @@ def bind_constraint_set(
     file it was loaded from).
     Raises `ConstraintSetError` (unknown joint name with suggestions, a limited channel the
     joint lacks, a duplicated joint...) before anything is solved.
+
+    Every warning on the way (`warn_once`: the clip's units or up axis guessed, a centre of mass
+    weighed by bone length, a target far off the clip, a goal in its effector's own frame) is
+    held until the whole set has bound, then logged in the order it came: a clip the set is
+    refused on gets the refusal alone.
     """
+    with warnings_if_done():
+        return _bind(cset, clip, clip_units, path, clip_up)
+
+
+def _bind(
+    cset: ConstraintSet,
+    clip: Clip,
+    clip_units: str | None,
+    path: str | os.PathLike[str] | None,
+    clip_up: str | None,
+) -> BoundSet:
     where = str(path) if path is not None else cset.source
     check_constraint_set(cset, where)
     skel = clip.skeleton
@@ -487,7 +504,8 @@ def bind_constraint_set(
         _bind_constraint(c, i, resolve, factor, bound, cset.units, where, segments)
         for i, c in enumerate(cset.constraints)
     )
-    # Warnings about the edit once the set is known to bind: a clip refused gets the refusal alone.
+    # The warnings about the edit that need the whole set bound (the rest, the units', come on
+    # the way): `bind_constraint_set` holds them all until here.
     if segments is not None and segments.warning:
         _warn_once(clip, segments.warning)
     far = far_world_targets(constraints, clip)

@@ -264,6 +264,27 @@ def test_a_set_in_clip_units_far_off_another_units_clip_is_warned_of(caplog, nam
     )
 
 
+def test_a_refused_set_logs_no_warning_and_the_set_that_binds_every_one(caplog):
+    # The units guessed on a 2-joint chain (a set in cm asks for them) are warned of only once
+    # the whole set has bound: not before its refusal (the editor's first try), then once, when
+    # the set mended binds to the same clip.
+    clip = read_bvh(SHARED_BVH / "simple_2joints.bvh")
+    refused = load_constraint_set(REPO / "resources" / "demo_reach.json")
+    with caplog.at_level(logging.WARNING), pytest.raises(ConstraintSetError, match="l_talocrural"):
+        bind_constraint_set(refused, clip)
+    assert caplog.records == []
+    mended = dataclasses.replace(
+        refused,
+        constraints=tuple(dataclasses.replace(c, effector="End") for c in refused.constraints[:1]),
+    )
+    for _ in range(2):  # once per clip
+        with caplog.at_level(logging.WARNING):
+            bind_constraint_set(mended, clip)
+    assert [r.getMessage() for r in caplog.records] == [
+        f"{clip.source}: 2 joints: too few to judge units, assumed metres"
+    ]
+
+
 def test_recruit_root():
     assert _recruit("RHand") == ["Hips", "Spine", "RArm", "RForeArm"]
     # A non-zero offset: the effector's own rotation moves the point.

@@ -177,6 +177,83 @@ def test_a_clip_refused_by_the_set_gets_the_refusal_alone(tmp_path: Path):
     assert "no H-Anim joint for" not in out.stderr and "de Leva" not in out.stderr, out.stderr
 
 
+CHAIN3 = REPO / "tests" / "data" / "chain3.bvh"  # Hips, Thigh, Shin: too few to judge units
+
+
+def _refusing(tmp_path: Path, command: str) -> list[object]:
+    """`command` with demo_reach (in cm: the clip's units are detected, with a warning on these
+    chains) on a chain that has none of its joints."""
+    reach, two = REPO / "resources" / "demo_reach.json", SHARED_BVH / "simple_2joints.bvh"
+    return {
+        "apply": ["apply", two, reach, "-o", tmp_path / "a.bvh"],
+        # the foot is found, the units warned of by the detection, then the set refused
+        "apply --plant-feet": [
+            "apply", CHAIN3, reach, "-o", tmp_path / "a.bvh", "--plant-feet", "--feet", "Shin"
+        ],
+        "validate": ["validate", reach, "--clip", two],
+        "batch": ["batch", reach, two, "-o", tmp_path / "out"],
+    }[command]  # fmt: skip
+
+
+@pytest.mark.parametrize("command", ["apply", "apply --plant-feet", "validate", "batch"])
+def test_a_refusal_comes_alone_after_the_warnings_on_the_way(tmp_path: Path, command: str):
+    # Units detection on a 2- or 3-joint chain warns "too few to judge units" while the set binds;
+    # the set is then refused (l_talocrural): the refusal alone, without that warning first.
+    out = defmove(*_refusing(tmp_path, command))
+    assert_clean_failure(out, 2, "constraints[0].effector: unknown joint 'l_talocrural'")
+    said = [line for line in out.stderr.splitlines() if line.startswith("defmove: ")]
+    if command == "batch":
+        assert len(said) == 1 and said[0].startswith("defmove: failed: "), out.stderr
+    else:
+        assert said == [out.stderr.strip()] and said[0].startswith("defmove: error: "), out.stderr
+    assert "too few" not in out.stderr, out.stderr
+
+
+def test_a_set_that_binds_gets_every_warning_in_order(tmp_path: Path):
+    # On a 3-joint chain, a set in cm with a centre of mass, a target 500 m away and a goal in
+    # its effector's own frame: the units guessed, the bone-length masses, the far target and
+    # the own frame, in that order, by each command, once the set has bound.
+    doc = {
+        "format": "defmove.constraints",
+        "version": 2,
+        "units": "cm",
+        "constraints": [
+            {"name": "balance", "effector": "centre_of_mass", "priority": 1,
+             "constrain": {"plane": [0, 1, 0]}},
+            {"name": "far", "effector": "Shin", "priority": 2, "goals": [
+                {"kind": "position", "target": [0, 50000, 0], "timing": [0, 0, 0.1, 0.1]}]},
+            {"name": "own", "effector": "Thigh", "priority": 3, "offset": [0, -10, 0], "goals": [
+                {"kind": "position", "target": [5, 0, 0], "frame": "Thigh",
+                 "timing": [0, 0, 0.1, 0.1]}]},
+        ],
+    }  # fmt: skip
+    path = tmp_path / "warns.json"
+    path.write_text(json.dumps(doc), encoding="utf-8")
+    expected = [
+        f"defmove: {CHAIN3}: 3 joints: too few to judge units, assumed metres",
+        f"defmove: {CHAIN3}: the skeleton has no H-Anim joint for skullbase, l_shoulder, "
+        "r_shoulder, l_elbow, r_elbow, l_hip, r_hip, l_knee, r_knee: the centre of mass cannot "
+        "use the de Leva (1996) table, its masses are in proportion to bone length (give "
+        '"masses" in the set to choose them)',
+        f"defmove: {CHAIN3}: {path}: constraints[1].goals[0].target lies 22.4 times the "
+        "figure's size beyond every point the figure reaches in the clip: was the set made for "
+        'other units or another up axis? (the set: "units": "cm", no up axis recorded; the '
+        "clip: m, y up)",
+        f"defmove: {CHAIN3}: {path}: constraints[2].goals[0]: the goal is in the effector's own "
+        "frame ('Thigh'), so it moves with the effector and can never be met; give \"world\" or "
+        'another joint as its "frame"',
+    ]
+    runs = {
+        "validate": defmove("validate", path, "--clip", CHAIN3),
+        "apply": defmove("apply", CHAIN3, path, "-o", tmp_path / "a.bvh"),
+        "batch": defmove("batch", path, CHAIN3, "-o", tmp_path / "out"),
+    }
+    for command, out in runs.items():
+        assert out.returncode == 0, (command, out.stderr)
+        said = [line for line in out.stderr.splitlines() if line.startswith("defmove: ")]
+        assert said == expected, (command, out.stderr)
+
+
 def test_a_goal_in_its_effectors_own_frame_is_warned_of(tmp_path: Path):
     # The left elbow's target in the left elbow's own frame moves with the elbow: the report's
     # error stays at 186 on every frame of the plateau. Valid by the contract (exit 0), but said.
