@@ -142,14 +142,14 @@ def cluster_job(
     "internal", message). Its arguments and result are bytes, text and dicts only, and the
     function itself is sent by value (`_ByValue`): the scheduler, which unpickles every task,
     needs Dask only, not DefMove. The set's bytes are decoded as `load_constraint_set` decodes
-    them; `plant` is `PlantOptions`' fields (None: no --plant-feet)."""
+    them and parsed once per worker process (`worker_set`: the worker's DefMove is imported, not
+    sent); `plant` is `PlantOptions`' fields (None: no --plant-feet)."""
     from solver.cli.commands import job_failure
-    from solver.cli.pipeline import EditOptions, edit_clip_bytes
+    from solver.cli.pipeline import EditOptions, edit_clip_bytes, worker_set
     from solver.contacts.cli import PlantOptions
-    from solver.sets.io import parse_constraint_set
 
     try:
-        cset = parse_constraint_set(set_data.decode("utf-8-sig"), set_path)
+        cset = worker_set(set_data.decode("utf-8-sig"), set_path)
         plant_feet = False if plant is None else PlantOptions(**plant)
         options = EditOptions(
             output, report, units, set_path=set_path, up=up, plant_feet=plant_feet

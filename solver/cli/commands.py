@@ -151,12 +151,12 @@ def _batch_job(
     plant_feet: bool | PlantOptions = False,
 ):
     """Runs in a worker process: returns ("ok", summary) or ("bad"/"internal", message).
-    `set_text` is the set as the batch read it once (`set_path` names it in messages)."""
-    from solver.cli.pipeline import EditOptions, apply_set
-    from solver.sets.io import parse_constraint_set
+    `set_text` is the set as the batch read it once (`set_path` names it in messages), parsed
+    once per worker (`worker_set`)."""
+    from solver.cli.pipeline import EditOptions, apply_set, worker_set
 
     try:
-        cset = parse_constraint_set(set_text, set_path)
+        cset = worker_set(set_text, set_path)
         options = EditOptions(
             output, report, units, set_path=set_path, up=up, plant_feet=plant_feet
         )

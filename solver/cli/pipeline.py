@@ -6,6 +6,7 @@ failure leaves no partial output and never touches an existing one.
 
 from __future__ import annotations
 
+import functools
 import logging
 import os
 import stat
@@ -433,6 +434,17 @@ def read_set(set_path: str | Path):
             "%s: %s: unknown field, ignored (did you mean %r?)", set_path, where, known
         )
     return text, cset
+
+
+@functools.lru_cache(maxsize=1)
+def worker_set(text: str, set_path: str) -> ConstraintSet:
+    """The set a batch worker edits with: the text batch read and checked once (`read_set`),
+    parsed once per worker process, not once per clip (every clip's job brings the same text;
+    a large set took as long to parse as a short clip to solve). The set is immutable: every
+    clip's edit reads it, none changes it."""
+    from solver.sets.io import parse_constraint_set
+
+    return parse_constraint_set(text, set_path)
 
 
 def apply_files(

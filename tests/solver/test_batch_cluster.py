@@ -373,3 +373,27 @@ def test_every_solver_module_imports_without_dask():
     )
     assert done.returncode == 0, done.stderr
     assert int(done.stdout) > 40, done.stdout
+
+
+def test_a_cluster_worker_parses_the_set_once_for_all_its_tasks(monkeypatch, tmp_path: Path):
+    """Each task brings the set's bytes (the scheduler needs no DefMove); a worker parses them
+    once (`worker_set`), and every task's edit is the same. The tasks run here as a worker runs
+    them: `cluster_job` called, no Dask needed."""
+    import solver.sets.io as io
+    from solver.cli.cluster import cluster_job
+
+    parses: list[str | None] = []
+    real = io.parse_constraint_set
+
+    def counted(text: str, path: str | None = None):
+        parses.append(path)
+        return real(text, path)
+
+    monkeypatch.setattr(io, "parse_constraint_set", counted)
+    the_set = tmp_path / "set.json"  # a name of its own: no other test's parse to reuse
+    the_set.write_bytes(DEMO_SET.read_bytes())
+    clip = cut_clip(SHARED_BVH / SHARED_CLIPS[0], tmp_path / "a.bvh", FRAMES)
+    task = (clip.read_bytes(), str(clip), the_set.read_bytes(), str(the_set), "o.bvh", None)
+    done = [cluster_job(*task, "auto", "auto", None) for _ in range(3)]
+    assert parses == [str(the_set)]
+    assert done[0][0] == "ok" and done[1] == done[0] and done[2] == done[0]

@@ -339,6 +339,47 @@ def test_batch_edits_every_clip_with_the_set_it_read_once(tmp_path: Path):
     assert (out_dir / DEMO_CLIP.name).read_text() == expected.read_text()
 
 
+# Runs batch with every parse of a set text counted, by the process that parsed it.
+_PARSES_COUNTED_SCRIPT = """
+import os
+import sys
+import solver.sets.io as io
+from solver.cli.main import main
+
+parent, real = os.getpid(), io.parse_constraint_set
+def counted(text, path=None):
+    with open(sys.argv[1], "a") as log:
+        log.write("batch\\n" if os.getpid() == parent else f"worker {os.getpid()}\\n")
+    return real(text, path)
+io.parse_constraint_set = counted
+sys.exit(main(sys.argv[2:]))
+"""
+
+
+def test_a_batch_worker_parses_the_set_once_for_all_its_clips(tmp_path: Path):
+    # Three clips in one worker: the set batch read is parsed there once, not once per clip, and
+    # every clip is edited as apply edits it.
+    clips = []
+    for name in ("a.bvh", "b.bvh", "c.bvh"):
+        clips.append(tmp_path / name)
+        clips[-1].write_bytes(DEMO_CLIP.read_bytes())
+    parses, out_dir = tmp_path / "parses.txt", tmp_path / "out"
+    batch = ["batch", DEMO_SET, *clips, "-o", out_dir, "--jobs", "1"]
+    out = subprocess.run(
+        [sys.executable, "-c", _PARSES_COUNTED_SCRIPT, parses, *batch],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert out.returncode == 0, out.stderr
+    lines = parses.read_text().splitlines()
+    assert lines[0] == "batch" and len(lines) == 2 and lines[1].startswith("worker "), lines
+    expected = tmp_path / "expected.bvh"
+    assert defmove("apply", DEMO_CLIP, DEMO_SET, "-o", expected).returncode == 0
+    for clip in clips:
+        assert (out_dir / clip.name).read_bytes() == expected.read_bytes(), clip.name
+
+
 def test_batch_output_equals_apply(tmp_path: Path):
     clip = SHARED_BVH / "cmu_jumping_jacks_30fps.bvh"
     assert defmove("apply", clip, DEMO_SET, "-o", tmp_path / "a.bvh").returncode == 0
