@@ -85,6 +85,7 @@ class HeldWarning:
     clip: Clip
     text: str
     log: logging.Logger
+    about_set: bool = False  # about the constraint set whatever the clip (`warn_once`)
 
 
 # The list `warn_once` puts its warnings in instead of logging them (None: log them): per thread
@@ -94,16 +95,18 @@ _HELD: contextvars.ContextVar[list[HeldWarning] | None] = contextvars.ContextVar
 )
 
 
-def warn_once(clip: Clip, text: str, log: logging.Logger) -> None:
+def warn_once(clip: Clip, text: str, log: logging.Logger, *, about_set: bool = False) -> None:
     """Log the warning `text` about `clip` once per clip (the editor detects and binds again on
-    every edit, and would repeat it); inside `held_warnings`, hold it instead."""
+    every edit, and would repeat it); inside `held_warnings`, hold it instead. `about_set`: the
+    warning is about the constraint set whatever the clip, which `batch` says once, not once
+    per clip."""
     said = _WARNED.setdefault(clip, set())
     if text in said:
         return
     held = _HELD.get()
     if held is not None:
         if not any(w.clip is clip and w.text == text for w in held):
-            held.append(HeldWarning(clip, text, log))
+            held.append(HeldWarning(clip, text, log, about_set))
         return
     said.add(text)
     log.warning("%s: %s", clip.source or "clip", text)
@@ -112,7 +115,8 @@ def warn_once(clip: Clip, text: str, log: logging.Logger) -> None:
 @contextlib.contextmanager
 def held_warnings() -> Iterator[list[HeldWarning]]:
     """Inside the block, `warn_once` logs nothing: its warnings go, in order, to the list this
-    yields, for the caller to log (`release_warnings`)."""
+    yields, for the caller to log (`release_warnings`) or to pass on (a batch worker's, to the
+    batch)."""
     held: list[HeldWarning] = []
     token = _HELD.set(held)
     try:
@@ -124,7 +128,7 @@ def held_warnings() -> Iterator[list[HeldWarning]]:
 def release_warnings(held: Iterable[HeldWarning]) -> None:
     """`warn_once` each warning held, in order (into the enclosing `held_warnings`, if any)."""
     for w in held:
-        warn_once(w.clip, w.text, w.log)
+        warn_once(w.clip, w.text, w.log, about_set=w.about_set)
 
 
 @contextlib.contextmanager

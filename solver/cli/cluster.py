@@ -138,26 +138,31 @@ def cluster_job(
     up: str,
     plant: dict | None,
 ):
-    """One task, on a worker: ("ok", (output bytes, report bytes or None)) or batch's ("bad" |
-    "internal", message). Its arguments and result are bytes, text and dicts only, and the
+    """One task, on a worker: ("ok", (output bytes, report bytes or None), warnings) or batch's
+    ("bad" | "internal", message, warnings), `warnings` the clip's for the client to print
+    (`job_warnings`: a worker's stderr is not the client's). Its arguments and result are
+    bytes, text, tuples and dicts only, and the
     function itself is sent by value (`_ByValue`): the scheduler, which unpickles every task,
     needs Dask only, not DefMove. The set's bytes are decoded as `load_constraint_set` decodes
     them and parsed once per worker process (`worker_set`: the worker's DefMove is imported, not
     sent); `plant` is `PlantOptions`' fields (None: no --plant-feet)."""
-    from solver.cli.commands import job_failure
+    from solver.cli.commands import job_failure, job_warnings
     from solver.cli.pipeline import EditOptions, edit_clip_bytes, worker_set
+    from solver.clip import held_warnings
     from solver.contacts.cli import PlantOptions
 
-    try:
-        cset = worker_set(set_data.decode("utf-8-sig"), set_path)
-        plant_feet = False if plant is None else PlantOptions(**plant)
-        options = EditOptions(
-            output, report, units, set_path=set_path, up=up, plant_feet=plant_feet
-        )
-        edited = edit_clip_bytes(data, clip, cset, options)
-        return "ok", (edited.output, edited.report)
-    except Exception as exc:
-        return job_failure(clip, exc)
+    with held_warnings() as held:
+        try:
+            cset = worker_set(set_data.decode("utf-8-sig"), set_path)
+            plant_feet = False if plant is None else PlantOptions(**plant)
+            options = EditOptions(
+                output, report, units, set_path=set_path, up=up, plant_feet=plant_feet
+            )
+            edited = edit_clip_bytes(data, clip, cset, options)
+            done = "ok", (edited.output, edited.report)
+        except Exception as exc:
+            done = job_failure(clip, exc)
+    return (*done, job_warnings(held))
 
 
 # ------------------------------------------------------------------------------- the client
@@ -261,7 +266,7 @@ def _connect(client_class, address: str):
 
 
 def _run_tasks(client, args, set_data, clips, outputs, bar, results) -> None:
-    from solver.cli.commands import job_failure
+    from solver.cli.commands import BatchWarnings, job_failure
     from solver.cli.pipeline import write_edited
     from solver.files.atomic import signals_blocked
     from solver.files.bvh import read_bvh_bytes
@@ -276,6 +281,7 @@ def _run_tasks(client, args, set_data, clips, outputs, bar, results) -> None:
     finished: queue.SimpleQueue[tuple[int, tuple]] = queue.SimpleQueue()
     running: dict[int, object] = {}  # clip index -> its future
     todo = iter(range(len(clips)))
+    warnings = BatchWarnings(bar)
     window = _Window(client)
     with signals_blocked():
         window.refresh()
@@ -321,10 +327,11 @@ def _run_tasks(client, args, set_data, clips, outputs, bar, results) -> None:
         submit_more()
         while running:
             try:
-                i, (status, payload) = finished.get(timeout=_POLL_S)
+                i, (status, payload, said) = finished.get(timeout=_POLL_S)
             except queue.Empty:
                 continue
             running.pop(i).release()
+            warnings.say(said)
             if status == "ok":
                 out, report = outputs[i]
                 try:
@@ -339,13 +346,13 @@ def _run_tasks(client, args, set_data, clips, outputs, bar, results) -> None:
 
 
 def _outcome(future, clip: str):
-    """The task's (status, payload); a task the cluster could not run (its workers died too
-    often, the scheduler went away) is the clip's internal failure. (Runs in Dask's callback
-    thread; a task cancelled on an interrupt raises CancelledError, a BaseException.)"""
+    """The task's (status, payload, warnings); a task the cluster could not run (its workers
+    died too often, the scheduler went away) is the clip's internal failure. (Runs in Dask's
+    callback thread; a task cancelled on an interrupt raises CancelledError, a BaseException.)"""
     try:
         return future.result()
     except BaseException as exc:
-        return "internal", f"{clip}: worker failed: {type(exc).__name__}: {exc}"
+        return "internal", f"{clip}: worker failed: {type(exc).__name__}: {exc}", ()
 
 
 class _ByValue:

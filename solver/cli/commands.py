@@ -150,19 +150,47 @@ def _batch_job(
     up: str = "auto",
     plant_feet: bool | PlantOptions = False,
 ):
-    """Runs in a worker process: returns ("ok", summary) or ("bad"/"internal", message).
+    """Runs in a worker process: returns ("ok", summary, warnings) or ("bad"/"internal",
+    message, warnings), `warnings` the clip's (`job_warnings`), for the batch to print.
     `set_text` is the set as the batch read it once (`set_path` names it in messages), parsed
     once per worker (`worker_set`)."""
     from solver.cli.pipeline import EditOptions, apply_set, worker_set
+    from solver.clip import held_warnings
 
-    try:
-        cset = worker_set(set_text, set_path)
-        options = EditOptions(
-            output, report, units, set_path=set_path, up=up, plant_feet=plant_feet
-        )
-        return "ok", apply_set(clip, cset, options)
-    except Exception as exc:
-        return job_failure(clip, exc)
+    with held_warnings() as held:
+        try:
+            cset = worker_set(set_text, set_path)
+            options = EditOptions(
+                output, report, units, set_path=set_path, up=up, plant_feet=plant_feet
+            )
+            done = "ok", apply_set(clip, cset, options)
+        except Exception as exc:
+            done = job_failure(clip, exc)
+    return (*done, job_warnings(held))
+
+
+def job_warnings(held) -> tuple[tuple[str, str, bool], ...]:
+    """A batch job's warnings (`solver.clip.held_warnings`: those of a set that bound, the
+    clip's units guessed...) as the batch prints them (`BatchWarnings`): (the clip's name, the
+    text, about the set whatever the clip), text only, as a Dask task returns."""
+    return tuple((w.clip.source or "clip", w.text, w.about_set) for w in held)
+
+
+class BatchWarnings:
+    """Prints the warnings batch's jobs send back, as `defmove apply` logs them: each clip's
+    when its job has finished, and a warning about the set whatever the clip (a goal in its
+    effector's own frame) once per batch, naming the set only."""
+
+    def __init__(self, bar: ProgressBar):
+        self.bar = bar
+        self.said: set[str] = set()
+
+    def say(self, warnings: tuple[tuple[str, str, bool], ...]) -> None:
+        for clip, text, about_set in warnings:
+            if about_set and text in self.said:
+                continue
+            self.said.add(text)
+            self.bar.say(f"defmove: {text}" if about_set else f"defmove: {clip}: {text}")
 
 
 def job_failure(clip: str, exc: Exception) -> tuple[str, str]:
@@ -302,6 +330,12 @@ class ProgressBar:
                 self.stream.write("\n")
         else:
             self.stream.write(line + "\n")
+        self.stream.flush()
+
+    def say(self, line: str) -> None:
+        """`line` on a line of its own (on a terminal the bar's line, cleared first, is drawn
+        again at the next step)."""
+        self.stream.write(("\r\x1b[2K" if self.tty else "") + line + "\n")
         self.stream.flush()
 
     def close(self) -> None:
@@ -461,12 +495,14 @@ def _run_jobs(args, clips, outputs, jobs, bar, results) -> None:
                     getattr(args, "plant_options", False),
                 )
                 futures[fut] = i
+        warnings = BatchWarnings(bar)
         for fut in as_completed(futures):
             i = futures[fut]
             try:
-                status, payload = fut.result()
+                status, payload, said = fut.result()
             except Exception as exc:  # the worker process itself died
-                status, payload = "internal", f"{clips[i]}: worker failed: {exc}"
+                status, payload, said = "internal", f"{clips[i]}: worker failed: {exc}", ()
+            warnings.say(said)
             results[i] = (status, payload if status != "ok" else "")
             bar.step(f"{Path(clips[i]).name} {'ok' if status == 'ok' else 'FAILED'}")
     except BaseException:

@@ -524,11 +524,13 @@ def _bind(
         c = cset.constraints[i]
         frame = c.goals[k].frame
         named = repr(frame) if frame == c.effector else f"{frame!r} is {c.effector!r}"
-        _warn_once(
+        warn_once(  # whatever the clip: `batch` says it once, not once per clip
             clip,
             f"{where + ': ' if where else ''}{json_path(['constraints', i, 'goals', k])}: the "
             f"goal is in the effector's own frame ({named}), so it moves with the effector and "
             'can never be met; give "world" or another joint as its "frame"',
+            log,
+            about_set=True,
         )
     return BoundSet(
         constraints=constraints,

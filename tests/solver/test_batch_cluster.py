@@ -154,11 +154,27 @@ def local_batch(clips, tmp_path_factory) -> tuple[subprocess.CompletedProcess, P
     return done, out_dir
 
 
+def warnings_said(stderr: str) -> list[str]:
+    """The warnings about the clips and the set on batch's stderr (every "defmove: " line but
+    the failures and a scheduler's notice that it has no workers yet), sorted."""
+    return sorted(
+        line
+        for line in stderr.splitlines()
+        if line.startswith("defmove: ")
+        and not line.startswith("defmove: failed: ")
+        and not line.startswith("defmove: the scheduler ")
+    )
+
+
 def assert_like_local_batch(done: subprocess.CompletedProcess, out_dir: Path, local_batch):
     expected, expected_dir = local_batch
     assert done.returncode == expected.returncode == 2, done.stderr
     assert "Traceback" not in done.stderr, done.stderr
     assert failures(done.stderr) == failures(expected.stderr), done.stderr
+    # The workers' warnings, said by batch as the local batch says them (the CMU clip's far
+    # targets): a worker's own stderr is not batch's, on another machine not even this one's.
+    assert warnings_said(expected.stderr), expected.stderr
+    assert warnings_said(done.stderr) == warnings_said(expected.stderr), done.stderr
     assert "broken.bvh" in failures(done.stderr)[0]
     assert "3 of 4 clips written" in done.stderr, done.stderr
     assert done.stderr.count(" ok\n") == 3 and done.stderr.count(" FAILED\n") == 1, done.stderr
@@ -177,6 +193,31 @@ def test_a_local_cluster_of_two_workers_gives_the_local_batch_byte_for_byte(
     out_dir = tmp_path / "out"
     done = run("batch", DEMO_SET, *clips, "-o", out_dir, *BATCH_OPTIONS, "--cluster", "local:2")
     assert_like_local_batch(done, out_dir, local_batch)
+
+
+@needs_dask
+def test_a_goal_in_its_effectors_own_frame_is_said_once_per_batch_on_a_cluster(
+    clips, tmp_path: Path
+):
+    """The set's own-frame goal said once, naming the set, as the local batch says it; the
+    clips' own warnings once per clip."""
+    doc = json.loads(DEMO_SET.read_text(encoding="utf-8"))
+    doc["constraints"][2]["goals"][0]["frame"] = "l_elbow"
+    own = tmp_path / "own.json"
+    own.write_text(json.dumps(doc), encoding="utf-8")
+    good = [clips[0], clips[1], clips[3]]
+    local = run("batch", own, *good, "-o", tmp_path / "local", "--jobs", "2")
+    done = run("batch", own, *good, "-o", tmp_path / "cluster", "--cluster", "local:2")
+    assert local.returncode == done.returncode == 0, (local.stderr, done.stderr)
+    said = warnings_said(done.stderr)
+    assert said == warnings_said(local.stderr), (done.stderr, local.stderr)
+    assert [line for line in said if "own frame" in line] == [
+        f"defmove: {own}: constraints[2].goals[0]: the goal is in the effector's own frame "
+        "('l_elbow'), so it moves with the effector and can never be met; give \"world\" or "
+        'another joint as its "frame"'
+    ], done.stderr
+    of_clips = [line for line in said if "own frame" not in line]  # the CMU clip's far targets
+    assert of_clips and all(line.startswith(f"defmove: {clips[0]}: ") for line in of_clips), said
 
 
 _SCHEDULER_WITHOUT_DEFMOVE = """

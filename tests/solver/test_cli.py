@@ -251,6 +251,8 @@ def test_a_set_that_binds_gets_every_warning_in_order(tmp_path: Path):
     for command, out in runs.items():
         assert out.returncode == 0, (command, out.stderr)
         said = [line for line in out.stderr.splitlines() if line.startswith("defmove: ")]
+        if command == "batch":  # the own frame is the set's, said once per batch
+            expected[-1] = expected[-1].replace(f"defmove: {CHAIN3}: ", "defmove: ")
         assert said == expected, (command, out.stderr)
 
 
@@ -261,13 +263,41 @@ def test_a_goal_in_its_effectors_own_frame_is_warned_of(tmp_path: Path):
     doc["constraints"][2]["goals"][0]["frame"] = "l_elbow"
     own = tmp_path / "own.json"
     for command, lines in _lines_of_every_reader(tmp_path, doc, own, "own frame"):
+        clip = "" if command == "batch" else f"{DEMO_CLIP}: "  # batch: once, of the set
         assert lines == [
-            f"defmove: {DEMO_CLIP}: {own}: constraints[2].goals[0]: the goal is in the "
+            f"defmove: {clip}{own}: constraints[2].goals[0]: the goal is in the "
             "effector's own frame ('l_elbow'), so it moves with the effector and can never be "
             'met; give "world" or another joint as its "frame"'
         ], (command, lines)
     clean = defmove("apply", DEMO_CLIP, DEMO_SET, "-o", tmp_path / "b.bvh")
     assert clean.returncode == 0 and "own frame" not in clean.stderr, clean.stderr
+
+
+def test_batch_warns_of_a_goal_in_its_effectors_own_frame_once(tmp_path: Path):
+    # The goal moves with the effector on every clip: a property of the set, said once for the
+    # batch (it was said once per clip), naming the set; what is the clip's stays per clip (the
+    # far targets of the clips in metres and in CMU units), each before its clip's progress line.
+    doc = json.loads(DEMO_SET.read_text(encoding="utf-8"))
+    doc["constraints"][2]["goals"][0]["frame"] = "l_elbow"
+    own = tmp_path / "own.json"
+    own.write_text(json.dumps(doc), encoding="utf-8")
+    metres = SHARED_BVH / "pfnn_hierarchy_meters_crlf.bvh"
+    cmu = SHARED_BVH / "cmu_jumping_jacks_30fps.bvh"
+    out = defmove("batch", own, DEMO_CLIP, metres, cmu, "-o", tmp_path / "out", "--jobs", "2")
+    assert out.returncode == 0, out.stderr
+    lines = out.stderr.splitlines()
+    said = [line for line in lines if "own frame" in line]
+    assert said == [
+        f"defmove: {own}: constraints[2].goals[0]: the goal is in the effector's own frame "
+        "('l_elbow'), so it moves with the effector and can never be met; give \"world\" or "
+        'another joint as its "frame"'
+    ], out.stderr
+    for clip in (metres, cmu):
+        far = [k for k, line in enumerate(lines) if line.startswith(f"defmove: {clip}: {own}: ")]
+        assert len(far) == 1 and "figure's size" in lines[far[0]], out.stderr
+        done = next(k for k, line in enumerate(lines) if line.endswith(f" {clip.name} ok"))
+        between = lines[far[0] + 1 : done]  # only warnings: the clip's, or the set's first one
+        assert far[0] < done and all(line.startswith("defmove: ") for line in between), lines
 
 
 def test_a_set_far_off_a_clip_of_other_units_is_warned_of_once_per_clip(tmp_path: Path):
