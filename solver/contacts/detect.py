@@ -46,7 +46,11 @@ LOOKED_FOR = (
 
 
 class NoFootError(InputError):
-    """No foot point could be found in the clip (by H-Anim names, or the names given)."""
+    """No foot point could be found in the clip (by H-Anim names, or the names given).
+    `unknown`: a name given that the clip lacks and that no joint's name is like (the message
+    has no closest names; the command line lists the clip's joints instead), else None."""
+
+    unknown: str | None = None
 
 
 @dataclass(frozen=True)
@@ -153,7 +157,9 @@ def foot_points(
             try:
                 j = resolve_joint(skel.names, name)
             except UnknownJointNameError as exc:
-                raise NoFootError(f"--feet: {exc}", source) from None
+                refused = NoFootError(f"--feet: {exc}", source)
+                refused.unknown = None if exc.suggestions else name
+                raise refused from None
             points.append(FootPoint(name, j, skel.names[j]))
         if len({p.name for p in points}) != len(points):
             raise NoFootError(f"--feet names a joint twice: {', '.join(feet)}", source)

@@ -49,6 +49,7 @@ __all__ = [
     "closest_names",
     "detect_family",
     "hanim_names",
+    "joints_listed",
     "normalize_name",
     "resolve_joint",
 ]
@@ -79,6 +80,21 @@ class UnknownJointNameError(InputError, KeyError):
         if self.suggestions:
             message += f" (did you mean {', '.join(repr(s) for s in self.suggestions)}?)"
         super().__init__(message)
+
+
+# An unknown name with no close one lists this many of the clip's joints.
+_JOINTS_LISTED = 8
+
+
+def joints_listed(names: Sequence[str], clip_source: str | None = None) -> str:
+    """The clip's joint `names` for the message of an unknown name that none is alike (a set's
+    joint, `--feet`): all of a short skeleton's, a long one's first few, and the command that
+    lists them all with their H-Anim names."""
+    shown = ", ".join(repr(n) for n in names[:_JOINTS_LISTED])
+    n = len(names)
+    listed = f"{n} joints: {shown}" if n <= _JOINTS_LISTED else f"{n} joints begin {shown}, ..."
+    command = f"defmove info {clip_source}" if clip_source else "defmove info CLIP"
+    return f"the clip's {listed} (`{command}` lists them with their H-Anim names)"
 
 
 def canonical_hanim(name: str) -> str | None:

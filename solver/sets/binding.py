@@ -59,7 +59,13 @@ from solver.clip import Clip, warn_once, warnings_if_done
 from solver.errors import ConstraintSetError
 from solver.files.units import UNIT_METRES, figure_reach, motion_points, skeleton_size
 from solver.files.units import clip_units as detect_clip_units
-from solver.names.hanim import canonical_hanim, hanim_names, normalize_name, resolve_joint
+from solver.names.hanim import (
+    canonical_hanim,
+    hanim_names,
+    joints_listed,
+    normalize_name,
+    resolve_joint,
+)
 from solver.names.masses import Segments, default_segments, override_segments
 from solver.readonly import readonly
 from solver.sets.io import check_constraint_set, json_path
@@ -77,10 +83,6 @@ Parts = Sequence[str | int]
 log = logging.getLogger(__name__)
 
 
-# An unknown name with no close one lists this many of the clip's joints.
-_JOINTS_LISTED = 8
-
-
 def _resolve(
     skel: Skeleton, name: str, path: str | None, parts: Parts, clip_source: str | None = None
 ) -> int:
@@ -90,18 +92,8 @@ def _resolve(
         suggestions = getattr(exc, "suggestions", ())
         message = f"unknown joint {name!r}: the clip has no joint of that name (own or H-Anim)"
         if not suggestions:  # nothing alike: say what the names are and where to see them
-            message += f"; {_joints_listed(skel, clip_source)}"
+            message += f"; {joints_listed(skel.names, clip_source)}"
         raise ConstraintSetError(message, path, json_path(parts), suggestions) from None
-
-
-def _joints_listed(skel: Skeleton, clip_source: str | None) -> str:
-    """The clip's joint names for a message: all of a short skeleton's, a long one's first few,
-    and the command that lists them all."""
-    names = ", ".join(repr(n) for n in skel.names[:_JOINTS_LISTED])
-    n = skel.n_joints
-    listed = f"{n} joints: {names}" if n <= _JOINTS_LISTED else f"{n} joints begin {names}, ..."
-    command = f"defmove info {clip_source}" if clip_source else "defmove info CLIP"
-    return f"the clip's {listed} (`{command}` lists them with their H-Anim names)"
 
 
 class _Resolver:

@@ -91,6 +91,26 @@ def test_contacts_feet_option(tmp_path: Path):
     assert_refused(bad, 2, NO_FEET.name, "child9")
 
 
+@pytest.mark.parametrize("command", ["contacts", "apply --plant-feet"])
+def test_a_foot_name_like_none_of_the_clips_lists_its_joints(tmp_path: Path, command: str):
+    # "heel" is like none of base, child1, child2, child3: the refusal says what the names are
+    # and where to see them, as binding's refusal of an unknown joint does.
+    args = {
+        "contacts": ["contacts", NO_FEET, "--json"],
+        "apply --plant-feet": [
+            "apply", NO_FEET, write_set(tmp_path / "s.json", []), "-o", tmp_path / "o.bvh",
+            "--plant-feet",
+        ],
+    }[command]  # fmt: skip
+    run = defmove(*args, "--feet", "heel")
+    assert_refused(
+        run,
+        2,
+        f"{NO_FEET}: --feet: unknown joint 'heel'; the clip's 4 joints: 'base', 'child1', "
+        f"'child2', 'child3' (`defmove info {NO_FEET}` lists them with their H-Anim names)",
+    )
+
+
 def test_contacts_needs_an_output_or_json():
     assert_refused(defmove("contacts", WALK), 2, "-o", "--json")
 
