@@ -314,7 +314,9 @@ def far_world_targets(
     plane's normal, a line's two crossing directions): a set in "clip" units made on a clip of
     other units, or with positions for another up axis, which a set does not record. Points,
     lines, planes and the centre of mass; not aims (a point to look at may be far away), not
-    goals in a joint's frame."""
+    goals in a joint's frame. Not told apart: a set for another up axis on a clip in the same
+    units (the demo set lies 0.75 figure sizes out on a Z-up clip in cm, and up to 0.62 on the
+    Y-up clips in cm it was made for: docs/cli.md)."""
     chosen = {  # constraint -> [(goal, target (3,))]
         i: [(k, g.value) for k, g in enumerate(c.goals) if g.kind == "position" and g.frame == -1]
         for i, c in enumerate(constraints)

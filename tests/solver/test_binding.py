@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,8 @@ from hypothesis import strategies as st
 from solver.clip import Clip
 from solver.errors import ConstraintSetError
 from solver.files.bvh import read_bvh
+from solver.files.units import clip_units
+from solver.sets import binding
 from solver.sets.binding import bind_constraint_set, constraint_rows, recruited_joints
 from solver.sets.io import constraint_set_from_dict, load_constraint_set
 from solver.sets.model import Constraint, ConstraintSet, Goal
@@ -262,6 +265,30 @@ def test_a_set_in_clip_units_far_off_another_units_clip_is_warned_of(caplog, nam
         _far_warnings(caplog, load_constraint_set(REPO / "resources" / "demo_reach.json"), clip)
         == []
     )
+
+
+def _farthest(monkeypatch, cset, clip) -> float:
+    """How far, in figure sizes, the set's farthest world target lies beyond every point the
+    figure reaches (negative: within), as `far_world_targets` measures it."""
+    monkeypatch.setattr(binding, "FAR_TARGET_SIZES", -math.inf)  # every target, none left out
+    far = binding.far_world_targets(bind_constraint_set(cset, clip).constraints, clip)
+    return max(sizes for _, _, sizes in far)
+
+
+def test_another_up_axis_in_the_same_units_is_not_told_apart(monkeypatch):
+    # The documented limit (docs/cli.md): demo_constraints, made on a Y-up clip in cm, lies at
+    # most 0.62 figure sizes beyond the figure on the shared Y-up clips in cm, and 0.75 on a
+    # Z-up clip in cm (its "heights" sideways, its depths within the figure's height): no
+    # threshold between the two is safe, so the far-target warning (1 figure size) says
+    # nothing of it.
+    cset = load_constraint_set(REPO / "resources" / "demo_constraints.json")
+    same = [_farthest(monkeypatch, cset, read_bvh(SHARED_BVH / name)) for name in CM_CLIPS]
+    zup = read_bvh(TEST_DATA / "orientation" / "zup_60_joints.bvh")
+    assert (clip_units(zup).name, clip_units(zup).up) == ("cm", "z")
+    assert max(same) == pytest.approx(0.62, abs=0.005)
+    assert _farthest(monkeypatch, cset, zup) == pytest.approx(0.75, abs=0.005)
+    monkeypatch.undo()
+    assert binding.far_world_targets(bind_constraint_set(cset, zup).constraints, zup) == []
 
 
 def test_a_refused_set_logs_no_warning_and_the_set_that_binds_every_one(caplog):
