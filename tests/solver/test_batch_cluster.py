@@ -220,6 +220,46 @@ def test_a_goal_in_its_effectors_own_frame_is_said_once_per_batch_on_a_cluster(
     assert of_clips and all(line.startswith(f"defmove: {clips[0]}: ") for line in of_clips), said
 
 
+# Runs batch on a cluster with the set file replaced once batch has read it, just before the
+# cluster starts (an editor saving it, another job rewriting it).
+_SET_REPLACED_SCRIPT = """
+import sys
+from pathlib import Path
+import solver.cli.cluster as cluster
+from solver.cli.main import main
+
+real_run = cluster.run_on_cluster
+def replaced_then_run(*args):
+    Path(sys.argv[1]).write_text("{ not a set any more")
+    return real_run(*args)
+cluster.run_on_cluster = replaced_then_run
+sys.exit(main(sys.argv[2:]))
+"""
+
+
+@needs_dask
+def test_a_cluster_edits_every_clip_with_the_set_batch_read_once(clips, tmp_path: Path):
+    """docs/cli.md: the set's text batch read and checked is what every Dask worker edits
+    with; the file replaced meanwhile changes no clip's edit."""
+    the_set = tmp_path / "set.json"
+    the_set.write_bytes(DEMO_SET.read_bytes())
+    good = [clips[0], clips[3]]
+    out_dir = tmp_path / "out"
+    batch = ["batch", the_set, *good, "-o", out_dir, "--cluster", "local:1"]
+    done = subprocess.run(
+        [sys.executable, "-c", _SET_REPLACED_SCRIPT, the_set, *batch],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=TIMEOUT,
+    )
+    assert done.returncode == 0, done.stderr
+    assert the_set.read_text() == "{ not a set any more"  # the replacement did happen
+    expected = tmp_path / "expected"
+    assert run("batch", DEMO_SET, *good, "-o", expected, "--jobs", "1").returncode == 0
+    assert_same_outputs(out_dir, expected)
+
+
 _SCHEDULER_WITHOUT_DEFMOVE = """
 import sys
 sys.modules["solver"] = None  # `import solver…` fails here
