@@ -141,11 +141,11 @@ def cluster_job(
     """One task, on a worker: ("ok", (output bytes, report bytes or None), warnings) or batch's
     ("bad" | "internal", message, warnings), `warnings` the clip's for the client to print
     (`job_warnings`: a worker's stderr is not the client's). Its arguments and result are
-    bytes, text, tuples and dicts only, and the
-    function itself is sent by value (`_ByValue`): the scheduler, which unpickles every task,
-    needs Dask only, not DefMove. The set's bytes are decoded as `load_constraint_set` decodes
-    them and parsed once per worker process (`worker_set`: the worker's DefMove is imported, not
-    sent); `plant` is `PlantOptions`' fields (None: no --plant-feet)."""
+    bytes, text, tuples and dicts only, and the function itself is sent by value (`_ByValue`):
+    the scheduler, which unpickles every task, needs Dask only, not DefMove. The set's bytes
+    are decoded as `load_constraint_set` decodes them and parsed once per worker process
+    (`worker_set`: the worker's DefMove is imported, not sent); `plant` is `PlantOptions`'
+    fields (None: no --plant-feet)."""
     from solver.cli.commands import job_failure, job_warnings
     from solver.cli.pipeline import EditOptions, edit_clip_bytes, worker_set
     from solver.clip import held_warnings

@@ -18,6 +18,9 @@ from solver.cli.main import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, print_json
 from solver.errors import InputError
 
 if TYPE_CHECKING:
+    from collections.abc import Iterable
+
+    from solver.clip import HeldWarning
     from solver.contacts.cli import PlantOptions
 
 
@@ -169,7 +172,7 @@ def _batch_job(
     return (*done, job_warnings(held))
 
 
-def job_warnings(held) -> tuple[tuple[str, str, bool], ...]:
+def job_warnings(held: Iterable[HeldWarning]) -> tuple[tuple[str, str, bool], ...]:
     """A batch job's warnings (`solver.clip.held_warnings`: those of a set that bound, the
     clip's units guessed...) as the batch prints them (`BatchWarnings`): (the clip's name, the
     text, about the set whatever the clip), text only, as a Dask task returns."""
@@ -187,10 +190,11 @@ class BatchWarnings:
 
     def say(self, warnings: tuple[tuple[str, str, bool], ...]) -> None:
         for clip, text, about_set in warnings:
-            if about_set and text in self.said:
-                continue
-            self.said.add(text)
-            self.bar.say(f"defmove: {text}" if about_set else f"defmove: {clip}: {text}")
+            if not about_set:
+                self.bar.say(f"defmove: {clip}: {text}")
+            elif text not in self.said:
+                self.said.add(text)
+                self.bar.say(f"defmove: {text}")
 
 
 def job_failure(clip: str, exc: Exception) -> tuple[str, str]:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from solver.cli.commands import PhaseProgress, ProgressBar
+from solver.cli.commands import BatchWarnings, PhaseProgress, ProgressBar
 
 REPO = Path(__file__).resolve().parents[2]
 CLIP = REPO / "resources" / "demo_dance.bvh"
@@ -143,4 +143,23 @@ def test_batch_bar_unchanged_steps_every_clip():
         "[" + "#" * 10 + "." * 20 + "] 1/3 a.bvh ok",
         "[" + "#" * 20 + "." * 10 + "] 2/3 b.bvh ok",
         "[" + "#" * 30 + "] 3/3 c.bvh ok",
+    ]
+
+
+def test_batch_says_its_jobs_warnings_above_the_bar_and_the_sets_once():
+    term = _Terminal()
+    bar = ProgressBar(2, term)
+    warnings = BatchWarnings(bar)
+    own = ("set.json: constraints[2].goals[0]: the goal is in the effector's own frame", True)
+    for name in "ab":
+        warnings.say(((f"{name}.bvh", "2 joints: too few to judge units", False), (name, *own)))
+        bar.step(f"{name}.bvh ok")
+    # On a terminal the bar's line is cleared before a warning and drawn again at the step.
+    assert term.getvalue().split("\r\x1b[2K") == [
+        "",
+        "defmove: a.bvh: 2 joints: too few to judge units\n",
+        f"defmove: {own[0]}\n",
+        "[" + "#" * 15 + "." * 15 + "] 1/2 a.bvh ok",
+        "defmove: b.bvh: 2 joints: too few to judge units\n",
+        "[" + "#" * 30 + "] 2/2 b.bvh ok\n",
     ]
