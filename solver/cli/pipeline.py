@@ -6,6 +6,7 @@ failure leaves no partial output and never touches an existing one.
 
 from __future__ import annotations
 
+import functools
 import logging
 import os
 import stat
@@ -136,17 +137,12 @@ def batch_outputs(
     set_path: str, clips: Sequence[str], out_dir: str, reports: bool, fmt: str = "bvh"
 ) -> list[tuple[str, str | None]]:
     """The (clip, report) outputs of `batch` in `out_dir`, checked before any work: refused
-    (`InputError`) when two clips share a name, `out_dir` is a file or the folder of an input
+    (`InputError`) when two outputs would have one name (two clips of one name, a.bvh's and
+    a.BVH's reports), `out_dir` is a file or the folder of an input
     clip (once, naming the folder and the clips), or an output would replace an input or be a
     hard link to one. `fmt` "glb" or "gltf" names each output after its clip with that
     extension instead of the clip's own file name ("bvh")."""
     names = [_output_name(Path(c), fmt) for c in clips]
-    counts: dict[str, int] = {}
-    for n in names:
-        counts[n] = counts.get(n, 0) + 1
-    dup = sorted(n for n, k in counts.items() if k > 1)
-    if dup:
-        raise InputError(f"several input clips share the output name(s) {dup}", out_dir)
     folder = Path(out_dir)
     if _exists(folder, out_dir) and not _is_dir(folder, out_dir):
         raise InputError("is not a folder: -o names the folder the clips are written to", out_dir)
@@ -157,7 +153,8 @@ def batch_outputs(
         )
         for n in names
     ]
-    # Two outputs under one name (a.bvh's and a.BVH's reports), whether the folder exists yet
+    # Two outputs under one name, whether the folder exists yet: two clips of one name (x/a.bvh,
+    # y/a.bvh), or a.bvh's and a.BVH's reports
     written: dict[str, str] = {}
     for clip, pair in zip(clips, outputs, strict=True):
         for out in pair:
@@ -360,28 +357,32 @@ def _solve(clip, clip_name: str, cset: ConstraintSet, options: EditOptions, prog
     import numpy as np
 
     from solver.cli.report import check_finite_result, dump_report, edit_report
+    from solver.clip import warnings_if_done
     from solver.ik import kernels
     from solver.ik.edit import edit_clip
     from solver.sets.binding import bind_constraint_set
 
     detection = None
-    if options.plant_feet:
-        from solver.contacts.cli import planted_set
+    # The warnings of the detection and the binding (the units guessed, ...) once the set has
+    # bound: a clip the set is refused on gets the refusal alone.
+    with warnings_if_done():
+        if options.plant_feet:
+            from solver.contacts.cli import planted_set
 
-        cset, detection = planted_set(
+            cset, detection = planted_set(
+                cset,
+                clip,
+                units_override(options.clip_units),
+                units_override(options.up),
+                options=options.plant_feet,
+            )
+        bound = bind_constraint_set(
             cset,
             clip,
-            units_override(options.clip_units),
-            units_override(options.up),
-            options=options.plant_feet,
+            clip_units=units_override(options.clip_units),
+            path=options.set_path,
+            clip_up=units_override(options.up),
         )
-    bound = bind_constraint_set(
-        cset,
-        clip,
-        clip_units=units_override(options.clip_units),
-        path=options.set_path,
-        clip_up=units_override(options.up),
-    )
     # Load (or on a fresh install, compile) the kernels first: solve_seconds is the solve.
     kernels.warm_up()
     solving = None if progress is None else (lambda done, total: progress("solving", done, total))
@@ -433,6 +434,17 @@ def read_set(set_path: str | Path):
             "%s: %s: unknown field, ignored (did you mean %r?)", set_path, where, known
         )
     return text, cset
+
+
+@functools.lru_cache(maxsize=1)
+def worker_set(text: str, set_path: str) -> ConstraintSet:
+    """The set a batch worker edits with: the text batch read and checked once (`read_set`),
+    parsed once per worker process, not once per clip (every clip's job brings the same text;
+    a large set took as long to parse as a short clip to solve). The set is immutable: every
+    clip's edit reads it, none changes it."""
+    from solver.sets.io import parse_constraint_set
+
+    return parse_constraint_set(text, set_path)
 
 
 def apply_files(

@@ -12,7 +12,8 @@ reach (`solver.files.units.figure_reach`: the figure size plus the largest root 
 position channel value); a target a million figure sizes away is refused, not solved.
 
 Warnings, logged once per clip (the command line prints them on stderr, the exit status
-unchanged) and only once the whole set has bound: a world-frame target far outside the space
+unchanged) and only once the whole set has bound (`bind_constraint_set` holds every warning
+given on the way, the units detection's too): a world-frame target far outside the space
 the clip's figure moves in (`far_world_targets`: a set in "clip" units made on a clip of other
 units, or for another up axis, which a set does not record), and a goal in its effector's own
 frame that can never be met (`unmeetable_own_frame_goals`).
@@ -54,11 +55,17 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from solver import limits
-from solver.clip import Clip, warn_once
+from solver.clip import Clip, warn_once, warnings_if_done
 from solver.errors import ConstraintSetError
 from solver.files.units import UNIT_METRES, figure_reach, motion_points, skeleton_size
 from solver.files.units import clip_units as detect_clip_units
-from solver.names.hanim import canonical_hanim, hanim_names, normalize_name, resolve_joint
+from solver.names.hanim import (
+    canonical_hanim,
+    hanim_names,
+    joints_listed,
+    normalize_name,
+    resolve_joint,
+)
 from solver.names.masses import Segments, default_segments, override_segments
 from solver.readonly import readonly
 from solver.sets.io import check_constraint_set, json_path
@@ -76,10 +83,6 @@ Parts = Sequence[str | int]
 log = logging.getLogger(__name__)
 
 
-# An unknown name with no close one lists this many of the clip's joints.
-_JOINTS_LISTED = 8
-
-
 def _resolve(
     skel: Skeleton, name: str, path: str | None, parts: Parts, clip_source: str | None = None
 ) -> int:
@@ -89,18 +92,8 @@ def _resolve(
         suggestions = getattr(exc, "suggestions", ())
         message = f"unknown joint {name!r}: the clip has no joint of that name (own or H-Anim)"
         if not suggestions:  # nothing alike: say what the names are and where to see them
-            message += f"; {_joints_listed(skel, clip_source)}"
+            message += f"; {joints_listed(skel.names, clip_source)}"
         raise ConstraintSetError(message, path, json_path(parts), suggestions) from None
-
-
-def _joints_listed(skel: Skeleton, clip_source: str | None) -> str:
-    """The clip's joint names for a message: all of a short skeleton's, a long one's first few,
-    and the command that lists them all."""
-    names = ", ".join(repr(n) for n in skel.names[:_JOINTS_LISTED])
-    n = skel.n_joints
-    listed = f"{n} joints: {names}" if n <= _JOINTS_LISTED else f"{n} joints begin {names}, ..."
-    command = f"defmove info {clip_source}" if clip_source else "defmove info CLIP"
-    return f"the clip's {listed} (`{command}` lists them with their H-Anim names)"
 
 
 class _Resolver:
@@ -321,7 +314,9 @@ def far_world_targets(
     plane's normal, a line's two crossing directions): a set in "clip" units made on a clip of
     other units, or with positions for another up axis, which a set does not record. Points,
     lines, planes and the centre of mass; not aims (a point to look at may be far away), not
-    goals in a joint's frame."""
+    goals in a joint's frame. Not told apart: a set for another up axis on a clip in the same
+    units (the demo set lies 0.75 figure sizes out on a Z-up clip in cm, and up to 0.62 on the
+    Y-up clips in cm it was made for: docs/cli.md)."""
     chosen = {  # constraint -> [(goal, target (3,))]
         i: [(k, g.value) for k, g in enumerate(c.goals) if g.kind == "position" and g.frame == -1]
         for i, c in enumerate(constraints)
@@ -466,7 +461,23 @@ def bind_constraint_set(
     file it was loaded from).
     Raises `ConstraintSetError` (unknown joint name with suggestions, a limited channel the
     joint lacks, a duplicated joint...) before anything is solved.
+
+    Every warning on the way (`warn_once`: the clip's units or up axis guessed, a centre of mass
+    weighed by bone length, a target far off the clip, a goal in its effector's own frame) is
+    held until the whole set has bound, then logged in the order it came: a clip the set is
+    refused on gets the refusal alone.
     """
+    with warnings_if_done():
+        return _bind(cset, clip, clip_units, path, clip_up)
+
+
+def _bind(
+    cset: ConstraintSet,
+    clip: Clip,
+    clip_units: str | None,
+    path: str | os.PathLike[str] | None,
+    clip_up: str | None,
+) -> BoundSet:
     where = str(path) if path is not None else cset.source
     check_constraint_set(cset, where)
     skel = clip.skeleton
@@ -487,7 +498,8 @@ def bind_constraint_set(
         _bind_constraint(c, i, resolve, factor, bound, cset.units, where, segments)
         for i, c in enumerate(cset.constraints)
     )
-    # Warnings about the edit once the set is known to bind: a clip refused gets the refusal alone.
+    # The warnings about the edit that need the whole set bound (the rest, the units', come on
+    # the way): `bind_constraint_set` holds them all until here.
     if segments is not None and segments.warning:
         _warn_once(clip, segments.warning)
     far = far_world_targets(constraints, clip)
@@ -506,11 +518,13 @@ def bind_constraint_set(
         c = cset.constraints[i]
         frame = c.goals[k].frame
         named = repr(frame) if frame == c.effector else f"{frame!r} is {c.effector!r}"
-        _warn_once(
+        warn_once(  # whatever the clip: `batch` says it once, not once per clip
             clip,
             f"{where + ': ' if where else ''}{json_path(['constraints', i, 'goals', k])}: the "
             f"goal is in the effector's own frame ({named}), so it moves with the effector and "
             'can never be met; give "world" or another joint as its "frame"',
+            log,
+            about_set=True,
         )
     return BoundSet(
         constraints=constraints,

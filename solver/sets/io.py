@@ -33,7 +33,7 @@ import copy
 import difflib
 import json
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -61,7 +61,15 @@ from solver.sets.schema import (
     schema,
     schema_check,
 )
-from solver.sets.strict_json import TOO_DEEP, JsonPath, check_tree, json_path, loads, parse_json
+from solver.sets.strict_json import (
+    TOO_DEEP,
+    JsonPath,
+    check_tree,
+    json_path,
+    line_and_column,
+    loads,
+    parse_json,
+)
 
 __all__ = [
     "FORMAT",
@@ -118,21 +126,14 @@ def read_constraint_set_text(path: str | os.PathLike[str]) -> str:
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        line, column = _line_and_column(data, exc.start)
+        before = data[: exc.start].decode("utf-8-sig")  # UTF-8 up to the first bad byte
+        line, column = line_and_column(before, len(before))
         raise ConstraintSetError(
             f"not UTF-8 text at line {line}, column {column} "
             f"(byte {exc.start}: {data[exc.start : exc.start + 1]!r})",
             name,
         ) from None
     return text
-
-
-def _line_and_column(data: bytes, start: int) -> tuple[int, int]:
-    """Line and column (1-based, in characters as an editor counts them) of byte `start`,
-    every byte before it being valid UTF-8 (the decoder stopped at the first bad one)."""
-    line_start = data.rfind(b"\n", 0, start) + 1
-    before = data[line_start:start].decode("utf-8-sig" if line_start == 0 else "utf-8")
-    return data.count(b"\n", 0, start) + 1, len(before) + 1
 
 
 def validate_document(doc: Any, path: str | None = None) -> None:
@@ -215,39 +216,43 @@ def _build(doc: Mapping[str, Any], path: str | None) -> ConstraintSet:
     )
 
 
+def _unknown_keys(cset: ConstraintSet) -> Iterator[tuple[list[str | int], str, Sequence[str]]]:
+    """(JSON path of the object, the key, the object's known fields) of every field this version
+    does not know (kept in `extra`), in document order: the set's, then each constraint's
+    followed by its goals'."""
+    for key in cset.extra:
+        yield [], key, SET_FIELDS
+    for i, c in enumerate(cset.constraints):
+        base: list[str | int] = ["constraints", i]
+        for key in c.extra:
+            yield base, key, CONSTRAINT_FIELDS
+        for j, g in enumerate(c.goals):
+            for key in g.extra:
+                yield [*base, "goals", j], key, GOAL_FIELDS
+
+
 def unknown_fields(cset: ConstraintSet) -> tuple[str, ...]:
     """JSON paths of the fields this version does not know (kept in `extra`), e.g. to warn about
     a misspelt optional field such as ``constraints[0].hold_when_inactve``."""
-    out = [json_path([k]) for k in cset.extra]
-    for i, c in enumerate(cset.constraints):
-        out += [json_path(["constraints", i, k]) for k in c.extra]
-        for j, g in enumerate(c.goals):
-            out += [json_path(["constraints", i, "goals", j, k]) for k in g.extra]
-    return tuple(out)
+    return tuple(json_path([*where, key]) for where, key, _ in _unknown_keys(cset))
 
 
 def misspelt_fields(cset: ConstraintSet) -> tuple[tuple[str, str], ...]:
     """(JSON path, the known field it looks like) for each unknown field that is probably a
     misspelt known one of the same object (``hold_when_inactve``): such a field is kept and
     ignored, so the setting the user meant silently takes its default."""
-    out = [(json_path([k]), m) for k, m in _near_misses(cset.extra, SET_FIELDS)]
-    for i, c in enumerate(cset.constraints):
-        base: list[str | int] = ["constraints", i]
-        out += [(json_path([*base, k]), m) for k, m in _near_misses(c.extra, CONSTRAINT_FIELDS)]
-        for j, g in enumerate(c.goals):
-            near = _near_misses(g.extra, GOAL_FIELDS)
-            out += [(json_path([*base, "goals", j, k]), m) for k, m in near]
+    out = []
+    for where, key, known in _unknown_keys(cset):
+        meant = _near_miss(key, known)
+        if meant is not None:
+            out.append((json_path([*where, key]), meant))
     return tuple(out)
 
 
-def _near_misses(extra: Mapping[str, Any], known: Sequence[str]) -> list[tuple[str, str]]:
+def _near_miss(key: str, known: Sequence[str]) -> str | None:
     # 0.75: one or two letters wrong, missing or swapped in a field name of 5 to 20 letters.
-    out = []
-    for key in extra:
-        match = difflib.get_close_matches(key.lower(), known, n=1, cutoff=0.75)
-        if match:
-            out.append((key, match[0]))
-    return out
+    match = difflib.get_close_matches(key.lower(), known, n=1, cutoff=0.75)
+    return match[0] if match else None
 
 
 # ----------------------------------------------------------------------------- model -> document
