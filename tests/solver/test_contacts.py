@@ -324,9 +324,7 @@ def test_points_move_as_before_away_from_their_contacts(name: str, planted):
 @pytest.mark.parametrize(
     "name",
     [
-        pytest.param(
-            n, marks=pytest.mark.xfail(strict=True, reason="pops at 120 fps: switches")
-        )
+        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason="pops at 120 fps: switches"))
         if n in SMOOTHNESS_FAILS
         else n
         for n in CLIPS
