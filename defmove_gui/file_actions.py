@@ -259,8 +259,9 @@ class FileActions(QObject):
 
     def save_set_to(self, path: str | os.PathLike[str]) -> bool:
         commit_typed_field()
+        if not self._may_write(str(path), [self.doc.clip_path], "Cannot save the constraint set"):
+            return False  # never over the open clip, never into the bundled resources
         try:
-            check_output_paths([self.doc.clip_path], [path])  # never over the open clip
             save_constraint_set(self.doc.cset, path)
         except (InputError, OSError) as exc:
             self.w.show_error("Cannot save the constraint set", describe(exc))
@@ -286,14 +287,16 @@ class FileActions(QObject):
         """Where a Save (`suffix` ".defmove.json") or Export ("_edited.bvh") dialog starts: the
         set's own file when saving a set that has one in a folder we can write to; else the clip's
         name in the folder last saved or exported to, else in the documents folder. Never a
-        folder we cannot write to (a read-only clip folder)."""
+        folder we cannot write to (a read-only clip folder), nor the bundled resources (the
+        demo's set is the install's: it is saved as a new file of the user's)."""
         kind = "set" if suffix.endswith(".json") else "export"
-        if kind == "set" and self.doc.set_path and writable_folder(Path(self.doc.set_path).parent):
-            return self.doc.set_path
+        own = self.doc.set_path if kind == "set" else None
+        if own and may_write_in(Path(own).parent):
+            return own
         base = Path(self.doc.clip_path or "untitled.bvh").stem
         other = "export" if kind == "set" else "set"
         last = [f for f in (self.settings.last_folder(kind), self.settings.last_folder(other)) if f]
-        where = next((f for f in last if writable_folder(f)), None) or documents_folder()
+        where = next((f for f in last if may_write_in(f)), None) or documents_folder()
         return str(Path(where) / f"{base}{suffix}")
 
     def export_clip(self, path: str | os.PathLike[str]) -> None:
@@ -313,12 +316,26 @@ class FileActions(QObject):
         self._export([str(path)])
 
     def _may_export_to(self, path: str) -> bool:
-        """False (and a message) when `path` is the open clip or set: the inputs the edit
-        refers to are never written over."""
+        """False (and a message) when `path` is the open clip or set (the inputs the edit refers
+        to are never written over) or in the bundled resources."""
+        inputs = [self.doc.clip_path, self.doc.set_path]
+        return self._may_write(path, inputs, "Cannot export the clip")
+
+    def _may_write(self, path: str, inputs: list[str | None], title: str) -> bool:
+        """False (and a message titled `title`) when `path` is not to be written: one of
+        `inputs`, a file inside the bundled resources (the install's, not the user's: a
+        writable install would have its demo files replaced), or no file in an existing
+        folder."""
         try:
-            check_output_paths([self.doc.clip_path, self.doc.set_path], [path])
+            if is_bundled(path):
+                raise InputError(
+                    f"is inside DefMove's bundled resources ({bundle_folder()}), which are "
+                    "never written to: choose a folder of your own",
+                    path,
+                )
+            check_output_paths(inputs, [path])
         except InputError as exc:
-            self.w.show_error("Cannot export the clip", describe(exc))
+            self.w.show_error(title, describe(exc))
             return False
         return True
 
@@ -637,7 +654,16 @@ def folder(path: str | None) -> str:
     return str(Path(path).parent) if path else str(Path.home())
 
 
+def bundle_folder() -> Path:
+    """The installed package's resources folder (the demo's clip and sets), links resolved."""
+    return Path(os.path.realpath(resource_path("")))
+
+
 def is_bundled(path: str | os.PathLike[str]) -> bool:
-    """`path` is one of the installed package's resource files (the demo's set)."""
-    bundle = Path(os.path.realpath(resource_path("")))
-    return Path(os.path.realpath(path)).is_relative_to(bundle)
+    """`path` is in the installed package's resources folder (the demo's set, say)."""
+    return Path(os.path.realpath(path)).is_relative_to(bundle_folder())
+
+
+def may_write_in(path: str | os.PathLike[str]) -> bool:
+    """`path` is a folder to propose saving in: writable, and not the bundled resources."""
+    return writable_folder(path) and not is_bundled(path)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import threading
 from pathlib import Path
 
@@ -260,20 +261,91 @@ def test_export_over_the_open_clip_or_set_is_refused(window, clip_path, set_path
     assert (clip_path.read_bytes(), set_path.read_bytes()) == before
 
 
-def test_saving_the_bundled_demo_asks_for_a_new_file(make_window, monkeypatch):
-    from PySide6.QtWidgets import QFileDialog
-
+@pytest.fixture
+def bundle(tmp_path, monkeypatch):
+    """A writable install's resources folder: a copy of the demo's clip and set that the editor
+    takes for its bundled resources (so a test of the old code never writes into the real
+    ones), and a documents folder of the user's."""
+    from defmove_gui import file_actions
     from defmove_resources import resource_path
 
+    folder = tmp_path / "site-packages" / "defmove_resources"
+    folder.mkdir(parents=True)
+    for name in ("demo_dance.bvh", "demo_constraints.json"):
+        shutil.copy(resource_path(name), folder / name)
+    monkeypatch.setattr(file_actions, "resource_path", lambda name: folder / name)
+    docs = tmp_path / "Documents"
+    docs.mkdir()
+    monkeypatch.setattr(file_actions, "documents_folder", lambda: str(docs))
+    return folder
+
+
+def _demo_edited(make_window, bundle):
+    """A window on the (copied) bundled demo with an unsaved edit."""
     w = make_window()
-    demo_set = resource_path("demo_constraints.json")
+    assert w.files.load(bundle / "demo_dance.bvh", bundle / "demo_constraints.json"), w.errors_shown
+    w.actions.set_priority(3, 4)  # the left wrist, P3 in the demo
+    assert w.dirty
+    return w
+
+
+def _save_dialog_answering(monkeypatch, answer):
+    """Stand in for the save dialog: records where it started, answers `answer(start)`."""
+    from defmove_gui import file_actions
+
+    started = []
+
+    def dialog(_parent, _title, start, *_a, **_k):
+        started.append(start)
+        return answer(start), ""
+
+    monkeypatch.setattr(file_actions.QFileDialog, "getSaveFileName", dialog)
+    return started
+
+
+def test_ctrl_s_on_the_bundled_demo_saves_a_new_file_of_the_users(
+    make_window, monkeypatch, bundle, tmp_path
+):
+    w = _demo_edited(make_window, bundle)
+    demo_set = bundle / "demo_constraints.json"
     before = demo_set.read_bytes()
-    assert w.files.load(resource_path("demo_dance.bvh"), demo_set), w.errors_shown
-    asked = []
-    monkeypatch.setattr(QFileDialog, "getSaveFileName", lambda *a, **k: asked.append(a) or ("", ""))
-    w.actions.set_priority(1, 1)
-    assert not w.files.save_set()  # the Save As dialog, cancelled
-    assert len(asked) == 1 and demo_set.read_bytes() == before
+    started = _save_dialog_answering(monkeypatch, lambda start: start)  # Save, as proposed
+    assert w.files.save_set()  # Ctrl+S: the demo's set has no file of the user's yet
+    proposed = tmp_path / "Documents" / "demo_dance.defmove.json"
+    assert started == [str(proposed)]
+    assert demo_set.read_bytes() == before
+    assert load_constraint_set(proposed) == w.doc.cset and not w.dirty
+    assert w.doc.set_path == str(proposed)
+
+
+def test_the_bundled_resources_are_never_written_to(make_window, monkeypatch, bundle):
+    w = _demo_edited(make_window, bundle)
+    demo_set = bundle / "demo_constraints.json"
+    before = demo_set.read_bytes()
+    for typed in (demo_set, bundle / "mine.defmove.json"):  # over the demo's set, or beside it
+        _save_dialog_answering(monkeypatch, lambda _start, typed=typed: str(typed))
+        assert not w.files.save_set()
+        title, message = w.errors_shown[-1]
+        assert title == "Cannot save the constraint set"
+        assert f"{typed}: is inside DefMove's bundled resources" in message
+    for out in (bundle / "demo_dance_edited.bvh", bundle / "demo_dance_edited.glb"):
+        w.files.export_clip(out)
+        title, message = w.errors_shown[-1]
+        assert title == "Cannot export the clip" and "bundled resources" in message
+    assert demo_set.read_bytes() == before
+    assert sorted(f.name for f in bundle.iterdir()) == ["demo_constraints.json", "demo_dance.bvh"]
+    assert w.dirty and w.doc.set_path == str(demo_set)
+
+
+def test_a_last_folder_in_the_bundled_resources_is_not_proposed(
+    make_window, monkeypatch, bundle, tmp_path
+):
+    w = _demo_edited(make_window, bundle)
+    for kind in ("set", "export"):  # as an older version could leave them
+        w.settings.set_last_folder(kind, str(bundle))
+    docs = tmp_path / "Documents"
+    assert w.files.save_start(".defmove.json") == str(docs / "demo_dance.defmove.json")
+    assert w.files.save_start("_edited.bvh") == str(docs / "demo_dance_edited.bvh")
 
 
 def _type_into(qtbot, w, field, text: str) -> None:
