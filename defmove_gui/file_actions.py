@@ -275,13 +275,14 @@ class FileActions(QObject):
         return True
 
     def save_set_as(self) -> bool:
-        path, _ = QFileDialog.getSaveFileName(
-            self.w, "Save constraint set", self.save_start(SET_SUFFIX), SET_SAVE_FILTER
-        )
+        start = self.save_start(SET_SUFFIX)
+        path, _ = self._ask_save_path("Save constraint set", start, SET_SAVE_FILTER)
         if not path:
             return False
         named = path if path.lower().endswith(".json") else path + SET_SUFFIX
-        return self.confirm_suffixed(path, named) and self.save_set_to(named)
+        if not self._may_write(named, [self.doc.clip_path], "Cannot save the constraint set"):
+            return False  # refused before "replace?": the answer could not count
+        return self.may_replace(named) and self.save_set_to(named)
 
     def save_start(self, suffix: str) -> str:
         """Where a Save (`suffix` ".defmove.json") or Export ("_edited.bvh") dialog starts: the
@@ -317,9 +318,16 @@ class FileActions(QObject):
 
     def _may_export_to(self, path: str) -> bool:
         """False (and a message) when `path` is the open clip or set (the inputs the edit refers
-        to are never written over) or in the bundled resources."""
+        to are never written over), in the bundled resources, or not a format we write."""
         inputs = [self.doc.clip_path, self.doc.set_path]
-        return self._may_write(path, inputs, "Cannot export the clip")
+        if not self._may_write(path, inputs, "Cannot export the clip"):
+            return False
+        try:
+            output_format(path)
+        except InputError as exc:
+            self.w.show_error("Cannot export the clip", describe(exc))
+            return False
+        return True
 
     def _may_write(self, path: str, inputs: list[str | None], title: str) -> bool:
         """False (and a message titled `title`) when `path` is not to be written: one of
@@ -422,21 +430,25 @@ class FileActions(QObject):
         if self.doc.clip is None:
             return
         start = self.save_start("_edited.bvh")
-        path, chosen = QFileDialog.getSaveFileName(
-            self.w, "Export edited clip", start, EXPORT_FILTER
-        )
+        path, chosen = self._ask_save_path("Export edited clip", start, EXPORT_FILTER)
         if not path:
             return
         named = with_format_suffix(path, chosen)
         # the open clip or set is refused before any "replace?": the answer could not count
-        if self._may_export_to(named) and self.confirm_suffixed(path, named):
+        if self._may_export_to(named) and self.may_replace(named):
             self.export_clip(named)
 
-    def confirm_suffixed(self, typed: str, path: str) -> bool:
-        """True to go on writing `path`, the name `typed` in a save dialog with its extension
-        added. The dialog asked about replacing only the name as typed, so a file that the
-        added extension names is asked about here."""
-        return path == typed or not os.path.lexists(path) or self.ask_replace(path)
+    def _ask_save_path(self, title: str, start: str, filters: str) -> tuple[str, str]:
+        """The file named in a save dialog and the filter chosen ("" when cancelled). The dialog
+        does not ask about replacing a file itself: the name may be one we refuse (the open
+        clip, the bundled resources), which is said first, or get an extension added, which
+        names another file; `may_replace` asks about the file written, once refusals are past."""
+        dont_ask = QFileDialog.Option.DontConfirmOverwrite
+        return QFileDialog.getSaveFileName(self.w, title, start, filters, options=dont_ask)
+
+    def may_replace(self, path: str) -> bool:
+        """True to go on writing `path`: no file is there, or the user says to replace it."""
+        return not os.path.lexists(path) or self.ask_replace(path)
 
     def ask_replace(self, path: str) -> bool:
         answer = QMessageBox.question(

@@ -594,6 +594,82 @@ def test_export_named_as_the_open_clip_is_refused_without_asking_to_replace_it(
     assert clip_path.read_bytes() == before
 
 
+class RealSaveDialog:
+    """Answers the real (Qt's own) save dialog as an animator does: types the full path `typed`
+    and presses Save; then answers each question box that comes up, in turn, from `replies`,
+    recording its text in `asked` (Qt's own "replace?" and ours alike)."""
+
+    def __init__(self, typed, replies=()):
+        from PySide6.QtCore import QTimer
+
+        self.typed, self.replies, self.asked = str(typed), list(replies), []
+        self.timer = QTimer()
+        self.timer.setInterval(50)
+        self.timer.timeout.connect(self._tick)
+        self.timer.start()
+        self._typed_in = False
+
+    def _tick(self) -> None:
+        from PySide6.QtCore import QTimer
+        from PySide6.QtWidgets import QApplication, QFileDialog, QLineEdit
+
+        modal = QApplication.activeModalWidget()
+        if isinstance(modal, QMessageBox) and modal.isVisible():
+            self.asked.append(modal.text())
+            reply = self.replies.pop(0) if self.replies else Button.No
+            modal.button(reply).click()
+        elif isinstance(modal, QFileDialog) and modal.isVisible() and not self._typed_in:
+            self._typed_in = True
+            modal.findChild(QLineEdit, "fileNameEdit").setText(self.typed)
+            # Save, where Qt asks "replace?" unless told not to: from a timer of its own, since
+            # this one does not fire again (for that question) while its call has not returned
+            QTimer.singleShot(0, modal.accept)
+
+    def stop(self) -> None:
+        self.timer.stop()
+
+
+def test_export_typed_as_the_open_clips_file_is_refused_before_any_replace_question(
+    window, qtbot, tmp_path, clip_path
+):
+    w = window
+    before = clip_path.read_bytes()
+    dialog = RealSaveDialog(clip_path, [Button.Yes])  # Yes: to go on as far as it goes
+    w.files.export_clip_dialog()
+    dialog.stop()
+    assert dialog.asked == []  # refused first, with nothing asked (Qt asked "replace?" here)
+    title, message = w.errors_shown[-1]
+    assert title == "Cannot export the clip" and "would overwrite the input" in message
+    assert clip_path.read_bytes() == before
+    keep = tmp_path / "keep.bvh"  # any other file: asked about once, before it is replaced
+    keep.write_text("precious\n")
+    dialog = RealSaveDialog(keep, [Button.No])
+    w.files.export_clip_dialog()
+    dialog.stop()
+    assert len(dialog.asked) == 1 and "keep.bvh already exists" in dialog.asked[0]
+    assert keep.read_text() == "precious\n"
+    dialog = RealSaveDialog(keep, [Button.Yes])
+    w.files.export_clip_dialog()
+    dialog.stop()
+    assert len(dialog.asked) == 1
+    qtbot.waitUntil(lambda: keep.read_text().startswith("HIERARCHY"), timeout=30_000)
+
+
+def test_save_as_typed_as_the_bundled_set_is_refused_before_any_replace_question(
+    make_window, qtbot, bundle
+):
+    w = _demo_edited(make_window, bundle)
+    demo_set = bundle / "demo_constraints.json"
+    before = demo_set.read_bytes()
+    dialog = RealSaveDialog(demo_set, [Button.Yes])
+    assert not w.files.save_set_as()
+    dialog.stop()
+    assert dialog.asked == []
+    title, message = w.errors_shown[-1]
+    assert title == "Cannot save the constraint set" and "bundled resources" in message
+    assert demo_set.read_bytes() == before and w.dirty
+
+
 def test_discarding_for_a_set_that_then_cannot_be_read_keeps_the_crash_copy(
     window, qtbot, monkeypatch, clip_path, set_path, settings
 ):

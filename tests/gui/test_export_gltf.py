@@ -20,7 +20,7 @@ from tests.solver.test_gltf import EXPECTED_AXES, world_positions
 def answer(monkeypatch, path, chosen: str, offered: list):
     """The save dialog answers `path` with the filter `chosen`, recording what it was offered."""
 
-    def get(_parent, _title, start, filters):
+    def get(_parent, _title, start, filters, **_options):
         offered.append((start, filters))
         return (str(path), chosen)
 

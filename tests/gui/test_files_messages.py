@@ -66,7 +66,7 @@ def test_save_and_export_start_in_a_writable_folder(window, monkeypatch, tmp_pat
     asked = []
 
     def dialog(answer):
-        def get(_parent, _title, start, _filter):
+        def get(_parent, _title, start, _filter, **_options):
             asked.append(start)
             return (answer, "")
 

@@ -114,7 +114,7 @@ def test_a_lone_broken_set_names_the_file(started, tmp_path):
 def test_save_offers_the_defmove_json_pattern(window, monkeypatch, tmp_path):
     asked = []
 
-    def get(_parent, _title, start, filters):
+    def get(_parent, _title, start, filters, **_options):
         asked.append((start, filters))
         return (str(tmp_path / "mine"), "")  # typed without an extension
 
