@@ -798,15 +798,19 @@ def test_export_then_close_closes_at_once_when_written_while_asking(
     assert closed and not w.isVisible() and asked == [[str(out)], "closing"]
 
 
-def test_close_without_exporting_closes_and_writes_nothing(window, qtbot, tmp_path, solver_spy):
+def test_close_without_exporting_closes_and_writes_nothing(
+    window, qtbot, tmp_path, solver_spy, settings
+):
     def release(gate):
         gate.set()  # the solving thread can finish: the close waits for it
         return Button.Discard
 
     w = window
     closed, out, asked = _close_while_exporting(w, qtbot, tmp_path, solver_spy, release)
-    assert closed and not w.isVisible() and asked == [[str(out)], "closing"]
-    qtbot.wait(300)
+    assert asked == [[str(out)], "closing"]
+    assert closed and not w.isVisible()
+    assert settings.geometry() is not None  # the close went through: the layout was kept
+    w.solver.idle.emit()  # the solver says it caught up: a waiting export would be written now
     assert not out.exists()
 
 
@@ -821,8 +825,18 @@ def test_export_then_close_stays_open_when_solving_fails(window, qtbot, tmp_path
     )
     qtbot.waitUntil(lambda: len(w.errors_shown) == 2, timeout=10_000)
     assert w.errors_shown[-1][0] == "The clip was not exported"
-    qtbot.wait(300)
     assert not closed and w.isVisible() and not out.exists()
+    # Export again, as the message says: solved and written, and the window stays (a close
+    # still asked for would happen here, once the solver is idle)
+    w.files.export_clip(out)
+    wait_solved(qtbot, w)
+    qtbot.waitUntil(out.exists, timeout=10_000)
+    qtbot.wait(100)  # a close would be on its way (the next pass of the event loop)
+    assert w.isVisible()
+    w.actions.set_priority(0, 3)  # an edit, solved: still open
+    wait_solved(qtbot, w)
+    qtbot.wait(100)
+    assert w.isVisible() and len(w.errors_shown) == 2
 
 
 def test_the_waiting_export_question_offers_export_then_close(window, qtbot):
