@@ -14,7 +14,7 @@ import logging
 import os
 from datetime import datetime
 from pathlib import Path
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING
 
 from PySide6.QtCore import QObject, QStandardPaths, QTimer, QUrl
 from PySide6.QtWidgets import (
@@ -60,13 +60,6 @@ AUTOSAVE_DELAY_MS = 2000
 Button = QMessageBox.StandardButton
 
 
-class PendingExport(NamedTuple):
-    """An export waiting for the solver: its file, and the clip it was asked on."""
-
-    path: str
-    clip: Clip
-
-
 class FileActions(QObject):
     """Everything the File menu, drops and closing do to files (see the module docstring)."""
 
@@ -76,7 +69,9 @@ class FileActions(QObject):
         self.doc = window.doc
         self.settings = window.settings
         self.recent_menu: QMenu | None = None
-        self._exports: list[PendingExport] = []  # waiting for the solver, in the order asked
+        # files to export to once the solver is idle, in the order asked (all on the open clip:
+        # another clip's opening cancels them)
+        self._exports: list[str] = []
         self._close_when_exported = False  # closing was asked for, after those exports
         self._carried_from: list[str] = []  # clips whose crash copy waits for this clip's
         self._autosave_timer = QTimer(self)
@@ -350,16 +345,15 @@ class FileActions(QObject):
     def _wait_to_export(self, path: str) -> None:
         """Export to `path` once solving finishes, after the exports asked before (all kept:
         each was asked for)."""
-        earlier = [e.path for e in self._exports if e.path != path]
-        self._exports = [e for e in self._exports if e.path != path]
-        self._exports.append(PendingExport(path, self.doc.clip))
+        earlier = [p for p in self._exports if p != path]
+        self._exports = [*earlier, path]
         also = f" (and to {_names(earlier)}, asked before)" if earlier else ""
         self.w.status.tell(f"Will export to {path}{also} when solving finishes")
 
     def solver_idle(self) -> None:
-        """The solver has caught up: write the exports waiting for it (on this clip only)."""
-        exports, self._exports = self._exports, []
-        written = self._export([e.path for e in exports if e.clip is self.doc.clip])
+        """The solver has caught up: write the exports waiting for it."""
+        paths, self._exports = self._exports, []
+        written = self._export(paths)
         if self._close_when_exported:
             self._close_when_exported = False
             if written:  # else the window stays, with the error to read
@@ -370,7 +364,7 @@ class FileActions(QObject):
         would otherwise write them, unasked, with that edit in)."""
         self._close_when_exported = False  # the window stays, with the error to read
         if self._exports:
-            paths, self._exports = [e.path for e in self._exports], []
+            paths, self._exports = self._exports, []
             self.w.show_error(
                 "The clip was not exported",
                 f"Solving failed ({message}), so nothing was written to {_names(paths)}. "
@@ -381,7 +375,7 @@ class FileActions(QObject):
         """The exports waiting are dropped (another clip is open, or the window closes without
         them); what the status bar says of it when another clip is open (or "")."""
         self._close_when_exported = False
-        paths, self._exports = [e.path for e in self._exports], []
+        paths, self._exports = self._exports, []
         if not paths:
             return ""
         return f"Export to {_names(paths)} cancelled: it was asked on the previous clip"
@@ -399,7 +393,7 @@ class FileActions(QObject):
         if not self._exports:
             return True
         errors = len(self.w.errors_shown)
-        answer = self.ask_waiting_exports([e.path for e in self._exports])
+        answer = self.ask_waiting_exports(list(self._exports))
         if answer == Button.Discard:
             self.cancel_exports()
             return True
@@ -408,7 +402,7 @@ class FileActions(QObject):
         if not self._exports:  # solved and written while the question was open
             return len(self.w.errors_shown) == errors  # else stay, with the error to read
         self._close_when_exported = True
-        names = _names([e.path for e in self._exports])
+        names = _names(self._exports)
         self.w.status.tell(f"Closing once solving finishes and the clip is exported to {names}", 0)
         return False
 
