@@ -73,6 +73,9 @@ class FileActions(QObject):
         # another clip's opening cancels them)
         self._exports: list[str] = []
         self._close_when_exported = False  # closing was asked for, after those exports
+        # what became of the exports that waited last: all written (True), not (False: a write
+        # or the solve failed, the error shown), or dropped (None)
+        self._waited_written: bool | None = None
         self._carried_from: list[str] = []  # clips whose crash copy waits for this clip's
         self._autosave_timer = QTimer(self)
         self._autosave_timer.setSingleShot(True)
@@ -353,10 +356,11 @@ class FileActions(QObject):
     def solver_idle(self) -> None:
         """The solver has caught up: write the exports waiting for it."""
         paths, self._exports = self._exports, []
-        written = self._export(paths)
+        if paths:
+            self._waited_written = self._export(paths)
         if self._close_when_exported:
             self._close_when_exported = False
-            if written:  # else the window stays, with the error to read
+            if self._waited_written:  # else the window stays, with the error to read
                 QTimer.singleShot(0, self.w.close)
 
     def solver_gave_up(self, message: str) -> None:
@@ -365,6 +369,7 @@ class FileActions(QObject):
         self._close_when_exported = False  # the window stays, with the error to read
         if self._exports:
             paths, self._exports = self._exports, []
+            self._waited_written = False
             self.w.show_error(
                 "The clip was not exported",
                 f"Solving failed ({message}), so nothing was written to {_names(paths)}. "
@@ -378,6 +383,7 @@ class FileActions(QObject):
         paths, self._exports = self._exports, []
         if not paths:
             return ""
+        self._waited_written = None
         return f"Export to {_names(paths)} cancelled: it was asked on the previous clip"
 
     def _export(self, paths: list[str]) -> bool:
@@ -392,15 +398,14 @@ class FileActions(QObject):
         then the window closes by itself (False now); dropped; or the close cancelled."""
         if not self._exports:
             return True
-        errors = len(self.w.errors_shown)
         answer = self.ask_waiting_exports(list(self._exports))
         if answer == Button.Discard:
             self.cancel_exports()
             return True
         if answer != Button.Save:
             return False
-        if not self._exports:  # solved and written while the question was open
-            return len(self.w.errors_shown) == errors  # else stay, with the error to read
+        if not self._exports:  # solved while the question was open: written, or not
+            return bool(self._waited_written)  # else stay, with the error to read
         self._close_when_exported = True
         names = _names(self._exports)
         self.w.status.tell(f"Closing once solving finishes and the clip is exported to {names}", 0)

@@ -798,6 +798,46 @@ def test_export_then_close_closes_at_once_when_written_while_asking(
     assert closed and not w.isVisible() and asked == [[str(out)], "closing"]
 
 
+def test_export_then_close_closes_when_written_while_asking_whatever_else_was_told(
+    window, qtbot, tmp_path, solver_spy
+):
+    def solved_meanwhile(gate):
+        gate.set()
+        qtbot.waitUntil(lambda: out.exists(), timeout=30_000)
+        # a message of the solver's own, not about the export (as the warm-up's can come)
+        w.solver.failed.emit("Preparing the solver failed (simulated); it compiles on first use.")
+        return Button.Save
+
+    w = window
+    out = tmp_path / "export.bvh"
+    closed, _out, _asked = _close_while_exporting(w, qtbot, tmp_path, solver_spy, solved_meanwhile)
+    assert [t for t, _m in w.errors_shown] == ["The solver failed"]
+    assert closed and not w.isVisible()
+
+
+def test_export_then_close_stays_open_when_the_export_fails_while_asking(
+    window, qtbot, tmp_path, solver_spy, monkeypatch
+):
+    from defmove_gui import file_actions
+
+    def disk_full(*_args):
+        raise OSError(28, "No space left on device", str(out))
+
+    def solved_meanwhile(gate):
+        gate.set()
+        qtbot.waitUntil(lambda: bool(w.errors_shown), timeout=30_000)
+        return Button.Save
+
+    w = window
+    out = tmp_path / "export.bvh"
+    monkeypatch.setattr(file_actions, "write_clip", disk_full)
+    closed, _out, asked = _close_while_exporting(w, qtbot, tmp_path, solver_spy, solved_meanwhile)
+    assert w.errors_shown == [("Cannot export the clip", f"{out}: No space left on device")]
+    assert not closed and w.isVisible() and asked == [[str(out)]]
+    qtbot.wait(100)
+    assert w.isVisible()
+
+
 def test_close_without_exporting_closes_and_writes_nothing(
     window, qtbot, tmp_path, solver_spy, settings
 ):
