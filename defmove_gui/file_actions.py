@@ -81,6 +81,7 @@ class FileActions(QObject):
         self._autosave_timer.setSingleShot(True)
         self._autosave_timer.setInterval(AUTOSAVE_DELAY_MS)
         self._autosave_timer.timeout.connect(self.autosave_now)
+        self.doc.subscribe(self._on_doc)
 
     # ------------------------------------------------------------------ opening
     def load(
@@ -395,9 +396,11 @@ class FileActions(QObject):
 
     def exports_let_close(self) -> bool:
         """True to close now. Exports still waiting for the solver are asked about: written,
-        then the window closes by itself (False now); dropped; or the close cancelled."""
+        then the window closes by itself (False now) unless the animator edits meanwhile;
+        dropped; or the close cancelled."""
         if not self._exports:
             return True
+        commit_typed_field()  # typed before closing: in the export, not an edit made after it
         answer = self.ask_waiting_exports(list(self._exports))
         if answer == Button.Discard:
             self.cancel_exports()
@@ -410,6 +413,18 @@ class FileActions(QObject):
         names = _names(self._exports)
         self.w.status.tell(f"Closing once solving finishes and the clip is exported to {names}", 0)
         return False
+
+    def _on_doc(self, event: str) -> None:
+        """An edit (or undo, or other units) after "Export, then close": the animator is still
+        working, so the window stays open. The exports still wait, and are written as the clip
+        is once solved, the edit in (as any export asked while solving)."""
+        if event in ("set", "clip") and self._close_when_exported:
+            self._close_when_exported = False
+            names = _names(self._exports)
+            self.w.status.tell(
+                f"Not closing, as you edited since: will export to {names} when solving finishes",
+                0,
+            )
 
     def _write_clip(self, path: str) -> bool:
         """Write the edited clip in the format of `path`'s extension: BVH in the clip's own

@@ -784,6 +784,56 @@ def test_export_then_close_writes_the_export_and_then_closes(window, qtbot, tmp_
     assert w.errors_shown == []
 
 
+@pytest.mark.parametrize("change", ["edit", "undo"])
+def test_an_edit_after_export_then_close_keeps_the_window_open_and_still_exports(
+    window, qtbot, tmp_path, solver_spy, change
+):
+    w = window
+    closed, out, _asked = _close_while_exporting(
+        w, qtbot, tmp_path, solver_spy, lambda _gate: Button.Save
+    )
+    assert not closed
+    if change == "edit":
+        w.actions.set_priority(0, 3)
+    else:
+        w.menus.undo_action.trigger()  # the edit the export was waiting for
+    name = str(out)
+    assert w.statusBar().currentMessage() == (
+        f"Not closing, as you edited since: will export to {name} when solving finishes"
+    )
+    solver_spy.hooks.clear()
+    wait_solved(qtbot, w)
+    qtbot.waitUntil(out.exists, timeout=10_000)
+    qtbot.wait(100)  # a close would be on its way (the next pass of the event loop)
+    assert w.isVisible()
+    np.testing.assert_allclose(read_bvh(out).channels, w.doc.edited_channels, atol=1e-4)
+    first, second = w.doc.cset.constraints
+    assert (first.priority, second.priority) == ((3, 1) if change == "edit" else (1, 2))
+    assert w.errors_shown == []
+
+
+def test_a_value_typed_before_closing_is_in_the_export_and_the_window_still_closes(
+    window, qtbot, tmp_path, solver_spy, clip_path
+):
+    w = window
+    gate = _held_solving(w, qtbot, solver_spy)
+    out = tmp_path / "export.bvh"
+    w.files.export_clip(out)
+    w.doc.select(constraint=0, goal=0)
+    _type_into(qtbot, w, w.panel.constraint.priority_spin, "5")  # not entered yet
+    asked = []
+    w.files.ask_waiting_exports = lambda paths: asked.append(paths) or Button.Save
+    w.files.ask_unsaved = answers(asked, Button.Discard)
+    assert not w.close()
+    gate.set()
+    qtbot.waitUntil(lambda: not w.isVisible(), timeout=30_000)  # not an edit made after
+    assert asked == [[str(out)], "closing"]
+    assert w.doc.cset.constraints[0].priority == 5
+    original = read_bvh(clip_path)
+    expected = edit_clip(original, bind_constraint_set(w.doc.cset, original)).clip.channels
+    np.testing.assert_allclose(read_bvh(out).channels, expected, atol=1e-4)
+
+
 def test_export_then_close_closes_at_once_when_written_while_asking(
     window, qtbot, tmp_path, solver_spy
 ):
