@@ -301,7 +301,8 @@ class FileActions(QObject):
 
     def export_clip(self, path: str | os.PathLike[str]) -> None:
         """Write the edited clip to `path` (atomically), once every changed frame is solved.
-        Never over the open clip or set (the inputs the edit refers to)."""
+        Never over the open clip or set (the inputs the edit refers to), nor into the bundled
+        resources."""
         if self.doc.clip is None:
             return
         commit_typed_field()
