@@ -595,9 +595,9 @@ def test_export_named_as_the_open_clip_is_refused_without_asking_to_replace_it(
 
 
 class RealSaveDialog:
-    """Answers the real (Qt's own) save dialog as an animator does: types the full path `typed`
-    and presses Save; then answers each question box that comes up, in turn, from `replies`,
-    recording its text in `asked` (Qt's own "replace?" and ours alike)."""
+    """While in a `with`: answers the real (Qt's own) save dialog as an animator does, typing
+    the full path `typed` and pressing Save; then answers each question box that comes up, in
+    turn, from `replies`, recording its text in `asked` (Qt's own "replace?" and ours alike)."""
 
     def __init__(self, typed, replies=()):
         from PySide6.QtCore import QTimer
@@ -606,8 +606,14 @@ class RealSaveDialog:
         self.timer = QTimer()
         self.timer.setInterval(50)
         self.timer.timeout.connect(self._tick)
-        self.timer.start()
         self._typed_in = False
+
+    def __enter__(self) -> RealSaveDialog:
+        self.timer.start()
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        self.timer.stop()
 
     def _tick(self) -> None:
         from PySide6.QtCore import QTimer
@@ -625,45 +631,38 @@ class RealSaveDialog:
             # this one does not fire again (for that question) while its call has not returned
             QTimer.singleShot(0, modal.accept)
 
-    def stop(self) -> None:
-        self.timer.stop()
-
 
 def test_export_typed_as_the_open_clips_file_is_refused_before_any_replace_question(
     window, qtbot, tmp_path, clip_path
 ):
     w = window
     before = clip_path.read_bytes()
-    dialog = RealSaveDialog(clip_path, [Button.Yes])  # Yes: to go on as far as it goes
-    w.files.export_clip_dialog()
-    dialog.stop()
+    with RealSaveDialog(clip_path, [Button.Yes]) as dialog:  # Yes: to go as far as it goes
+        w.files.export_clip_dialog()
     assert dialog.asked == []  # refused first, with nothing asked (Qt asked "replace?" here)
     title, message = w.errors_shown[-1]
     assert title == "Cannot export the clip" and "would overwrite the input" in message
     assert clip_path.read_bytes() == before
     keep = tmp_path / "keep.bvh"  # any other file: asked about once, before it is replaced
     keep.write_text("precious\n")
-    dialog = RealSaveDialog(keep, [Button.No])
-    w.files.export_clip_dialog()
-    dialog.stop()
+    with RealSaveDialog(keep, [Button.No]) as dialog:
+        w.files.export_clip_dialog()
     assert len(dialog.asked) == 1 and "keep.bvh already exists" in dialog.asked[0]
     assert keep.read_text() == "precious\n"
-    dialog = RealSaveDialog(keep, [Button.Yes])
-    w.files.export_clip_dialog()
-    dialog.stop()
+    with RealSaveDialog(keep, [Button.Yes]) as dialog:
+        w.files.export_clip_dialog()
     assert len(dialog.asked) == 1
     qtbot.waitUntil(lambda: keep.read_text().startswith("HIERARCHY"), timeout=30_000)
 
 
 def test_save_as_typed_as_the_bundled_set_is_refused_before_any_replace_question(
-    make_window, qtbot, bundle
+    make_window, bundle
 ):
     w = _demo_edited(make_window, bundle)
     demo_set = bundle / "demo_constraints.json"
     before = demo_set.read_bytes()
-    dialog = RealSaveDialog(demo_set, [Button.Yes])
-    assert not w.files.save_set_as()
-    dialog.stop()
+    with RealSaveDialog(demo_set, [Button.Yes]) as dialog:
+        assert not w.files.save_set_as()
     assert dialog.asked == []
     title, message = w.errors_shown[-1]
     assert title == "Cannot save the constraint set" and "bundled resources" in message
@@ -801,7 +800,6 @@ def test_an_edit_after_export_then_close_keeps_the_window_open_and_still_exports
     assert w.statusBar().currentMessage() == (
         f"Not closing, as you edited since: will export to {name} when solving finishes"
     )
-    solver_spy.hooks.clear()
     wait_solved(qtbot, w)
     qtbot.waitUntil(out.exists, timeout=10_000)
     qtbot.wait(100)  # a close would be on its way (the next pass of the event loop)
