@@ -14,7 +14,7 @@ import logging
 import os
 from datetime import datetime
 from pathlib import Path
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING
 
 from PySide6.QtCore import QObject, QStandardPaths, QTimer, QUrl
 from PySide6.QtWidgets import (
@@ -60,13 +60,6 @@ AUTOSAVE_DELAY_MS = 2000
 Button = QMessageBox.StandardButton
 
 
-class PendingExport(NamedTuple):
-    """An export waiting for the solver: its file, and the clip it was asked on."""
-
-    path: str
-    clip: Clip
-
-
 class FileActions(QObject):
     """Everything the File menu, drops and closing do to files (see the module docstring)."""
 
@@ -76,13 +69,19 @@ class FileActions(QObject):
         self.doc = window.doc
         self.settings = window.settings
         self.recent_menu: QMenu | None = None
-        self._exports: list[PendingExport] = []  # waiting for the solver, in the order asked
+        # files to export to once the solver is idle, in the order asked (all on the open clip:
+        # another clip's opening cancels them)
+        self._exports: list[str] = []
         self._close_when_exported = False  # closing was asked for, after those exports
+        # what became of the exports that waited last: all written (True), not (False: a write
+        # or the solve failed, the error shown), or dropped (None)
+        self._waited_written: bool | None = None
         self._carried_from: list[str] = []  # clips whose crash copy waits for this clip's
         self._autosave_timer = QTimer(self)
         self._autosave_timer.setSingleShot(True)
         self._autosave_timer.setInterval(AUTOSAVE_DELAY_MS)
         self._autosave_timer.timeout.connect(self.autosave_now)
+        self.doc.subscribe(self._on_doc)
 
     # ------------------------------------------------------------------ opening
     def load(
@@ -259,8 +258,9 @@ class FileActions(QObject):
 
     def save_set_to(self, path: str | os.PathLike[str]) -> bool:
         commit_typed_field()
+        if not self._may_write(str(path), [self.doc.clip_path], "Cannot save the constraint set"):
+            return False  # never over the open clip, never into the bundled resources
         try:
-            check_output_paths([self.doc.clip_path], [path])  # never over the open clip
             save_constraint_set(self.doc.cset, path)
         except (InputError, OSError) as exc:
             self.w.show_error("Cannot save the constraint set", describe(exc))
@@ -274,31 +274,35 @@ class FileActions(QObject):
         return True
 
     def save_set_as(self) -> bool:
-        path, _ = QFileDialog.getSaveFileName(
-            self.w, "Save constraint set", self.save_start(SET_SUFFIX), SET_SAVE_FILTER
-        )
+        start = self.save_start(SET_SUFFIX)
+        path, _ = self._ask_save_path("Save constraint set", start, SET_SAVE_FILTER)
         if not path:
             return False
         named = path if path.lower().endswith(".json") else path + SET_SUFFIX
-        return self.confirm_suffixed(path, named) and self.save_set_to(named)
+        if not self._may_write(named, [self.doc.clip_path], "Cannot save the constraint set"):
+            return False  # refused before "replace?": the answer could not count
+        return self.may_replace(named) and self.save_set_to(named)
 
     def save_start(self, suffix: str) -> str:
         """Where a Save (`suffix` ".defmove.json") or Export ("_edited.bvh") dialog starts: the
         set's own file when saving a set that has one in a folder we can write to; else the clip's
         name in the folder last saved or exported to, else in the documents folder. Never a
-        folder we cannot write to (a read-only clip folder)."""
+        folder we cannot write to (a read-only clip folder), nor the bundled resources (the
+        demo's set is the install's: it is saved as a new file of the user's)."""
         kind = "set" if suffix.endswith(".json") else "export"
-        if kind == "set" and self.doc.set_path and writable_folder(Path(self.doc.set_path).parent):
-            return self.doc.set_path
+        own = self.doc.set_path if kind == "set" else None
+        if own and may_write_in(Path(own).parent):
+            return own
         base = Path(self.doc.clip_path or "untitled.bvh").stem
         other = "export" if kind == "set" else "set"
         last = [f for f in (self.settings.last_folder(kind), self.settings.last_folder(other)) if f]
-        where = next((f for f in last if writable_folder(f)), None) or documents_folder()
+        where = next((f for f in last if may_write_in(f)), None) or documents_folder()
         return str(Path(where) / f"{base}{suffix}")
 
     def export_clip(self, path: str | os.PathLike[str]) -> None:
         """Write the edited clip to `path` (atomically), once every changed frame is solved.
-        Never over the open clip or set (the inputs the edit refers to)."""
+        Never over the open clip or set (the inputs the edit refers to), nor into the bundled
+        resources."""
         if self.doc.clip is None:
             return
         commit_typed_field()
@@ -313,31 +317,52 @@ class FileActions(QObject):
         self._export([str(path)])
 
     def _may_export_to(self, path: str) -> bool:
-        """False (and a message) when `path` is the open clip or set: the inputs the edit
-        refers to are never written over."""
+        """False (and a message) when `path` is the open clip or set (the inputs the edit refers
+        to are never written over), in the bundled resources, or not a format we write."""
+        inputs = [self.doc.clip_path, self.doc.set_path]
+        if not self._may_write(path, inputs, "Cannot export the clip"):
+            return False
         try:
-            check_output_paths([self.doc.clip_path, self.doc.set_path], [path])
+            output_format(path)
         except InputError as exc:
             self.w.show_error("Cannot export the clip", describe(exc))
+            return False
+        return True
+
+    def _may_write(self, path: str, inputs: list[str | None], title: str) -> bool:
+        """False (and a message titled `title`) when `path` is not to be written: one of
+        `inputs`, a file inside the bundled resources (the install's, not the user's: a
+        writable install would have its demo files replaced), or no file in an existing
+        folder."""
+        try:
+            if is_bundled(path):
+                raise InputError(
+                    f"is inside DefMove's bundled resources ({bundle_folder()}), which are "
+                    "never written to: choose a folder of your own",
+                    path,
+                )
+            check_output_paths(inputs, [path])
+        except InputError as exc:
+            self.w.show_error(title, describe(exc))
             return False
         return True
 
     def _wait_to_export(self, path: str) -> None:
         """Export to `path` once solving finishes, after the exports asked before (all kept:
         each was asked for)."""
-        earlier = [e.path for e in self._exports if e.path != path]
-        self._exports = [e for e in self._exports if e.path != path]
-        self._exports.append(PendingExport(path, self.doc.clip))
+        earlier = [p for p in self._exports if p != path]
+        self._exports = [*earlier, path]
         also = f" (and to {_names(earlier)}, asked before)" if earlier else ""
         self.w.status.tell(f"Will export to {path}{also} when solving finishes")
 
     def solver_idle(self) -> None:
-        """The solver has caught up: write the exports waiting for it (on this clip only)."""
-        exports, self._exports = self._exports, []
-        written = self._export([e.path for e in exports if e.clip is self.doc.clip])
+        """The solver has caught up: write the exports waiting for it."""
+        paths, self._exports = self._exports, []
+        if paths:
+            self._waited_written = self._export(paths)
         if self._close_when_exported:
             self._close_when_exported = False
-            if written:  # else the window stays, with the error to read
+            if self._waited_written:  # else the window stays, with the error to read
                 QTimer.singleShot(0, self.w.close)
 
     def solver_gave_up(self, message: str) -> None:
@@ -345,7 +370,8 @@ class FileActions(QObject):
         would otherwise write them, unasked, with that edit in)."""
         self._close_when_exported = False  # the window stays, with the error to read
         if self._exports:
-            paths, self._exports = [e.path for e in self._exports], []
+            paths, self._exports = self._exports, []
+            self._waited_written = False
             self.w.show_error(
                 "The clip was not exported",
                 f"Solving failed ({message}), so nothing was written to {_names(paths)}. "
@@ -356,9 +382,10 @@ class FileActions(QObject):
         """The exports waiting are dropped (another clip is open, or the window closes without
         them); what the status bar says of it when another clip is open (or "")."""
         self._close_when_exported = False
-        paths, self._exports = [e.path for e in self._exports], []
+        paths, self._exports = self._exports, []
         if not paths:
             return ""
+        self._waited_written = None
         return f"Export to {_names(paths)} cancelled: it was asked on the previous clip"
 
     def _export(self, paths: list[str]) -> bool:
@@ -370,22 +397,35 @@ class FileActions(QObject):
 
     def exports_let_close(self) -> bool:
         """True to close now. Exports still waiting for the solver are asked about: written,
-        then the window closes by itself (False now); dropped; or the close cancelled."""
+        then the window closes by itself (False now) unless the animator edits meanwhile;
+        dropped; or the close cancelled."""
         if not self._exports:
             return True
-        errors = len(self.w.errors_shown)
-        answer = self.ask_waiting_exports([e.path for e in self._exports])
+        commit_typed_field()  # typed before closing: in the export, not an edit made after it
+        answer = self.ask_waiting_exports(list(self._exports))
         if answer == Button.Discard:
             self.cancel_exports()
             return True
         if answer != Button.Save:
             return False
-        if not self._exports:  # solved and written while the question was open
-            return len(self.w.errors_shown) == errors  # else stay, with the error to read
+        if not self._exports:  # solved while the question was open: written, or not
+            return bool(self._waited_written)  # else stay, with the error to read
         self._close_when_exported = True
-        names = _names([e.path for e in self._exports])
+        names = _names(self._exports)
         self.w.status.tell(f"Closing once solving finishes and the clip is exported to {names}", 0)
         return False
+
+    def _on_doc(self, event: str) -> None:
+        """An edit (or undo, or other units) after "Export, then close": the animator is still
+        working, so the window stays open. The exports still wait, and are written as the clip
+        is once solved, the edit in (as any export asked while solving)."""
+        if event in ("set", "clip") and self._close_when_exported:
+            self._close_when_exported = False
+            names = _names(self._exports)
+            self.w.status.tell(
+                f"Not closing, as you edited since: will export to {names} when solving finishes",
+                0,
+            )
 
     def _write_clip(self, path: str) -> bool:
         """Write the edited clip in the format of `path`'s extension: BVH in the clip's own
@@ -405,21 +445,25 @@ class FileActions(QObject):
         if self.doc.clip is None:
             return
         start = self.save_start("_edited.bvh")
-        path, chosen = QFileDialog.getSaveFileName(
-            self.w, "Export edited clip", start, EXPORT_FILTER
-        )
+        path, chosen = self._ask_save_path("Export edited clip", start, EXPORT_FILTER)
         if not path:
             return
         named = with_format_suffix(path, chosen)
         # the open clip or set is refused before any "replace?": the answer could not count
-        if self._may_export_to(named) and self.confirm_suffixed(path, named):
+        if self._may_export_to(named) and self.may_replace(named):
             self.export_clip(named)
 
-    def confirm_suffixed(self, typed: str, path: str) -> bool:
-        """True to go on writing `path`, the name `typed` in a save dialog with its extension
-        added. The dialog asked about replacing only the name as typed, so a file that the
-        added extension names is asked about here."""
-        return path == typed or not os.path.lexists(path) or self.ask_replace(path)
+    def _ask_save_path(self, title: str, start: str, filters: str) -> tuple[str, str]:
+        """The file named in a save dialog and the filter chosen ("" when cancelled). The dialog
+        does not ask about replacing a file itself: the name may be one we refuse (the open
+        clip, the bundled resources), which is said first, or get an extension added, which
+        names another file; `may_replace` asks about the file written, once refusals are past."""
+        dont_ask = QFileDialog.Option.DontConfirmOverwrite
+        return QFileDialog.getSaveFileName(self.w, title, start, filters, options=dont_ask)
+
+    def may_replace(self, path: str) -> bool:
+        """True to go on writing `path`: no file is there, or the user says to replace it."""
+        return not os.path.lexists(path) or self.ask_replace(path)
 
     def ask_replace(self, path: str) -> bool:
         answer = QMessageBox.question(
@@ -637,7 +681,16 @@ def folder(path: str | None) -> str:
     return str(Path(path).parent) if path else str(Path.home())
 
 
+def bundle_folder() -> Path:
+    """The installed package's resources folder (the demo's clip and sets), links resolved."""
+    return Path(os.path.realpath(resource_path("")))
+
+
 def is_bundled(path: str | os.PathLike[str]) -> bool:
-    """`path` is one of the installed package's resource files (the demo's set)."""
-    bundle = Path(os.path.realpath(resource_path("")))
-    return Path(os.path.realpath(path)).is_relative_to(bundle)
+    """`path` is in the installed package's resources folder (the demo's set, say)."""
+    return Path(os.path.realpath(path)).is_relative_to(bundle_folder())
+
+
+def may_write_in(path: str | os.PathLike[str]) -> bool:
+    """`path` is a folder to propose saving in: writable, and not the bundled resources."""
+    return writable_folder(path) and not is_bundled(path)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import threading
 from pathlib import Path
 
@@ -260,20 +261,91 @@ def test_export_over_the_open_clip_or_set_is_refused(window, clip_path, set_path
     assert (clip_path.read_bytes(), set_path.read_bytes()) == before
 
 
-def test_saving_the_bundled_demo_asks_for_a_new_file(make_window, monkeypatch):
-    from PySide6.QtWidgets import QFileDialog
-
+@pytest.fixture
+def bundle(tmp_path, monkeypatch):
+    """A writable install's resources folder: a copy of the demo's clip and set that the editor
+    takes for its bundled resources (so a test of the old code never writes into the real
+    ones), and a documents folder of the user's."""
+    from defmove_gui import file_actions
     from defmove_resources import resource_path
 
+    folder = tmp_path / "site-packages" / "defmove_resources"
+    folder.mkdir(parents=True)
+    for name in ("demo_dance.bvh", "demo_constraints.json"):
+        shutil.copy(resource_path(name), folder / name)
+    monkeypatch.setattr(file_actions, "resource_path", lambda name: folder / name)
+    docs = tmp_path / "Documents"
+    docs.mkdir()
+    monkeypatch.setattr(file_actions, "documents_folder", lambda: str(docs))
+    return folder
+
+
+def _demo_edited(make_window, bundle):
+    """A window on the (copied) bundled demo with an unsaved edit."""
     w = make_window()
-    demo_set = resource_path("demo_constraints.json")
+    assert w.files.load(bundle / "demo_dance.bvh", bundle / "demo_constraints.json"), w.errors_shown
+    w.actions.set_priority(3, 4)  # the left wrist, P3 in the demo
+    assert w.dirty
+    return w
+
+
+def _save_dialog_answering(monkeypatch, answer):
+    """Stand in for the save dialog: records where it started, answers `answer(start)`."""
+    from defmove_gui import file_actions
+
+    started = []
+
+    def dialog(_parent, _title, start, *_a, **_k):
+        started.append(start)
+        return answer(start), ""
+
+    monkeypatch.setattr(file_actions.QFileDialog, "getSaveFileName", dialog)
+    return started
+
+
+def test_ctrl_s_on_the_bundled_demo_saves_a_new_file_of_the_users(
+    make_window, monkeypatch, bundle, tmp_path
+):
+    w = _demo_edited(make_window, bundle)
+    demo_set = bundle / "demo_constraints.json"
     before = demo_set.read_bytes()
-    assert w.files.load(resource_path("demo_dance.bvh"), demo_set), w.errors_shown
-    asked = []
-    monkeypatch.setattr(QFileDialog, "getSaveFileName", lambda *a, **k: asked.append(a) or ("", ""))
-    w.actions.set_priority(1, 1)
-    assert not w.files.save_set()  # the Save As dialog, cancelled
-    assert len(asked) == 1 and demo_set.read_bytes() == before
+    started = _save_dialog_answering(monkeypatch, lambda start: start)  # Save, as proposed
+    assert w.files.save_set()  # Ctrl+S: the demo's set has no file of the user's yet
+    proposed = tmp_path / "Documents" / "demo_dance.defmove.json"
+    assert started == [str(proposed)]
+    assert demo_set.read_bytes() == before
+    assert load_constraint_set(proposed) == w.doc.cset and not w.dirty
+    assert w.doc.set_path == str(proposed)
+
+
+def test_the_bundled_resources_are_never_written_to(make_window, monkeypatch, bundle):
+    w = _demo_edited(make_window, bundle)
+    demo_set = bundle / "demo_constraints.json"
+    before = demo_set.read_bytes()
+    for typed in (demo_set, bundle / "mine.defmove.json"):  # over the demo's set, or beside it
+        _save_dialog_answering(monkeypatch, lambda _start, typed=typed: str(typed))
+        assert not w.files.save_set()
+        title, message = w.errors_shown[-1]
+        assert title == "Cannot save the constraint set"
+        assert f"{typed}: is inside DefMove's bundled resources" in message
+    for out in (bundle / "demo_dance_edited.bvh", bundle / "demo_dance_edited.glb"):
+        w.files.export_clip(out)
+        title, message = w.errors_shown[-1]
+        assert title == "Cannot export the clip" and "bundled resources" in message
+    assert demo_set.read_bytes() == before
+    assert sorted(f.name for f in bundle.iterdir()) == ["demo_constraints.json", "demo_dance.bvh"]
+    assert w.dirty and w.doc.set_path == str(demo_set)
+
+
+def test_a_last_folder_in_the_bundled_resources_is_not_proposed(
+    make_window, monkeypatch, bundle, tmp_path
+):
+    w = _demo_edited(make_window, bundle)
+    for kind in ("set", "export"):  # as an older version could leave them
+        w.settings.set_last_folder(kind, str(bundle))
+    docs = tmp_path / "Documents"
+    assert w.files.save_start(".defmove.json") == str(docs / "demo_dance.defmove.json")
+    assert w.files.save_start("_edited.bvh") == str(docs / "demo_dance_edited.bvh")
 
 
 def _type_into(qtbot, w, field, text: str) -> None:
@@ -522,6 +594,81 @@ def test_export_named_as_the_open_clip_is_refused_without_asking_to_replace_it(
     assert clip_path.read_bytes() == before
 
 
+class RealSaveDialog:
+    """While in a `with`: answers the real (Qt's own) save dialog as an animator does, typing
+    the full path `typed` and pressing Save; then answers each question box that comes up, in
+    turn, from `replies`, recording its text in `asked` (Qt's own "replace?" and ours alike)."""
+
+    def __init__(self, typed, replies=()):
+        from PySide6.QtCore import QTimer
+
+        self.typed, self.replies, self.asked = str(typed), list(replies), []
+        self.timer = QTimer()
+        self.timer.setInterval(50)
+        self.timer.timeout.connect(self._tick)
+        self._typed_in = False
+
+    def __enter__(self) -> RealSaveDialog:
+        self.timer.start()
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        self.timer.stop()
+
+    def _tick(self) -> None:
+        from PySide6.QtCore import QTimer
+        from PySide6.QtWidgets import QApplication, QFileDialog, QLineEdit
+
+        modal = QApplication.activeModalWidget()
+        if isinstance(modal, QMessageBox) and modal.isVisible():
+            self.asked.append(modal.text())
+            reply = self.replies.pop(0) if self.replies else Button.No
+            modal.button(reply).click()
+        elif isinstance(modal, QFileDialog) and modal.isVisible() and not self._typed_in:
+            self._typed_in = True
+            modal.findChild(QLineEdit, "fileNameEdit").setText(self.typed)
+            # Save, where Qt asks "replace?" unless told not to: from a timer of its own, since
+            # this one does not fire again (for that question) while its call has not returned
+            QTimer.singleShot(0, modal.accept)
+
+
+def test_export_typed_as_the_open_clips_file_is_refused_before_any_replace_question(
+    window, qtbot, tmp_path, clip_path
+):
+    w = window
+    before = clip_path.read_bytes()
+    with RealSaveDialog(clip_path, [Button.Yes]) as dialog:  # Yes: to go as far as it goes
+        w.files.export_clip_dialog()
+    assert dialog.asked == []  # refused first, with nothing asked (Qt asked "replace?" here)
+    title, message = w.errors_shown[-1]
+    assert title == "Cannot export the clip" and "would overwrite the input" in message
+    assert clip_path.read_bytes() == before
+    keep = tmp_path / "keep.bvh"  # any other file: asked about once, before it is replaced
+    keep.write_text("precious\n")
+    with RealSaveDialog(keep, [Button.No]) as dialog:
+        w.files.export_clip_dialog()
+    assert len(dialog.asked) == 1 and "keep.bvh already exists" in dialog.asked[0]
+    assert keep.read_text() == "precious\n"
+    with RealSaveDialog(keep, [Button.Yes]) as dialog:
+        w.files.export_clip_dialog()
+    assert len(dialog.asked) == 1
+    qtbot.waitUntil(lambda: keep.read_text().startswith("HIERARCHY"), timeout=30_000)
+
+
+def test_save_as_typed_as_the_bundled_set_is_refused_before_any_replace_question(
+    make_window, bundle
+):
+    w = _demo_edited(make_window, bundle)
+    demo_set = bundle / "demo_constraints.json"
+    before = demo_set.read_bytes()
+    with RealSaveDialog(demo_set, [Button.Yes]) as dialog:
+        assert not w.files.save_set_as()
+    assert dialog.asked == []
+    title, message = w.errors_shown[-1]
+    assert title == "Cannot save the constraint set" and "bundled resources" in message
+    assert demo_set.read_bytes() == before and w.dirty
+
+
 def test_discarding_for_a_set_that_then_cannot_be_read_keeps_the_crash_copy(
     window, qtbot, monkeypatch, clip_path, set_path, settings
 ):
@@ -636,6 +783,55 @@ def test_export_then_close_writes_the_export_and_then_closes(window, qtbot, tmp_
     assert w.errors_shown == []
 
 
+@pytest.mark.parametrize("change", ["edit", "undo"])
+def test_an_edit_after_export_then_close_keeps_the_window_open_and_still_exports(
+    window, qtbot, tmp_path, solver_spy, change
+):
+    w = window
+    closed, out, _asked = _close_while_exporting(
+        w, qtbot, tmp_path, solver_spy, lambda _gate: Button.Save
+    )
+    assert not closed
+    if change == "edit":
+        w.actions.set_priority(0, 3)
+    else:
+        w.menus.undo_action.trigger()  # the edit the export was waiting for
+    name = str(out)
+    assert w.statusBar().currentMessage() == (
+        f"Not closing, as you edited since: will export to {name} when solving finishes"
+    )
+    wait_solved(qtbot, w)
+    qtbot.waitUntil(out.exists, timeout=10_000)
+    qtbot.wait(100)  # a close would be on its way (the next pass of the event loop)
+    assert w.isVisible()
+    np.testing.assert_allclose(read_bvh(out).channels, w.doc.edited_channels, atol=1e-4)
+    first, second = w.doc.cset.constraints
+    assert (first.priority, second.priority) == ((3, 1) if change == "edit" else (1, 2))
+    assert w.errors_shown == []
+
+
+def test_a_value_typed_before_closing_is_in_the_export_and_the_window_still_closes(
+    window, qtbot, tmp_path, solver_spy, clip_path
+):
+    w = window
+    gate = _held_solving(w, qtbot, solver_spy)
+    out = tmp_path / "export.bvh"
+    w.files.export_clip(out)
+    w.doc.select(constraint=0, goal=0)
+    _type_into(qtbot, w, w.panel.constraint.priority_spin, "5")  # not entered yet
+    asked = []
+    w.files.ask_waiting_exports = lambda paths: asked.append(paths) or Button.Save
+    w.files.ask_unsaved = answers(asked, Button.Discard)
+    assert not w.close()
+    gate.set()
+    qtbot.waitUntil(lambda: not w.isVisible(), timeout=30_000)  # not an edit made after
+    assert asked == [[str(out)], "closing"]
+    assert w.doc.cset.constraints[0].priority == 5
+    original = read_bvh(clip_path)
+    expected = edit_clip(original, bind_constraint_set(w.doc.cset, original)).clip.channels
+    np.testing.assert_allclose(read_bvh(out).channels, expected, atol=1e-4)
+
+
 def test_export_then_close_closes_at_once_when_written_while_asking(
     window, qtbot, tmp_path, solver_spy
 ):
@@ -650,15 +846,59 @@ def test_export_then_close_closes_at_once_when_written_while_asking(
     assert closed and not w.isVisible() and asked == [[str(out)], "closing"]
 
 
-def test_close_without_exporting_closes_and_writes_nothing(window, qtbot, tmp_path, solver_spy):
+def test_export_then_close_closes_when_written_while_asking_whatever_else_was_told(
+    window, qtbot, tmp_path, solver_spy
+):
+    def solved_meanwhile(gate):
+        gate.set()
+        qtbot.waitUntil(lambda: out.exists(), timeout=30_000)
+        # a message of the solver's own, not about the export (as the warm-up's can come)
+        w.solver.failed.emit("Preparing the solver failed (simulated); it compiles on first use.")
+        return Button.Save
+
+    w = window
+    out = tmp_path / "export.bvh"
+    closed, _out, _asked = _close_while_exporting(w, qtbot, tmp_path, solver_spy, solved_meanwhile)
+    assert [t for t, _m in w.errors_shown] == ["The solver failed"]
+    assert closed and not w.isVisible()
+
+
+def test_export_then_close_stays_open_when_the_export_fails_while_asking(
+    window, qtbot, tmp_path, solver_spy, monkeypatch
+):
+    from defmove_gui import file_actions
+
+    def disk_full(*_args):
+        raise OSError(28, "No space left on device", str(out))
+
+    def solved_meanwhile(gate):
+        gate.set()
+        qtbot.waitUntil(lambda: bool(w.errors_shown), timeout=30_000)
+        return Button.Save
+
+    w = window
+    out = tmp_path / "export.bvh"
+    monkeypatch.setattr(file_actions, "write_clip", disk_full)
+    closed, _out, asked = _close_while_exporting(w, qtbot, tmp_path, solver_spy, solved_meanwhile)
+    assert w.errors_shown == [("Cannot export the clip", f"{out}: No space left on device")]
+    assert not closed and w.isVisible() and asked == [[str(out)]]
+    qtbot.wait(100)
+    assert w.isVisible()
+
+
+def test_close_without_exporting_closes_and_writes_nothing(
+    window, qtbot, tmp_path, solver_spy, settings
+):
     def release(gate):
         gate.set()  # the solving thread can finish: the close waits for it
         return Button.Discard
 
     w = window
     closed, out, asked = _close_while_exporting(w, qtbot, tmp_path, solver_spy, release)
-    assert closed and not w.isVisible() and asked == [[str(out)], "closing"]
-    qtbot.wait(300)
+    assert asked == [[str(out)], "closing"]
+    assert closed and not w.isVisible()
+    assert settings.geometry() is not None  # the close went through: the layout was kept
+    w.solver.idle.emit()  # the solver says it caught up: a waiting export would be written now
     assert not out.exists()
 
 
@@ -673,8 +913,18 @@ def test_export_then_close_stays_open_when_solving_fails(window, qtbot, tmp_path
     )
     qtbot.waitUntil(lambda: len(w.errors_shown) == 2, timeout=10_000)
     assert w.errors_shown[-1][0] == "The clip was not exported"
-    qtbot.wait(300)
     assert not closed and w.isVisible() and not out.exists()
+    # Export again, as the message says: solved and written, and the window stays (a close
+    # still asked for would happen here, once the solver is idle)
+    w.files.export_clip(out)
+    wait_solved(qtbot, w)
+    qtbot.waitUntil(out.exists, timeout=10_000)
+    qtbot.wait(100)  # a close would be on its way (the next pass of the event loop)
+    assert w.isVisible()
+    w.actions.set_priority(0, 3)  # an edit, solved: still open
+    wait_solved(qtbot, w)
+    qtbot.wait(100)
+    assert w.isVisible() and len(w.errors_shown) == 2
 
 
 def test_the_waiting_export_question_offers_export_then_close(window, qtbot):
