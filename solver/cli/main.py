@@ -11,7 +11,8 @@ Signals are handled from this module's first lines on, before the heavy imports,
   "interrupted" and exits at once;
 - the command: the first signal unwinds it as a KeyboardInterrupt (an atomic write in progress
   drops its unnamed file, `batch` stops its workers and says which clips were written); a second
-  one exits at once;
+  one exits at once. Where the interrupt cannot unwind from where it lands (importlib's own
+  functions, llvmlite, a finaliser or weakref callback) it is delivered again a moment later;
 - once the command has its exit status (flushing, interpreter shutdown): signals are ignored, so
   that the status and the output the command reported stand.
 """
@@ -39,6 +40,7 @@ class _State:
         self.pid: int | None = None  # the process that installed the handlers (not a worker)
         self.received: int | None = None  # the signal that interrupted the command
         self.previous: dict[int, object] = {}  # the handlers replaced, to restore
+        self.unraisable_hook = None  # sys.unraisablehook replaced, to restore
 
 
 _state = _State()
@@ -101,6 +103,23 @@ def _deliver_later(signum: int, seconds: float = 0.02) -> None:
     timer.start()
 
 
+def _on_unraisable(unraisable) -> None:
+    """sys.unraisablehook: an exception that a finaliser or a weakref callback raised, which
+    Python can only print. Where it is the KeyboardInterrupt `_on_signal` raised (the signal
+    came while such a callback ran: Numba's type-cache clean-up, which the garbage collector
+    runs at any moment), the interrupt was printed as "Exception ignored" with a traceback and
+    lost, and the command ran on; it is delivered again a moment later, in the command's code."""
+    if (
+        isinstance(unraisable.exc_value, KeyboardInterrupt)
+        and _state.phase == "command"
+        and _state.received is not None
+    ):
+        signum, _state.received = _state.received, None
+        _deliver_later(signum)
+        return
+    (_state.unraisable_hook or sys.__unraisablehook__)(unraisable)
+
+
 def install_signal_handlers() -> bool:
     """SIGINT, SIGTERM and SIGHUP handled as the module docstring says; True if installed now.
 
@@ -122,12 +141,15 @@ def install_signal_handlers() -> bool:
         return False
     _state.pid, _state.previous = os.getpid(), previous
     _state.phase, _state.received = "start", None
+    _state.unraisable_hook, sys.unraisablehook = sys.unraisablehook, _on_unraisable
     return True
 
 
 def restore_signal_handlers() -> None:
     for signum, handler in _state.previous.items():
         _signal.signal(signum, handler)
+    if _state.unraisable_hook is not None:
+        sys.unraisablehook, _state.unraisable_hook = _state.unraisable_hook, None
     _state.pid, _state.previous = None, {}
 
 

@@ -117,6 +117,46 @@ def demo_clips(folder: Path, n: int) -> list[Path]:
 
 
 # ------------------------------------------------------------------------------ SIGINT
+CALLBACK_INTERRUPTED = """
+import os, signal, time, weakref
+from solver.cli import main
+
+main.install_signal_handlers()
+main._state.phase = "command"
+
+
+class Thing:
+    pass
+
+
+def callback(_ref):  # the signal's handler runs in here, as in Numba's type-cache clean-up
+    os.kill(os.getpid(), signal.SIGINT)
+    for _ in range(2_000_000):
+        pass
+
+
+thing = Thing()
+ref = weakref.ref(thing, callback)
+del thing
+try:
+    time.sleep(3)
+    print("ran on")
+except KeyboardInterrupt:
+    print("interrupted", main.was_interrupted())
+"""
+
+
+def test_a_sigint_during_a_weakref_callback_still_interrupts_the_command():
+    # A KeyboardInterrupt raised in a finaliser or a weakref callback cannot propagate: Python
+    # printed it ("Exception ignored in ... Traceback ... KeyboardInterrupt") and the command
+    # ran on (a random SIGINT trial below met it in Numba's _on_type_disposal).
+    done = subprocess.run(
+        [sys.executable, "-c", CALLBACK_INTERRUPTED], capture_output=True, text=True, timeout=30
+    )
+    assert done.stdout.strip() == "interrupted True", (done.stdout, done.stderr)
+    assert "Traceback" not in done.stderr and "Exception ignored" not in done.stderr
+
+
 def test_sigint_at_any_moment_never_prints_a_traceback(tmp_path: Path):
     r = rng("sigint")
     clip = tmp_path / "clip.bvh"
