@@ -59,12 +59,17 @@ def _odd_extended(edit: np.ndarray, r: int, left: bool, right: bool) -> tuple[np
     """`edit` (k, n) with, where `left` / `right`, r rows before / after it continued as its odd
     reflection about a zero row just outside it (the original frame next to a run, where the
     edit is 0), and that zero row; returns (the extended array, the row of edit[0] in it).
+    With both, a run shorter than r continues antiperiodically (reflected about each zero row
+    in turn), so that the reflections stay odd about both.
 
     A Gaussian low-pass of the extended edit goes through 0 on that frame: the low-passed edit
     leaves and joins the original with no step, where a zero padding leaves one of the edit's
     growth within σ of the edge (the final pass would start a plant that ramps in at a run's
     first frame away from the original pose)."""
     k, n = edit.shape
+    if left and right:
+        zero_ends = np.pad(edit, ((1, 1), (0, 0)))
+        return np.pad(zero_ends, ((r, r), (0, 0)), mode="reflect", reflect_type="odd"), r + 1
     m = min(r, k)
     parts, start = [edit], 0
     if left:
@@ -297,18 +302,31 @@ class PreparedEdit:
         two offsets added up on the hips: 7.7° against 5.9°).
 
         A constraint's switch unknowns: its recruited unknowns and those of every constraint
-        that shares a non-root one with it. The heel and the toe of a foot pin its orientation
-        together, through the ankle that only the toe recruits: where the heel lets go or lands
-        while the toe stays planted, the ankle turns too (on the CMU hop, where a heel lands
-        with its toe planted: 5.2° on the ankle in one frame with the heel's unknowns alone,
-        1.5° with the foot's)."""
+        of its level that shares a non-root one with it. The heel and the toe of a foot pin its
+        orientation together, through the ankle that only the toe recruits: where the heel lets
+        go or lands while the toe stays planted, the ankle turns too (on the CMU hop, where a
+        heel lands with its toe planted: 5.2° on the ankle in one frame with the heel's
+        unknowns alone, 1.5° with the foot's). A constraint of another level gives way to it or
+        it to that one, rather than pinning the pose with it: an elbow goal switching on at P3
+        under a P2 hand hold turned the forearm by 3.9° in a frame with the hand's unknowns
+        taken in, 3.7° without (and a centre of mass recruiting the root would take in the
+        whole body at every switch)."""
         pb = self.problem
         constrained = pb.task_args[12]  # (A, K) bool: the constraint acts on the frame
         sk = pb.clip.skeleton
         own = [np.isin(pb.plan.columns, recruited_columns(sk, c)) for c in pb.bound.constraints]
         not_root = ~np.isin(sk.channel_joint[pb.plan.columns], sk.roots)
+        level = [c.priority for c in pb.bound.constraints]
         masks = [
-            np.logical_or.reduce([m for m in own if (m & mk & not_root).any()] + [mk]) for mk in own
+            np.logical_or.reduce(
+                [
+                    m
+                    for m, lv in zip(own, level, strict=True)
+                    if lv == lk and (m & mk & not_root).any()
+                ]
+                + [mk]
+            )
+            for mk, lk in zip(own, level, strict=True)
         ]
         releases: dict[int, np.ndarray] = {}
         engages: dict[int, np.ndarray] = {}

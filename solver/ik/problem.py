@@ -521,8 +521,10 @@ def original_pose(
 ) -> Pose:
     """FK of every frame of `clip` (or of `frames` (k,) only), the whole clip's computed once
     per clip (clips are immutable): the editor prepares a new problem on every move of a drag,
-    for the same clip. Frames asked for are taken from that pose where it exists, else computed
-    alone (not kept), and then of `joints` and their chains only where given (the others NaN).
+    for the same clip; it is read-only, as every problem of the clip shares it. Frames asked for
+    are taken from that pose where it exists (a read-only view of it where they are consecutive,
+    else a copy), else computed alone (not kept), and then of `joints` and their chains only
+    where given (the others NaN).
     Compiled (`compiled_pose`): a joint's pose is the same whichever other joints and frames
     are computed with it."""
     with _POSES_LOCK:
@@ -531,12 +533,18 @@ def original_pose(
         if pose is None:
             return compiled_pose(clip.skeleton, clip.channels[frames], joints)
         frames = np.asarray(frames)
-        if frames.size and (np.diff(frames) == 1).all():  # consecutive: a read-only view
+        if (
+            frames.dtype.kind in "iu"
+            and frames.size
+            and frames[0] >= 0
+            and (np.diff(frames) == 1).all()
+        ):  # consecutive: a read-only view
             at = slice(int(frames[0]), int(frames[-1]) + 1)
             return Pose(readonly(pose.R_world[at]), readonly(pose.p_world[at]))
         return Pose(pose.R_world[frames], pose.p_world[frames])
     if pose is None:
         pose = compiled_pose(clip.skeleton, clip.channels)
+        readonly(pose.R_world), readonly(pose.p_world)  # shared: by every problem of the clip
         with _POSES_LOCK:
             _POSES[clip] = pose
     return pose
@@ -580,9 +588,11 @@ def active_frames(bound: BoundSet, times: np.ndarray) -> np.ndarray:
     """(F,) bool: frames at `times` (F,) where some goal of some constraint is active (the
     frames a solve changes; GoalTrack.goal_active, from the timings alone)."""
     active = np.zeros(len(times), dtype=bool)
+    ascending = len(times) < 2 or bool(np.all(times[1:] >= times[:-1]))
     for c in bound.constraints:
         for g in c.goals:
-            span = activity_span(times, g.timing)  # the goal is inactive outside it
+            # the goal is inactive outside its span (of ascending times; else every frame)
+            span = activity_span(times, g.timing) if ascending else slice(None)
             active[span] |= activity(times[span], g.timing) > 0
     return active
 

@@ -16,6 +16,9 @@ from solver.files.units import skeleton_size
 from solver.ik.edit import edit_clip, prepare_edit
 from solver.ik.problem import SolverSettings, recruited_columns
 from solver.ik.smoothness import edit_smoothness
+from solver.sets.binding import bind_constraint_set
+from solver.sets.io import constraint_set_from_dict
+from tests.conftest import set_document
 from tests.solver.reach_cases import edits_with_and_without, named_case
 
 DROPPED = SolverSettings(switch_seconds=0.0)
@@ -91,6 +94,58 @@ def test_a_heel_landing_on_its_planted_toe_turns_the_ankle_with_it():
     assert (releases[606] & ankle).any() and (engages[630] & ankle).any()
     steps = edit_smoothness(clip, edit_clip(clip, bound).clip).rotation_deg[:, joint]
     assert steps[602:610].max() < 1.5 and steps[626:634].max() < 1.5
+
+
+def test_a_switch_takes_in_the_unknowns_of_its_own_level_only():
+    # An elbow goal switching on at P3 under a P2 hand goal (on frames 100-399): the hand's own
+    # unknowns (the forearm's and the wrist's rotations) stay out of the elbow's switch mask; a
+    # second P3 goal on the hand, sharing the arm's unknowns, brings them in.
+    clip, _ = named_case("demo elbow_first")
+    ft = clip.frame_time
+
+    def step(a, b):  # a goal on frames a .. b - 1
+        t0, t1 = round((a - 0.5) * ft, 6), round((b - 0.5) * ft, 6)
+        return [t0, t0, t1, t1]
+
+    hand = {
+        "name": "hand",
+        "effector": "l_radiocarpal",
+        "priority": 2,
+        "goals": [
+            {
+                "kind": "offset",
+                "offset": [10.0, 15.0, 5.0],
+                "frame": "world",
+                "timing": step(100, 400),
+            }
+        ],
+    }
+    elbow = {
+        "name": "elbow",
+        "effector": "l_elbow",
+        "priority": 3,
+        "hold_when_inactive": False,
+        "goals": [
+            {
+                "kind": "offset",
+                "offset": [0.0, -6.0, 3.0],
+                "frame": "world",
+                "timing": step(200, 300),
+            }
+        ],
+    }
+
+    def engage_at_200(*constraints):
+        doc = set_document(constraints=[*constraints], units="clip")
+        prepared = prepare_edit(clip, bind_constraint_set(constraint_set_from_dict(doc), clip))
+        return prepared, prepared._switches[1][200]
+
+    prepared, mask = engage_at_200(hand, elbow)
+    sk, columns = clip.skeleton, prepared.problem.plan.columns
+    forearm = sk.channel_joint[columns] == sk.names.index("lForeArm")
+    assert forearm.any() and not (mask & forearm).any()
+    _, mask = engage_at_200({**hand, "priority": 3}, elbow)
+    assert mask[forearm].all()
 
 
 def test_engages_closer_than_the_fade_ease_towards_their_offsets_mean():

@@ -18,30 +18,32 @@ from solver.ik.smoothness import edit_smoothness
 from tests.solver.reach_cases import named_case
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=80, deadline=None)
 @given(
     r=st.integers(1, 12),
-    extra=st.integers(0, 20),
+    k=st.integers(1, 40),
     n=st.integers(1, 4),
     data=st.data(),
     left=st.booleans(),
     right=st.booleans(),
 )
-def test_the_low_passed_extension_is_zero_on_the_original_frames(r, extra, n, data, left, right):
-    k = 2 * r + 1 + extra  # enough rows that the two reflections do not meet
+def test_the_low_passed_extension_is_zero_on_the_original_frames(r, k, n, data, left, right):
+    # Runs shorter than the radius too: with both edges the reflections continue one another
+    # (zero-padded beyond k rows, the low-passed edit was -0.06 to -0.12 of the edit there).
     edit = data.draw(arrays(float, (k, n), elements=st.floats(-3.0, 3.0)))
     ext, at = _odd_extended(edit, r, left, right)
     assert ext.shape == (k + (r + 1) * (left + right), n)
     np.testing.assert_array_equal(ext[at : at + k], edit)
-    sigma = r / 4.0
-    low = gaussian_filter1d(ext, sigma, axis=0, mode="constant", truncate=4.0)
-    zero = np.zeros((1, n))
+    low = gaussian_filter1d(ext, r / 4.0, axis=0, mode="constant", truncate=4.0)
+    m = min(r, k)
     if left:
         assert at == r + 1
-        np.testing.assert_array_equal(ext[:at], np.concatenate([-edit[:r][::-1], zero]))
+        np.testing.assert_array_equal(ext[at - 1], 0.0)
+        np.testing.assert_array_equal(ext[at - 1 - m : at - 1], -edit[:m][::-1])
         np.testing.assert_allclose(low[at - 1], 0.0, atol=1e-12)
     if right:
-        np.testing.assert_array_equal(ext[at + k :], np.concatenate([zero, -edit[::-1][:r]]))
+        np.testing.assert_array_equal(ext[at + k], 0.0)
+        np.testing.assert_array_equal(ext[at + k + 1 : at + k + 1 + m], -edit[::-1][:m])
         np.testing.assert_allclose(low[at + k], 0.0, atol=1e-12)
 
 
