@@ -408,3 +408,31 @@ def test_a_ramp_shorter_than_a_nanosecond_is_a_step_without_overflow():
     # t1 - t0 subnormal: dividing by it would overflow (and warnings are errors here).
     t = np.array([0.0, 1e-309, 0.5, 1.0, 1.5])
     np.testing.assert_array_equal(activity(t, [0.0, 2.2e-309, 1.0, 1.0]), [1, 1, 1, 1, 0])
+
+
+def test_active_frames_on_times_in_any_order():
+    # The goals' spans need ascending times; other times are judged on every frame.
+    from solver.ik.problem import active_frames
+
+    goals = [_goal_doc("offset", [1, 0, 0], "world", t) for t in ([0, 0, 0.3, 0.3], [1, 2, 2, 3])]
+    c = {"name": "c", "effector": "RHand", "priority": 1, "goals": goals}
+    doc = set_document(constraints=[c])
+    bound = bind_constraint_set(constraint_set_from_dict(doc), CLIP)
+    ascending = active_frames(bound, CLIP.times)
+    assert 0 < ascending.sum() < CLIP.n_frames
+    np.testing.assert_array_equal(active_frames(bound, CLIP.times[::-1]), ascending[::-1])
+    order = np.random.default_rng(3).permutation(CLIP.n_frames)
+    np.testing.assert_array_equal(active_frames(bound, CLIP.times[order]), ascending[order])
+
+
+def test_the_clips_cached_pose_is_read_only_and_its_consecutive_frames_a_view():
+    from solver.ik.problem import original_pose
+
+    clip = _moving_clip(frames=30)
+    pose = original_pose(clip)
+    assert not pose.R_world.flags.writeable and not pose.p_world.flags.writeable
+    part = original_pose(clip, np.arange(5, 12))
+    assert np.shares_memory(part.R_world, pose.R_world) and not part.R_world.flags.writeable
+    np.testing.assert_array_equal(part.p_world, pose.p_world[5:12])
+    picked = original_pose(clip, np.array([-3, -2, -1]))  # negative indices: a copy, 3 frames
+    np.testing.assert_array_equal(picked.p_world, pose.p_world[-3:])
