@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -32,3 +34,15 @@ def group_members(pgid: int) -> list[str]:
         for pid, fields in process_stats()
         if int(fields[2]) == pgid and fields[0] != "Z"
     ]
+
+
+def run_python(script: str, *args, timeout: float | None = None) -> subprocess.CompletedProcess:
+    """`script` run by this Python (`python -c`) with `args` as its argv, its output captured
+    as text (a command run with part of it patched)."""
+    return subprocess.run(
+        [sys.executable, "-c", script, *map(str, args)],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=timeout,
+    )

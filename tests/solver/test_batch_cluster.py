@@ -24,7 +24,7 @@ import pytest
 
 from solver.files.bvh import read_bvh
 from tests.conftest import SHARED_BVH
-from tests.solver.processes import group_members, proc_file, process_stats
+from tests.solver.processes import group_members, proc_file, process_stats, run_python
 
 needs_dask = pytest.mark.skipif(  # found, not imported: the batch's processes import it
     importlib.util.find_spec("distributed") is None,
@@ -246,13 +246,7 @@ def test_a_cluster_edits_every_clip_with_the_set_batch_read_once(clips, tmp_path
     good = [clips[0], clips[3]]
     out_dir = tmp_path / "out"
     batch = ["batch", the_set, *good, "-o", out_dir, "--cluster", "local:1"]
-    done = subprocess.run(
-        [sys.executable, "-c", _SET_REPLACED_SCRIPT, the_set, *batch],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=TIMEOUT,
-    )
+    done = run_python(_SET_REPLACED_SCRIPT, the_set, *batch, timeout=TIMEOUT)
     assert done.returncode == 0, done.stderr
     assert the_set.read_text() == "{ not a set any more"  # the replacement did happen
     expected = tmp_path / "expected"

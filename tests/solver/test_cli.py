@@ -11,6 +11,7 @@ import pytest
 
 from solver.files.bvh import read_bvh
 from tests.conftest import SHARED_BVH, shared_bvh_files
+from tests.solver.processes import run_python
 
 REPO = Path(__file__).resolve().parents[2]
 DEMO_CLIP = REPO / "resources" / "demo_dance.bvh"
@@ -356,12 +357,7 @@ def test_batch_edits_every_clip_with_the_set_it_read_once(tmp_path: Path):
     clips = [DEMO_CLIP, SHARED_BVH / "cmu_jumping_jacks_30fps.bvh"]
     out_dir = tmp_path / "out"
     batch = ["batch", the_set, *clips, "-o", out_dir, "--jobs", "2"]
-    out = subprocess.run(
-        [sys.executable, "-c", _SET_REPLACED_SCRIPT, the_set, *batch],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    out = run_python(_SET_REPLACED_SCRIPT, the_set, *batch)
     assert out.returncode == 0, out.stderr
     assert the_set.read_text() == "{ not a set any more"  # the replacement did happen
     expected = tmp_path / "expected.bvh"
@@ -395,12 +391,7 @@ def test_a_batch_worker_parses_the_set_once_for_all_its_clips(tmp_path: Path):
         clips[-1].write_bytes(DEMO_CLIP.read_bytes())
     parses, out_dir = tmp_path / "parses.txt", tmp_path / "out"
     batch = ["batch", DEMO_SET, *clips, "-o", out_dir, "--jobs", "1"]
-    out = subprocess.run(
-        [sys.executable, "-c", _PARSES_COUNTED_SCRIPT, parses, *batch],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    out = run_python(_PARSES_COUNTED_SCRIPT, parses, *batch)
     assert out.returncode == 0, out.stderr
     lines = parses.read_text().splitlines()
     assert lines[0] == "batch" and len(lines) == 2 and lines[1].startswith("worker "), lines
