@@ -302,32 +302,42 @@ class PreparedEdit:
         two offsets added up on the hips: 7.7° against 5.9°).
 
         A constraint's switch unknowns: its recruited unknowns and those of every constraint
-        of its level that shares a non-root one with it. The heel and the toe of a foot pin its
-        orientation together, through the ankle that only the toe recruits: where the heel lets
-        go or lands while the toe stays planted, the ankle turns too (on the CMU hop, where a
-        heel lands with its toe planted: 5.2° on the ankle in one frame with the heel's
-        unknowns alone, 1.5° with the foot's). A constraint of another level gives way to it or
-        it to that one, rather than pinning the pose with it: an elbow goal switching on at P3
-        under a P2 hand hold turned the forearm by 3.9° in a frame with the hand's unknowns
-        taken in, 3.7° without (and a centre of mass recruiting the root would take in the
-        whole body at every switch)."""
+        of its level that shares a non-root one with it and acts on both frames of the switch.
+        The heel and the toe of a foot pin its orientation together, through the ankle that
+        only the toe recruits: where the heel lets go or lands while the toe stays planted, the
+        ankle turns too (on the CMU hop, where a heel lands with its toe planted: 5.2° on the
+        ankle in one frame with the heel's unknowns alone, 1.5° with the foot's). A constraint
+        of another level gives way to it or it to that one, rather than pinning the pose with
+        it: an elbow goal switching on at P3 under a P2 hand hold turned the forearm by 3.9° in
+        a frame with the hand's unknowns taken in, 3.7° without (and a centre of mass recruiting
+        the root would take in the whole body at every switch). One that switches on after it
+        does not pin it either: an elbow goal and a hand goal at P3 switching on 8 frames apart,
+        5.0° on the forearm with the hand's unknowns in the elbow's mask, 1.9° without."""
         pb = self.problem
         constrained = pb.task_args[12]  # (A, K) bool: the constraint acts on the frame
         sk = pb.clip.skeleton
         own = [np.isin(pb.plan.columns, recruited_columns(sk, c)) for c in pb.bound.constraints]
         not_root = ~np.isin(sk.channel_joint[pb.plan.columns], sk.roots)
         level = [c.priority for c in pb.bound.constraints]
-        masks = [
-            np.logical_or.reduce(
-                [
-                    m
-                    for m, lv in zip(own, level, strict=True)
-                    if lv == lk and (m & mk & not_root).any()
-                ]
-                + [mk]
-            )
-            for mk, lk in zip(own, level, strict=True)
+        # partners[k]: the constraints of k's level sharing a non-root unknown with it
+        K = len(own)
+        partners = [
+            [
+                j
+                for j in range(K)
+                if j != k and level[j] == level[k] and (own[j] & own[k] & not_root).any()
+            ]
+            for k in range(K)
         ]
+
+        def mask_of(k: int, staying: np.ndarray) -> np.ndarray:
+            """k's switch unknowns, `staying` (K,) the constraints on across the switch."""
+            m = own[k].copy()
+            for j in partners[k]:
+                if staying[j]:
+                    m |= own[j]
+            return m
+
         releases: dict[int, np.ndarray] = {}
         engages: dict[int, np.ndarray] = {}
 
@@ -337,10 +347,11 @@ class PreparedEdit:
         for s, e in self.runs:
             rows = pb.rows(np.arange(s, e))
             before, after = constrained[rows[:-1]], constrained[rows[1:]]  # (e - s - 1, K)
+            stay = before & after  # (e - s - 1, K): on across the step
             for i, k in zip(*np.nonzero(before & ~after), strict=True):
-                add(releases, s + int(i) + 1, masks[k])
+                add(releases, s + int(i) + 1, mask_of(k, stay[i]))
             for i, k in zip(*np.nonzero(~before & after), strict=True):
-                add(engages, s + int(i) + 1, masks[k] & not_root)
+                add(engages, s + int(i) + 1, mask_of(k, stay[i]) & not_root)
         return releases, engages
 
     def _eased(

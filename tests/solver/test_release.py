@@ -96,10 +96,12 @@ def test_a_heel_landing_on_its_planted_toe_turns_the_ankle_with_it():
     assert steps[602:610].max() < 1.5 and steps[626:634].max() < 1.5
 
 
-def test_a_switch_takes_in_the_unknowns_of_its_own_level_only():
+def test_a_switch_takes_in_the_unknowns_of_its_level_staying_on_only():
     # An elbow goal switching on at P3 under a P2 hand goal (on frames 100-399): the hand's own
-    # unknowns (the forearm's and the wrist's rotations) stay out of the elbow's switch mask; a
-    # second P3 goal on the hand, sharing the arm's unknowns, brings them in.
+    # unknowns (the forearm's and the wrist's rotations) stay out of the elbow's switch mask;
+    # the hand goal at P3, on across the switch and sharing the arm's unknowns, brings them in;
+    # a P3 hand goal that itself switches on 8 frames later does not (it pins nothing at 200:
+    # with its unknowns in, the forearm turned by 5.0° in a frame, 1.9° without).
     clip, _ = named_case("demo elbow_first")
     ft = clip.frame_time
 
@@ -146,6 +148,14 @@ def test_a_switch_takes_in_the_unknowns_of_its_own_level_only():
     assert forearm.any() and not (mask & forearm).any()
     _, mask = engage_at_200({**hand, "priority": 3}, elbow)
     assert mask[forearm].all()
+    later = {**hand, "name": "hand later", "priority": 3, "hold_when_inactive": False}
+    later["goals"] = [{**hand["goals"][0], "timing": step(208, 300)}]
+    feet = [{"name": f, "effector": f, "priority": 1} for f in ("l_talocrural", "r_talocrural")]
+    prepared, mask = engage_at_200(*feet, hand, elbow, later)
+    forearm = sk.channel_joint[prepared.problem.plan.columns] == sk.names.index("lForeArm")
+    assert not (mask & forearm).any() and prepared._switches[1][208][forearm].all()
+    steps = edit_smoothness(clip, prepared.solve().clip).rotation_deg[185:230]
+    assert steps[:, sk.names.index("lForeArm")].max() < 2.5  # 1.9°; 5.0° with the hand's in
 
 
 def test_engages_closer_than_the_fade_ease_towards_their_offsets_mean():
