@@ -18,7 +18,8 @@ would make them tuned-to); `smoothness_report.py --held-out` reports them, to se
 holds on the cases holds elsewhere. `VARIANT_CASES` are other reach edits (the other arm, a
 stronger conflict, short ramps, a horizontal reach) on both sets of clips, for the same purpose;
 `smoothness_report.py --variants` reports them (benchmarks/RESULTS.md says which settings were
-chosen with them in view).
+chosen with them in view). `SWITCH_CASES` are arm goals that switch on and off within a run with
+no ramp (`switch_set`), as foot plants do, on the same clips (`--switches`).
 """
 
 from __future__ import annotations
@@ -82,6 +83,61 @@ def reach_set(
         {**moved, "goals": offset_goal(hand)},
         {**held, "goals": offset_goal(-elbow)},
     )
+
+
+def switch_set(
+    clip: Clip,
+    *,
+    arm: str = "l",
+    elbow_priority: int = 3,
+    hand_after: float | None = None,
+) -> dict:
+    """An edit where goals switch on and off within a run (no ramp, nothing held outside
+    them), as foot plants do, but on an arm: both feet hold their paths (P1); the hand (`arm`)
+    moves up by 15 % of the figure's size (P2) from 20 % to 80 % of the clip with smoothstep
+    ramps; the elbow, at `elbow_priority`, steps in at 45 % pushed down by 6 % of the size and
+    steps out at 55 %. With `hand_after` seconds, a second goal on the hand at the elbow's level
+    steps in that long after the elbow's (forward by 10 %) and out with it."""
+    axis, sign = axis_index(clip_units(clip).up)
+    up = np.zeros(3)
+    up[axis] = sign
+    forward = np.roll(up, 1) if sign > 0 else -np.roll(up, 1)
+    size, T = skeleton_size(clip.skeleton), clip.duration
+
+    def goal(offset: np.ndarray, timing: tuple[float, ...]) -> list[dict]:
+        at = [round(t, 6) for t in timing]
+        value = [float(v) for v in offset]
+        return [{"kind": "offset", "offset": value, "frame": "world", "timing": at}]
+
+    side = "left" if arm == "l" else "right"
+    on, off = 0.45 * T, 0.55 * T
+    constraints = [
+        {
+            "name": f"{side} hand up",
+            "effector": f"{arm}_radiocarpal",
+            "priority": 2,
+            "goals": goal(0.15 * size * up, (0.2 * T, 0.3 * T, 0.7 * T, 0.8 * T)),
+        },
+        {
+            "name": f"{side} elbow steps down",
+            "effector": f"{arm}_elbow",
+            "priority": elbow_priority,
+            "hold_when_inactive": False,
+            "goals": goal(-0.06 * size * up, (on, on, off, off)),
+        },
+    ]
+    if hand_after is not None:
+        later = min(on + hand_after, off)  # a short clip's elbow step is shorter
+        constraints.append(
+            {
+                "name": f"{side} hand steps forward",
+                "effector": f"{arm}_radiocarpal",
+                "priority": elbow_priority,
+                "hold_when_inactive": False,
+                "goals": goal(0.10 * size * forward, (later, later, off, off)),
+            }
+        )
+    return feet_held_set(("l_talocrural", "r_talocrural"), *constraints)
 
 
 @dataclass(frozen=True)
@@ -199,5 +255,24 @@ VARIANT_CASES = tuple(
         first_frame=1,
     )
     for edit, kwargs in VARIANT_EDITS.items()
+    for name in REACH_CLIPS + HELD_OUT_CLIPS
+)
+
+# Goals switching on and off within a run on an arm (`switch_set`), on every clip of REACH_CLIPS
+# and HELD_OUT_CLIPS: the easing where a constraint starts or stops acting
+# (SolverSettings.switch_seconds) measured away from the foot plants it was built on.
+SWITCH_EDITS = {
+    "elbow steps in under the hand": dict(),
+    "elbow steps in at the hand's level": dict(elbow_priority=2),
+    "elbow, then a hand goal 0.07 s later": dict(hand_after=0.07),
+}
+SWITCH_CASES = tuple(
+    SmoothnessCase(
+        f"switch {edit}: {name}",
+        SHARED_BVH / name,
+        make_set=partial(switch_set, **kwargs),
+        first_frame=1,
+    )
+    for edit, kwargs in SWITCH_EDITS.items()
     for name in REACH_CLIPS + HELD_OUT_CLIPS
 )

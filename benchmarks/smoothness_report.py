@@ -1,7 +1,7 @@
 """How smooth the solver's edits are: issue 7's rule on every case of `smoothness_cases`.
 
-    .venv/bin/python benchmarks/smoothness_report.py [NAME_PART ...] [--held-out | --variants]
-        [--json]
+    .venv/bin/python benchmarks/smoothness_report.py [NAME_PART ...]
+        [--held-out | --variants | --switches] [--json]
 
 Solves each case on its whole clip (or only the cases whose name contains one of the given
 parts) and prints the largest |u_{t+1} − u_t| (degrees) with its joint and frame, how many
@@ -10,7 +10,8 @@ joint-frames and frames exceed the bound, the largest added root-translation sec
 (`solver.ik.smoothness`). The rule holds where both "over" counts are 0. `--held-out` runs the
 held-out cases instead (`smoothness_cases.HELD_OUT_CASES`: clips nothing was tuned on),
 `--variants` the variant reach edits (`smoothness_cases.VARIANT_CASES`: other arms, conflicts,
-directions and ramps on all those clips). The last line counts the cases that hold.
+directions and ramps on all those clips), `--switches` arm goals that switch on and off within a
+run (`smoothness_cases.SWITCH_CASES`). The last line counts the cases that hold.
 
 Each case also says its shortest goal ramp (t1 - t0 or t3 - t2, steps left out): the rule
 presumes smooth goals, and a smoothstep ramp's own second difference grows as 1 / its length²
@@ -27,7 +28,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # `benchmarks` run as a script
 
-from benchmarks.smoothness_cases import ALL_CASES, HELD_OUT_CASES, VARIANT_CASES, SmoothnessCase
+from benchmarks.smoothness_cases import (
+    ALL_CASES,
+    HELD_OUT_CASES,
+    SWITCH_CASES,
+    VARIANT_CASES,
+    SmoothnessCase,
+)
 from solver.ik.edit import edit_clip
 from solver.ik.smoothness import edit_smoothness
 from solver.sets.model import BoundSet
@@ -83,8 +90,15 @@ def main() -> None:
     ap.add_argument("--json", action="store_true", help="print the figures as JSON lines")
     ap.add_argument("--held-out", action="store_true", help="the held-out cases instead")
     ap.add_argument("--variants", action="store_true", help="the variant reach edits instead")
+    ap.add_argument("--switches", action="store_true", help="the arm switch edits instead")
     args = ap.parse_args()
-    pool = HELD_OUT_CASES if args.held_out else VARIANT_CASES if args.variants else ALL_CASES
+    pool = ALL_CASES
+    if args.held_out:
+        pool = HELD_OUT_CASES
+    elif args.variants:
+        pool = VARIANT_CASES
+    elif args.switches:
+        pool = SWITCH_CASES
     cases = [c for c in pool if not args.names or any(n in c.name for n in args.names)]
     holding, beyond = 0, 0
     for case in cases:
