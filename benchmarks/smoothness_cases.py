@@ -247,16 +247,24 @@ VARIANT_EDITS = {
     "left hand level": dict(along="level", elbow=0.12, timing=(0.25, 0.35, 0.65, 0.75)),
     "right hand level": dict(arm="r", along="level", elbow=0.12, timing=(0.2, 0.45, 0.55, 0.8)),
 }
-VARIANT_CASES = tuple(
-    SmoothnessCase(
-        f"variant {edit}: {name}",
-        SHARED_BVH / name,
-        make_set=partial(reach_set, **kwargs),
-        first_frame=1,
+
+
+def edits_on_every_clip(kind: str, make_set: Callable, edits: dict) -> tuple[SmoothnessCase, ...]:
+    """`make_set` with each of `edits`' keyword sets on every clip of REACH_CLIPS and
+    HELD_OUT_CLIPS, from frame 1 on: cases named "KIND EDIT: CLIP"."""
+    return tuple(
+        SmoothnessCase(
+            f"{kind} {edit}: {name}",
+            SHARED_BVH / name,
+            make_set=partial(make_set, **kwargs),
+            first_frame=1,
+        )
+        for edit, kwargs in edits.items()
+        for name in REACH_CLIPS + HELD_OUT_CLIPS
     )
-    for edit, kwargs in VARIANT_EDITS.items()
-    for name in REACH_CLIPS + HELD_OUT_CLIPS
-)
+
+
+VARIANT_CASES = edits_on_every_clip("variant", reach_set, VARIANT_EDITS)
 
 # Goals switching on and off within a run on an arm (`switch_set`), on every clip of REACH_CLIPS
 # and HELD_OUT_CLIPS: the easing where a constraint starts or stops acting
@@ -266,13 +274,4 @@ SWITCH_EDITS = {
     "elbow steps in at the hand's level": dict(elbow_priority=2),
     "elbow, then a hand goal 0.07 s later": dict(hand_after=0.07),
 }
-SWITCH_CASES = tuple(
-    SmoothnessCase(
-        f"switch {edit}: {name}",
-        SHARED_BVH / name,
-        make_set=partial(switch_set, **kwargs),
-        first_frame=1,
-    )
-    for edit, kwargs in SWITCH_EDITS.items()
-    for name in REACH_CLIPS + HELD_OUT_CLIPS
-)
+SWITCH_CASES = edits_on_every_clip("switch", switch_set, SWITCH_EDITS)
