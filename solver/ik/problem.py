@@ -31,7 +31,7 @@ from solver.sets.goals import (
     AimTrack,
     OrientationTrack,
     activity,
-    activity_span,
+    activity_spans,
     goal_track,
     goal_tracks,
 )
@@ -110,10 +110,11 @@ class SolverSettings:
     #: Where a constraint stops or starts acting within a run (a goal ending with no ramp and
     #: nothing held after it, as a planted foot point's lift-off; a goal switching on), the
     #: seconds over which the final pass eases the pose: after a stop, the offset of the frame
-    #: before's pose from its target fades out of the target, on the constraint's recruited
-    #: unknowns; around a start, the first pass's offset at that frame fades in before it and
-    #: out after it, on those unknowns less the root's; smoothsteps, instead of a change within
-    #: a frame (0: none).
+    #: before's pose from its target fades out of the target, on the constraint's switch
+    #: unknowns (its recruited ones and those of its level's constraints that share one and
+    #: stay on: `PreparedEdit._switches`); around a start, the first pass's offset at that frame
+    #: fades in before it and out after it, on those unknowns less the root's; smoothsteps,
+    #: instead of a change within a frame (0: none).
     switch_seconds: float = 0.1
 
     def __post_init__(self) -> None:
@@ -588,12 +589,9 @@ def active_frames(bound: BoundSet, times: np.ndarray) -> np.ndarray:
     """(F,) bool: frames at `times` (F,) where some goal of some constraint is active (the
     frames a solve changes; GoalTrack.goal_active, from the timings alone)."""
     active = np.zeros(len(times), dtype=bool)
-    ascending = len(times) < 2 or bool(np.all(times[1:] >= times[:-1]))
     for c in bound.constraints:
-        for g in c.goals:
-            # the goal is inactive outside its span (of ascending times; else every frame)
-            span = activity_span(times, g.timing) if ascending else slice(None)
-            active[span] |= activity(times[span], g.timing) > 0
+        for g, span in zip(c.goals, activity_spans(times, c.goals), strict=True):
+            active[span] |= activity(times[span], g.timing) > 0  # inactive outside its span
     return active
 
 

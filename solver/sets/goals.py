@@ -75,6 +75,14 @@ def activity_span(t: np.ndarray, timing: Sequence[float]) -> slice:
     return slice(lo, max(lo, hi))
 
 
+def activity_spans(t: np.ndarray, goals: Sequence) -> tuple[slice, ...]:
+    """`activity_span` of each of `goals` (each with a `timing`) at times `t` (F,) where they
+    ascend; every frame for each where they do not (the spans need sorted times)."""
+    if len(t) > 1 and not np.all(t[1:] >= t[:-1]):
+        return tuple(slice(0, len(t)) for _ in goals)
+    return tuple(activity_span(t, g.timing) for g in goals)
+
+
 @dataclass(frozen=True, eq=False)
 class GoalTerm:
     """One weighted point fixed in a frame.
@@ -121,16 +129,12 @@ def _activities(constraint: BoundConstraint, times: np.ndarray) -> tuple[np.ndar
     """(a (G, F) activities, S (F,) their sum, constrained (F,), goal_active (F,), spans (G,)
     slices) of `constraint`'s goals at `times` (F,): constrained where S > 0 or
     hold_when_inactive, or on every frame for a constraint without goals (its implicit goal);
-    goal i's activity is 0 outside spans[i] (`activity_span`, where `times` ascend; every frame
-    where they do not)."""
+    goal i's activity is 0 outside spans[i] (`activity_spans`)."""
     F = times.shape[0]
     if not constraint.goals:
         ones = np.ones(F, dtype=bool)
         return np.zeros((0, F)), np.zeros(F), ones, ~ones, ()
-    ascending = F < 2 or bool(np.all(times[1:] >= times[:-1]))  # else every frame
-    spans = tuple(
-        activity_span(times, g.timing) if ascending else slice(0, F) for g in constraint.goals
-    )
+    spans = activity_spans(times, constraint.goals)
     a = np.zeros((len(spans), F))
     for i, (g, span) in enumerate(zip(constraint.goals, spans, strict=True)):
         a[i, span] = activity(times[span], g.timing)
