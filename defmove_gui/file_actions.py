@@ -73,9 +73,9 @@ class FileActions(QObject):
         # another clip's opening cancels them)
         self._exports: list[str] = []
         self._close_when_exported = False  # closing was asked for, after those exports
-        # what became of the exports that waited last: all written (True), not (False: a write
-        # or the solve failed, the error shown), or dropped (None)
-        self._waited_written: bool | None = None
+        # the exports that waited last were all written (not: a write or the solve failed, the
+        # error shown, or they were dropped)
+        self._waited_written = False
         self._carried_from: list[str] = []  # clips whose crash copy waits for this clip's
         self._autosave_timer = QTimer(self)
         self._autosave_timer.setSingleShot(True)
@@ -258,8 +258,8 @@ class FileActions(QObject):
 
     def save_set_to(self, path: str | os.PathLike[str]) -> bool:
         commit_typed_field()
-        if not self._may_write(str(path), [self.doc.clip_path], "Cannot save the constraint set"):
-            return False  # never over the open clip, never into the bundled resources
+        if not self._may_save_set_to(str(path)):
+            return False
         try:
             save_constraint_set(self.doc.cset, path)
         except (InputError, OSError) as exc:
@@ -279,9 +279,14 @@ class FileActions(QObject):
         if not path:
             return False
         named = path if path.lower().endswith(".json") else path + SET_SUFFIX
-        if not self._may_write(named, [self.doc.clip_path], "Cannot save the constraint set"):
+        if not self._may_save_set_to(named):
             return False  # refused before "replace?": the answer could not count
         return self.may_replace(named) and self.save_set_to(named)
+
+    def _may_save_set_to(self, path: str) -> bool:
+        """The set may be saved to `path`: never over the open clip, never into the bundled
+        resources (else a message, False)."""
+        return self._may_write(path, [self.doc.clip_path], "Cannot save the constraint set")
 
     def save_start(self, suffix: str) -> str:
         """Where a Save (`suffix` ".defmove.json") or Export ("_edited.bvh") dialog starts: the
@@ -358,9 +363,10 @@ class FileActions(QObject):
     def solver_idle(self) -> None:
         """The solver has caught up: write the exports waiting for it."""
         paths, self._exports = self._exports, []
-        if paths:
-            self._waited_written = self._export(paths)
-        if self._close_when_exported:
+        if not paths:
+            return
+        self._waited_written = self._export(paths)
+        if self._close_when_exported:  # set only while exports wait
             self._close_when_exported = False
             if self._waited_written:  # else the window stays, with the error to read
                 QTimer.singleShot(0, self.w.close)
@@ -385,7 +391,7 @@ class FileActions(QObject):
         paths, self._exports = self._exports, []
         if not paths:
             return ""
-        self._waited_written = None
+        self._waited_written = False
         return f"Export to {_names(paths)} cancelled: it was asked on the previous clip"
 
     def _export(self, paths: list[str]) -> bool:
@@ -398,13 +404,13 @@ class FileActions(QObject):
     def exports_let_close(self) -> bool:
         """True to close now. Exports still waiting for the solver are asked about: written,
         then the window closes by itself (False now) unless the animator edits meanwhile;
-        dropped; or the close cancelled."""
+        dropped (True: the caller cancels them once the close goes through, so that a close
+        cancelled at the next question keeps them); or the close cancelled."""
         if not self._exports:
             return True
         commit_typed_field()  # typed before closing: in the export, not an edit made after it
         answer = self.ask_waiting_exports(list(self._exports))
         if answer == Button.Discard:
-            self.cancel_exports()
             return True
         if answer != Button.Save:
             return False

@@ -286,6 +286,7 @@ class MainWindow(QMainWindow):
         if not self.files.exports_let_close() or not self.files.maybe_save("closing"):
             event.ignore()
             return
+        self.files.cancel_exports()  # closing without them: none is written after
         self.timeline.transport.stop()
         self.settings.save_window(QByteArray(self.saveGeometry()), QByteArray(self.saveState()))
         self.settings.sync()

@@ -741,16 +741,18 @@ def test_a_typed_value_not_yet_entered_stays_when_the_clip_is_shown_in_other_uni
 
 
 # ------------------------------------------------------------------ closing while an export waits
-def _close_while_exporting(w, qtbot, tmp_path, solver_spy, answer, then=None):
+def _close_while_exporting(
+    w, qtbot, tmp_path, solver_spy, answer, then=None, unsaved=Button.Discard
+):
     """Hold the solver, ask an export, then close the window answering `answer(gate)` to the
-    waiting-export question (and Discard to the unsaved edit's, asked next); returns (close
+    waiting-export question (and `unsaved` to the unsaved edit's, asked next); returns (close
     accepted, the export's file, the questions asked)."""
     gate = _held_solving(w, qtbot, solver_spy, then=then)
     out = tmp_path / "export.bvh"
     w.files.export_clip(out)
     asked = []
     w.files.ask_waiting_exports = lambda paths: asked.append(paths) or answer(gate)
-    w.files.ask_unsaved = answers(asked, Button.Discard)
+    w.files.ask_unsaved = answers(asked, unsaved)
     closed = w.close()
     gate.set()
     return closed, out, asked
@@ -900,6 +902,20 @@ def test_close_without_exporting_closes_and_writes_nothing(
     assert settings.geometry() is not None  # the close went through: the layout was kept
     w.solver.idle.emit()  # the solver says it caught up: a waiting export would be written now
     assert not out.exists()
+
+
+def test_close_without_exporting_then_cancel_keeps_the_export(window, qtbot, tmp_path, solver_spy):
+    # "Close without exporting", then Cancel at the unsaved edit's question: the window stays,
+    # and so does the export asked for (it was dropped at the first answer).
+    w = window
+    closed, out, asked = _close_while_exporting(
+        w, qtbot, tmp_path, solver_spy, lambda _gate: Button.Discard, unsaved=Button.Cancel
+    )
+    assert asked == [[str(out)], "closing"]
+    assert not closed and w.isVisible()
+    wait_solved(qtbot, w)
+    qtbot.waitUntil(out.exists, timeout=10_000)
+    np.testing.assert_allclose(read_bvh(out).channels, w.doc.edited_channels, atol=1e-4)
 
 
 def test_export_then_close_stays_open_when_solving_fails(window, qtbot, tmp_path, solver_spy):
