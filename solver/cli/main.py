@@ -133,8 +133,8 @@ def install_signal_handlers() -> bool:
         for signum in _SIGNALS:
             current = _signal.getsignal(signum)
             if current == _signal.SIG_DFL or current is _signal.default_int_handler:
-                previous[signum] = current
                 _signal.signal(signum, _on_signal)
+                previous[signum] = current  # only once replaced: else nothing to restore
     except ValueError:  # not the main thread
         for signum, handler in previous.items():
             _signal.signal(signum, handler)

@@ -551,3 +551,20 @@ def test_a_signal_delivered_later_arrives():
     finally:
         signal.signal(signal.SIGUSR1, previous)
     assert got == [signal.SIGUSR1]
+
+
+def test_installing_the_handlers_off_the_main_thread_does_nothing():
+    # Only the main thread may install signal handlers: elsewhere install_signal_handlers says
+    # False and leaves the handlers as they were (it raised ValueError, restoring a handler it
+    # had never replaced).
+    import threading
+
+    from solver.cli import main
+
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    result = []
+    worker = threading.Thread(target=lambda: result.append(main.install_signal_handlers()))
+    worker.start()
+    worker.join()
+    assert result == [False]
+    assert {s: signal.getsignal(s) for s in before} == before
