@@ -297,9 +297,11 @@ class PreparedEdit:
         ending with no ramp and nothing held after it, as a planted foot point's lift-off); its
         mask the switch unknowns of every constraint released at t. An engage at t: some
         constraint acts on t and not on t - 1 (a goal switching on, its target blended from the
-        effector's original position); its mask the same less the root's unknowns, which the
-        constraints that stay on share (with them, where one heel lands as the other lifts, the
-        two offsets added up on the hips: 7.7° against 5.9°).
+        effector's original position); its mask the same, less the root's unknowns where a
+        constraint also lets go at t: where one heel lands as the other lifts, the engage's and
+        the release's offsets added up on the hips (the PyMO walk's at frame 814: 7.9° against
+        5.7°). Elsewhere the root eases in too (PyMO 60 → 49 joint-frames beyond the rule, the
+        pirouette 4 → 0, the hop 4 → 3, the arm switches 402 → 376).
 
         A constraint's switch unknowns: its recruited unknowns and those of every constraint
         of its level that shares a non-root one with it and acts on both frames of the switch.
@@ -351,7 +353,8 @@ class PreparedEdit:
             for i, k in zip(*np.nonzero(before & ~after), strict=True):
                 add(releases, s + int(i) + 1, mask_of(k, stay[i]))
             for i, k in zip(*np.nonzero(~before & after), strict=True):
-                add(engages, s + int(i) + 1, mask_of(k, stay[i]) & not_root)
+                t = s + int(i) + 1
+                add(engages, t, mask_of(k, stay[i]) & (not_root if t in releases else True))
         return releases, engages
 
     def _eased(

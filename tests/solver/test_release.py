@@ -43,11 +43,16 @@ def test_the_releases_are_where_a_constraint_stops_acting(pymo_plant):
             assert mask.any() and mask.shape == (pb.n,)
     # The right heel's goal that ends at frame 228 with no ramp (t2 = t3): free from 229 on.
     assert 229 in releases
-    # An engage's mask leaves out the root (its rotation and position unknowns), which the
-    # points that stay planted share.
+    # A plant recruits up to the root: its switches ease the root too (its rotation and
+    # position unknowns), except an engage on the frame of a release (one heel landing as the
+    # other lifts: the two offsets would add up on the hips).
     root = np.isin(clip.skeleton.channel_joint[pb.plan.columns], clip.skeleton.roots)
-    assert all(not (mask & root).any() for mask in engages.values())
-    assert any((mask & root).any() for mask in releases.values())
+    assert root.any()
+    assert all(mask[root].all() for mask in releases.values())
+    both = set(releases) & set(engages)
+    assert 229 in both and 815 in both
+    for t, mask in engages.items():
+        assert not mask[root].any() if t in both else mask[root].all()
 
 
 def test_a_heel_letting_go_no_longer_pops_the_hips(pymo_plant):

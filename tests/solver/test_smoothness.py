@@ -315,12 +315,12 @@ KNOWN_FAILURES = {
     # hips (its target blends from the effector's original position, constraint-set-v1.md).
     # The final pass eases the pose where a constraint stops or starts acting, on the whole
     # foot's unknowns (SolverSettings.switch_seconds; 228 / 28 / 101 joint-frames before), and
-    # starts a run from the original pose (the low-pass's odd extension: 73 / 8 / 21 before).
-    "plant feet pymo_av_8walk_xyz.bvh": "60 joint-frames beyond the bound and the original's "
+    # starts a run from the original pose (the low-pass's odd extension: 73 / 8 / 21 before);
+    # an engage eases the root too (60 / 4 / 4 before; the pirouette holds since).
+    "plant feet pymo_av_8walk_xyz.bvh": "49 joint-frames beyond the bound and the original's "
     "jerk, worst 5.7° on Hips at frame 814 (bound 1.5° at 120 fps), where the right heel lifts "
-    "off as the left one lands; 9 frames of root translation",
-    "plant feet cmu_05_11_dance_pirouette.bvh": "4 joint-frames, worst 3.0° on hip at frame 371",
-    "plant feet cmu_131_03_hop_meters.bvh": "4 joint-frames, worst 3.3° on RightKnee at frame 792",
+    "off as the left one lands; 5 frames of root translation",
+    "plant feet cmu_131_03_hop_meters.bvh": "3 joint-frames, worst 3.3° on LeftKnee at frame 355",
 }
 
 
