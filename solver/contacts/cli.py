@@ -86,34 +86,18 @@ def planted_set(
     """`cset` with `clip`'s plant set above it (priority 1; the set's own priorities moved
     down by one), the plant set written in `cset`'s units; and the detection, with `options`'
     thresholds (True or None: the defaults)."""
+    from solver.contacts.detect import detect_contacts
     from solver.contacts.plant import plant_for_set, plant_set, with_plant
     from solver.sets.binding import set_to_clip_factor
 
     if not isinstance(options, PlantOptions):
         options = PlantOptions()
-    detection = detected(clip, options, clip_units, up)
+    detection = detect_contacts(
+        clip, **options.detect_arguments(), clip_units_override=clip_units, up=up
+    )
     factor = set_to_clip_factor(cset, clip, clip_units, up)
     plant = plant_for_set(cset, plant_set(detection), factor)
     return with_plant(cset, plant), detection
-
-
-def detected(
-    clip: Clip, options: PlantOptions, clip_units: str | None = None, up: str | None = None
-) -> Detection:
-    """`detect_contacts` with `options`' thresholds; a `--feet` name like none of the clip's
-    is refused with the clip's joints listed, as binding refuses a set's unknown joint."""
-    from solver.contacts.detect import NoFootError, detect_contacts
-    from solver.names.hanim import joints_listed
-
-    try:
-        return detect_contacts(
-            clip, **options.detect_arguments(), clip_units_override=clip_units, up=up
-        )
-    except NoFootError as exc:
-        if exc.unknown is None:
-            raise
-        listed = joints_listed(clip.skeleton.names, clip.source)
-        raise NoFootError(f"{exc.message}; {listed}", exc.path) from None
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -170,6 +154,7 @@ def run_contacts(args: argparse.Namespace) -> int:
     """`defmove contacts`: detect, write the set (-o) and/or print the contacts (--json)."""
     from solver.cli.main import EXIT_OK, print_json
     from solver.cli.pipeline import _write, check_output_paths, units_override
+    from solver.contacts.detect import detect_contacts
     from solver.contacts.plant import plant_set
     from solver.files.bvh import read_bvh
     from solver.sets.io import dump_constraint_set
@@ -182,7 +167,12 @@ def run_contacts(args: argparse.Namespace) -> int:
     options = PlantOptions(
         tuple(feet) if feet else None, args.height, args.speed, args.min_contact, args.min_gap
     )
-    detection = detected(clip, options, units_override(args.clip_units), units_override(args.up))
+    detection = detect_contacts(
+        clip,
+        **options.detect_arguments(),
+        clip_units_override=units_override(args.clip_units),
+        up=units_override(args.up),
+    )
     if args.output is not None:
         _write(args.output, dump_constraint_set(plant_set(detection)))
     if args.json:

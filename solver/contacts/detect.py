@@ -28,7 +28,7 @@ from solver.clip import Clip
 from solver.errors import InputError
 from solver.files.units import axis_index, clip_units
 from solver.kinematics import forward_kinematics, point_in_joint
-from solver.names.hanim import UnknownJointNameError, hanim_names, resolve_joint
+from solver.names.hanim import UnknownJointNameError, hanim_names, joints_listed, resolve_joint
 from solver.skeleton import Skeleton
 
 # Defaults, relative to the figure's size (its height along up, `ClipUnits.height`).
@@ -46,11 +46,7 @@ LOOKED_FOR = (
 
 
 class NoFootError(InputError):
-    """No foot point could be found in the clip (by H-Anim names, or the names given).
-    `unknown`: a name given that the clip lacks and that no joint's name is like (the message
-    has no closest names; the command line lists the clip's joints instead), else None."""
-
-    unknown: str | None = None
+    """No foot point could be found in the clip (by H-Anim names, or the names given)."""
 
 
 @dataclass(frozen=True)
@@ -150,16 +146,19 @@ def foot_points(
     skel: Skeleton, feet: Sequence[str] | None = None, source: str | None = None
 ) -> tuple[FootPoint, ...]:
     """The foot points of `skel`: by H-Anim names, or the joints named in `feet` (own or H-Anim
-    names). Raises `NoFootError` (naming `source` and what was looked for) when there is none."""
+    names). Raises `NoFootError` (naming `source` and what was looked for) when there is none;
+    for a name in `feet` like none of the clip's, listing the clip's joints, as binding does
+    for a set's unknown joint."""
     if feet:
         points = []
         for name in feet:
             try:
                 j = resolve_joint(skel.names, name)
             except UnknownJointNameError as exc:
-                refused = NoFootError(f"--feet: {exc}", source)
-                refused.unknown = None if exc.suggestions else name
-                raise refused from None
+                message = f"--feet: {exc}"
+                if not exc.suggestions:  # nothing alike: say what the names are
+                    message += f"; {joints_listed(skel.names, source)}"
+                raise NoFootError(message, source) from None
             points.append(FootPoint(name, j, skel.names[j]))
         if len({p.name for p in points}) != len(points):
             raise NoFootError(f"--feet names a joint twice: {', '.join(feet)}", source)

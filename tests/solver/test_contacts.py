@@ -153,6 +153,19 @@ def test_unknown_feet_name_refused_with_suggestions():
         foot_points(clip.skeleton, ["Foot_Lx"], clip.source)
 
 
+def test_a_feet_name_like_none_is_refused_with_the_clips_joints_listed():
+    # foot_points words it itself (as binding does an unknown joint of a set), so every caller
+    # (the command line, the editor's Plant feet dialog) gets the clip's joints.
+    clip = read_bvh(SHARED_BVH / "sinusoidal_4joints_60fps.bvh")
+    with pytest.raises(NoFootError) as err:
+        foot_points(clip.skeleton, ["heel"], clip.source)
+    assert err.value.message == (
+        "--feet: unknown joint 'heel'; the clip's 4 joints: 'base', 'child1', 'child2', "
+        f"'child3' (`defmove info {clip.source}` lists them with their H-Anim names)"
+    )
+    assert err.value.path == clip.source
+
+
 # ------------------------------------------------------------------------------ detection
 def test_clean_runs_closes_short_gaps_then_drops_short_runs():
     dt = 0.01
