@@ -146,23 +146,17 @@ def cluster_job(
     are decoded as `load_constraint_set` decodes them and parsed once per worker process
     (`worker_set`: the worker's DefMove is imported, not sent); `plant` is `PlantOptions`'
     fields (None: no --plant-feet)."""
-    from solver.cli.commands import job_failure, job_warnings
-    from solver.cli.pipeline import EditOptions, edit_clip_bytes, worker_set
-    from solver.clip import held_warnings
+    from solver.cli.commands import run_job
+    from solver.cli.pipeline import edit_clip_bytes
     from solver.contacts.cli import PlantOptions
 
-    with held_warnings() as held:
-        try:
-            cset = worker_set(set_data.decode("utf-8-sig"), set_path)
-            plant_feet = False if plant is None else PlantOptions(**plant)
-            options = EditOptions(
-                output, report, units, set_path=set_path, up=up, plant_feet=plant_feet
-            )
-            edited = edit_clip_bytes(data, clip, cset, options)
-            done = "ok", (edited.output, edited.report)
-        except Exception as exc:
-            done = job_failure(clip, exc)
-    return (*done, job_warnings(held))
+    def edit(cset, options):
+        edited = edit_clip_bytes(data, clip, cset, options)
+        return edited.output, edited.report
+
+    set_text = set_data.decode("utf-8-sig")
+    plant_feet = False if plant is None else PlantOptions(**plant)
+    return run_job(edit, clip, set_text, set_path, output, report, units, up, plant_feet)
 
 
 # ------------------------------------------------------------------------------- the client

@@ -18,10 +18,12 @@ from solver.cli.main import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, print_json
 from solver.errors import InputError
 
 if TYPE_CHECKING:
-    from collections.abc import Iterable
+    from collections.abc import Callable, Iterable
 
+    from solver.cli.pipeline import EditOptions
     from solver.clip import HeldWarning
     from solver.contacts.cli import PlantOptions
+    from solver.sets.model import ConstraintSet
 
 
 # ------------------------------------------------------------------------------------- info
@@ -157,7 +159,31 @@ def _batch_job(
     message, warnings), `warnings` the clip's (`job_warnings`), for the batch to print.
     `set_text` is the set as the batch read it once (`set_path` names it in messages), parsed
     once per worker (`worker_set`)."""
-    from solver.cli.pipeline import EditOptions, apply_set, worker_set
+    from solver.cli.pipeline import apply_set
+
+    def edit(cset: ConstraintSet, options: EditOptions):
+        return apply_set(clip, cset, options)
+
+    return run_job(edit, clip, set_text, set_path, output, report, units, up, plant_feet)
+
+
+def run_job(
+    edit: Callable[[ConstraintSet, EditOptions], object],
+    clip: str,
+    set_text: str,
+    set_path: str,
+    output: str,
+    report: str | None,
+    units: str,
+    up: str,
+    plant_feet: bool | PlantOptions,
+) -> tuple:
+    """One clip of a batch, local (`_batch_job`) or on a Dask worker (`cluster_job`), which
+    differ in `edit`: the set parsed once per worker process (`worker_set`), `edit(cset,
+    EditOptions(output, report, ...))` called, and ("ok", what it returned, warnings) or
+    ("bad"/"internal", message, warnings) returned (`job_failure`), `warnings` the clip's held
+    meanwhile (`job_warnings`)."""
+    from solver.cli.pipeline import EditOptions, worker_set
     from solver.clip import held_warnings
 
     with held_warnings() as held:
@@ -166,7 +192,7 @@ def _batch_job(
             options = EditOptions(
                 output, report, units, set_path=set_path, up=up, plant_feet=plant_feet
             )
-            done = "ok", apply_set(clip, cset, options)
+            done = "ok", edit(cset, options)
         except Exception as exc:
             done = job_failure(clip, exc)
     return (*done, job_warnings(held))
