@@ -210,26 +210,30 @@ def test_a_refusal_comes_alone_after_the_warnings_on_the_way(tmp_path: Path, com
     assert "too few" not in out.stderr, out.stderr
 
 
+# On CHAIN3, a set in cm with a centre of mass, a target 500 m away and a goal in its effector's
+# own frame: every warning about a set on a clip.
+WARNS_ON_CHAIN3 = {
+    "format": "defmove.constraints",
+    "version": 2,
+    "units": "cm",
+    "constraints": [
+        {"name": "balance", "effector": "centre_of_mass", "priority": 1,
+         "constrain": {"plane": [0, 1, 0]}},
+        {"name": "far", "effector": "Shin", "priority": 2, "goals": [
+            {"kind": "position", "target": [0, 50000, 0], "timing": [0, 0, 0.1, 0.1]}]},
+        {"name": "own", "effector": "Thigh", "priority": 3, "offset": [0, -10, 0], "goals": [
+            {"kind": "position", "target": [5, 0, 0], "frame": "Thigh",
+             "timing": [0, 0, 0.1, 0.1]}]},
+    ],
+}  # fmt: skip
+
+
 def test_a_set_that_binds_gets_every_warning_in_order(tmp_path: Path):
     # On a 3-joint chain, a set in cm with a centre of mass, a target 500 m away and a goal in
     # its effector's own frame: the units guessed, the bone-length masses, the far target and
     # the own frame, in that order, by each command, once the set has bound.
-    doc = {
-        "format": "defmove.constraints",
-        "version": 2,
-        "units": "cm",
-        "constraints": [
-            {"name": "balance", "effector": "centre_of_mass", "priority": 1,
-             "constrain": {"plane": [0, 1, 0]}},
-            {"name": "far", "effector": "Shin", "priority": 2, "goals": [
-                {"kind": "position", "target": [0, 50000, 0], "timing": [0, 0, 0.1, 0.1]}]},
-            {"name": "own", "effector": "Thigh", "priority": 3, "offset": [0, -10, 0], "goals": [
-                {"kind": "position", "target": [5, 0, 0], "frame": "Thigh",
-                 "timing": [0, 0, 0.1, 0.1]}]},
-        ],
-    }  # fmt: skip
     path = tmp_path / "warns.json"
-    path.write_text(json.dumps(doc), encoding="utf-8")
+    path.write_text(json.dumps(WARNS_ON_CHAIN3), encoding="utf-8")
     expected = [
         f"defmove: {CHAIN3}: 3 joints: too few to judge units, assumed metres",
         f"defmove: {CHAIN3}: the skeleton has no H-Anim joint for skullbase, l_shoulder, "
@@ -255,6 +259,31 @@ def test_a_set_that_binds_gets_every_warning_in_order(tmp_path: Path):
         if command == "batch":  # the own frame is the set's, said once per batch
             expected[-1] = expected[-1].replace(f"defmove: {CHAIN3}: ", "defmove: ")
         assert said == expected, (command, out.stderr)
+
+
+def test_validate_without_a_clip_gives_none_of_the_warnings_about_a_set_on_a_clip(
+    tmp_path: Path,
+):
+    # docs/cli.md: without --clip the set is checked alone. The set that warns four times on
+    # CHAIN3, with a misspelt field: only the misspelling (a warning about the file) is said.
+    doc = json.loads(json.dumps(WARNS_ON_CHAIN3))
+    doc["constraints"][1]["goals"][0]["timimg"] = [0, 0, 1, 1]
+    path = tmp_path / "warns.json"
+    path.write_text(json.dumps(doc), encoding="utf-8")
+    typo = (
+        f"defmove: {path}: constraints[1].goals[0].timimg: unknown field, ignored "
+        "(did you mean 'timing'?)"
+    )
+    alone = defmove("validate", path)
+    assert alone.returncode == 0, alone.stderr
+    assert alone.stdout == f"{path}: valid: 3 constraints on 3 priority levels\n"
+    assert alone.stderr.splitlines() == [typo], alone.stderr
+    on_clip = defmove("validate", path, "--clip", CHAIN3)  # the same set does warn on a clip
+    assert on_clip.returncode == 0, on_clip.stderr
+    said = on_clip.stderr.splitlines()
+    assert said[0] == typo and len(said) == 5, on_clip.stderr
+    for needle in ("too few to judge units", "bone length", "figure's size", "own frame"):
+        assert sum(needle in line for line in said) == 1, (needle, on_clip.stderr)
 
 
 def test_a_goal_in_its_effectors_own_frame_is_warned_of(tmp_path: Path):
