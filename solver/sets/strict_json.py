@@ -149,9 +149,8 @@ def loads(text: str, path: str | None = None) -> Any:
             parse_int=_parse_int,
         )
     except json.JSONDecodeError as exc:
-        line, column = line_and_column(exc.doc, exc.pos)
         raise ConstraintSetError(
-            f"invalid JSON at line {line}, column {column}: {_plain(exc)}", path
+            f"invalid JSON at line {exc.lineno}, column {exc.colno}: {_plain(exc)}", path
         ) from None
     except RecursionError:
         raise ConstraintSetError(_too_deep_at(text), path) from None
