@@ -47,17 +47,24 @@ Version 2 (constraint-set-v2.md; `BoundConstraint.task`):
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
 from solver import limits
 from solver.clip import Clip, warn_once, warnings_if_done
 from solver.errors import ConstraintSetError
-from solver.files.units import UNIT_METRES, figure_reach, motion_points, skeleton_size
+from solver.files.units import (
+    UNIT_METRES,
+    ClipUnits,
+    figure_reach,
+    motion_points,
+    skeleton_size,
+)
 from solver.files.units import clip_units as detect_clip_units
 from solver.names.hanim import (
     canonical_hanim,
@@ -153,10 +160,17 @@ def set_to_clip_factor(
     `clip_units` overrides the detected clip unit, `clip_up` the up axis its height is measured
     along ("auto" or None: detect).
     """
+    return _set_to_clip(
+        cset, lambda: detect_clip_units(clip, override_units=clip_units, override_up=clip_up)
+    )
+
+
+def _set_to_clip(cset: ConstraintSet, units: Callable[[], ClipUnits]) -> float:
+    """`set_to_clip_factor` with `units()` the clip's units, called only for a set not in
+    "clip" units."""
     if cset.units == "clip":
         return 1.0
-    clip_unit = detect_clip_units(clip, override_units=clip_units, override_up=clip_up).name
-    return UNIT_METRES[cset.units] / UNIT_METRES[clip_unit]
+    return UNIT_METRES[cset.units] / UNIT_METRES[units().name]
 
 
 def constraint_rows(constrain: str, direction: Sequence[float] | None) -> np.ndarray:
@@ -481,7 +495,12 @@ def _bind(
     where = str(path) if path is not None else cset.source
     check_constraint_set(cset, where)
     skel = clip.skeleton
-    factor = set_to_clip_factor(cset, clip, clip_units, clip_up)
+    # The clip's units and up axis, detected once and only when needed: for the factor of a set
+    # not in "clip" units, for the words of a far target's warning.
+    units = functools.cache(
+        lambda: detect_clip_units(clip, override_units=clip_units, override_up=clip_up)
+    )
+    factor = _set_to_clip(cset, units)
     if not (math.isfinite(factor) and factor > 0):
         raise ConstraintSetError(f"unusable unit factor {factor!r}", where, "units")
     resolve = _Resolver(skel, clip.source)
@@ -506,13 +525,14 @@ def _bind(
     if far:
         i, k, sizes = far[0]
         more = f" (and {len(far) - 1} more)" if len(far) > 1 else ""
-        units = detect_clip_units(clip, override_units=clip_units, override_up=clip_up)
+        detected = units()
         _warn_once(
             clip,
             f"{where + ': ' if where else ''}{json_path(['constraints', i, 'goals', k, 'target'])} "
             f"lies {sizes:.1f} times the figure's size beyond every point the figure reaches in "
             f"the clip{more}: was the set made for other units or another up axis? (the set: "
-            f'"units": "{cset.units}", no up axis recorded; the clip: {units.name}, {units.up} up)',
+            f'"units": "{cset.units}", no up axis recorded; the clip: {detected.name}, '
+            f"{detected.up} up)",
         )
     for i, k in unmeetable_own_frame_goals(constraints, skeleton_size(skel)):
         c = cset.constraints[i]

@@ -291,6 +291,32 @@ def test_another_up_axis_in_the_same_units_is_not_told_apart(monkeypatch):
     assert binding.far_world_targets(bind_constraint_set(cset, zup).constraints, zup) == []
 
 
+def test_binding_detects_the_clips_units_once_and_only_when_needed(monkeypatch, caplog):
+    # A set in cm with a target 500 m up on a 3-joint chain (assumed metres): the factor and the
+    # far target's warning both need the clip's units, detected once (the warning detected them
+    # again); a set in "clip" units with no far target needs them not at all.
+    calls: list[str | None] = []
+    real = binding.detect_clip_units
+
+    def counted(clip, **overrides):
+        calls.append(clip.source)
+        return real(clip, **overrides)
+
+    monkeypatch.setattr(binding, "detect_clip_units", counted)
+    clip = read_bvh(TEST_DATA / "chain3.bvh")
+    shin = {"name": "c", "effector": "Shin", "priority": 1}
+    goal = {"kind": "position", "target": [0, 50000, 0], "timing": [0, 0, 0.1, 0.1]}
+    far = _set(units="cm", constraints=[{**shin, "goals": [goal]}])
+    warnings = _far_warnings(caplog, far, clip)
+    assert calls == [clip.source]
+    assert len(warnings) == 1 and warnings[0].endswith(
+        '(the set: "units": "cm", no up axis recorded; the clip: m, y up)'
+    ), warnings
+    calls.clear()
+    bind_constraint_set(_set(constraints=[shin]), clip)
+    assert calls == []
+
+
 def test_a_refused_set_logs_no_warning_and_the_set_that_binds_every_one(caplog):
     # The units guessed on a 2-joint chain (a set in cm asks for them) are warned of only once
     # the whole set has bound: not before its refusal (the editor's first try), then once, when
