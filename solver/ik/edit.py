@@ -357,6 +357,14 @@ class PreparedEdit:
                 add(engages, t, mask_of(k, stay[i]) & (not_root if t in releases else True))
         return releases, engages
 
+    def _switch_passes(self, s: int, e: int) -> int:
+        """The passes between the first and the final one on the run [s, e): the settings'
+        `switch_passes` where a constraint stops or starts acting inside it, else 0."""
+        releases, engages = self._switches
+        if any(s < t < e for t in (*releases, *engages)):
+            return self.problem.settings.switch_passes
+        return 0
+
     def _eased(
         self,
         s: int,
@@ -554,10 +562,15 @@ class PreparedEdit:
                     done1[0] = a - s + fr.size
                     ready.notify_all()
 
-        def final_pass(s, e, first, first_w, done1: list, ready: threading.Condition):
+        def final_pass(
+            s, e, first, first_w, done1: list, ready: threading.Condition, out: tuple = ()
+        ):
             """The run's final pass, in pieces of at most `chunk` frames, each as soon as the
-            first pass has solved the frames its smoothed target reads, and as long as that
-            allows (the two passes of a run run side by side)."""
+            pass before (`first`, its progress `done1` announced on `ready`) has solved the
+            frames its smoothed target reads, and as long as that allows (the passes of a run
+            run side by side). With `out` (a buffer (e - s, n), its progress (1,) list and its
+            Condition) a pass between the first and the final one (`switch_passes`), writing
+            there; the first pass's pull weights `first_w` serve every pass."""
             carry, lm, hold = np.zeros(pb.n), np.zeros(pb.n_levels), np.zeros(pb.n)
             seen = np.zeros(1)
             smoothed = two_passes(s, e)  # its target: the first pass's low-passed edit
@@ -623,17 +636,28 @@ class PreparedEdit:
                         pull = (self._smoothed_target(s, e, a, b, first, "nearest"), weight)
                 span = self._span(fr, carry, lm, hold, target, follow=follow, seen=seen, pull=pull)
                 last = (span[0][-1], target[-1])
-                results.put((fr, *span))
+                if out:
+                    out[0][a - s : b - s] = span[0]
+                    with out[2]:
+                        out[1][0] = b - s
+                        out[2].notify_all()
+                else:
+                    results.put((fr, *span))
                 a = b
 
         tasks = []
-        for s, e in spans:  # a run's first pass is queued before its final pass
+        for s, e in spans:  # a run's passes are queued in order: each reads only earlier ones
             # The pull's weights, where a pop can be seen (a run of 3 frames or more)
             first_w = np.empty((e - s, pb.n_levels)) if pulled and e - s >= 3 else None
-            shared = (np.empty((e - s, pb.n)), first_w, [0], threading.Condition())
+
+            before = _pass_buffer(e - s, pb.n)
             if two_passes(s, e):
-                tasks.append((first_pass, s, e, *shared))
-            tasks.append((final_pass, s, e, *shared))
+                tasks.append((first_pass, s, e, before[0], first_w, *before[1:]))
+                for _ in range(self._switch_passes(s, e)):
+                    mid = _pass_buffer(e - s, pb.n)
+                    tasks.append((final_pass, s, e, before[0], first_w, *before[1:], mid))
+                    before = mid
+            tasks.append((final_pass, s, e, before[0], first_w, *before[1:]))
         done = 0
 
         def take(item) -> None:
@@ -712,6 +736,12 @@ class PreparedEdit:
         channels = pb.channels(fr, theta)
         err = np.where(directionless_aims(pb, fr, channels), np.nan, err / pb.error_unit)
         return channels[0], err[0]
+
+
+def _pass_buffer(k: int, n: int) -> tuple[np.ndarray, list, threading.Condition]:
+    """A pass's solution (k, n) of a run of k frames, its progress (the frames done, in a list
+    of one) and the Condition that announces it."""
+    return np.empty((k, n)), [0], threading.Condition()
 
 
 def edit_clip(

@@ -113,9 +113,16 @@ class SolverSettings:
     #: before's pose from its target fades out of the target, on the constraint's switch
     #: unknowns (its recruited ones and those of its level's constraints that share one and
     #: stay on: `PreparedEdit._switches`); around a start, the first pass's offset at that frame
-    #: fades in before it and out after it, on those unknowns less the root's; smoothsteps,
-    #: instead of a change within a frame (0: none).
+    #: fades in before it and out after it, on those unknowns (less the root's where a
+    #: constraint also stops at that frame); smoothsteps, instead of a change within a frame
+    #: (0: none).
     switch_seconds: float = 0.1
+    #: The passes added between the first and the final one on a run where a constraint stops
+    #: or starts acting (`PreparedEdit._switches`): each solves the run as the final pass does,
+    #: preserving the low-passed edit of the pass before it, and the final pass preserves the
+    #: last one's. A switch's correction, which the final pass makes within a frame or two,
+    #: is thereby low-passed too (0: none).
+    switch_passes: int = 2
 
     def __post_init__(self) -> None:
         # Outside (0, 1] the blend never takes a new offset in, or makes the period-2 mode grow.
@@ -124,6 +131,11 @@ class SolverSettings:
         # Below 0 the easing would run over a single frame: worse than none.
         if not self.switch_seconds >= 0.0 or not np.isfinite(self.switch_seconds):
             raise ValueError(f"switch_seconds must be 0 or more, got {self.switch_seconds}")
+        if isinstance(self.switch_passes, bool) or not (
+            isinstance(self.switch_passes, int) and self.switch_passes >= 0
+        ):
+            got = self.switch_passes
+            raise ValueError(f"switch_passes must be a whole number 0 or more, got {got!r}")
 
 
 def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarray:

@@ -46,10 +46,11 @@ CLIPS = {
 WALKS = [k for k, v in CLIPS.items() if v[3] == "walk"]
 # Two of the 120 fps excerpts fail the smoothness rule (bound 1.5 degrees there, 16.7 at 30
 # fps): where one heel lands as the other lifts (PyMO), or a goal switches on (the hop), the
-# pose still turns by 2-6 degrees in a frame, though the final pass eases it across each switch
-# (docs/solver.md). Said here rather than hidden by a looser rule; docs/contacts.md ("Known
-# failure") has what was tried against it and measured. The pirouette's excerpt holds since the
-# switch masks took in the whole foot and the run edges their odd extension.
+# pose still turns by 2-3.5 degrees in a frame, though the final pass eases it across each
+# switch and two more passes low-pass what is left (docs/solver.md). Said here rather than
+# hidden by a looser rule; docs/contacts.md ("Known failure") has what was tried against it and
+# measured. The pirouette's excerpt holds since the switch masks took in the whole foot and the
+# run edges their odd extension.
 SMOOTHNESS_FAILS = {"pymo_walk", "cmu_hop"}
 
 

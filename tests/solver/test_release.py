@@ -3,7 +3,9 @@ docs/solver.md): the final pass eases the pose the constraint held into its targ
 stops, and towards the pose it will hold before it starts, instead of changing it within a
 frame. The foot plant's releases (a heel lifting off with no ramp while its toe stays planted:
 foot-contacts.md's steps) popped the hips and the leg by 10-12° in one frame at 120 fps, and
-its goals switching on (their targets blended from the effector's original position) by 4-8°."""
+its goals switching on (their targets blended from the effector's original position) by 4-8°.
+On such a run the passes between the first and the final one (`SolverSettings.switch_passes`)
+low-pass what is left: the correction the constraints make within a frame or two."""
 
 from __future__ import annotations
 
@@ -21,7 +23,9 @@ from solver.sets.io import constraint_set_from_dict
 from tests.conftest import set_document
 from tests.solver.reach_cases import edits_with_and_without, named_case
 
-DROPPED = SolverSettings(switch_seconds=0.0)
+# Neither the easing nor the passes between: a switch as the solver first made it.
+DROPPED = SolverSettings(switch_seconds=0.0, switch_passes=0)
+ONE_SMOOTHING = SolverSettings(switch_passes=0)  # eased, the final pass alone
 
 
 @pytest.fixture(scope="module")
@@ -219,6 +223,40 @@ def test_an_edit_that_never_lets_go_is_unchanged_bit_for_bit():
     assert prepare_edit(clip, bound)._switches == ({}, {})
     eased, dropped = edit_clip(clip, bound), edit_clip(clip, bound, settings=DROPPED)
     np.testing.assert_array_equal(eased.clip.channels, dropped.clip.channels)
+
+
+def test_the_passes_between_low_pass_what_the_easing_leaves(pymo_plant):
+    # PyMO walk's plants, eased: 49 joint-frames beyond the rule with the final pass alone, 18
+    # with two passes between (each preserving the one before's low-passed edit); the worst, the
+    # hips where one heel lands as the other lifts (5.7° at 814), 2.4°.
+    clip, bound, eased, _ = pymo_plant
+    one = edit_clip(clip, bound, settings=ONE_SMOOTHING)
+    more, single = edit_smoothness(clip, eased.clip), edit_smoothness(clip, one.clip)
+    hips = clip.skeleton.names.index("Hips")
+    assert len(single.excess_jumps()) > 40
+    assert len(more.excess_jumps()) < 0.5 * len(single.excess_jumps())
+    near = slice(808, 820)  # the steps around frame 814
+    assert single.rotation_deg[near, hips].max() > 5.0
+    assert more.rotation_deg[near, hips].max() < 0.5 * single.rotation_deg[near, hips].max()
+    size = skeleton_size(clip.skeleton)
+    assert np.all(one.errors[one.solved] <= 1e-6 * size / bound.set_to_clip)
+
+
+def test_the_passes_between_are_only_where_a_constraint_switches():
+    clip, bound = named_case("plant feet cmu_05_11_dance_pirouette.bvh")
+    prepared = prepare_edit(clip, bound, SolverSettings(switch_passes=3))
+    releases, engages = prepared._switches
+    switches = set(releases) | set(engages)
+    for s, e in prepared.runs:
+        inside = any(s < t < e for t in switches)
+        assert prepared._switch_passes(s, e) == (3 if inside else 0)
+    assert any(prepared._switch_passes(s, e) for s, e in prepared.runs)
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, True, "2"])
+def test_switch_passes_other_than_a_whole_number_of_0_or_more_is_refused(bad):
+    with pytest.raises(ValueError, match="switch_passes"):
+        SolverSettings(switch_passes=bad)
 
 
 @pytest.mark.parametrize("bad", [-0.1, float("nan"), float("inf")])

@@ -316,11 +316,13 @@ KNOWN_FAILURES = {
     # The final pass eases the pose where a constraint stops or starts acting, on the whole
     # foot's unknowns (SolverSettings.switch_seconds; 228 / 28 / 101 joint-frames before), and
     # starts a run from the original pose (the low-pass's odd extension: 73 / 8 / 21 before);
-    # an engage eases the root too (60 / 4 / 4 before; the pirouette holds since).
-    "plant feet pymo_av_8walk_xyz.bvh": "49 joint-frames beyond the bound and the original's "
-    "jerk, worst 5.7° on Hips at frame 814 (bound 1.5° at 120 fps), where the right heel lifts "
-    "off as the left one lands; 5 frames of root translation",
-    "plant feet cmu_131_03_hop_meters.bvh": "3 joint-frames, worst 3.3° on LeftKnee at frame 355",
+    # an engage eases the root too (60 / 4 / 4 before; the pirouette holds since); and such a
+    # run gets two passes between the first and the final (switch_passes; 49 / 0 / 3 before).
+    "plant feet pymo_av_8walk_xyz.bvh": "18 joint-frames beyond the bound and the original's "
+    "jerk, 1.6-2.4° on Hips and an upper leg at releases and engages (bound 1.5° at 120 fps), "
+    "the worst at frame 814, where the right heel lifts off as the left one lands",
+    "plant feet cmu_131_03_hop_meters.bvh": "3 joint-frames, worst 3.0° on RightKnee at frame 792 "
+    "(2.4-3.0° on the knees where a heel's goal switches on)",
 }
 
 
