@@ -6,17 +6,19 @@ each run is solved in frame order by continuation: its first frame starts from t
 pose, every later frame from the original pose plus what the edit added to the frame before
 (solver.ik.kernels.solve_span). The iterate then follows one IK branch along the run and halts
 close to the same point on neighbouring frames: no branch flip, no jitter between frames, and
-a few iterations per frame instead of tens. Each run of two frames or more is solved twice: the
-first pass pulls preservation towards the original pose, the final pass towards the original
-plus the first pass's edit low-passed along time (`smoothing_seconds`), so that where the
-nearest optimum of the redundant joints switches between frames the motion follows the smoothed
-edit (docs/solver.md); a run of one frame, with nothing to low-pass along, is solved once.
+a few iterations per frame instead of tens. Each run of two frames or more is solved at least
+twice: the first pass pulls preservation towards the original pose, the final pass towards the
+original plus the first pass's edit low-passed along time (`smoothing_seconds`), so that where
+the nearest optimum of the redundant joints switches between frames the motion follows the
+smoothed edit (docs/solver.md); on a run where a constraint starts or stops acting, passes
+between (`switch_passes`) each preserve the pass before's low-passed edit, the final pass the
+last one's. A run of one frame, with nothing to low-pass along, is solved once.
 
 The result is a pure function of (clip, set, settings): the runs come from the clip and the set
 alone, a run is always solved from its first frame, and runs are independent of each other, so
 the result does not depend on the threads, on the order runs are solved in, or on which frames
 were asked for (a re-solve of some frames solves their runs from the start and returns what a
-whole-clip solve gives there). Runs, and the two passes of a run, are solved on threads (the
+whole-clip solve gives there). Runs, and the passes of a run, are solved on threads (the
 kernels release the GIL); a pass goes in pieces of at most `chunk` frames so that progress and
 cancel are seen between pieces, carrying its exact state from piece to piece.
 """
@@ -486,9 +488,10 @@ class PreparedEdit:
         the goals and preservation refer to). Each requested active frame gets the value of a
         whole-clip solve: every run holding one is solved whole. `progress(done, total)` is
         called with the run frames solved so far (in the calling thread; once with (0, 0) when
-        nothing needs solving); `cancel()` is checked between pieces of at most `chunk` frames,
-        raising `SolveCancelledError`. `threads` solve runs and passes concurrently (default
-        `default_threads()`).
+        nothing needs solving; with passes between, the run frames times the share of every
+        pass after the first that is done); `cancel()` is checked between pieces of at most
+        `chunk` frames, raising `SolveCancelledError`. `threads` solve runs and passes
+        concurrently (default `default_threads()`).
         """
         t_start = time.perf_counter()
         pb = self.problem
@@ -563,12 +566,12 @@ class PreparedEdit:
                     ready.notify_all()
 
         def final_pass(
-            s, e, first, first_w, done1: list, ready: threading.Condition, out: tuple = ()
+            s, e, first, first_w, done1: list, ready: threading.Condition, into: tuple = ()
         ):
             """The run's final pass, in pieces of at most `chunk` frames, each as soon as the
             pass before (`first`, its progress `done1` announced on `ready`) has solved the
             frames its smoothed target reads, and as long as that allows (the passes of a run
-            run side by side). With `out` (a buffer (e - s, n), its progress (1,) list and its
+            run side by side). With `into` (a buffer (e - s, n), its progress (1,) list and its
             Condition) a pass between the first and the final one (`switch_passes`), writing
             there; the first pass's pull weights `first_w` serve every pass."""
             carry, lm, hold = np.zeros(pb.n), np.zeros(pb.n_levels), np.zeros(pb.n)
@@ -636,16 +639,18 @@ class PreparedEdit:
                         pull = (self._smoothed_target(s, e, a, b, first, "nearest"), weight)
                 span = self._span(fr, carry, lm, hold, target, follow=follow, seen=seen, pull=pull)
                 last = (span[0][-1], target[-1])
-                if out:
-                    out[0][a - s : b - s] = span[0]
-                    with out[2]:
-                        out[1][0] = b - s
-                        out[2].notify_all()
+                if into:
+                    into[0][a - s : b - s] = span[0]
+                    results.put((None, b - a))  # progress, queued before what depends on it
+                    with into[2]:
+                        into[1][0] = b - s
+                        into[2].notify_all()
                 else:
                     results.put((fr, *span))
                 a = b
 
         tasks = []
+        work_total = 0  # the frames of every pass after the first (progress)
         for s, e in spans:  # a run's passes are queued in order: each reads only earlier ones
             # The pull's weights, where a pop can be seen (a run of 3 frames or more)
             first_w = np.empty((e - s, pb.n_levels)) if pulled and e - s >= 3 else None
@@ -656,20 +661,28 @@ class PreparedEdit:
                 for _ in range(self._switch_passes(s, e)):
                     mid = _pass_buffer(e - s, pb.n)
                     tasks.append((final_pass, s, e, before[0], first_w, *before[1:], mid))
+                    work_total += e - s
                     before = mid
             tasks.append((final_pass, s, e, before[0], first_w, *before[1:]))
-        done = 0
+            work_total += e - s
+        done = work = 0
 
         def take(item) -> None:
-            nonlocal done
-            fr, theta, err, its = item
-            out[fr] = pb.channels(fr, theta)
-            errors[fr] = err / pb.error_unit
-            iterations[fr] = its
-            solved[fr] = True
-            done += fr.size
-            if progress is not None:
-                progress(done, total)
+            """A piece of a final pass (its frames, thetas, errors, iterations) into the
+            result, or a pass between's progress (None, its frames)."""
+            nonlocal done, work
+            if item[0] is None:
+                work += item[1]
+            else:
+                fr, theta, err, its = item
+                out[fr] = pb.channels(fr, theta)
+                errors[fr] = err / pb.error_unit
+                iterations[fr] = its
+                solved[fr] = True
+                done += fr.size
+                work += fr.size
+            if progress is not None:  # in run frames: the share of the passes done
+                progress(total * work // work_total, total)
 
         if total <= chunk:  # one piece per pass: in this thread (starting threads costs more)
             for task in tasks:

@@ -15,6 +15,7 @@ and the pivot of the whole body about both held feet oscillated; docs/solver.md)
 
 from __future__ import annotations
 
+import operator
 import threading
 import weakref
 from dataclasses import dataclass, replace
@@ -40,6 +41,9 @@ from solver.skeleton import Skeleton
 
 from . import kernels as kn
 from .layout_kernels import fk_plan_arrays
+
+# The most passes between the first and the final one that SolverSettings accepts.
+MAX_SWITCH_PASSES = 8
 
 
 @dataclass(frozen=True)
@@ -118,10 +122,11 @@ class SolverSettings:
     #: (0: none).
     switch_seconds: float = 0.1
     #: The passes added between the first and the final one on a run where a constraint stops
-    #: or starts acting (`PreparedEdit._switches`): each solves the run as the final pass does,
-    #: preserving the low-passed edit of the pass before it, and the final pass preserves the
-    #: last one's. A switch's correction, which the final pass makes within a frame or two,
-    #: is thereby low-passed too (0: none).
+    #: or starts acting (`PreparedEdit._switches`): each solves the run as the final pass does
+    #: with the pass before it in the first pass's place (its low-passed edit preserved, its
+    #: pose eased towards at an engage, its pops pulled at with the first pass's weights), and
+    #: the final pass follows the last one. A switch's correction, which the final pass makes
+    #: within a frame or two, is thereby low-passed too (0: none; at most MAX_SWITCH_PASSES).
     switch_passes: int = 2
 
     def __post_init__(self) -> None:
@@ -131,11 +136,17 @@ class SolverSettings:
         # Below 0 the easing would run over a single frame: worse than none.
         if not self.switch_seconds >= 0.0 or not np.isfinite(self.switch_seconds):
             raise ValueError(f"switch_seconds must be 0 or more, got {self.switch_seconds}")
-        if isinstance(self.switch_passes, bool) or not (
-            isinstance(self.switch_passes, int) and self.switch_passes >= 0
-        ):
-            got = self.switch_passes
-            raise ValueError(f"switch_passes must be a whole number 0 or more, got {got!r}")
+        # Each pass costs the run's solve again; beyond a few the pops come back (4 between:
+        # the arm switches 235 joint-frames beyond the rule against 221 with 2).
+        got = self.switch_passes
+        try:
+            whole = not isinstance(got, bool) and operator.index(got) == got
+        except TypeError:
+            whole = False
+        if not whole or not 0 <= got <= MAX_SWITCH_PASSES:
+            raise ValueError(
+                f"switch_passes must be a whole number from 0 to {MAX_SWITCH_PASSES}, got {got!r}"
+            )
 
 
 def settings_vector(st: SolverSettings, size: float, preserve: bool) -> np.ndarray:

@@ -239,22 +239,83 @@ def test_the_passes_between_low_pass_what_the_easing_leaves(pymo_plant):
     assert single.rotation_deg[near, hips].max() > 5.0
     assert more.rotation_deg[near, hips].max() < 0.5 * single.rotation_deg[near, hips].max()
     size = skeleton_size(clip.skeleton)
-    assert np.all(one.errors[one.solved] <= 1e-6 * size / bound.set_to_clip)
+    assert np.all(eased.errors[eased.solved] <= 1e-6 * size / bound.set_to_clip)
+
+
+def two_runs_one_switching(clip):
+    """A set on `clip` with two runs, frames 100-199 and 300-399 (a hand goal ramped in and
+    out on each), an elbow goal stepping in at 140 and out at 160 in the first only."""
+    ft = clip.frame_time
+
+    def at(*frames):  # a timing from frame numbers, half a frame early (no rounding onto one)
+        return [round((f - 0.5) * ft, 6) for f in frames]
+
+    def goal(offset, timing):
+        return {"kind": "offset", "offset": offset, "frame": "world", "timing": timing}
+
+    hand = {
+        "name": "hand",
+        "effector": "l_radiocarpal",
+        "priority": 2,
+        "hold_when_inactive": False,
+        "goals": [
+            goal([10.0, 15.0, 5.0], at(100, 130, 170, 200)),
+            goal([10.0, 15.0, 5.0], at(300, 330, 370, 400)),
+        ],
+    }
+    elbow = {
+        "name": "elbow",
+        "effector": "l_elbow",
+        "priority": 3,
+        "hold_when_inactive": False,
+        "goals": [goal([0.0, -6.0, 3.0], at(140, 140, 160, 160))],
+    }
+    doc = set_document(constraints=[hand, elbow], units="clip")
+    return bind_constraint_set(constraint_set_from_dict(doc), clip)
 
 
 def test_the_passes_between_are_only_where_a_constraint_switches():
-    clip, bound = named_case("plant feet cmu_05_11_dance_pirouette.bvh")
-    prepared = prepare_edit(clip, bound, SolverSettings(switch_passes=3))
-    releases, engages = prepared._switches
-    switches = set(releases) | set(engages)
-    for s, e in prepared.runs:
-        inside = any(s < t < e for t in switches)
-        assert prepared._switch_passes(s, e) == (3 if inside else 0)
-    assert any(prepared._switch_passes(s, e) for s, e in prepared.runs)
+    clip, _ = named_case("demo elbow_first")
+    bound = two_runs_one_switching(clip)
+    prepared = prepare_edit(clip, bound)
+    (s1, e1), (s2, e2) = prepared.runs
+    assert s1 < 140 < 160 < e1 <= s2 and set(prepared._switches[1]) == {140}
+    assert prepared._switch_passes(s1, e1) == 2 and prepared._switch_passes(s2, e2) == 0
+    between = prepared.solve().clip.channels
+    final_only = edit_clip(clip, bound, settings=ONE_SMOOTHING).clip.channels
+    np.testing.assert_array_equal(between[s2:e2], final_only[s2:e2])
+    assert np.abs(between[s1:e1] - final_only[s1:e1]).max() > 1e-3
 
 
-@pytest.mark.parametrize("bad", [-1, 1.5, True, "2"])
-def test_switch_passes_other_than_a_whole_number_of_0_or_more_is_refused(bad):
+def _recorder(calls: list):
+    return lambda done, total: calls.append((done, total))
+
+
+def test_progress_counts_the_passes_between():
+    # A run's final pass can start only once its passes between have begun (with two threads
+    # and four passes, once its first pass has ended): progress tells their pieces too. In one
+    # piece a pass (chunk above the frames), the passes go one after the other: the first run's
+    # two passes between, its final pass, the second run's final pass; each pass after the
+    # first starts a piece at the elbow's release (160).
+    clip, _ = named_case("demo elbow_first")
+    bound = two_runs_one_switching(clip)
+    (s1, e1), (s2, e2) = prepare_edit(clip, bound).runs
+    assert set(prepare_edit(clip, bound)._switches[0]) == {160}
+    pieces = [160 - s1, e1 - 160]  # a pass of the first run
+    total = (e1 - s1) + (e2 - s2)
+    for settings, passes in ((SolverSettings(), 3), (ONE_SMOOTHING, 1)):
+        work = np.cumsum(pieces * passes + [e2 - s2])  # the frames of every pass after the first
+        calls: list = []
+        edit_clip(clip, bound, settings=settings, chunk=10_000, progress=_recorder(calls))
+        assert calls == [(total * int(w) // int(work[-1]), total) for w in work]
+    calls = []
+    edit_clip(clip, bound, chunk=16, threads=2, progress=lambda *a: calls.append(a))
+    done = [d for d, _ in calls]
+    assert done == sorted(done) and calls[-1] == (total, total)
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, True, "2", 2.0, 9])
+def test_switch_passes_other_than_a_whole_number_from_0_to_8_is_refused(bad):
     with pytest.raises(ValueError, match="switch_passes"):
         SolverSettings(switch_passes=bad)
 
