@@ -637,7 +637,10 @@ class PreparedEdit:
                     )
                     if weight.any():
                         pull = (self._smoothed_target(s, e, a, b, first, "nearest"), weight)
-                span = self._span(fr, carry, lm, hold, target, follow=follow, seen=seen, pull=pull)
+                # A pass between, like the first, only feeds the low-pass: its looser settings.
+                span = self._span(
+                    fr, carry, lm, hold, target, bool(into), follow=follow, seen=seen, pull=pull
+                )
                 last = (span[0][-1], target[-1])
                 if into:
                     into[0][a - s : b - s] = span[0]
