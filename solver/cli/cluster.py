@@ -3,9 +3,10 @@ distributed scheduler instead of local processes (issue 12, part 2; ../shared/sp
 
 - One task per clip. The client reads each clip and sends its bytes with the task; the worker
   runs the local batch's own per-clip edit (`solver.cli.pipeline.edit_clip_bytes`) and returns
-  the output's bytes (and the report's, with `--reports`); the client writes them atomically
-  (`solver.files.atomic`). Workers read and write no file: no shared file system is needed, only
-  the same version of DefMove installed on every machine.
+  the output's bytes (and the report's, with `--reports`) and the clip's warnings, its
+  reader's too (`cluster_job`); the client writes them atomically (`solver.files.atomic`) and
+  prints the warnings as the local batch does. Workers read and write no file: no shared file
+  system is needed, only the same version of DefMove installed on every machine.
 - A clip that fails is returned as a value, not raised: bad input ("bad", exit 2) and internal
   failures alike are reported once and never retried. A worker that dies (killed, its machine
   lost) fails no clip: the scheduler gives its tasks to another worker (Dask's rescheduling; a
@@ -140,13 +141,14 @@ def cluster_job(
 ):
     """One task, on a worker: ("ok", (output bytes, report bytes or None), warnings) or batch's
     ("bad" | "internal", message, warnings), `warnings` the clip's for the client to print
-    (`job_warnings`: a worker's stderr is not the client's). Its arguments and result are
-    bytes, text, tuples and dicts only, and the function itself is sent by value (`_ByValue`):
-    the scheduler, which unpickles every task, needs Dask only, not DefMove. The set's bytes
+    (`job_warnings`, after the lines the solver logged meanwhile, `logged_warnings`: a worker's
+    stderr is not the client's). Its arguments and result are bytes, text, tuples and dicts
+    only, and the function itself is sent by value (`_ByValue`): the scheduler, which
+    unpickles every task, needs Dask only, not DefMove. The set's bytes
     are decoded as `load_constraint_set` decodes them and parsed once per worker process
     (`worker_set`: the worker's DefMove is imported, not sent); `plant` is `PlantOptions`'
     fields (None: no --plant-feet)."""
-    from solver.cli.commands import run_job
+    from solver.cli.commands import logged_warnings, run_job
     from solver.cli.pipeline import edit_clip_bytes
     from solver.contacts.cli import PlantOptions
 
@@ -156,7 +158,11 @@ def cluster_job(
 
     set_text = set_data.decode("utf-8-sig")
     plant_feet = False if plant is None else PlantOptions(**plant)
-    return run_job(edit, clip, set_text, set_path, output, report, units, up, plant_feet)
+    with logged_warnings() as logged:  # the reader's: logged as it reads, before the others
+        status, payload, said = run_job(
+            edit, clip, set_text, set_path, output, report, units, up, plant_feet
+        )
+    return status, payload, (*((None, line, False) for line in logged), *said)
 
 
 # ------------------------------------------------------------------------------- the client

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import contextvars
+import logging
 import os
 import signal
 import sys
@@ -18,7 +20,7 @@ from solver.cli.main import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, print_json
 from solver.errors import InputError
 
 if TYPE_CHECKING:
-    from collections.abc import Callable, Iterable
+    from collections.abc import Callable, Iterable, Iterator
 
     from solver.cli.pipeline import EditOptions
     from solver.clip import HeldWarning
@@ -198,25 +200,84 @@ def run_job(
     return (*done, job_warnings(held))
 
 
-def job_warnings(held: Iterable[HeldWarning]) -> tuple[tuple[str, str, bool], ...]:
+def job_warnings(held: Iterable[HeldWarning]) -> tuple[tuple[str | None, str, bool], ...]:
     """A batch job's warnings (`solver.clip.held_warnings`: those of a set that bound, the
     clip's units guessed...) as the batch prints them (`BatchWarnings`): (the clip's name, the
-    text, about the set whatever the clip), text only, as a Dask task returns."""
+    text, about the set whatever the clip), text only, as a Dask task returns. (A Dask task
+    puts before them the lines `logged_warnings` took, as (None, line, False).)"""
     return tuple((w.clip.source or "clip", w.text, w.about_set) for w in held)
+
+
+_LOGGED: contextvars.ContextVar[list[str] | None] = contextvars.ContextVar(
+    "solver.cli.commands._LOGGED", default=None
+)
+
+
+class _LoggedWarnings(logging.Handler):
+    """On the `solver` logger while a job takes its warnings (`logged_warnings`), the logger's
+    records then propagating no further: a warning logged in that job's thread goes to the
+    job's list, as `defmove`'s logging prints it but for "defmove: "; any other record goes on
+    to the root logger's handlers, as it would have propagated."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.jobs = 0  # taking their warnings now (a Dask worker may run tasks in threads)
+        self.propagated = True  # the logger's own setting, put back when no job takes them
+        self.guard = threading.Lock()
+
+    def emit(self, record: logging.LogRecord) -> None:
+        held = _LOGGED.get()
+        if held is not None and record.levelno >= logging.WARNING:
+            held.append(record.getMessage())
+        else:
+            logging.getLogger().handle(record)
+
+
+_TAKER = _LoggedWarnings()
+
+
+@contextlib.contextmanager
+def logged_warnings() -> Iterator[list[str]]:
+    """The warnings the solver's loggers give in this thread inside the block (the BVH
+    reader's: a `Frames:` count that disagrees with the rows, a missing OFFSET), in order, as
+    text, instead of on this process's stderr: a Dask worker's stderr is not the command's, so
+    `cluster_job` sends them back with the clip's result. (A local batch's workers print theirs
+    on the command's stderr, with its logging.) The `solver` logger is as it was once no job
+    is inside the block."""
+    log = logging.getLogger("solver")
+    with _TAKER.guard:
+        if _TAKER.jobs == 0:
+            _TAKER.propagated, log.propagate = log.propagate, False
+            log.addHandler(_TAKER)
+        _TAKER.jobs += 1
+    held: list[str] = []
+    token = _LOGGED.set(held)
+    try:
+        yield held
+    finally:
+        _LOGGED.reset(token)
+        with _TAKER.guard:
+            _TAKER.jobs -= 1
+            if _TAKER.jobs == 0:
+                log.removeHandler(_TAKER)
+                log.propagate = _TAKER.propagated
 
 
 class BatchWarnings:
     """Prints the warnings batch's jobs send back, as `defmove apply` logs them: each clip's
     when its job has finished, and a warning about the set whatever the clip (a goal in its
-    effector's own frame) once per batch, naming the set only."""
+    effector's own frame) once per batch, naming the set only. A warning of no clip (None: a
+    line a Dask worker logged, `logged_warnings`) is said as logged."""
 
     def __init__(self, bar: ProgressBar):
         self.bar = bar
         self.said: set[str] = set()
 
-    def say(self, warnings: tuple[tuple[str, str, bool], ...]) -> None:
+    def say(self, warnings: tuple[tuple[str | None, str, bool], ...]) -> None:
         for clip, text, about_set in warnings:
-            if not about_set:
+            if clip is None:
+                self.bar.say(f"defmove: {text}")
+            elif not about_set:
                 self.bar.say(f"defmove: {clip}: {text}")
             elif text not in self.said:
                 self.said.add(text)

@@ -220,6 +220,35 @@ def test_a_goal_in_its_effectors_own_frame_is_said_once_per_batch_on_a_cluster(
     assert of_clips and all(line.startswith(f"defmove: {clips[0]}: ") for line in of_clips), said
 
 
+def miscounted_clip(folder: Path) -> Path:
+    """A shared clip cut short whose `Frames:` line says 5 more frames than it has rows: the
+    reader warns of it, and reads the rows."""
+    clip = cut_clip(SHARED_BVH / SHARED_CLIPS[0], folder / "miscounted.bvh", FRAMES)
+    data = clip.read_bytes()
+    clip.write_bytes(data.replace(b"Frames: %d" % FRAMES, b"Frames: %d" % (FRAMES + 5), 1))
+    return clip
+
+
+@needs_dask
+def test_a_clip_files_reading_warning_comes_back_from_a_cluster_worker(tmp_path: Path):
+    """The reader's warning (a `Frames:` count that disagrees with the rows), which a worker
+    logs while it reads the clip, is said by batch once, with "defmove: " and the clip's name,
+    where the local batch says it: before the clip's other warnings and its progress line. The
+    worker's own stderr (here the command's) does not say it as well."""
+    clip = miscounted_clip(tmp_path)
+    local = run("batch", DEMO_SET, clip, "-o", tmp_path / "local", "--jobs", "1")
+    done = run("batch", DEMO_SET, clip, "-o", tmp_path / "cluster", "--cluster", "local:1")
+    assert local.returncode == done.returncode == 0, (local.stderr, done.stderr)
+    line = f"defmove: {clip}: Frames: says {FRAMES + 5} but {FRAMES} rows were read"
+    assert local.stderr.splitlines().count(line) == 1, local.stderr
+    assert done.stderr.count("Frames: says") == 1, done.stderr
+    assert line in done.stderr.splitlines(), done.stderr
+    # The same lines in the same order, but the summary's folder.
+    *said, summary = done.stderr.splitlines()
+    assert said == local.stderr.splitlines()[:-1], (done.stderr, local.stderr)
+    assert summary == f"1 of 1 clips written to {tmp_path / 'cluster'}", done.stderr
+
+
 # Runs batch on a cluster with the set file replaced once batch has read it, just before the
 # cluster starts (an editor saving it, another job rewriting it).
 _SET_REPLACED_SCRIPT = """
@@ -472,3 +501,28 @@ def test_a_cluster_worker_parses_the_set_once_for_all_its_tasks(monkeypatch, tmp
     done = [cluster_job(*task, "auto", "auto", None) for _ in range(3)]
     assert parses == [str(the_set)]
     assert done[0][0] == "ok" and done[1] == done[0] and done[2] == done[0]
+
+
+def test_a_cluster_task_takes_its_readers_warning_and_leaves_the_logger_as_it_was(
+    caplog, tmp_path: Path
+):
+    """`cluster_job` run here as a worker runs it: the reader's warning is the first of the
+    task's warnings, said as logged, and is not logged in the process (a worker's stderr);
+    outside a task the reader logs it as before."""
+    import logging
+
+    from solver.cli.cluster import cluster_job
+
+    log = logging.getLogger("solver")
+    before = (log.propagate, list(log.handlers))
+    clip = miscounted_clip(tmp_path)
+    text = f"{clip}: Frames: says {FRAMES + 5} but {FRAMES} rows were read"
+    task = (clip.read_bytes(), str(clip), DEMO_SET.read_bytes(), str(DEMO_SET), "o.bvh", None)
+    with caplog.at_level(logging.WARNING):
+        status, _, said = cluster_job(*task, "auto", "auto", None)
+        assert status == "ok" and said[0] == (None, text, False), said
+        assert [line for _, line, _ in said].count(text) == 1, said
+        assert not any("Frames: says" in r.getMessage() for r in caplog.records), caplog.text
+        assert (log.propagate, list(log.handlers)) == before
+        read_bvh(clip)
+    assert [r.getMessage() for r in caplog.records] == [text]
