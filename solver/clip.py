@@ -117,12 +117,21 @@ def held_warnings() -> Iterator[list[HeldWarning]]:
     """Inside the block, `warn_once` logs nothing: its warnings go, in order, to the list this
     yields, for the caller to log (`release_warnings`) or to pass on (a batch worker's, to the
     batch)."""
-    held: list[HeldWarning] = []
-    token = _HELD.set(held)
+    with collecting(_HELD) as held:
+        yield held
+
+
+@contextlib.contextmanager
+def collecting(var: contextvars.ContextVar[list | None]) -> Iterator[list]:
+    """A new list as `var`'s value inside the block (in this thread and task only), yielded:
+    what a warning goes to instead of being logged (`held_warnings`; a batch task's logged
+    warnings, `solver.cli.commands.logged_warnings`)."""
+    held: list = []
+    token = var.set(held)
     try:
         yield held
     finally:
-        _HELD.reset(token)
+        var.reset(token)
 
 
 def release_warnings(held: Iterable[HeldWarning]) -> None:

@@ -244,18 +244,18 @@ def logged_warnings() -> Iterator[list[str]]:
     `cluster_job` sends them back with the clip's result. (A local batch's workers print theirs
     on the command's stderr, with its logging.) The `solver` logger is as it was once no job
     is inside the block."""
+    from solver.clip import collecting
+
     log = logging.getLogger("solver")
     with _TAKER.guard:
         if _TAKER.jobs == 0:
             _TAKER.propagated, log.propagate = log.propagate, False
             log.addHandler(_TAKER)
         _TAKER.jobs += 1
-    held: list[str] = []
-    token = _LOGGED.set(held)
     try:
-        yield held
+        with collecting(_LOGGED) as held:
+            yield held
     finally:
-        _LOGGED.reset(token)
         with _TAKER.guard:
             _TAKER.jobs -= 1
             if _TAKER.jobs == 0:
