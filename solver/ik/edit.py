@@ -383,11 +383,12 @@ class PreparedEdit:
         frame after the run and to start at the run's first frame.
 
         - Each release's held offset, `fades` [(t, (n,))], from 1 at its frame t to 0.
-        - Around each engage t (`_switches`), the first pass's offset at t (its pose less its
-          low-passed target there) on the engage's mask, from 0 to 1 before t and back to 0
-          after: the pose moves towards the one the constraint will hold, and what the
-          constraint leaves free does not snap back at t. Where the weights of engages on an
-          unknown sum to more than 1, their weighted mean. Reads first[t + radius] at most.
+        - Around each engage t (`_switches`), the offset at t of `first` (the pass before this
+          one: its pose less its low-passed target there) on the engage's mask, from 0 to 1
+          before t and back to 0 after: the pose moves towards the one the constraint will
+          hold, and what the constraint leaves free does not snap back at t. Where the
+          weights of engages on an unknown sum to more than 1, their weighted mean. Reads
+          first[t + radius] at most.
         """
         lo, hi = int(frames[0]), int(frames[-1]) + 1
         for t, held in fades:
@@ -576,7 +577,7 @@ class PreparedEdit:
             there; the first pass's pull weights `first_w` serve every pass."""
             carry, lm, hold = np.zeros(pb.n), np.zeros(pb.n_levels), np.zeros(pb.n)
             seen = np.zeros(1)
-            smoothed = two_passes(s, e)  # its target: the first pass's low-passed edit
+            smoothed = two_passes(s, e)  # its target: the pass before's low-passed edit
 
             reach = radius + 1 if first_w is not None else radius  # the pop gate reads one more
 
