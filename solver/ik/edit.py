@@ -356,7 +356,10 @@ class PreparedEdit:
                 add(releases, s + int(i) + 1, mask_of(k, stay[i]))
             for i, k in zip(*np.nonzero(~before & after), strict=True):
                 t = s + int(i) + 1
-                add(engages, t, mask_of(k, stay[i]) & (not_root if t in releases else True))
+                mask = mask_of(k, stay[i])
+                if t in releases:  # one point lands as another lifts: the root is theirs
+                    mask &= not_root
+                add(engages, t, mask)
         return releases, engages
 
     def _switch_passes(self, s: int, e: int) -> int:
@@ -377,6 +380,7 @@ class PreparedEdit:
         fades: list,
         engages: dict[int, np.ndarray],
         fade_frames: int,
+        aheads: dict[int, np.ndarray] | None = None,
     ) -> np.ndarray:
         """`target` (k, n) of `frames` (k,) of the run [s, e) plus the offsets below, clipped
         to the limits; each fades with a smoothstep over `fade_frames`, shortened to end by the
@@ -388,7 +392,8 @@ class PreparedEdit:
           before t and back to 0 after: the pose moves towards the one the constraint will
           hold, and what the constraint leaves free does not snap back at t. Where the
           weights of engages on an unknown sum to more than 1, their weighted mean. Reads
-          first[t + radius] at most.
+          first[t + radius] at most. `aheads` keeps each engage's offset for the pass's later
+          pieces (computed once per pass).
         """
         lo, hi = int(frames[0]), int(frames[-1]) + 1
         for t, held in fades:
@@ -397,7 +402,11 @@ class PreparedEdit:
         for t, mask in engages.items():
             if t - fade_frames >= hi or t + fade_frames <= lo:
                 continue
-            ahead = first[t - s] - self._smoothed_target(s, e, t, t + 1, first)[0]
+            ahead = None if aheads is None else aheads.get(t)
+            if ahead is None:
+                ahead = first[t - s] - self._smoothed_target(s, e, t, t + 1, first)[0]
+                if aheads is not None:
+                    aheads[t] = ahead
             before = min(fade_frames, t - s)
             weight = (
                 np.where(
@@ -597,6 +606,7 @@ class PreparedEdit:
             if engages:  # the target before an engage reads the first pass at it
                 reach += fade_frames
             fades: list = []  # (frame t it let go at, the offset held at t - 1 (n,))
+            aheads: dict = {}  # each engage's offset, once computed (_eased)
             last = None  # the frame before the piece: (its pose, its target), both (n,)
             a = s
             while a < e:
@@ -625,7 +635,9 @@ class PreparedEdit:
                         carry = carry - follow * held
                         hold[lets_go[a]] = 0.0  # the offset replaces the hold carried there
                     if fades or engages:
-                        target = self._eased(s, e, target, fr, first, fades, engages, fade_frames)
+                        target = self._eased(
+                            s, e, target, fr, first, fades, engages, fade_frames, aheads
+                        )
                     fades = [(t, h) for t, h in fades if t + fade_frames > b]
                 else:
                     target = pb.theta0[pb.rows(fr)]

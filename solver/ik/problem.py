@@ -136,7 +136,7 @@ class SolverSettings:
         # Below 0 the easing would run over a single frame: worse than none.
         if not self.switch_seconds >= 0.0 or not np.isfinite(self.switch_seconds):
             raise ValueError(f"switch_seconds must be 0 or more, got {self.switch_seconds}")
-        # Each pass costs the run's solve again; beyond a few the pops come back (4 between:
+        # Each pass costs the run's solve again, and beyond two they help no more (4 between:
         # the arm switches 235 joint-frames beyond the rule against 221 with 2).
         got = self.switch_passes
         try:
