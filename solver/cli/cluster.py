@@ -149,7 +149,7 @@ def cluster_job(
     (`worker_set`: the worker's DefMove is imported, not sent); `plant` is `PlantOptions`'
     fields (None: no --plant-feet)."""
     from solver.cli.commands import logged_warnings, run_job
-    from solver.cli.pipeline import edit_clip_bytes
+    from solver.cli.pipeline import EditOptions, edit_clip_bytes
     from solver.contacts.cli import PlantOptions
 
     def edit(cset, options):
@@ -158,10 +158,9 @@ def cluster_job(
 
     set_text = set_data.decode("utf-8-sig")
     plant_feet = False if plant is None else PlantOptions(**plant)
+    options = EditOptions(output, report, units, set_path=set_path, up=up, plant_feet=plant_feet)
     with logged_warnings() as logged:  # the reader's: logged as it reads, before the others
-        status, payload, said = run_job(
-            edit, clip, set_text, set_path, output, report, units, up, plant_feet
-        )
+        status, payload, said = run_job(edit, clip, set_text, options)
     return status, payload, (*((None, line, False) for line in logged), *said)
 
 

@@ -161,39 +161,32 @@ def _batch_job(
     message, warnings), `warnings` the clip's (`job_warnings`), for the batch to print.
     `set_text` is the set as the batch read it once (`set_path` names it in messages), parsed
     once per worker (`worker_set`)."""
-    from solver.cli.pipeline import apply_set
+    from solver.cli.pipeline import EditOptions, apply_set
 
     def edit(cset: ConstraintSet, options: EditOptions):
         return apply_set(clip, cset, options)
 
-    return run_job(edit, clip, set_text, set_path, output, report, units, up, plant_feet)
+    options = EditOptions(output, report, units, set_path=set_path, up=up, plant_feet=plant_feet)
+    return run_job(edit, clip, set_text, options)
 
 
 def run_job(
     edit: Callable[[ConstraintSet, EditOptions], object],
     clip: str,
     set_text: str,
-    set_path: str,
-    output: str,
-    report: str | None,
-    units: str,
-    up: str,
-    plant_feet: bool | PlantOptions,
+    options: EditOptions,
 ) -> tuple:
     """One clip of a batch, local (`_batch_job`) or on a Dask worker (`cluster_job`), which
-    differ in `edit`: the set parsed once per worker process (`worker_set`), `edit(cset,
-    EditOptions(output, report, ...))` called, and ("ok", what it returned, warnings) or
-    ("bad"/"internal", message, warnings) returned (`job_failure`), `warnings` the clip's held
-    meanwhile (`job_warnings`)."""
-    from solver.cli.pipeline import EditOptions, worker_set
+    differ in `edit`: the set parsed once per worker process (`worker_set`, named by
+    `options.set_path` in messages), `edit(cset, options)` called, and ("ok", what it returned,
+    warnings) or ("bad"/"internal", message, warnings) returned (`job_failure`), `warnings` the
+    clip's held meanwhile (`job_warnings`)."""
+    from solver.cli.pipeline import worker_set
     from solver.clip import held_warnings
 
     with held_warnings() as held:
         try:
-            cset = worker_set(set_text, set_path)
-            options = EditOptions(
-                output, report, units, set_path=set_path, up=up, plant_feet=plant_feet
-            )
+            cset = worker_set(set_text, options.set_path)
             done = "ok", edit(cset, options)
         except Exception as exc:
             done = job_failure(clip, exc)

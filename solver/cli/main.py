@@ -134,10 +134,8 @@ def install_signal_handlers() -> bool:
             current = _signal.getsignal(signum)
             if current == _signal.SIG_DFL or current is _signal.default_int_handler:
                 _signal.signal(signum, _on_signal)
-                previous[signum] = current  # only once replaced: else nothing to restore
-    except ValueError:  # not the main thread
-        for signum, handler in previous.items():
-            _signal.signal(signum, handler)
+                previous[signum] = current
+    except ValueError:  # not the main thread: the first replacement raised, nothing replaced
         return False
     _state.pid, _state.previous = os.getpid(), previous
     _state.phase, _state.received = "start", None

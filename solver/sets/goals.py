@@ -159,9 +159,7 @@ def goal_track(constraint: BoundConstraint, times: np.ndarray, original_pose: Po
         term = GoalTerm(WORLD, readonly(np.ones(F)), readonly(p0))
         return GoalTrack(readonly(constrained), readonly(active), (term,))
 
-    a_norm = a / np.maximum(1.0, S)  # ã_i
     keep = np.maximum(0.0, 1.0 - S)  # 1 - sum ã: weight left to the original trajectory
-    share = np.divide(a, S, out=np.zeros_like(a), where=active)  # a_i / S, 0 where S == 0
 
     # Accumulate weight and weight * local point per distinct frame (world first), each goal on
     # its span only: elsewhere it adds zeros.
@@ -174,11 +172,14 @@ def goal_track(constraint: BoundConstraint, times: np.ndarray, original_pose: Po
         p0_local = local_p0[g.frame][span]
         value = np.asarray(g.value, dtype=float)
         G_local = value if g.kind == "position" else p0_local + value  # (3,) or (k, 3)
-        w_hold = keep[span] * share[i, span]
+        a_i, S_i = a[i, span], S[span]
+        a_norm = a_i / np.maximum(1.0, S_i)  # ã_i
+        share = np.divide(a_i, S_i, out=np.zeros_like(a_i), where=active[span])  # a_i / S
+        w_hold = keep[span] * share
         weight.setdefault(g.frame, np.zeros(F))
         moment.setdefault(g.frame, np.zeros((F, 3)))
-        weight[g.frame][span] += w_hold + a_norm[i, span]
-        moment[g.frame][span] += w_hold[:, None] * p0_local + a_norm[i, span][:, None] * G_local
+        weight[g.frame][span] += w_hold + a_norm
+        moment[g.frame][span] += w_hold[:, None] * p0_local + a_norm[:, None] * G_local
     # Where no goal is active the weight goes to the original trajectory in the world: the
     # hold goal when hold_when_inactive, otherwise only a defined value for unconstrained frames.
     idle = ~active

@@ -421,12 +421,8 @@ sys.exit(main(sys.argv[1:]))
 def test_without_dask_it_says_how_to_install_it(tmp_path: Path, where: tuple[str, str]):
     clip = cut_clip(SHARED_BVH / SHARED_CLIPS[0], tmp_path / "clip.bvh", 10)
     out_dir = tmp_path / "out"
-    done = subprocess.run(
-        [sys.executable, "-c", _WITHOUT_DASK, "batch", DEMO_SET, clip, "-o", out_dir, *where],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=TIMEOUT,
+    done = run_python(
+        _WITHOUT_DASK, "batch", DEMO_SET, clip, "-o", out_dir, *where, timeout=TIMEOUT
     )
     assert done.returncode == 2, done.stderr
     assert 'pip install "defmove[cluster]"' in done.stderr, done.stderr
@@ -468,13 +464,7 @@ print(len(names))
 
 
 def test_every_solver_module_imports_without_dask():
-    done = subprocess.run(
-        [sys.executable, "-c", _EVERY_MODULE_WITHOUT_DASK],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=TIMEOUT,
-    )
+    done = run_python(_EVERY_MODULE_WITHOUT_DASK, timeout=TIMEOUT)
     assert done.returncode == 0, done.stderr
     assert int(done.stdout) > 40, done.stdout
 

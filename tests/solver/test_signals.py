@@ -30,7 +30,7 @@ import pytest
 
 from solver.files.bvh import read_bvh
 from tests.conftest import SHARED_BVH
-from tests.solver.processes import group_members
+from tests.solver.processes import group_members, run_python
 
 DEFMOVE = Path(sys.executable).parent / "defmove"
 REPO = Path(__file__).resolve().parents[2]
@@ -150,9 +150,7 @@ def test_a_sigint_during_a_weakref_callback_still_interrupts_the_command():
     # A KeyboardInterrupt raised in a finaliser or a weakref callback cannot propagate: Python
     # printed it ("Exception ignored in ... Traceback ... KeyboardInterrupt") and the command
     # ran on (a random SIGINT trial below met it in Numba's _on_type_disposal).
-    done = subprocess.run(
-        [sys.executable, "-c", CALLBACK_INTERRUPTED], capture_output=True, text=True, timeout=30
-    )
+    done = run_python(CALLBACK_INTERRUPTED, timeout=30)
     assert done.stdout.strip() == "interrupted True", (done.stdout, done.stderr)
     assert "Traceback" not in done.stderr and "Exception ignored" not in done.stderr
 
