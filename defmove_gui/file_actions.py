@@ -72,6 +72,9 @@ class FileActions(QObject):
         # files to export to once the solver is idle, in the order asked (all on the open clip:
         # another clip's opening cancels them)
         self._exports: list[str] = []
+        # "Close without exporting": the exports set aside until the close goes through (none
+        # written meanwhile), given back if a later question cancels it (`keep_exports`)
+        self._set_aside: list[str] = []
         self._close_when_exported = False  # closing was asked for, after those exports
         # the exports that waited last were all written (not: a write or the solve failed, the
         # error shown, or they were dropped)
@@ -384,11 +387,23 @@ class FileActions(QObject):
                 "Export again once the clip is solved.",
             )
 
+    def keep_exports(self) -> None:
+        """The close after "Close without exporting" was cancelled: the exports set aside wait
+        again, written now if the solver finished meanwhile."""
+        paths, self._set_aside = self._set_aside, []
+        if not paths:
+            return
+        self._exports = [*paths, *(p for p in self._exports if p not in paths)]
+        if not (self.w.solver.busy or self.doc.pending.any()):
+            self.solver_idle()
+
     def cancel_exports(self) -> str:
-        """The exports waiting are dropped (another clip is open, or the window closes without
-        them); what the status bar says of it when another clip is open (or "")."""
+        """The exports waiting, or set aside, are dropped (another clip is open, or the window
+        closes without them); what the status bar says of it when another clip is open (or
+        "")."""
         self._close_when_exported = False
-        paths, self._exports = self._exports, []
+        paths, self._exports = [*self._set_aside, *self._exports], []
+        self._set_aside = []
         if not paths:
             return ""
         self._waited_written = False
@@ -404,18 +419,20 @@ class FileActions(QObject):
     def exports_let_close(self) -> bool:
         """True to close now. Exports still waiting for the solver are asked about: written,
         then the window closes by itself (False now) unless the animator edits meanwhile;
-        dropped (True: the caller cancels them once the close goes through, so that a close
-        cancelled at the next question keeps them); or the close cancelled."""
+        dropped (True: set aside, so that nothing is written while the next question is open,
+        and given back by `keep_exports` if that question cancels the close); or the close
+        cancelled."""
         if not self._exports:
             return True
         commit_typed_field()  # typed before closing: in the export, not an edit made after it
         answer = self.ask_waiting_exports(list(self._exports))
         if answer == Button.Discard:
+            self._set_aside, self._exports = self._exports, []
             return True
         if answer != Button.Save:
             return False
         if not self._exports:  # solved while the question was open: written, or not
-            return bool(self._waited_written)  # else stay, with the error to read
+            return self._waited_written  # else stay, with the error to read
         self._close_when_exported = True
         names = _names(self._exports)
         self.w.status.tell(f"Closing once solving finishes and the clip is exported to {names}", 0)

@@ -283,7 +283,11 @@ class MainWindow(QMainWindow):
 
     def closeEvent(self, event: QCloseEvent) -> None:  # noqa: N802 - Qt API
         # exports first: "export, then close" comes back here once they are written
-        if not self.files.exports_let_close() or not self.files.maybe_save("closing"):
+        if not self.files.exports_let_close():
+            event.ignore()
+            return
+        if not self.files.maybe_save("closing"):
+            self.files.keep_exports()  # those set aside at "Close without exporting"
             event.ignore()
             return
         self.files.cancel_exports()  # closing without them: none is written after

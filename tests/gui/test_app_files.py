@@ -918,6 +918,52 @@ def test_close_without_exporting_then_cancel_keeps_the_export(window, qtbot, tmp
     np.testing.assert_allclose(read_bvh(out).channels, w.doc.edited_channels, atol=1e-4)
 
 
+def _solved_during_the_unsaved_question(w, qtbot, tmp_path, solver_spy, unsaved):
+    """Hold the solver, ask an export, close answering "Close without exporting", and let the
+    solve finish while the unsaved edit's question is open (its modal event loop runs), that
+    question answered `unsaved`; returns (close accepted, the export's file, questions asked)."""
+    gate = _held_solving(w, qtbot, solver_spy)
+    out = tmp_path / "export.bvh"
+    w.files.export_clip(out)
+    asked = []
+    w.files.ask_waiting_exports = lambda paths: asked.append(paths) or Button.Discard
+
+    def ask_unsaved(doing):
+        asked.append(doing)
+        gate.set()
+        wait_solved(qtbot, w)
+        qtbot.wait(200)  # the solver's idle signal delivered while the question is open
+        return unsaved
+
+    w.files.ask_unsaved = ask_unsaved
+    return w.close(), out, asked
+
+
+def test_close_without_exporting_writes_nothing_while_the_next_question_is_open(
+    window, qtbot, tmp_path, solver_spy
+):
+    # The export set aside at "Close without exporting" is not written when the solve ends
+    # while the unsaved edit's question is open (it was, once the exports were kept there).
+    closed, out, asked = _solved_during_the_unsaved_question(
+        window, qtbot, tmp_path, solver_spy, Button.Discard
+    )
+    assert asked == [[str(out)], "closing"]
+    assert closed and not out.exists()
+
+
+def test_close_without_exporting_then_cancel_writes_the_export_solved_meanwhile(
+    window, qtbot, tmp_path, solver_spy
+):
+    w = window
+    closed, out, asked = _solved_during_the_unsaved_question(
+        w, qtbot, tmp_path, solver_spy, Button.Cancel
+    )
+    assert asked == [[str(out)], "closing"]
+    assert not closed and w.isVisible()
+    qtbot.waitUntil(out.exists, timeout=10_000)
+    np.testing.assert_allclose(read_bvh(out).channels, w.doc.edited_channels, atol=1e-4)
+
+
 def test_export_then_close_stays_open_when_solving_fails(window, qtbot, tmp_path, solver_spy):
     def fail_first(n):
         if n == 1:
