@@ -269,8 +269,8 @@ class PreparedEdit:
     def _smoothed_target(
         self, s: int, e: int, a: int, b: int, first: np.ndarray, mode: str = "constant"
     ) -> np.ndarray:
-        """Preservation targets (b - a, n) of frames [a, b) of the run [s, e) for the second
-        pass: the original unknowns plus the first pass's edit (first (e - s, n) - original)
+        """Preservation targets (b - a, n) of frames [a, b) of the run [s, e) for a pass after
+        the first: the original unknowns plus the pass before's edit (first (e - s, n) - original)
         low-passed along time (Gaussian, σ = `smoothing_seconds`). Beyond an edge of the run
         next to an original frame the edit is its odd reflection about that frame
         (`_odd_extended`: the low-passed edit is 0 there, as the clip is), beyond the clip's
@@ -438,7 +438,7 @@ class PreparedEdit:
     def _pop_gate(
         self, s: int, e: int, a: int, b: int, first: np.ndarray, orig: list
     ) -> np.ndarray:
-        """(b - a,) in [0, 1]: how far the first pass's edit `first` (e - s, n) of the run
+        """(b - a,) in [0, 1]: how far the pass before's edit `first` (e - s, n) of the run
         [s, e) breaks the smoothness rule near each frame of [a, b), beyond the bound and the
         original's own jerk (solver.ik.pops): 0 within it, 1 at twice the bound; the largest
         over the smoothing radius. `orig` the run's `_original_steps`, computed into the empty
@@ -546,9 +546,10 @@ class PreparedEdit:
         pulled = smooth and pb.settings.pop_pull > 0
 
         def two_passes(s: int, e: int) -> bool:
-            """The run [s, e) is solved in two passes, the final one preserving the first's
-            low-passed edit; a run of one frame has nothing to low-pass along, and its one pass
-            preserves the original (as with smoothing_seconds 0)."""
+            """The run [s, e) is solved in two passes or more, each after the first preserving
+            the pass before's low-passed edit (`_switch_passes`); a run of one frame has
+            nothing to low-pass along, and its one pass preserves the original (as with
+            smoothing_seconds 0)."""
             return smooth and e - s > 1
 
         if pulled:
@@ -603,7 +604,7 @@ class PreparedEdit:
                 lets_go = {t: m for t, m in releases.items() if s < t < e}
                 engages = {t: m for t, m in engaging.items() if s < t < e}
             fade_frames = max(1, round(ease / pb.clip.frame_time))
-            if engages:  # the target before an engage reads the first pass at it
+            if engages:  # the target before an engage reads the pass before at it
                 reach += fade_frames
             fades: list = []  # (frame t it let go at, the offset held at t - 1 (n,))
             aheads: dict = {}  # each engage's offset, once computed (_eased)
@@ -625,7 +626,7 @@ class PreparedEdit:
                     target = self._smoothed_target(s, e, a, b, first)
                     # The carried edit follows the smoothed target (docs/solver.md).
                     follow = pb.settings.follow_target
-                    if a == s:  # the run's first frame starts from the first pass's solution
+                    if a == s:  # the run's first frame starts from the pass before's solution
                         theta0_s = pb.theta0[pb.row(s)]
                         carry = first[0] - theta0_s - follow * (target[0] - theta0_s)
                     if a in lets_go and last is not None:
@@ -641,8 +642,8 @@ class PreparedEdit:
                     fades = [(t, h) for t, h in fades if t + fade_frames > b]
                 else:
                     target = pb.theta0[pb.rows(fr)]
-                # Near the first pass's pops, the levels it left unmet are pulled towards its
-                # low-passed edit (SolverSettings.pop_pull, docs/solver.md).
+                # Near the pass before's pops, the levels the first pass left unmet are pulled
+                # towards its low-passed edit (SolverSettings.pop_pull, docs/solver.md).
                 pull = None
                 if first_w is not None and first_w[a - s : b - s].any():
                     weight = (

@@ -116,8 +116,8 @@ class SolverSettings:
     #: seconds over which the final pass eases the pose: after a stop, the offset of the frame
     #: before's pose from its target fades out of the target, on the constraint's switch
     #: unknowns (its recruited ones and those of its level's constraints that share one and
-    #: stay on: `PreparedEdit._switches`); around a start, the first pass's offset at that frame
-    #: fades in before it and out after it, on those unknowns (less the root's where a
+    #: stay on: `PreparedEdit._switches`); around a start, the pass before's offset at that
+    #: frame fades in before it and out after it, on those unknowns (less the root's where a
     #: constraint also stops at that frame); smoothsteps, instead of a change within a frame
     #: (0: none).
     switch_seconds: float = 0.1
@@ -136,8 +136,9 @@ class SolverSettings:
         # Below 0 the easing would run over a single frame: worse than none.
         if not self.switch_seconds >= 0.0 or not np.isfinite(self.switch_seconds):
             raise ValueError(f"switch_seconds must be 0 or more, got {self.switch_seconds}")
-        # Each pass costs the run's solve again, and beyond two they help no more (4 between:
-        # the arm switches 235 joint-frames beyond the rule against 221 with 2).
+        # Each pass costs the run's solve again, and beyond two they help no more (measured
+        # halting as the final pass: 4 between, the arm switches 235 joint-frames beyond the
+        # rule against 221 with 2).
         got = self.switch_passes
         try:
             whole = not isinstance(got, bool) and operator.index(got) == got
