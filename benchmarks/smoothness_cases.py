@@ -68,11 +68,10 @@ def reach_set(
         direction[(axis + 1) % 3] = 1.0
     size = skeleton_size(clip.skeleton)
     T = clip.duration
-    at = [round(f * T, 6) for f in timing]
+    at = [f * T for f in timing]
 
     def offset_goal(fraction: float) -> list[dict]:
-        offset = [float(v) for v in fraction * size * direction]
-        return [{"kind": "offset", "offset": offset, "frame": "world", "timing": at}]
+        return world_offset_goal(fraction * size * direction, at)
 
     side = "left" if arm == "l" else "right"
     hand_way, elbow_way = ("up", "down") if along == "up" else ("forward", "back")
@@ -83,6 +82,14 @@ def reach_set(
         {**moved, "goals": offset_goal(hand)},
         {**held, "goals": offset_goal(-elbow)},
     )
+
+
+def world_offset_goal(offset: np.ndarray, timing) -> list[dict]:
+    """One world-frame offset goal (3,) with `timing` (4,) seconds, as a set's goals list (the
+    times to the microsecond, as sets are saved)."""
+    at = [round(t, 6) for t in timing]
+    value = [float(v) for v in offset]
+    return [{"kind": "offset", "offset": value, "frame": "world", "timing": at}]
 
 
 def switch_set(
@@ -101,13 +108,10 @@ def switch_set(
     axis, sign = axis_index(clip_units(clip).up)
     up = np.zeros(3)
     up[axis] = sign
-    forward = np.roll(up, 1) if sign > 0 else -np.roll(up, 1)
+    forward = np.zeros(3)
+    forward[(axis + 1) % 3] = 1.0  # the world axis after the up axis, as reach_set's "level"
     size, T = skeleton_size(clip.skeleton), clip.duration
-
-    def goal(offset: np.ndarray, timing: tuple[float, ...]) -> list[dict]:
-        at = [round(t, 6) for t in timing]
-        value = [float(v) for v in offset]
-        return [{"kind": "offset", "offset": value, "frame": "world", "timing": at}]
+    goal = world_offset_goal
 
     side = "left" if arm == "l" else "right"
     on, off = 0.45 * T, 0.55 * T

@@ -88,9 +88,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("names", nargs="*", help="run only cases whose name contains one of these")
     ap.add_argument("--json", action="store_true", help="print the figures as JSON lines")
-    ap.add_argument("--held-out", action="store_true", help="the held-out cases instead")
-    ap.add_argument("--variants", action="store_true", help="the variant reach edits instead")
-    ap.add_argument("--switches", action="store_true", help="the arm switch edits instead")
+    family = ap.add_mutually_exclusive_group()
+    family.add_argument("--held-out", action="store_true", help="the held-out cases instead")
+    family.add_argument("--variants", action="store_true", help="the variant reach edits instead")
+    family.add_argument("--switches", action="store_true", help="the arm switch edits instead")
     args = ap.parse_args()
     pool = ALL_CASES
     if args.held_out:

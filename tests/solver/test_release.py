@@ -299,8 +299,9 @@ def test_progress_counts_the_passes_between():
     # first starts a piece at the elbow's release (160).
     clip, _ = named_case("demo elbow_first")
     bound = two_runs_one_switching(clip)
-    (s1, e1), (s2, e2) = prepare_edit(clip, bound).runs
-    assert set(prepare_edit(clip, bound)._switches[0]) == {160}
+    prepared = prepare_edit(clip, bound)
+    (s1, e1), (s2, e2) = prepared.runs
+    assert set(prepared._switches[0]) == {160}
     pieces = [160 - s1, e1 - 160]  # a pass of the first run
     total = (e1 - s1) + (e2 - s2)
     for settings, passes in ((SolverSettings(), 3), (ONE_SMOOTHING, 1)):
@@ -309,7 +310,7 @@ def test_progress_counts_the_passes_between():
         edit_clip(clip, bound, settings=settings, chunk=10_000, progress=_recorder(calls))
         assert calls == [(total * int(w) // int(work[-1]), total) for w in work]
     calls = []
-    edit_clip(clip, bound, chunk=16, threads=2, progress=lambda *a: calls.append(a))
+    edit_clip(clip, bound, chunk=16, threads=2, progress=_recorder(calls))
     done = [d for d, _ in calls]
     assert done == sorted(done) and calls[-1] == (total, total)
 
